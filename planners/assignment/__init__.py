@@ -1,0 +1,1 @@
+"""planners/assignment package."""
