@@ -1,0 +1,57 @@
+"""Greedy list scheduling on the tick grid: the warm start and the fallback answer.
+
+Among the subtasks whose predecessors are placed, take the one with the smallest key
+(a previous plan's start, else topological position) and give it the robots that can be
+there first (a previous plan's robots when they are still capable). Always feasible, never
+optimal by construction; CP-SAT starts from it and the dispatcher falls back on it if the
+time bound hits before CP-SAT finds anything.
+"""
+
+from __future__ import annotations
+
+from planners.assignment.discrete import Discretised
+
+
+def greedy_schedule(
+    data: Discretised,
+    dispatched: set[int],
+    preferred: dict[int, tuple[int, ...]] | None = None,
+    key: dict[int, float] | None = None,
+) -> tuple[dict[int, tuple[int, ...]], dict[int, int]]:
+    """Assignment (subtask -> robot indices) and start ticks for the `dispatched` set."""
+    preferred = preferred or {}
+    key = key or {}
+    free = {k: data.available[k] for k in range(len(data.robots))}
+    last: dict[int, int | None] = dict.fromkeys(free)
+    assignment: dict[int, tuple[int, ...]] = {}
+    start: dict[int, int] = {}
+    remaining = set(dispatched)
+    while remaining:
+        ready = [i for i in remaining if all(p in start for p in data.predecessors[i])]
+        if not ready:  # a predecessor outside the set: callers pass closed sets only
+            raise ValueError("greedy_schedule: the dispatched set is not closed under 'after'")
+        i = min(ready, key=lambda i: (key.get(i, float("inf")), i))
+        remaining.discard(i)
+
+        def arrival(k: int, i: int = i) -> int:
+            previous = last[k]
+            trip = (data.travel_from_start[k][i] if previous is None
+                    else data.travel[k][(previous, i)])
+            return free[k] + trip
+
+        wanted = data.subtasks[i].robots
+        keep = [k for k in preferred.get(i, ()) if k in data.capable[i]]
+        chosen = keep if len(keep) == wanted else sorted(data.capable[i], key=arrival)[:wanted]
+        begin = max([data.release[i], *(arrival(k) for k in chosen)]
+                    + [start[p] + data.duration[p] for p in data.predecessors[i]])
+        assignment[i] = tuple(sorted(chosen))
+        start[i] = begin
+        for k in chosen:
+            free[k] = begin + data.duration[i]
+            last[k] = i
+    return assignment, start
+
+
+def makespan_ticks(data: Discretised, assignment: dict[int, tuple[int, ...]],
+                   start: dict[int, int]) -> int:
+    return max((start[i] + data.duration[i] for i in assignment), default=0)
