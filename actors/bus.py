@@ -1,0 +1,329 @@
+"""The one Zenoh adapter: every zenoh call of ltlswarm goes through `Bus`.
+
+zenoh-python has no asyncio API, so this module bridges it:
+- subscriber, queryable, liveliness and get-reply callbacks run on Zenoh's threads; they
+  only copy the sample into plain Python values and hand it to the event loop with
+  `loop.call_soon_threadsafe` — never block, never call back into Zenoh there;
+- `get` uses a callback handler whose drop hook resolves an asyncio future, so nothing
+  blocks; opening and closing a session (which may block) go through `asyncio.to_thread`;
+- every put and reply carries `Encoding("application/msgpack")`;
+- `close()` undeclares everything and closes the session (a session left open with a
+  callback subscriber hangs interpreter exit); `async with Bus.open(...)` does it for you.
+Actors see only `BusSample`, `BusQuery`, `BusReply` and `Declared` — no zenoh types.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import structlog
+import zenoh
+
+from protocols.codec import MSGPACK_ENCODING
+
+log = structlog.get_logger("ltlswarm.bus")
+MSGPACK = zenoh.Encoding(MSGPACK_ENCODING)
+Mode = Literal["peer", "client", "router"]
+
+
+@dataclass(frozen=True)
+class ZenohSettings:
+    """How to open a session, applied in the zenoh-python examples' order.
+
+    Order: `config_file` (or defaults), then `mode`, `connect`, `listen`, multicast
+    scouting, then each `cfg` (KEY, JSON5 VALUE) pair last, so --cfg overrides everything.
+    """
+
+    mode: Mode = "peer"  # peer, client or router
+    connect: tuple[str, ...] = ()  # endpoints to connect to, e.g. tcp/127.0.0.1:7447
+    listen: tuple[str, ...] = ()  # endpoints to listen on
+    config_file: str | None = None  # a zenoh JSON5 config file
+    cfg: tuple[tuple[str, str], ...] = ()  # (path, json5 value) overrides
+    multicast_scouting: bool = False  # off by default: loopback and explicit endpoints
+
+    def to_config(self) -> zenoh.Config:
+        """The zenoh.Config these settings describe."""
+        config = zenoh.Config.from_file(self.config_file) if self.config_file else zenoh.Config()
+        config.insert_json5("mode", json.dumps(self.mode))
+        if self.connect:
+            config.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        if self.listen:
+            config.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+        config.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        for path, value in self.cfg:
+            try:
+                config.insert_json5(path, value)
+            except Exception:
+                config.insert_json5(path, json.dumps(value))
+        return config
+
+
+def loopback_peer(
+    listen_port: int | None = None, connect_ports: Iterable[int] = ()
+) -> ZenohSettings:
+    """Peer settings on 127.0.0.1 only, multicast scouting off (single-process runs, tests)."""
+    return ZenohSettings(
+        mode="peer",
+        listen=(f"tcp/127.0.0.1:{listen_port}",) if listen_port is not None else (),
+        connect=tuple(f"tcp/127.0.0.1:{port}" for port in connect_ports),
+    )
+
+
+def client_of(*endpoints: str) -> ZenohSettings:
+    """Client settings connecting to the given router endpoints."""
+    return ZenohSettings(mode="client", connect=tuple(endpoints))
+
+
+def router_on(*endpoints: str) -> ZenohSettings:
+    """Router settings listening on the given endpoints."""
+    return ZenohSettings(mode="router", listen=tuple(endpoints))
+
+
+@dataclass(frozen=True)
+class BusSample:
+    """A received sample as plain values."""
+
+    key: str  # the concrete key it was put on
+    payload: bytes  # raw payload (empty for deletes)
+    kind: Literal["put", "delete"]  # put or delete
+    encoding: str  # the encoding the sender declared
+
+
+@dataclass(frozen=True)
+class BusReply:
+    """One reply to a get: ok with a key and payload, or an error payload."""
+
+    ok: bool  # False for a ReplyError
+    key: str  # key of the reply ("" for errors)
+    payload: bytes  # reply payload
+
+
+@dataclass
+class BusQuery:
+    """An incoming query; answer once with `reply` or `reply_error` (later calls are ignored)."""
+
+    key: str  # the key expression asked for
+    payload: bytes | None  # the query's payload, if any
+    _query: Any = field(repr=False)
+    _reply_key: str = field(repr=False)
+    answered: bool = False
+
+    def reply(self, payload: bytes) -> None:
+        """Answer with a msgpack payload and finish the query."""
+        self._finish(lambda: self._query.reply(self._reply_key, payload, encoding=MSGPACK))
+
+    def reply_error(self, payload: bytes) -> None:
+        """Answer with an error payload and finish the query."""
+        self._finish(lambda: self._query.reply_err(payload, encoding=MSGPACK))
+
+    def _finish(self, send: Callable[[], None]) -> None:
+        if self.answered:
+            return
+        self.answered = True
+        try:
+            send()
+        except Exception as error:
+            log.warning("bus.reply_failed", key=self.key, error=repr(error))
+        finally:
+            self._query.drop()
+
+
+class Declared:
+    """Handle of a declared subscriber, queryable or token; `close()` undeclares it."""
+
+    def __init__(self, bus: Bus, entity: Any, what: str) -> None:
+        self._bus, self._entity, self.what = bus, entity, what
+
+    def close(self) -> None:
+        """Undeclare (idempotent)."""
+        entity, self._entity = self._entity, None
+        if entity is not None:
+            self._bus._forget(self)
+            try:
+                entity.undeclare()
+            except Exception as error:
+                log.debug("bus.undeclare_failed", what=self.what, error=repr(error))
+
+
+class Bus:
+    """A Zenoh session bridged to one asyncio loop. Open with `await Bus.open(settings)`."""
+
+    def __init__(self, session: zenoh.Session, loop: asyncio.AbstractEventLoop) -> None:
+        self._session = session
+        self._loop = loop
+        self._declared: set[Declared] = set()
+        self._closed = False
+        self.zid = str(session.zid())
+
+    @classmethod
+    async def open(cls, settings: ZenohSettings) -> Bus:
+        """Open a session (off the loop: connecting may block)."""
+        config = settings.to_config()
+        session = await asyncio.to_thread(zenoh.open, config)
+        return cls(session, asyncio.get_running_loop())
+
+    async def __aenter__(self) -> Bus:
+        return self
+
+    async def __aexit__(self, *_exc: object) -> None:
+        await self.close()
+
+    @property
+    def closed(self) -> bool:
+        """True once close() ran."""
+        return self._closed
+
+    async def close(self) -> None:
+        """Undeclare everything and close the session (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        for declared in list(self._declared):
+            declared.close()
+        await asyncio.to_thread(self._session.close)
+
+    # publishing
+    def put(self, key: str, payload: bytes) -> None:
+        """Publish a msgpack payload on `key` (never blocks; errors are logged)."""
+        if self._closed:
+            raise RuntimeError("bus is closed")
+        self._session.put(key, payload, encoding=MSGPACK)
+
+    def put_raw(self, key: str, payload: bytes, encoding: str = MSGPACK_ENCODING) -> None:
+        """Publish arbitrary bytes (tests and fuzzing use this to send hostile payloads)."""
+        self._session.put(key, payload, encoding=zenoh.Encoding(encoding))
+
+    # receiving
+    def subscribe(self, key_expr: str, handler: Callable[[BusSample], None]) -> Declared:
+        """Call `handler(sample)` on the loop for each sample on `key_expr`."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            self._hand_over(handler, _to_bus_sample(sample))
+
+        subscriber = self._session.declare_subscriber(key_expr, on_sample)
+        return self._remember(subscriber, f"subscriber {key_expr}")
+
+    def queryable(self, key_expr: str, handler: Callable[[BusQuery], None]) -> Declared:
+        """Call `handler(query)` on the loop for each query on `key_expr`; it must answer."""
+        concrete = "*" not in key_expr
+
+        def on_query(query: zenoh.Query) -> None:
+            asked = str(query.key_expr)
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            bus_query = BusQuery(asked, payload, query, key_expr if concrete else asked)
+            if not self._hand_over(handler, bus_query):
+                query.drop()
+
+        queryable = self._session.declare_queryable(key_expr, on_query)
+        return self._remember(queryable, f"queryable {key_expr}")
+
+    async def get(
+        self, selector: str, payload: bytes | None = None, timeout: float = 2.0
+    ) -> list[BusReply]:
+        """Query `selector`; gather replies until every queryable answered or `timeout`."""
+        done: asyncio.Future[None] = self._loop.create_future()
+        replies: list[BusReply] = []
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            self._hand_over(replies.append, _to_bus_reply(reply))
+
+        def on_done() -> None:
+            self._hand_over(lambda _: done.done() or done.set_result(None), None)
+
+        kwargs: dict[str, Any] = {"timeout": timeout}
+        if payload is not None:
+            kwargs.update(payload=payload, encoding=MSGPACK)
+        self._session.get(selector, zenoh.handlers.Callback(on_reply, on_done), **kwargs)
+        try:
+            await asyncio.wait_for(asyncio.shield(done), timeout + 1.0)
+        except TimeoutError:
+            log.warning("bus.get_unfinished", selector=selector, timeout=timeout)
+        return list(replies)
+
+    # liveliness
+    def declare_token(self, key: str) -> Declared:
+        """Declare a liveliness token; it vanishes when closed or when this process dies."""
+        token = self._session.liveliness().declare_token(key)
+        return self._remember(token, f"token {key}")
+
+    def subscribe_liveliness(
+        self, key_expr: str, handler: Callable[[str, bool], None], history: bool = True
+    ) -> Declared:
+        """Call `handler(key, alive)` on the loop for tokens appearing/vanishing on `key_expr`."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            alive = sample.kind == zenoh.SampleKind.PUT
+            self._hand_over(lambda pair: handler(*pair), (str(sample.key_expr), alive))
+
+        subscriber = self._session.liveliness().declare_subscriber(
+            key_expr, on_sample, history=history
+        )
+        return self._remember(subscriber, f"liveliness subscriber {key_expr}")
+
+    async def alive_tokens(self, key_expr: str, timeout: float = 2.0) -> list[str]:
+        """Keys of the liveliness tokens currently alive on `key_expr`."""
+        done: asyncio.Future[None] = self._loop.create_future()
+        keys: list[str] = []
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            if reply.ok is not None:
+                self._hand_over(keys.append, str(reply.ok.key_expr))
+
+        def on_done() -> None:
+            self._hand_over(lambda _: done.done() or done.set_result(None), None)
+
+        self._session.liveliness().get(
+            key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout
+        )
+        try:
+            await asyncio.wait_for(asyncio.shield(done), timeout + 1.0)
+        except TimeoutError:
+            log.warning("bus.liveliness_get_unfinished", key_expr=key_expr)
+        return sorted(keys)
+
+    # internals
+    def _hand_over(self, handler: Callable[[Any], Any], item: Any) -> bool:
+        """From a Zenoh thread: schedule `handler(item)` on the loop. False if impossible."""
+        if self._closed or self._loop.is_closed():
+            return False
+        try:
+            self._loop.call_soon_threadsafe(_run_handler, handler, item)
+        except RuntimeError:  # the loop closed between the check and the call
+            return False
+        return True
+
+    def _remember(self, entity: Any, what: str) -> Declared:
+        declared = Declared(self, entity, what)
+        self._declared.add(declared)
+        return declared
+
+    def _forget(self, declared: Declared) -> None:
+        self._declared.discard(declared)
+
+
+def _run_handler(handler: Callable[[Any], Any], item: Any) -> None:
+    try:
+        handler(item)
+    except Exception:  # a handler bug must not kill the loop's callback machinery
+        log.exception("bus.handler_failed", handler=getattr(handler, "__qualname__", "?"))
+
+
+def _to_bus_sample(sample: zenoh.Sample) -> BusSample:
+    kind: Literal["put", "delete"] = "put" if sample.kind == zenoh.SampleKind.PUT else "delete"
+    return BusSample(
+        key=str(sample.key_expr),
+        payload=sample.payload.to_bytes(),
+        kind=kind,
+        encoding=str(sample.encoding),
+    )
+
+
+def _to_bus_reply(reply: zenoh.Reply) -> BusReply:
+    if reply.ok is not None:
+        return BusReply(ok=True, key=str(reply.ok.key_expr), payload=reply.ok.payload.to_bytes())
+    error = reply.err
+    return BusReply(ok=False, key="", payload=error.payload.to_bytes() if error else b"")
