@@ -1,0 +1,364 @@
+"""The actor base: lifecycle hooks, an inbox, request/reply with timeout, metrics.
+
+An actor is configured in its constructor and connects in `run(bus)` (called by the
+`Supervisor`). `run` declares the actor's liveliness token `alive/<role>/<id>` and its
+request queryable `rpc/<id>`, calls `on_start`, then handles inbox items one at a time:
+each accepted message becomes an `Envelope` passed to `on_receive`; for a request the
+returned message is the reply. Malformed payloads never reach `on_receive`: they are
+rejected, counted in `metrics.rejected` by reason and logged once each. On stop or crash,
+teardown cancels timers, undeclares everything, answers queued requests with
+`ErrorReply("stopped")`, fails the actor's own pending requests, then calls `on_stop`.
+An exception in `on_receive` or a timer calls `on_failure` and crashes the actor: the
+supervisor decides whether to restart it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections import Counter
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar
+
+import structlog
+
+from actors.bus import Bus, BusQuery, BusSample, Declared
+from protocols.clock import SimClock
+from protocols.codec import decode, encode
+from protocols.keys import KeySpace
+from protocols.schema import Message, MessageError
+from protocols.telemetry import ActorStatus, ErrorReply, Ping, Pong, Role, StatusQuery
+
+_M = TypeVar("_M", bound=Message)
+
+
+class RequestError(RuntimeError):
+    """A request got no usable reply: timeout, error reply, wrong type, or the actor stopped."""
+
+    def __init__(self, key: str, problem: str, code: str = "failed") -> None:
+        super().__init__(f"request to {key}: {problem}")
+        self.key, self.problem, self.code = key, problem, code
+
+
+@dataclass
+class Envelope:
+    """A message as delivered to `on_receive`: where it came from, and how to answer it."""
+
+    key: str  # the key it arrived on
+    message: Message  # the decoded, validated message
+    query: BusQuery | None = None  # set when it is a request expecting a reply
+    received_at: float = field(default_factory=time.monotonic)  # wall monotonic seconds
+
+    @property
+    def is_request(self) -> bool:
+        """True when the sender waits for a reply."""
+        return self.query is not None
+
+
+@dataclass
+class ActorMetrics:
+    """Counters an actor keeps; `rejected` is keyed by MessageError reason (or inbox_full)."""
+
+    received: Counter[str] = field(default_factory=Counter)  # accepted messages by type tag
+    sent: Counter[str] = field(default_factory=Counter)  # published/replied messages by tag
+    rejected: Counter[str] = field(default_factory=Counter)  # rejected payloads by reason
+
+    @property
+    def received_total(self) -> int:
+        """All accepted messages."""
+        return sum(self.received.values())
+
+    @property
+    def sent_total(self) -> int:
+        """All sent messages."""
+        return sum(self.sent.values())
+
+    @property
+    def rejected_total(self) -> int:
+        """All rejected payloads."""
+        return sum(self.rejected.values())
+
+
+class _Crash:
+    def __init__(self, error: BaseException) -> None:
+        self.error = error
+
+
+class Actor:
+    """Base class: override `on_start`, `on_receive`, `on_stop`, `on_failure` as needed."""
+
+    role: ClassVar[Role] = "tool"
+
+    def __init__(
+        self,
+        actor_id: str,
+        *,
+        keys: KeySpace,
+        clock: SimClock | None = None,
+        inbox_size: int = 1024,
+    ) -> None:
+        self.actor_id = actor_id
+        self.keys = keys
+        self.clock = clock or SimClock(wall_start=time.time())
+        self.metrics = ActorMetrics()
+        self.log = structlog.get_logger("ltlswarm.actor").bind(actor_id=actor_id, role=self.role)
+        self._inbox: asyncio.Queue[Any] = asyncio.Queue(maxsize=inbox_size)
+        self._declared: list[Declared] = []
+        self._timers: list[asyncio.Task[None]] = []
+        self._pending: set[asyncio.Future[Any]] = set()
+        self._bus: Bus | None = None
+        self._stopping = False
+
+    # hooks
+    async def on_start(self) -> None:
+        """Declare subscriptions and timers here (the bus is connected)."""
+
+    async def on_receive(self, envelope: Envelope) -> Message | None:
+        """Handle one message; for a request, the returned message is the reply."""
+        return None
+
+    async def on_stop(self) -> None:
+        """Release what on_start acquired (subscriptions and timers are released already)."""
+
+    async def on_failure(self, error: BaseException) -> None:
+        """Called with the exception that crashed the actor, before teardown."""
+
+    def status_detail(self) -> dict[str, str]:
+        """Role-specific facts for ActorStatus replies."""
+        return {}
+
+    def alive_view(self) -> tuple[str, ...]:
+        """Ids this actor believes alive (for ActorStatus)."""
+        return ()
+
+    # facilities for subclasses
+    @property
+    def bus(self) -> Bus:
+        """The connected bus (only inside run)."""
+        if self._bus is None:
+            raise RuntimeError(f"actor {self.actor_id} is not running")
+        return self._bus
+
+    def now(self) -> float:
+        """Simulated time now."""
+        return self.clock.now(time.time())
+
+    def listen(self, key_expr: str, *accepts: type[Message]) -> None:
+        """Deliver messages on `key_expr` (of the given types, or any) to on_receive."""
+        expected = accepts or None
+
+        def on_sample(sample: BusSample) -> None:
+            if sample.kind != "put":
+                self._reject(sample.key, MessageError("payload", "delete sample", "not_msgpack"))
+                return
+            try:
+                msg = decode(sample.payload, expected)
+            except MessageError as error:
+                self._reject(sample.key, error)
+                return
+            self._enqueue(Envelope(sample.key, msg), sample.key)
+
+        self._declared.append(self.bus.subscribe(key_expr, on_sample))
+
+    def serve(self, key_expr: str) -> None:
+        """Deliver queries on `key_expr` to on_receive as requests."""
+
+        def on_query(query: BusQuery) -> None:
+            try:
+                msg = decode(query.payload or b"")
+            except MessageError as error:
+                self._reject(query.key, error)
+                self._answer(query, ErrorReply(code="rejected", message=str(error)))
+                return
+            if not self._enqueue(Envelope(query.key, msg, query), query.key):
+                self._answer(query, ErrorReply(code="busy", message="inbox full"))
+
+        self._declared.append(self.bus.queryable(key_expr, on_query))
+
+    def watch_liveliness(
+        self, key_expr: str, handler: Callable[[str, bool], Awaitable[None]]
+    ) -> None:
+        """Run `await handler(key, alive)` in the actor's order for each token change."""
+
+        def on_change(key: str, alive: bool) -> None:
+            self._enqueue(lambda: handler(key, alive), key)
+
+        self._declared.append(self.bus.subscribe_liveliness(key_expr, on_change, history=True))
+
+    def publish(self, key: str, msg: Message) -> None:
+        """Put one message on `key`."""
+        self.bus.put(key, encode(msg))
+        self.metrics.sent[msg.TAG] += 1
+
+    def every(self, period: float, tick: Callable[[], Awaitable[None] | None]) -> None:
+        """Call `tick()` every `period` wall seconds until the actor stops; errors crash it."""
+
+        async def loop() -> None:
+            next_at = time.monotonic()
+            while True:
+                next_at += period
+                try:
+                    result = tick()
+                    if result is not None:
+                        await result
+                except asyncio.CancelledError:
+                    raise
+                except Exception as error:
+                    self._inbox.put_nowait(_Crash(error))
+                    return
+                await asyncio.sleep(max(0.0, next_at - time.monotonic()))
+
+        self._timers.append(asyncio.get_running_loop().create_task(loop()))
+
+    async def request(
+        self,
+        key: str,
+        msg: Message,
+        *,
+        timeout: float = 2.0,
+        expect: type[_M] = Message,  # type: ignore[assignment]
+    ) -> _M:
+        """Send a request to the queryable on `key`; return its reply or raise RequestError."""
+        future = asyncio.ensure_future(self.bus.get(key, encode(msg), timeout=timeout))
+        self._pending.add(future)
+        self.metrics.sent[msg.TAG] += 1
+        try:
+            replies = await future
+        except asyncio.CancelledError:
+            if self._stopping:
+                raise RequestError(key, "requester stopped", "stopped") from None
+            raise
+        finally:
+            self._pending.discard(future)
+        if not replies:
+            raise RequestError(key, f"no reply within {timeout} s", "timeout")
+        reply = replies[0]
+        try:
+            answer = decode(reply.payload)
+        except MessageError as error:
+            raise RequestError(key, f"undecodable reply: {error}", "bad_reply") from None
+        if isinstance(answer, ErrorReply):
+            raise RequestError(key, answer.message, answer.code)
+        if not reply.ok or not isinstance(answer, expect):
+            raise RequestError(key, f"unexpected reply {answer.TAG}", "bad_reply")
+        return answer
+
+    async def stop(self) -> None:
+        """Ask the actor to stop after the message in hand."""
+        self._stopping = True
+        if not self._inbox.full():  # a full inbox is checked again after each message
+            self._inbox.put_nowait(None)
+
+    # the run loop
+    async def run(self, bus: Bus) -> None:
+        """Connect, start, process the inbox until stopped; teardown always runs."""
+        self._bus = bus
+        self._stopping = False
+        self.log.info("actor.starting")
+        try:
+            self._declared.append(bus.declare_token(self.keys.alive(self.role, self.actor_id)))
+            self.serve(self.keys.rpc(self.actor_id))
+            await self.on_start()
+            await self._process_inbox()
+        except asyncio.CancelledError:
+            raise
+        except Exception as error:
+            self.log.error("actor.failed", error=repr(error))
+            await self._call_quietly(self.on_failure(error))
+            raise
+        finally:
+            await self._teardown()
+
+    async def _process_inbox(self) -> None:
+        while not self._stopping:
+            item = await self._inbox.get()
+            if item is None:
+                return
+            if isinstance(item, _Crash):
+                raise item.error
+            if isinstance(item, Envelope):
+                await self._handle(item)
+            else:
+                await item()
+
+    async def _handle(self, envelope: Envelope) -> None:
+        self.metrics.received[envelope.message.TAG] += 1
+        try:
+            reply = await self._builtin(envelope) or await self.on_receive(envelope)
+        except Exception as error:
+            if envelope.query is not None:
+                self._answer(envelope.query, ErrorReply(code="handler_failed", message=repr(error)))
+            raise
+        if envelope.query is not None:
+            self._answer(
+                envelope.query,
+                reply
+                or ErrorReply(
+                    code="unsupported",
+                    message=f"{self.actor_id} does not answer {envelope.message.TAG}",
+                ),
+            )
+
+    async def _builtin(self, envelope: Envelope) -> Message | None:
+        msg = envelope.message
+        if isinstance(msg, Ping) and envelope.query is not None:
+            return Pong(nonce=msg.nonce, sent_at=msg.sent_at, responder=self.actor_id)
+        if isinstance(msg, StatusQuery):
+            return ActorStatus(
+                actor_id=self.actor_id,
+                role=self.role,
+                time=max(0.0, self.now()),
+                received=self.metrics.received_total,
+                sent=self.metrics.sent_total,
+                rejected=dict(self.metrics.rejected),
+                alive=self.alive_view(),
+                detail=self.status_detail(),
+            )
+        return None
+
+    async def _teardown(self) -> None:
+        self._stopping = True
+        for timer in self._timers:
+            timer.cancel()
+        await asyncio.gather(*self._timers, return_exceptions=True)
+        self._timers.clear()
+        for declared in self._declared:
+            declared.close()
+        self._declared.clear()
+        for future in list(self._pending):
+            future.cancel()
+        while not self._inbox.empty():
+            item = self._inbox.get_nowait()
+            if isinstance(item, Envelope) and item.query is not None:
+                self._answer(item.query, ErrorReply(code="stopped", message="actor stopped"))
+        await self._call_quietly(self.on_stop())
+        self._bus = None
+        self.log.info("actor.stopped")
+
+    # internals
+    def _enqueue(self, item: Any, key: str) -> bool:
+        if self._stopping:
+            return False
+        try:
+            self._inbox.put_nowait(item)
+        except asyncio.QueueFull:
+            self._reject(key, MessageError("inbox", "inbox full, message dropped", "inbox_full"))
+            return False
+        return True
+
+    def _reject(self, key: str, error: MessageError) -> None:
+        self.metrics.rejected[error.reason] += 1
+        self.log.warning(
+            "actor.rejected", key=key, reason=error.reason, field=error.field, problem=error.problem
+        )
+
+    def _answer(self, query: BusQuery, reply: Message) -> None:
+        query.reply(encode(reply))
+        self.metrics.sent[reply.TAG] += 1
+
+    async def _call_quietly(self, hook: Awaitable[None]) -> None:
+        try:
+            await hook
+        except Exception:
+            self.log.exception("actor.hook_failed")

@@ -1,0 +1,213 @@
+"""Actor base and supervision over real loopback Zenoh sessions."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+from structlog.testing import capture_logs
+
+from actors.base import Actor, Envelope, RequestError
+from actors.bus import Bus, loopback_peer
+from actors.supervisor import RestartPolicy, Supervisor
+from protocols import ActorFailure, ActorStatus, KeySpace, Ping, Pong, StatusQuery, decode, encode
+from protocols.schema import Message
+from protocols.telemetry import Heartbeat
+from tests.zenoh_ports import free_port
+
+pytestmark = pytest.mark.timeout(60)
+KEYS = KeySpace("test-actor")
+
+
+class Recorder(Actor):
+    """Records its lifecycle and every heartbeat; answers Ping requests slowly if asked."""
+
+    role = "tool"
+
+    def __init__(
+        self, actor_id: str, journal: list[str], delay: float = 0.0, crash_on: int | None = None
+    ) -> None:
+        super().__init__(actor_id, keys=KEYS)
+        self.journal, self.delay, self.crash_on = journal, delay, crash_on
+
+    async def on_start(self) -> None:
+        self.journal.append("start")
+        self.listen(KEYS.heartbeat("tool", "*"), Heartbeat)
+
+    async def on_receive(self, envelope: Envelope) -> Message | None:
+        msg = envelope.message
+        self.journal.append(f"receive {msg.TAG}")
+        if isinstance(msg, Heartbeat) and msg.seq == self.crash_on:
+            raise RuntimeError(f"crash on {msg.seq}")
+        if self.delay:
+            await asyncio.sleep(self.delay)
+        return None
+
+    async def on_stop(self) -> None:
+        self.journal.append("stop")
+
+    async def on_failure(self, error: BaseException) -> None:
+        self.journal.append(f"failure {error}")
+
+
+async def _pair() -> tuple[Bus, Bus]:
+    port = free_port()
+    first = await Bus.open(loopback_peer(listen_port=port))
+    second = await Bus.open(loopback_peer(connect_ports=[port]))
+    await asyncio.sleep(0.3)
+    return first, second
+
+
+async def _until(predicate, timeout: float = 5.0) -> None:
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    while not predicate():
+        assert loop.time() < deadline, "condition not met in time"
+        await asyncio.sleep(0.02)
+
+
+@pytest.fixture
+async def buses():
+    first, second = await _pair()
+    yield first, second
+    await first.close()
+    await second.close()
+
+
+async def test_lifecycle_hooks_run_in_order(buses) -> None:
+    """on_start, then on_receive per message, then on_stop when stopped."""
+    first, second = buses
+    journal: list[str] = []
+    supervisor = Supervisor(first, KEYS)
+    supervisor.start("rec", lambda: Recorder("rec", journal))
+    await _until(lambda: journal == ["start"])
+    await asyncio.sleep(0.2)
+    for seq in range(3):
+        second.put(
+            KEYS.heartbeat("tool", "x"),
+            encode(Heartbeat(actor_id="x", role="tool", time=0, seq=seq)),
+        )
+    await _until(lambda: len(journal) == 4)
+    await supervisor.stop_all()
+    assert journal == ["start"] + ["receive heartbeat"] * 3 + ["stop"]
+    assert supervisor.actors == {}
+
+
+async def test_request_reply_between_actors_on_two_sessions(buses) -> None:
+    """An actor's request reaches another actor's rpc queryable and the reply comes back."""
+    first, second = buses
+    sup_a, sup_b = Supervisor(first, KEYS), Supervisor(second, KEYS)
+    sup_a.start("a", lambda: Recorder("a", []))
+    sup_b.start("b", lambda: Recorder("b", []))
+    await _until(lambda: "a" in sup_a.actors and "b" in sup_b.actors)
+    await asyncio.sleep(0.3)
+    pong = await sup_a.actors["a"].request(KEYS.rpc("b"), Ping(nonce=9), expect=Pong)
+    assert pong == Pong(nonce=9, sent_at=0.0, responder="b")
+    status = await sup_a.actors["a"].request(KEYS.rpc("b"), StatusQuery(), expect=ActorStatus)
+    assert status.actor_id == "b" and status.received >= 1
+    with pytest.raises(RequestError) as caught:
+        await sup_a.actors["a"].request(KEYS.rpc("b"), Heartbeat(actor_id="a", role="tool", time=0))
+    assert caught.value.code == "unsupported"
+    await sup_a.stop_all()
+    await sup_b.stop_all()
+
+
+async def test_request_timeout_and_teardown_fail_pending_requests(buses) -> None:
+    """No answer means RequestError(timeout); stopping the requester fails what it waits for."""
+    first, second = buses
+    journal: list[str] = []
+    sup_a, sup_b = Supervisor(first, KEYS), Supervisor(second, KEYS)
+    sup_a.start("a", lambda: Recorder("a", []))
+    sup_b.start("slow", lambda: Recorder("slow", journal, delay=3.0))
+    await _until(lambda: "a" in sup_a.actors and "slow" in sup_b.actors)
+    await asyncio.sleep(0.3)
+    requester = sup_a.actors["a"]
+    with pytest.raises(RequestError) as caught:
+        await requester.request(KEYS.rpc("nobody"), Ping(nonce=1), timeout=0.3)
+    assert caught.value.code == "timeout"
+    # the slow actor is busy with a heartbeat for 3 s; our ping waits in its inbox
+    second.put(KEYS.heartbeat("tool", "x"), encode(Heartbeat(actor_id="x", role="tool", time=0)))
+    await _until(lambda: "receive heartbeat" in journal)
+    waiting = asyncio.ensure_future(
+        requester.request(KEYS.rpc("slow"), Ping(nonce=2), timeout=10.0)
+    )
+    await asyncio.sleep(0.3)
+    await sup_a.stop("a")
+    with pytest.raises(RequestError) as caught:
+        await asyncio.wait_for(waiting, 2.0)
+    assert caught.value.code == "stopped"
+    await sup_b.stop_all(timeout=0.5)
+
+
+async def test_queued_requests_are_answered_stopped_at_teardown(buses) -> None:
+    """A request still queued when its target stops gets an ErrorReply("stopped")."""
+    first, second = buses
+    journal: list[str] = []
+    sup_a, sup_b = Supervisor(first, KEYS), Supervisor(second, KEYS)
+    sup_a.start("a", lambda: Recorder("a", []))
+    sup_b.start("slow", lambda: Recorder("slow", journal, delay=1.0))
+    await _until(lambda: "a" in sup_a.actors and "slow" in sup_b.actors)
+    await asyncio.sleep(0.3)
+    second.put(KEYS.heartbeat("tool", "x"), encode(Heartbeat(actor_id="x", role="tool", time=0)))
+    await _until(lambda: "receive heartbeat" in journal)
+    waiting = asyncio.ensure_future(
+        sup_a.actors["a"].request(KEYS.rpc("slow"), Ping(nonce=3), timeout=5.0)
+    )
+    await asyncio.sleep(0.3)
+    await sup_b.stop("slow")
+    with pytest.raises(RequestError) as caught:
+        await asyncio.wait_for(waiting, 3.0)
+    assert caught.value.code == "stopped"
+    await sup_a.stop_all()
+
+
+async def test_supervisor_restarts_within_budget_then_gives_up(buses) -> None:
+    """Crashes restart the actor, are reported on the events key, and stop after the budget."""
+    first, second = buses
+    reported: list[ActorFailure] = []
+    second.subscribe(KEYS.event("actor_failure"), lambda s: reported.append(decode(s.payload)))
+    journal: list[str] = []
+    supervisor = Supervisor(first, KEYS, RestartPolicy(max_restarts=2, window=30, backoff=0.05))
+    supervisor.start("crashy", lambda: Recorder("crashy", journal, crash_on=7))
+    crash = encode(Heartbeat(actor_id="x", role="tool", time=0, seq=7))
+    for attempt in range(3):
+        await _until(lambda n=attempt: journal.count("start") == n + 1)
+        await asyncio.sleep(0.2)
+        second.put(KEYS.heartbeat("tool", "x"), crash)
+        await _until(lambda n=attempt: journal.count("stop") == n + 1)
+    await supervisor.wait("crashy")
+    assert not supervisor.running("crashy")
+    assert journal.count("start") == 3
+    assert journal.count("failure crash on 7") == 3
+    await _until(lambda: len(reported) == 3)
+    assert [(f.restarts, f.gave_up) for f in reported] == [(1, False), (2, False), (2, True)]
+    assert all(f.actor_id == "crashy" and "crash on 7" in f.error for f in reported)
+
+
+async def test_malformed_payloads_are_rejected_counted_and_logged_once(buses) -> None:
+    """Bad payloads never reach on_receive: counted by reason, one log line each."""
+    first, second = buses
+    journal: list[str] = []
+    supervisor = Supervisor(first, KEYS)
+    supervisor.start("rec", lambda: Recorder("rec", journal))
+    await _until(lambda: "rec" in supervisor.actors)
+    await asyncio.sleep(0.3)
+    key = KEYS.heartbeat("tool", "x")
+    bad = [
+        b"\xc1",
+        b"",
+        encode(Ping(nonce=1)),
+        encode(Heartbeat(actor_id="x", role="tool", time=0))[:-2],
+    ]
+    with capture_logs() as logs:
+        for payload in bad:
+            second.put_raw(key, payload)
+        second.put(key, encode(Heartbeat(actor_id="x", role="tool", time=0)))
+        await _until(lambda: "receive heartbeat" in journal)
+    actor = supervisor.actors["rec"]
+    assert actor.metrics.rejected == {"not_msgpack": 3, "wrong_message": 1}
+    rejections = [entry for entry in logs if entry["event"] == "actor.rejected"]
+    assert len(rejections) == 4
+    assert all(entry["actor_id"] == "rec" and entry["reason"] for entry in rejections)
+    assert journal == ["start", "receive heartbeat"]
+    await supervisor.stop_all()
