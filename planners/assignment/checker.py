@@ -26,6 +26,13 @@ def _gap(a: list[float], b: list[float]) -> float:
 
 def check(instance: Mapping[str, Any], result: Mapping[str, Any]) -> list[str]:
     """All the ways `result` violates `instance` (raw JSON objects)."""
+    try:
+        return _check(instance, result)
+    except (KeyError, TypeError, ValueError, IndexError) as error:
+        return [f"malformed result or instance: {type(error).__name__}: {error}"]
+
+
+def _check(instance: Mapping[str, Any], result: Mapping[str, Any]) -> list[str]:
     problems: list[str] = []
     now = float(instance.get("time", 0.0))
     robots = {r["id"]: r for r in instance["robots"]}
@@ -79,8 +86,9 @@ def _check_entry(subtask: Mapping[str, Any], entry: Mapping[str, Any],
     start, end = float(entry["start"]), float(entry["end"])
     if start < now - TOLERANCE:
         problems.append(f"{name}: starts at {start}, before the decision time {now}")
-    if start < float(subtask.get("release", now)) - TOLERANCE:
-        problems.append(f"{name}: starts before its release {subtask['release']}")
+    release = float(subtask.get("release", now))
+    if start < release - TOLERANCE:
+        problems.append(f"{name}: starts at {start}, before its release {release}")
     if not math.isclose(end - start, float(subtask["duration"]), abs_tol=TOLERANCE):
         problems.append(f"{name}: end - start = {end - start} != duration {subtask['duration']}")
     return problems

@@ -57,22 +57,24 @@ def add_dispatch_variables(model: cp_model.CpModel, data: Discretised
     return present, sum(terms)
 
 
-def everything_fits(data: Discretised) -> bool:
-    """True when every unit, with its riskiest option, fits in the budget together."""
-    worst = 0
+def everything_at_once(data: Discretised) -> set[int] | None:
+    """Every unit with its first option, if that set is closed under `after` and within the
+    budget: then nothing better exists and no solver is needed."""
+    chosen: set[int] = set()
     for unit in data.screened.units:
-        worst += max(sum(data.risk[data.index(m)] for m in members) for _, members in unit.options)
-    return worst <= data.budget
+        chosen.update(data.index(m) for m in unit.options[0][1])
+    closed = all(p in chosen for i in chosen for p in data.predecessors[i])
+    if closed and sum(data.risk[i] for i in chosen) <= data.budget:
+        return chosen
+    return None
 
 
 def best_dispatch(data: Discretised, *, seconds: float, workers: int, seed: int
                   ) -> DispatchChoice:
     """Maximise the dispatched value (exact when the solver proves it in time)."""
     full_value = sum(unit_weight(u.weight) for u in data.screened.units)
-    if everything_fits(data):
-        chosen: set[int] = set()
-        for unit in data.screened.units:
-            chosen.update(data.index(m) for m in unit.options[0][1])
+    chosen = everything_at_once(data)
+    if chosen is not None:
         return DispatchChoice(frozenset(chosen), full_value, True)
     model = cp_model.CpModel()
     present, value = add_dispatch_variables(model, data)

@@ -174,10 +174,16 @@ def screen(instance: Instance) -> Screened:
     capable = {
         s.id: tuple(r.id for r in instance.robots if s.skill in r.skills) for s in candidates
     }
-    return Screened(candidates, capable, _units(candidates), reasons)
+    return Screened(candidates, capable, _units(candidates, instance.subtasks), reasons)
 
 
-def _units(candidates: tuple[Subtask, ...]) -> tuple[Unit, ...]:
+def _units(candidates: tuple[Subtask, ...], everything: tuple[Subtask, ...]) -> tuple[Unit, ...]:
+    """One unit per lone candidate and per task; a task weighs the largest priority among
+    all its subtasks (excluded ones too, so a weight does not depend on screening)."""
+    weights: dict[str, float] = {}
+    for s in everything:
+        if s.task is not None and s.scheme is not None:
+            weights[s.task] = max(weights.get(s.task, 0.0), s.priority)
     units: list[Unit] = []
     tasks: dict[str, dict[str, list[Subtask]]] = defaultdict(lambda: defaultdict(list))
     for s in candidates:
@@ -186,7 +192,7 @@ def _units(candidates: tuple[Subtask, ...]) -> tuple[Unit, ...]:
         else:
             units.append(Unit(s.id, s.priority, (("", (s.id,)),)))
     for task, by_scheme in tasks.items():
-        weight = max(s.priority for members in by_scheme.values() for s in members)
+        weight = weights[task]
         options = tuple(
             (scheme, tuple(s.id for s in members)) for scheme, members in by_scheme.items()
         )

@@ -1,0 +1,48 @@
+"""Oracle: CP-SAT matches exhaustive search on random small instances (value and makespan)."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from assign_helpers import solve_checked
+
+from planners.assignment.exhaustive import solve_exhaustive
+from planners.assignment.generate import small_instance
+from planners.assignment.instance import TICKS_PER_SECOND
+
+
+def _compare(raw: dict) -> None:
+    result = solve_checked(raw)
+    oracle = solve_exhaustive(raw)
+    ours = round((result["makespan"] - raw["time"]) * TICKS_PER_SECOND)
+    assert result["status"] in ("optimal", "infeasible")
+    assert ours == oracle.makespan_ticks, (ours, oracle)
+    dispatched = {e["subtask"] for e in result["schedule"]}
+    weight = _value(raw, dispatched)
+    assert weight == oracle.value, (dispatched, oracle)
+
+
+def _value(raw: dict, dispatched: set[str]) -> int:
+    """Dispatched value by the documented rule (task weight = max priority of its subtasks)."""
+    value, tasks = 0, {}
+    for s in raw["subtasks"]:
+        w = max(1, round(s.get("priority", 1.0) * 1000))
+        if s.get("scheme") is not None:
+            tasks[s["task"]] = max(tasks.get(s["task"], 0), w)
+        elif s["id"] in dispatched:
+            value += w
+    touched = {s["task"] for s in raw["subtasks"] if s.get("scheme") and s["id"] in dispatched}
+    return value + sum(tasks[t] for t in touched)
+
+
+@pytest.mark.parametrize("seed", range(100))
+def test_matches_exhaustive_search_with_random_budgets(seed: int) -> None:
+    """Random budgets, schemes, releases and priorities: same value and makespan."""
+    _compare(small_instance(random.Random(seed), subtasks=6, robots=3))
+
+
+@pytest.mark.parametrize("seed", range(1000, 1060))
+def test_matches_exhaustive_search_when_everything_fits(seed: int) -> None:
+    """Loose budget, so scheduling (travel, sync, order) decides: same makespan."""
+    _compare(small_instance(random.Random(seed), subtasks=6, robots=3, budget=5.0))
