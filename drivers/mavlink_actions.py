@@ -1,0 +1,111 @@
+"""The `perform` actions of `MavlinkDriver`, one coroutine each.
+
+- takeoff(altitude): GUIDED, arm, NAV_TAKEOFF, climb (copters).
+- land(): LAND mode, wait until disarmed on the ground (copters).
+- wait(seconds): hold position for `seconds` of simulated time.
+- actuate(payload, seconds, relay=0): a payload (sprayer, thrower, igniter, camera) is a
+  relay as on ArduPilot: DO_SET_RELAY on, hold for `seconds`, DO_SET_RELAY off.
+- route(waypoints=[Site|dict|(x, y[, z])...], accept_radius=0.5): upload the route with
+  the mission protocol and fly it in AUTO (MISSION_START) until the last item is reached.
+- set_speed(speed): DO_CHANGE_SPEED.
+- rtl(): return to launch.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from drivers.base import Outcome, OutcomeStatus, Site
+from drivers.mavlink_mission import MissionUploadError
+
+if TYPE_CHECKING:
+    from drivers.mavlink_driver import MavlinkDriver
+
+
+def _number(args: dict[str, Any], key: str, default: float | None = None,
+            low: float = 0.0, high: float = math.inf) -> float:
+    value = args.get(key, default)
+    if value is None:
+        raise ValueError(f"missing argument {key!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{key} must be a finite number, got {value!r}")
+    if not low <= value <= high:
+        raise ValueError(f"{key}={value} outside {low}..{high}")
+    return float(value)
+
+
+async def _takeoff(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+    altitude = _number(args, "altitude", driver.cruise_altitude, 0.5, 500.0)
+    if driver.rel_alt >= 0.5:
+        raise ValueError("already flying")
+    await driver.takeoff(altitude)
+
+
+async def _land(driver: MavlinkDriver, _args: dict[str, Any]) -> None:
+    await driver.set_mode("LAND")
+    await driver._until(lambda: driver.rel_alt < 0.2, driver.rel_alt + 5.0)
+
+
+async def _wait(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+    seconds = _number(args, "seconds", 0.0)
+    await driver._hold()
+    await driver.sim_sleep(seconds)
+
+
+async def _actuate(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+    seconds = _number(args, "seconds", 0.0)
+    relay = int(_number(args, "relay", 0, 0, 15))
+    await driver.command(mavlink.MAV_CMD_DO_SET_RELAY, relay, 1)
+    try:
+        await driver.sim_sleep(seconds)
+    finally:
+        await driver.command(mavlink.MAV_CMD_DO_SET_RELAY, relay, 0)
+
+
+async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+    raw = args.get("waypoints")
+    if not isinstance(raw, (list, tuple)) or not raw:
+        raise ValueError("route needs a non-empty list of waypoints")
+    sites = [Site.from_value(value) for value in raw]
+    radius = _number(args, "accept_radius", 0.5, 0.05, 100.0)
+    _, _, first_alt = driver._site_geo(sites[0])
+    await driver._airborne(first_alt)
+    await driver.upload_route(sites, radius)
+    driver.drain_reached()
+    await driver.set_mode("AUTO")
+    await driver.command(mavlink.MAV_CMD_MISSION_START, 1, 0)
+    length = 0.0
+    x, y = driver.state.x, driver.state.y
+    for site in sites:
+        length += site.horizontal_distance(x, y)
+        x, y = site.x, site.y
+    await driver.wait_reached(len(sites), length / driver.max_speed + 10.0)
+
+
+async def _set_speed(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+    speed = _number(args, "speed", None, 0.05, 100.0)
+    await driver.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, speed, -1)
+
+
+async def _rtl(driver: MavlinkDriver, _args: dict[str, Any]) -> None:
+    await driver.set_mode("RTL")
+
+
+ACTIONS = {"takeoff": _takeoff, "land": _land, "wait": _wait, "actuate": _actuate,
+           "route": _route, "set_speed": _set_speed, "rtl": _rtl}
+
+
+async def run_action(driver: MavlinkDriver, action: str, args: dict[str, Any]) -> Outcome:
+    """Run one action; refusals and timeouts become outcomes with reasons."""
+    from drivers.mavlink_driver import CommandRefused
+
+    try:
+        await ACTIONS[action](driver, args)
+    except (CommandRefused, MissionUploadError, ValueError) as exc:
+        return Outcome.refused(action, str(exc))
+    except TimeoutError as exc:
+        return Outcome(OutcomeStatus.TIMEOUT, action, str(exc) or "timed out")
+    return Outcome.success(action)

@@ -1,0 +1,372 @@
+"""Driver for MAVLink vehicles (ArduPilot copter and rover; our `ltlswarm sitl` too).
+
+Link: `MavlinkLink` (pymavlink on a thread). Liveness: the vehicle's HEARTBEAT is
+watched; `missed_heartbeats` (5) periods without one, or a closed TCP stream, raise
+the link-lost signal. Commands: COMMAND_LONG with COMMAND_ACK handling — each is sent up
+to `command_retries` times with an incremented confirmation field until acknowledged;
+DENIED/FAILED/UNSUPPORTED come back as REFUSED outcomes carrying the vehicle's
+STATUSTEXT reason. Motion: GUIDED mode and SET_POSITION_TARGET_GLOBAL_INT, re-sent each
+second until the vehicle is within tolerance; routes go through the mission protocol
+and are flown in AUTO (MISSION_START).
+
+Coordinates: sites are world ENU metres around `origin` (a GeoPoint); without one, the
+vehicle's home becomes the origin.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import structlog
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
+from drivers.geo import GeoPoint, displacement, offset
+from drivers.mavlink_link import MavlinkLink
+from drivers.mavlink_mission import MissionUploadError, Waypoint, upload
+from drivers.sitl.modes import MODES, mode_name
+
+log = structlog.get_logger(__name__)
+
+MAV_RESULT = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
+GCS_TYPES = (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER)
+MISSION_MESSAGES = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
+TARGET_MASK_POSITION = 0b0000_1111_1111_1000  # use x/y/z only
+ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
+
+
+class CommandRefused(Exception):
+    """A command the vehicle would not take: the reason is the message."""
+
+
+class MavlinkDriver(Driver):
+    """One MAVLink vehicle. See the module docstring."""
+
+    def __init__(self, robot_id: str, connection: str, *, vehicle_type: str = "copter",
+                 origin: GeoPoint | None = None, time_scale: float = 1.0,
+                 cruise_altitude: float = 10.0, max_speed: float = 2.0,
+                 heartbeat_period: float = 1.0, missed_heartbeats: int = 5,
+                 command_timeout: float = 1.0, command_retries: int = 3,
+                 connect_timeout: float = 10.0, source_system: int = 255) -> None:
+        super().__init__(robot_id, time_scale)
+        if vehicle_type not in MODES:
+            raise ValueError(f"vehicle_type must be copter or rover, got {vehicle_type!r}")
+        self.platform = vehicle_type
+        self.origin = origin
+        self.cruise_altitude = cruise_altitude
+        self.max_speed = max_speed
+        self.link_timeout = heartbeat_period * missed_heartbeats
+        self.command_timeout = command_timeout
+        self.command_retries = command_retries
+        self.connect_timeout = connect_timeout
+        self.link = MavlinkLink(connection, self._on_message, self._on_closed,
+                                source_system=source_system)
+        self.target: tuple[int, int] | None = None
+        self.home: GeoPoint | None = None
+        self.rel_alt = 0.0
+        self.last_heartbeat = 0.0
+        self.armed = False
+        self.mode = ""
+        self.status_texts: list[str] = []
+        self.text_count = 0
+        self.reached: asyncio.Queue[int] = asyncio.Queue()
+        self._acks: dict[int, asyncio.Future[int]] = {}
+        self._mission_inbox: asyncio.Queue[Any] = asyncio.Queue()
+        self._heartbeat_seen = asyncio.Event()
+        self._tasks: list[asyncio.Task[None]] = []
+        self._closing = False
+
+    @property
+    def actions(self) -> frozenset[str]:
+        base = {"wait", "actuate", "route", "set_speed", "rtl"}
+        return frozenset(base | ({"takeoff", "land"} if self.platform == "copter" else set()))
+
+    # -- connection --------------------------------------------------------------------
+    async def connect(self) -> Outcome:
+        started = time.monotonic()
+        try:
+            await asyncio.wait_for(self.link.open(), self.connect_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            return Outcome(OutcomeStatus.FAILED, "connect", f"cannot open {self.link.connection}: "
+                           f"{exc or type(exc).__name__}")
+        try:
+            await asyncio.wait_for(self._heartbeat_seen.wait(), self.connect_timeout)
+        except TimeoutError:
+            await self.link.close()
+            return Outcome(OutcomeStatus.TIMEOUT, "connect",
+                           f"no HEARTBEAT within {self.connect_timeout} s")
+        self._start(self._watch_heartbeat())
+        self._start(self._send_heartbeats())
+        self._request_streams()
+        await self.wait_for_state(lambda _s: self.home is not None, 5.0)
+        if self.home is None:
+            return Outcome(OutcomeStatus.FAILED, "connect", "no GLOBAL_POSITION_INT received")
+        log.info("mavlink_connected", robot=self.robot_id, target=self.target, mode=self.mode)
+        return Outcome.success("connect", time.monotonic() - started)
+
+    async def close(self) -> None:
+        self._closing = True
+        self._cancel_active()
+        for task in self._tasks:
+            task.cancel()
+        await self.link.close()
+
+    def _start(self, coro: Any) -> None:
+        self._tasks.append(asyncio.get_running_loop().create_task(coro))
+
+    def _request_streams(self) -> None:
+        assert self.target is not None
+        self.link.send("request_data_stream", *self.target, mavlink.MAV_DATA_STREAM_ALL, 4, 1)
+
+    async def _watch_heartbeat(self) -> None:
+        loop = asyncio.get_running_loop()
+        while not self.failed.is_set():
+            await asyncio.sleep(0.1)
+            silence = loop.time() - self.last_heartbeat
+            if silence > self.link_timeout:
+                self._signal_failure(Health.LINK_LOST, f"no HEARTBEAT for {silence:.1f} s")
+
+    async def _send_heartbeats(self) -> None:
+        while not self.failed.is_set():
+            self.link.send("heartbeat", mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                           mavlink.MAV_STATE_ACTIVE)
+            await asyncio.sleep(1.0)
+
+    def _on_closed(self, reason: str) -> None:
+        if not self._closing:
+            self._signal_failure(Health.LINK_LOST, reason)
+
+    # -- telemetry ---------------------------------------------------------------------
+    def _on_message(self, msg: Any) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            self._on_heartbeat(msg)
+            return
+        if self.target is None or msg.get_srcSystem() != self.target[0]:
+            return
+        if kind == "GLOBAL_POSITION_INT":
+            self._on_position(msg)
+        elif kind == "SYS_STATUS":
+            battery = None if msg.battery_remaining < 0 else msg.battery_remaining / 100.0
+            degraded = battery is not None and battery < 0.1
+            self._update(battery=battery, health=Health.DEGRADED if degraded else Health.OK)
+        elif kind == "COMMAND_ACK":
+            future = self._acks.get(msg.command)
+            if future is not None and not future.done():
+                future.set_result(msg.result)
+        elif kind in MISSION_MESSAGES:
+            self._mission_inbox.put_nowait(msg)
+        elif kind == "MISSION_ITEM_REACHED":
+            self.reached.put_nowait(msg.seq)
+        elif kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            self.status_texts = [*self.status_texts[-9:], text.rstrip("\0")]
+            self.text_count += 1
+            log.info("vehicle_text", robot=self.robot_id, text=self.status_texts[-1])
+
+    def _on_heartbeat(self, msg: Any) -> None:
+        if msg.type in GCS_TYPES or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+            return
+        source = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self.target is None:
+            self.target = source
+            if msg.type in ROVER_TYPES and self.platform != "rover":
+                log.warning("vehicle_type_mismatch", robot=self.robot_id, configured=self.platform)
+        elif source[0] != self.target[0]:
+            return
+        self.last_heartbeat = asyncio.get_running_loop().time()
+        self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+        self.mode = mode_name(self.platform, msg.custom_mode) or str(msg.custom_mode)
+        failed = msg.system_status in (mavlink.MAV_STATE_EMERGENCY,
+                                       mavlink.MAV_STATE_FLIGHT_TERMINATION)
+        self._heartbeat_seen.set()
+        self._update(armed=self.armed, mode=self.mode)
+        if failed:
+            self._signal_failure(Health.FAILED,
+                                 f"vehicle reports system status {msg.system_status}")
+
+    def _on_position(self, msg: Any) -> None:
+        point = GeoPoint(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
+        self.rel_alt = msg.relative_alt / 1000.0
+        if self.home is None:
+            self.home = GeoPoint(point.lat, point.lon, point.alt - self.rel_alt)
+            if self.origin is None:
+                self.origin = self.home
+        assert self.origin is not None
+        north, east, up = displacement(self.origin, point)
+        heading = (msg.hdg / 100.0) % 360.0 if msg.hdg != 0xFFFF else self.state.heading_deg
+        self._update(x=east, y=north, z=up, heading_deg=heading,
+                     speed=math.hypot(msg.vx, msg.vy) / 100.0)
+
+    def _update(self, **fields: Any) -> None:
+        if self.failed.is_set():
+            fields.pop("health", None)
+        self._publish(replace(self.state, stamp=time.monotonic(), **fields))
+
+    # -- commands ----------------------------------------------------------------------
+    async def command(self, command: int, *params: float) -> None:
+        """Send COMMAND_LONG until acknowledged; raise CommandRefused with the reason."""
+        assert self.target is not None
+        values = [*params, *([0.0] * (7 - len(params)))]
+        name = mavlink.enums["MAV_CMD"][command].name if command in mavlink.enums["MAV_CMD"] \
+            else str(command)
+        texts_before = self.text_count
+        for confirmation in range(self.command_retries):
+            future: asyncio.Future[int] = asyncio.get_running_loop().create_future()
+            self._acks[command] = future
+            self.link.send("command_long", *self.target, command, confirmation, *values)
+            try:
+                result = await asyncio.wait_for(future, self.command_timeout)
+            except TimeoutError:
+                log.info("command_ack_timeout", robot=self.robot_id, command=name,
+                         attempt=confirmation + 1)
+                continue
+            finally:
+                self._acks.pop(command, None)
+            if result in (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_IN_PROGRESS):
+                return
+            if result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED:
+                await asyncio.sleep(self.command_timeout / 2)
+                continue
+            await asyncio.sleep(0.05)  # the STATUSTEXT with the reason follows the ack
+            reason = f"{name} {MAV_RESULT.get(result, result)}"
+            if self.text_count > texts_before:
+                reason = f"{reason}: {self.status_texts[-1]}"
+            raise CommandRefused(reason)
+        raise CommandRefused(f"{name}: no COMMAND_ACK after {self.command_retries} attempts")
+
+    async def set_mode(self, name: str) -> None:
+        if self.mode == name:
+            return
+        number = MODES[self.platform][name]
+        await self.command(mavlink.MAV_CMD_DO_SET_MODE,
+                           mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, number)
+        # ArduPilot acknowledges ACCEPTED only once the mode has changed; the next
+        # HEARTBEAT will agree (and correct us if anything else changed it).
+        self.mode = name
+        self._update(mode=name)
+
+    async def arm(self) -> None:
+        if self.armed:
+            return
+        await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        self.armed = True  # ACCEPTED means armed on ArduPilot; HEARTBEAT confirms later
+        self._update(armed=True)
+
+    async def takeoff(self, altitude: float) -> None:
+        """NAV_TAKEOFF (needs GUIDED and armed, as on ArduPilot) and climb to `altitude`."""
+        await self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude)
+        await self._until(lambda: self.rel_alt >= altitude - 0.5, altitude / 1.0)
+
+    async def _until(self, condition: Any, sim_seconds: float) -> None:
+        """Wait for `condition()` (checked each state) for a bounded time."""
+        budget = sim_seconds * 3.0 / self.time_scale + 5.0
+        if await self.wait_for_state(lambda _s: condition(), budget) is None:
+            raise TimeoutError(f"condition not met within {budget:.1f} s")
+
+    async def _airborne(self, altitude: float) -> None:
+        await self.set_mode("GUIDED")
+        await self.arm()
+        if self.platform == "copter" and self.rel_alt < 0.5:
+            await self.takeoff(altitude)
+
+    def _site_geo(self, site: Site) -> tuple[float, float, float]:
+        """(lat, lon, altitude above home) of a world-frame site."""
+        assert self.origin is not None and self.home is not None
+        point = offset(self.origin, site.y, site.x, site.z)
+        rel_alt = (point.alt - self.home.alt) if site.z > 0 else self.cruise_altitude
+        return point.lat, point.lon, rel_alt
+
+    def _send_target(self, lat: float, lon: float, rel_alt: float) -> None:
+        assert self.target is not None
+        self.link.send("set_position_target_global_int", 0, *self.target,
+                       mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, TARGET_MASK_POSITION,
+                       round(lat * 1e7), round(lon * 1e7), rel_alt, 0, 0, 0, 0, 0, 0, 0, 0)
+
+    # -- Driver interface --------------------------------------------------------------
+    async def goto(self, site: Site, *, speed: float | None = None, tolerance: float = 1.0,
+                   timeout: float | None = None) -> Outcome:
+        distance = self.state.distance_to(site)
+        if timeout is None:
+            timeout = (distance + 30.0) / min(speed or self.max_speed, self.max_speed) \
+                * 3.0 / self.time_scale + 10.0
+        return await self._supervised("goto", self._goto(site, speed, tolerance), timeout)
+
+    async def _goto(self, site: Site, speed: float | None, tolerance: float) -> Outcome:
+        try:
+            lat, lon, rel_alt = self._site_geo(site)
+            await self._airborne(rel_alt)
+            if speed is not None:
+                await self.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, speed, -1)
+            while not self._arrived(site, rel_alt, tolerance):
+                self._send_target(lat, lon, rel_alt)
+                await self.wait_for_state(lambda _s: self._arrived(site, rel_alt, tolerance), 1.0)
+        except (CommandRefused, TimeoutError) as exc:
+            return Outcome.refused("goto", str(exc)) if isinstance(exc, CommandRefused) \
+                else Outcome(OutcomeStatus.TIMEOUT, "goto", str(exc))
+        return Outcome.success("goto")
+
+    def _arrived(self, site: Site, rel_alt: float, tolerance: float) -> bool:
+        if self.state.distance_to(site) > tolerance:
+            return False
+        return self.platform != "copter" or abs(self.rel_alt - rel_alt) <= tolerance
+
+    async def hold(self) -> Outcome:
+        return await self._supervised("hold", self._hold(), 10.0)
+
+    async def _hold(self) -> Outcome:
+        try:
+            if self.platform == "rover" or not self.armed or self.rel_alt < 0.5:
+                await self.set_mode("HOLD" if self.platform == "rover" else self.mode or "GUIDED")
+            else:
+                await self.set_mode("GUIDED")
+                here = Site(self.state.x, self.state.y, self.state.z)
+                lat, lon, _ = self._site_geo(here)
+                self._send_target(lat, lon, self.rel_alt)
+        except CommandRefused as exc:
+            return Outcome.refused("hold", str(exc))
+        return Outcome.success("hold")
+
+    async def stop(self) -> Outcome:
+        self._cancel_active()
+        early = self._failure_outcome("stop")
+        if early is not None:
+            return early
+        return await self.hold()
+
+    async def perform(self, action: str, **args: Any) -> Outcome:
+        if action not in self.actions:
+            return Outcome.refused(action, f"{self.platform} cannot perform {action!r}; "
+                                   f"it can: {', '.join(sorted(self.actions))}")
+        from drivers.mavlink_actions import run_action
+
+        return await self._supervised(action, run_action(self, action, args),
+                                      args.get("timeout"))
+
+    # -- missions ----------------------------------------------------------------------
+    async def upload_route(self, sites: list[Site], accept_radius: float = 0.5) -> None:
+        """Upload a route (home + one waypoint per site) with the mission protocol."""
+        assert self.target is not None and self.home is not None
+        items = [Waypoint(self.home.lat, self.home.lon, 0.0)]
+        for site in sites:
+            lat, lon, rel_alt = self._site_geo(site)
+            items.append(Waypoint(lat, lon, rel_alt, accept_radius=accept_radius))
+        await upload(self.link.send, self._mission_inbox, self.target, items,
+                     timeout=self.command_timeout * 1.5, retries=self.command_retries + 2)
+
+    def drain_reached(self) -> None:
+        while not self.reached.empty():
+            self.reached.get_nowait()
+
+    async def wait_reached(self, seq: int, sim_seconds: float) -> None:
+        budget = sim_seconds * 3.0 / self.time_scale + 10.0
+        async with asyncio.timeout(budget):
+            while await self.reached.get() < seq:
+                pass
+
+
+__all__ = ["CommandRefused", "MavlinkDriver", "MissionUploadError"]
