@@ -1,0 +1,182 @@
+"""Parser for LTL formulas in the syntax users write for Spot and ltl2ba.
+
+Operators, loosest binding first: `<->` (also `<=>`), `->` (also `=>`, right
+associative), `|` / `||` / `\\/`, `&` / `&&` / `/\\`, the binary temporal operators
+`U R W M` (and ltl2ba's `V` for release, right associative), then the unary operators
+`! ~ X F G [] <>`. Constants `true false` (also `1 0`). A proposition is an identifier
+such as `tp`, `h2s`, `insp_1`. As in Spot, a word made only of `F G X` letters
+(`GF`, `FGX`) is read as that chain of unary operators.
+
+Errors raise `LtlSyntaxError` with the 1-based `column` and what was `expected` there.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from planners.ltl.syntax import (
+    FALSE,
+    TRUE,
+    And,
+    Equiv,
+    Finally,
+    Formula,
+    Globally,
+    Implies,
+    Next,
+    Not,
+    Or,
+    Prop,
+    Release,
+    StrongRelease,
+    Until,
+    WeakUntil,
+)
+
+
+class LtlSyntaxError(ValueError):
+    """A formula that cannot be parsed; `column` is 1-based, `expected` says what fits."""
+
+    def __init__(self, text: str, column: int, expected: str, found: str) -> None:
+        self.text = text
+        self.column = column
+        self.expected = expected
+        self.found = found
+        super().__init__(f"column {column}: expected {expected}, found {found}")
+
+
+@dataclass(frozen=True, slots=True)
+class Token:
+    """One lexical token: its kind, its text and its 0-based offset."""
+
+    kind: str  # "prop", "const", "unary", "binary", "(", ")", "end"
+    text: str
+    offset: int
+
+
+_SYMBOLS = [
+    ("<->", "binary"), ("<=>", "binary"), ("->", "binary"), ("=>", "binary"),
+    ("&&", "binary"), ("||", "binary"), ("/\\", "binary"), ("\\/", "binary"),
+    ("[]", "unary"), ("<>", "unary"), ("&", "binary"), ("|", "binary"),
+    ("!", "unary"), ("~", "unary"), ("(", "("), (")", ")"),
+]
+_CANONICAL = {
+    "<=>": "<->", "=>": "->", "&&": "&", "/\\": "&", "||": "|", "\\/": "|",
+    "[]": "G", "<>": "F", "~": "!", "V": "R",
+}
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*|[01](?![A-Za-z0-9_])")
+_UNARY_WORDS = {"X", "F", "G"}
+_BINARY_WORDS = {"U", "R", "W", "M", "V"}
+_CONSTANTS = {"true": True, "false": False, "1": True, "0": False}
+
+
+def tokenize(text: str) -> list[Token]:
+    """Split `text` into tokens, ending with an `end` token."""
+    tokens: list[Token] = []
+    position = 0
+    while position < len(text):
+        char = text[position]
+        if char.isspace():
+            position += 1
+            continue
+        symbol = next((s for s in _SYMBOLS if text.startswith(s[0], position)), None)
+        if symbol is not None:
+            tokens.append(Token(symbol[1], _CANONICAL.get(symbol[0], symbol[0]), position))
+            position += len(symbol[0])
+            continue
+        match = _WORD.match(text, position)
+        if match is None:
+            raise LtlSyntaxError(text, position + 1, "a proposition, operator or '('",
+                                 repr(char))
+        tokens.extend(_word_tokens(match.group(), position))
+        position = match.end()
+    tokens.append(Token("end", "", len(text)))
+    return tokens
+
+
+def _word_tokens(word: str, offset: int) -> list[Token]:
+    if word in _CONSTANTS:
+        return [Token("const", word, offset)]
+    if word in _BINARY_WORDS:
+        return [Token("binary", _CANONICAL.get(word, word), offset)]
+    if set(word) <= _UNARY_WORDS:
+        return [Token("unary", letter, offset + i) for i, letter in enumerate(word)]
+    return [Token("prop", word, offset)]
+
+
+# binary operator -> (precedence, right associative)
+_BINARY = {
+    "<->": (1, False), "->": (2, True), "|": (3, False), "&": (4, False),
+    "U": (5, True), "R": (5, True), "W": (5, True), "M": (5, True),
+}
+_BUILD_BINARY = {
+    "<->": Equiv, "->": Implies, "|": Or, "&": And,
+    "U": Until, "R": Release, "W": WeakUntil, "M": StrongRelease,
+}
+_BUILD_UNARY = {"!": Not, "X": Next, "F": Finally, "G": Globally}
+
+
+class _Parser:
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.tokens = tokenize(text)
+        self.index = 0
+
+    def peek(self) -> Token:
+        return self.tokens[self.index]
+
+    def fail(self, expected: str) -> LtlSyntaxError:
+        token = self.peek()
+        found = "end of input" if token.kind == "end" else repr(token.text)
+        return LtlSyntaxError(self.text, token.offset + 1, expected, found)
+
+    def parse(self) -> Formula:
+        if self.peek().kind == "end":
+            raise self.fail("a formula")
+        formula = self.binary(1)
+        if self.peek().kind != "end":
+            raise self.fail("a binary operator or end of input")
+        return formula
+
+    def binary(self, min_precedence: int) -> Formula:
+        left = self.unary()
+        while True:
+            token = self.peek()
+            if token.kind != "binary":
+                return left
+            precedence, right_assoc = _BINARY[token.text]
+            if precedence < min_precedence:
+                return left
+            self.index += 1
+            right = self.binary(precedence if right_assoc else precedence + 1)
+            left = _BUILD_BINARY[token.text](left, right)
+
+    def unary(self) -> Formula:
+        token = self.peek()
+        if token.kind == "unary":
+            self.index += 1
+            return _BUILD_UNARY[token.text](self.unary())
+        if token.kind == "prop":
+            self.index += 1
+            return Prop(token.text)
+        if token.kind == "const":
+            self.index += 1
+            return TRUE if _CONSTANTS[token.text] else FALSE
+        if token.kind == "(":
+            self.index += 1
+            if self.peek().kind == ")":
+                raise self.fail("a formula inside '( )'")
+            inner = self.binary(1)
+            if self.peek().kind != ")":
+                raise self.fail("')' or a binary operator")
+            self.index += 1
+            return inner
+        raise self.fail("a proposition, 'true', 'false', a unary operator or '('")
+
+
+def parse(text: str) -> Formula:
+    """Parse `text` into a `Formula`; raise `LtlSyntaxError` naming column and expectation."""
+    if not isinstance(text, str):
+        raise TypeError(f"parse() needs a str, got {type(text).__name__}")
+    return _Parser(text).parse()
