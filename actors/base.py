@@ -17,7 +17,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections import Counter
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Coroutine
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
@@ -28,7 +28,15 @@ from protocols.clock import SimClock
 from protocols.codec import decode, encode
 from protocols.keys import KeySpace
 from protocols.schema import Message, MessageError
-from protocols.telemetry import ActorStatus, ErrorReply, Ping, Pong, Role, StatusQuery
+from protocols.telemetry import (
+    ActorStatus,
+    ErrorReply,
+    Heartbeat,
+    Ping,
+    Pong,
+    Role,
+    StatusQuery,
+)
 
 _M = TypeVar("_M", bound=Message)
 
@@ -105,7 +113,7 @@ class Actor:
         self.log = structlog.get_logger("ltlswarm.actor").bind(actor_id=actor_id, role=self.role)
         self._inbox: asyncio.Queue[Any] = asyncio.Queue(maxsize=inbox_size)
         self._declared: list[Declared] = []
-        self._timers: list[asyncio.Task[None]] = []
+        self._timers: set[asyncio.Task[Any]] = set()
         self._pending: set[asyncio.Future[Any]] = set()
         self._bus: Bus | None = None
         self._stopping = False
@@ -198,18 +206,46 @@ class Actor:
             next_at = time.monotonic()
             while True:
                 next_at += period
-                try:
-                    result = tick()
-                    if result is not None:
-                        await result
-                except asyncio.CancelledError:
-                    raise
-                except Exception as error:
-                    self._inbox.put_nowait(_Crash(error))
-                    return
+                result = tick()
+                if result is not None:
+                    await result
                 await asyncio.sleep(max(0.0, next_at - time.monotonic()))
 
-        self._timers.append(asyncio.get_running_loop().create_task(loop()))
+        self.spawn(loop())
+
+    def spawn(self, work: Coroutine[Any, Any, Any]) -> asyncio.Task[Any]:
+        """Run `work` in the background until it ends or the actor stops; errors crash it."""
+
+        async def guarded() -> None:
+            try:
+                await work
+            except asyncio.CancelledError:
+                raise
+            except Exception as error:
+                self._inbox.put_nowait(_Crash(error))
+
+        task = asyncio.get_running_loop().create_task(guarded())
+        self._timers.add(task)
+        task.add_done_callback(self._timers.discard)
+        return task
+
+    def start_heartbeat(self, period: float) -> None:
+        """Publish a Heartbeat on `heartbeat/<role>/<id>` every `period` wall seconds."""
+        key = self.keys.heartbeat(self.role, self.actor_id)
+        beats = iter(range(1, 2**62))
+
+        def beat() -> None:
+            self.publish(
+                key,
+                Heartbeat(
+                    actor_id=self.actor_id,
+                    role=self.role,
+                    time=max(0.0, self.now()),
+                    seq=next(beats),
+                ),
+            )
+
+        self.every(period, beat)
 
     async def request(
         self,
@@ -302,7 +338,9 @@ class Actor:
 
     async def _builtin(self, envelope: Envelope) -> Message | None:
         msg = envelope.message
-        if isinstance(msg, Ping) and envelope.query is not None:
+        if envelope.query is None or envelope.key != self.keys.rpc(self.actor_id):
+            return None
+        if isinstance(msg, Ping):
             return Pong(nonce=msg.nonce, sent_at=msg.sent_at, responder=self.actor_id)
         if isinstance(msg, StatusQuery):
             return ActorStatus(
@@ -319,9 +357,10 @@ class Actor:
 
     async def _teardown(self) -> None:
         self._stopping = True
-        for timer in self._timers:
+        timers = list(self._timers)
+        for timer in timers:
             timer.cancel()
-        await asyncio.gather(*self._timers, return_exceptions=True)
+        await asyncio.gather(*timers, return_exceptions=True)
         self._timers.clear()
         for declared in self._declared:
             declared.close()

@@ -185,10 +185,12 @@ class KeySpace:
         return check_chunk(parts[1], "role"), check_chunk(parts[2], "id")
 
     def robot_of(self, key: str) -> str:
-        """The robot id inside a `robot/<id>/...` or `.../dispatch/<id>` key."""
+        """The robot id inside a `robot/<id>/...`, `query/robot/<id>/...` or dispatch key."""
         parts = self.chunks(key)
         if len(parts) >= 3 and parts[0] == "robot":
             return check_chunk(parts[1], "robot")
+        if len(parts) >= 4 and parts[:2] == ["query", "robot"]:
+            return check_chunk(parts[2], "robot")
         if len(parts) == 4 and parts[0] == "group" and parts[2] == "dispatch":
             return check_chunk(parts[3], "robot")
         raise KeySpaceError(f"{key!r} names no robot")

@@ -43,8 +43,24 @@ def make_operator(scenario: ScenarioConfig) -> tuple[OperatorFlow, ScriptedOpera
 
 
 __all__ = [
-    "Appearance", "Detection", "EffectResult", "EffectRule", "EffectRules", "EffectRulesError",
-    "Feature", "FeatureStatus", "PerceptionConfig", "RobotConfig", "ScenarioConfig",
-    "ScenarioError", "SwarmConfig", "Verdict", "World", "WorldError", "group_capability_gaps",
-    "load_scenario", "load_swarm", "make_operator",
+    "Appearance",
+    "Detection",
+    "EffectResult",
+    "EffectRule",
+    "EffectRules",
+    "EffectRulesError",
+    "Feature",
+    "FeatureStatus",
+    "PerceptionConfig",
+    "RobotConfig",
+    "ScenarioConfig",
+    "ScenarioError",
+    "SwarmConfig",
+    "Verdict",
+    "World",
+    "WorldError",
+    "group_capability_gaps",
+    "load_scenario",
+    "load_swarm",
+    "make_operator",
 ]

@@ -122,14 +122,18 @@ class _Reader:
             raise ScenarioError(f"{where}: must be a table")
         self.table, self.where = table, where
 
-    def number(self, key: str, default: float | None = None, low: float = -math.inf,
-               high: float = math.inf) -> float:
+    def number(
+        self, key: str, default: float | None = None, low: float = -math.inf, high: float = math.inf
+    ) -> float:
         value = self.table.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            math.isfinite(value) and low <= value <= high
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (math.isfinite(value) and low <= value <= high)
         ):
-            raise ScenarioError(f"{self.where}.{key}: must be a number in [{low}, {high}], "
-                                f"got {value!r}")
+            raise ScenarioError(
+                f"{self.where}.{key}: must be a number in [{low}, {high}], got {value!r}"
+            )
         return float(value)
 
     def integer(self, key: str, default: int | None = None, low: int = 0) -> int:
@@ -140,9 +144,15 @@ class _Reader:
 
     def pair(self, key: str, default: tuple[float, float]) -> tuple[float, float]:
         value = self.table.get(key, list(default))
-        if (not isinstance(value, list) or len(value) != 2 or not all(
+        if (
+            not isinstance(value, list)
+            or len(value) != 2
+            or not all(
                 isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in value) or value[0] > value[1]):
+                for v in value
+            )
+            or value[0] > value[1]
+        ):
             raise ScenarioError(f"{self.where}.{key}: must be [low, high], got {value!r}")
         return float(value[0]), float(value[1])
 
@@ -163,14 +173,16 @@ def _canonical(domain: Any, name: str, kind: str, where: str) -> str:
     return canonical
 
 
-def _named_numbers(reader: _Reader, key: str, domain: Any, kind: str, low: float = 0.0,
-                   integer: bool = False) -> dict[str, Any]:
+def _named_numbers(
+    reader: _Reader, key: str, domain: Any, kind: str, low: float = 0.0, integer: bool = False
+) -> dict[str, Any]:
     sub = reader.sub(key)
     result = {}
     for name in sub.table:
         canonical = _canonical(domain, name, kind, f"{sub.where}.{name}")
-        result[canonical] = sub.integer(name, low=int(low)) if integer else sub.number(name,
-                                                                                       low=low)
+        result[canonical] = (
+            sub.integer(name, low=int(low)) if integer else sub.number(name, low=low)
+        )
     return result
 
 
@@ -205,8 +217,13 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     resources = root.sub("resources")
     resources.only("weights", "late_s", "quantity")
     sensing = root.sub("perception")
-    sensing.only("misclassification_rate", "range_m", "confidence_correct", "confidence_wrong",
-                 "position_noise_m")
+    sensing.only(
+        "misclassification_rate",
+        "range_m",
+        "confidence_correct",
+        "confidence_wrong",
+        "position_noise_m",
+    )
     ranges = _per_robot_type(sensing, "range_m", domain)
     missing = sorted(set(domain.robot_types) - set(ranges))
     if missing:
@@ -216,16 +233,22 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     task_counts = _named_numbers(root, "tasks", domain, "task", integer=True)
     feature_count = plant.integer("features", low=0)
     if sum(task_counts.values()) > feature_count:
-        raise ScenarioError(f"{where}: more task features ({sum(task_counts.values())}) than "
-                            f"plant.features ({feature_count})")
+        raise ScenarioError(
+            f"{where}: more task features ({sum(task_counts.values())}) than "
+            f"plant.features ({feature_count})"
+        )
     weights = _named_numbers(resources, "weights", domain, "resource")
     if sum(task_counts.values()) < feature_count and not any(weights.values()):
         raise ScenarioError(f"{where}: resources.weights must give some resource a weight > 0")
     effects_path = path.parent / str(head.table.get("effects", "effects_plant.toml"))
     try:
         effects = parse_effect_rules(
-            read_toml(effects_path), list(domain.skills), list(domain.resources),
-            list(domain.task_types()), where=str(effects_path))
+            read_toml(effects_path),
+            list(domain.skills),
+            list(domain.resources),
+            list(domain.task_types()),
+            where=str(effects_path),
+        )
     except EffectRulesError as exc:
         raise ScenarioError(str(exc)) from exc
     operator = data.get("operator", {})
@@ -234,8 +257,17 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     explicit = data.get("feature", [])
     if not isinstance(explicit, list):
         raise ScenarioError(f"{where}: [[feature]] must be an array of tables")
-    known = {"scenario", "plant", "tasks", "discovery", "resources", "perception", "action",
-             "operator", "feature"}
+    known = {
+        "scenario",
+        "plant",
+        "tasks",
+        "discovery",
+        "resources",
+        "perception",
+        "action",
+        "operator",
+        "feature",
+    }
     return ScenarioConfig(
         name=str(head.table.get("name", path.stem)),
         difficulty=difficulty,
@@ -253,8 +285,9 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
         discovery_window_s=discovery.pair("window_s", (0.0, 420.0)),
         resource_weights=weights,
         resource_late_s=_named_numbers(resources, "late_s", domain, "resource"),
-        resource_quantity=_named_numbers(resources, "quantity", domain, "resource", low=1,
-                                         integer=True),
+        resource_quantity=_named_numbers(
+            resources, "quantity", domain, "resource", low=1, integer=True
+        ),
         perception=PerceptionConfig(
             misclassification_rate=sensing.number("misclassification_rate", 0.05, 0.0, 1.0),
             range_m=ranges,
@@ -283,8 +316,9 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
     bodies = root.sub("bodies")
     for robot_type, body in bodies.table.items():
         if robot_type not in domain.robot_types or body not in BODIES:
-            raise ScenarioError(f"{bodies.where}.{robot_type}: needs a robot type and a body "
-                                f"in {BODIES}")
+            raise ScenarioError(
+                f"{bodies.where}.{robot_type}: needs a robot type and a body in {BODIES}"
+            )
     overrides = {}
     for i, spec in enumerate(data.get("robot", [])):
         reader = _Reader(spec, f"{path}: robot[{i}]")
@@ -297,8 +331,11 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
         reader = _Reader(spec, f"{path}: groups.{group}")
         reader.only("base", "robots")
         base = _Reader({"base": spec.get("base", [50.0, 50.0])}, reader.where).table["base"]
-        if (not isinstance(base, list) or len(base) != 2
-                or not all(isinstance(v, int | float) for v in base)):
+        if (
+            not isinstance(base, list)
+            or len(base) != 2
+            or not all(isinstance(v, int | float) for v in base)
+        ):
             raise ScenarioError(f"{reader.where}.base: must be [x, y]")
         counts = reader.sub("robots")
         for robot_type in counts.table:
@@ -310,8 +347,11 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
                 offset = 6.0 * len([r for r in robots if r.group == group])
                 start = tuple(over.get("start", (base[0] + offset, base[1])))
                 body = over.get("body") or bodies.table.get(robot_type, "kinematic")
-                robots.append(RobotConfig(robot_id, robot_type, group, body,
-                                          (float(start[0]), float(start[1]))))
+                robots.append(
+                    RobotConfig(
+                        robot_id, robot_type, group, body, (float(start[0]), float(start[1]))
+                    )
+                )
     if overrides:
         raise ScenarioError(f"{path}: [[robot]] overrides name unknown robots {sorted(overrides)}")
     if not robots:
@@ -319,8 +359,9 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
     return SwarmConfig(str(data.get("swarm", {}).get("name", path.stem)), tuple(robots))
 
 
-def group_capability_gaps(swarm: SwarmConfig, domain: Any,
-                          task_types: list[str] | None = None) -> dict[str, list[str]]:
+def group_capability_gaps(
+    swarm: SwarmConfig, domain: Any, task_types: list[str] | None = None
+) -> dict[str, list[str]]:
     """Per group, the table S3 requirements it cannot staff ("task: skill needs n, has m")."""
     gaps: dict[str, list[str]] = {}
     for group, robots in swarm.groups.items():
@@ -329,5 +370,6 @@ def group_capability_gaps(swarm: SwarmConfig, domain: Any,
                 able = sum(skill in domain.robot_types[r.type].skills for r in robots)
                 if able < count:
                     gaps.setdefault(group, []).append(
-                        f"{task}: {skill} needs {count} robots, group has {able}")
+                        f"{task}: {skill} needs {count} robots, group has {able}"
+                    )
     return gaps

@@ -103,8 +103,11 @@ class EffectRules:
 
 
 def parse_effect_rules(
-    data: Mapping[str, Any], skills: Sequence[str], resources: Sequence[str],
-    task_types: Sequence[str], where: str = "effects",
+    data: Mapping[str, Any],
+    skills: Sequence[str],
+    resources: Sequence[str],
+    task_types: Sequence[str],
+    where: str = "effects",
 ) -> EffectRules:
     """Build `EffectRules` from parsed TOML, checking every name against the domain."""
     if not isinstance(data, Mapping):
@@ -112,8 +115,10 @@ def parse_effect_rules(
     unknown = set(data) - {"common", "tasks"}
     if unknown:
         raise EffectRulesError(f"{where}: unknown tables {sorted(unknown)}")
-    common = tuple(_rule(r, skills, resources, f"{where}: common[{i}]")
-                   for i, r in enumerate(_list(data.get("common", []), f"{where}: common")))
+    common = tuple(
+        _rule(r, skills, resources, f"{where}: common[{i}]")
+        for i, r in enumerate(_list(data.get("common", []), f"{where}: common"))
+    )
     tasks_table = data.get("tasks", {})
     if not isinstance(tasks_table, Mapping):
         raise EffectRulesError(f"{where}: [tasks] must be a table")
@@ -127,8 +132,10 @@ def parse_effect_rules(
         extra = set(spec) - {"requires", "rules"}
         if extra:
             raise EffectRulesError(f"{ctx}: unknown fields {sorted(extra)}")
-        rules = tuple(_rule(r, skills, resources, f"{ctx}.rules[{i}]")
-                      for i, r in enumerate(_list(spec.get("rules", []), f"{ctx}.rules")))
+        rules = tuple(
+            _rule(r, skills, resources, f"{ctx}.rules[{i}]")
+            for i, r in enumerate(_list(spec.get("rules", []), f"{ctx}.rules"))
+        )
         requires = _names(spec.get("requires", []), f"{ctx}.requires")
         if not requires:
             raise EffectRulesError(f"{ctx}: requires must name at least one effect")
@@ -172,5 +179,11 @@ def _rule(spec: Any, skills: Sequence[str], resources: Sequence[str], where: str
     effects = _names(spec.get("effects", []), f"{where}.effects")
     if bool(effects) == bool(forbidden):
         raise EffectRulesError(f"{where}: give either effects or forbidden (exactly one)")
-    return EffectRule(skill, resource, effects, _names(spec.get("needs", []), f"{where}.needs"),
-                      forbidden, _names(spec.get("unless", []), f"{where}.unless"))
+    return EffectRule(
+        skill,
+        resource,
+        effects,
+        _names(spec.get("needs", []), f"{where}.needs"),
+        forbidden,
+        _names(spec.get("unless", []), f"{where}.unless"),
+    )

@@ -45,12 +45,19 @@ def proportional_counts(total: int, weights: dict[str, float]) -> dict[str, int]
     return counts
 
 
-def generate_features(scenario: ScenarioConfig, domain: Any,
-                      rng: np.random.Generator) -> list[Feature]:
+def generate_features(
+    scenario: ScenarioConfig, domain: Any, rng: np.random.Generator
+) -> list[Feature]:
     """All features of the scenario (generated, then the explicit `[[feature]]` entries)."""
-    points = place_points(scenario.layout, scenario.feature_count, scenario.size_m, rng,
-                          clusters=scenario.clusters, cluster_sigma_m=scenario.cluster_sigma_m,
-                          min_separation_m=scenario.min_separation_m)
+    points = place_points(
+        scenario.layout,
+        scenario.feature_count,
+        scenario.size_m,
+        rng,
+        clusters=scenario.clusters,
+        cluster_sigma_m=scenario.cluster_sigma_m,
+        min_separation_m=scenario.min_separation_m,
+    )
     types = [t for t, n in scenario.task_counts.items() for _ in range(n)]
     n_resources = scenario.feature_count - len(types)
     resource_counts = proportional_counts(n_resources, dict(scenario.resource_weights))
@@ -59,17 +66,25 @@ def generate_features(scenario: ScenarioConfig, domain: Any,
     types = [types[i] for i in order]
     task_slots = [i for i, t in enumerate(types) if domain.feature_types[t].kind == "task"]
     appear = _task_schedule(len(task_slots), scenario, rng)
-    schedule = dict(zip([task_slots[i] for i in rng.permutation(len(task_slots))], appear,
-                        strict=True))
+    schedule = dict(
+        zip([task_slots[i] for i in rng.permutation(len(task_slots))], appear, strict=True)
+    )
     features = []
     for index, (feature_type, point) in enumerate(zip(types, points, strict=True)):
         kind = domain.feature_types[feature_type].kind
         late = scenario.resource_late_s.get(feature_type, 0.0)
         when = schedule[index] if kind == "task" else late
         quantity = scenario.resource_quantity.get(feature_type) if kind == "resource" else None
-        features.append(Feature(f"f{index:03d}", feature_type, kind,
-                                (round(float(point[0]), 2), round(float(point[1]), 2)),
-                                round(float(when), 2), quantity))
+        features.append(
+            Feature(
+                f"f{index:03d}",
+                feature_type,
+                kind,
+                (round(float(point[0]), 2), round(float(point[1]), 2)),
+                round(float(when), 2),
+                quantity,
+            )
+        )
     for i, spec in enumerate(scenario.explicit_features):
         features.append(_explicit(spec, len(features), scenario, domain, f"feature[{i}]"))
     ids = [f.feature_id for f in features]
@@ -86,8 +101,7 @@ def _task_schedule(count: int, scenario: ScenarioConfig, rng: np.random.Generato
     return [0.0] * initial + [float(t) for t in later]
 
 
-def _explicit(spec: Any, index: int, scenario: ScenarioConfig, domain: Any,
-              where: str) -> Feature:
+def _explicit(spec: Any, index: int, scenario: ScenarioConfig, domain: Any, where: str) -> Feature:
     ctx = f"{scenario.source}: {where}"
     if not isinstance(spec, dict):
         raise ScenarioError(f"{ctx}: must be a table")
@@ -98,15 +112,27 @@ def _explicit(spec: Any, index: int, scenario: ScenarioConfig, domain: Any,
     if canonical is None:
         raise ScenarioError(f"{ctx}.type: {spec.get('type')!r} is not a feature type")
     position = spec.get("position")
-    if (not isinstance(position, list) or len(position) != 2
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in position)
-            or not all(0 <= v <= s for v, s in zip(position, scenario.size_m, strict=True))):
+    if (
+        not isinstance(position, list)
+        or len(position) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in position)
+        or not all(0 <= v <= s for v, s in zip(position, scenario.size_m, strict=True))
+    ):
         raise ScenarioError(f"{ctx}.position: must be [x, y] inside the plant")
     appear = spec.get("appear_s", 0.0)
     if isinstance(appear, bool) or not isinstance(appear, int | float) or appear < 0:
         raise ScenarioError(f"{ctx}.appear_s: must be a number >= 0")
     kind = domain.feature_types[canonical].kind
-    quantity = spec.get("quantity", scenario.resource_quantity.get(canonical)) \
-        if kind == "resource" else None
-    return Feature(str(spec.get("id", f"f{index:03d}")), canonical, kind,
-                   (float(position[0]), float(position[1])), float(appear), quantity)
+    quantity = (
+        spec.get("quantity", scenario.resource_quantity.get(canonical))
+        if kind == "resource"
+        else None
+    )
+    return Feature(
+        str(spec.get("id", f"f{index:03d}")),
+        canonical,
+        kind,
+        (float(position[0]), float(position[1])),
+        float(appear),
+        quantity,
+    )

@@ -21,8 +21,14 @@ _MARGIN_M = 10.0
 
 
 def place_points(
-    layout: str, count: int, size: tuple[float, float], rng: np.random.Generator,
-    *, clusters: int = 6, cluster_sigma_m: float = 45.0, min_separation_m: float = 0.0,
+    layout: str,
+    count: int,
+    size: tuple[float, float],
+    rng: np.random.Generator,
+    *,
+    clusters: int = 6,
+    cluster_sigma_m: float = 45.0,
+    min_separation_m: float = 0.0,
 ) -> np.ndarray:
     """`count` points (an array of shape (count, 2)) inside a `size` plant."""
     if layout not in LAYOUTS:
@@ -41,15 +47,18 @@ def place_points(
     return _clusters(count, width, height, rng, clusters, cluster_sigma_m)
 
 
-def _hard_core(count: int, width: float, height: float, rng: np.random.Generator,
-               separation: float) -> np.ndarray:
+def _hard_core(
+    count: int, width: float, height: float, rng: np.random.Generator, separation: float
+) -> np.ndarray:
     if separation <= 0:
         separation = 0.8 * math.sqrt(width * height / count)
     points: list[tuple[float, float]] = []
     attempts = 0
     while len(points) < count:
-        candidate = (rng.uniform(_MARGIN_M, width - _MARGIN_M),
-                     rng.uniform(_MARGIN_M, height - _MARGIN_M))
+        candidate = (
+            rng.uniform(_MARGIN_M, width - _MARGIN_M),
+            rng.uniform(_MARGIN_M, height - _MARGIN_M),
+        )
         attempts += 1
         if all(math.dist(candidate, p) >= separation for p in points):
             points.append(candidate)
@@ -60,8 +69,7 @@ def _hard_core(count: int, width: float, height: float, rng: np.random.Generator
     return np.asarray(points)
 
 
-def _jittered_grid(count: int, width: float, height: float,
-                   rng: np.random.Generator) -> np.ndarray:
+def _jittered_grid(count: int, width: float, height: float, rng: np.random.Generator) -> np.ndarray:
     columns = math.ceil(math.sqrt(count * width / height))
     rows = math.ceil(count / columns)
     cells = rng.choice(columns * rows, size=count, replace=False)
@@ -72,15 +80,21 @@ def _jittered_grid(count: int, width: float, height: float,
     return np.column_stack([x, y])
 
 
-def _clusters(count: int, width: float, height: float, rng: np.random.Generator,
-              clusters: int, sigma: float) -> np.ndarray:
+def _clusters(
+    count: int, width: float, height: float, rng: np.random.Generator, clusters: int, sigma: float
+) -> np.ndarray:
     if clusters < 1 or sigma <= 0:
         raise ValueError("clustered layout needs clusters >= 1 and cluster_sigma_m > 0")
     inner = 3 * sigma + _MARGIN_M
     if min(width, height) - 2 * inner <= 2 * _MARGIN_M:
         raise ValueError(f"cluster_sigma_m {sigma} is too large for a {width} x {height} plant")
-    centres = _hard_core(clusters, width - 2 * inner, height - 2 * inner, rng,
-                         0.5 * math.sqrt((width - 2 * inner) * (height - 2 * inner) / clusters))
+    centres = _hard_core(
+        clusters,
+        width - 2 * inner,
+        height - 2 * inner,
+        rng,
+        0.5 * math.sqrt((width - 2 * inner) * (height - 2 * inner) / clusters),
+    )
     centres = centres - _MARGIN_M + inner
     labels = rng.integers(0, clusters, count)
     points = centres[labels] + rng.normal(0.0, sigma, (count, 2))
@@ -95,7 +109,7 @@ def clark_evans_ratio(points: np.ndarray, area: float) -> float:
     if n < 2:
         raise ValueError("need at least two points")
     deltas = points[:, None, :] - points[None, :, :]
-    distances = np.sqrt((deltas ** 2).sum(axis=2))
+    distances = np.sqrt((deltas**2).sum(axis=2))
     np.fill_diagonal(distances, np.inf)
     return float(distances.min(axis=1).mean() / (0.5 / math.sqrt(n / area)))
 

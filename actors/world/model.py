@@ -106,8 +106,14 @@ class _Live:
 class World:
     """The plant of one scenario (see module docstring)."""
 
-    def __init__(self, scenario: ScenarioConfig, domain: Any, features: Sequence[Feature],
-                 robots: Mapping[str, str] | None = None, seed: int | None = None) -> None:
+    def __init__(
+        self,
+        scenario: ScenarioConfig,
+        domain: Any,
+        features: Sequence[Feature],
+        robots: Mapping[str, str] | None = None,
+        seed: int | None = None,
+    ) -> None:
         self.scenario, self.domain = scenario, domain
         self.seed = scenario.seed if seed is None else seed
         self.features = {f.feature_id: f for f in features}
@@ -119,12 +125,17 @@ class World:
         self._all_types = sorted(domain.feature_types)
 
     @classmethod
-    def from_config(cls, scenario: ScenarioConfig | str | Path, domain: Any = None,
-                    seed: int | None = None, swarm: SwarmConfig | str | Path | None = None,
-                    ) -> World:
+    def from_config(
+        cls,
+        scenario: ScenarioConfig | str | Path,
+        domain: Any = None,
+        seed: int | None = None,
+        swarm: SwarmConfig | str | Path | None = None,
+    ) -> World:
         """Build the plant of a scenario (file or parsed) with the domain (default: shipped)."""
         if domain is None:
             from planners.subtasks.domain import load_domain
+
             domain = load_domain()
         if not isinstance(scenario, ScenarioConfig):
             scenario = load_scenario(scenario, domain)
@@ -144,15 +155,21 @@ class World:
         if now < self._last_step:
             raise WorldError(f"step time went backwards: {now} < {self._last_step}")
         self._last_step = now
-        fresh = sorted((f for f in self.features.values()
-                        if f.appear_s <= now and f.feature_id not in self._announced),
-                       key=lambda f: (f.appear_s, f.feature_id))
+        fresh = sorted(
+            (
+                f
+                for f in self.features.values()
+                if f.appear_s <= now and f.feature_id not in self._announced
+            ),
+            key=lambda f: (f.appear_s, f.feature_id),
+        )
         self._announced.update(f.feature_id for f in fresh)
         return [Appearance(f.feature_id, f.type, f.kind, f.position, f.appear_s) for f in fresh]
 
     # ------------------------------------------------------------------ perception
-    def perceive(self, robot_id: str, position: Sequence[float], platform: str,
-                 now: float) -> list[Detection]:
+    def perceive(
+        self, robot_id: str, position: Sequence[float], platform: str, now: float
+    ) -> list[Detection]:
         """Detections of present features within the range of `platform` (robot type or
         platform kind, e.g. "uav" or "multirotor"), nearest first."""
         now = _time(now)
@@ -169,8 +186,9 @@ class World:
         detections.sort(key=lambda d: (d.distance_m, d.feature_id))
         return detections
 
-    def _detect(self, feature: Feature, robot_id: str, robot_type: str, distance: float,
-                now: float) -> Detection:
+    def _detect(
+        self, feature: Feature, robot_id: str, robot_type: str, distance: float, now: float
+    ) -> Detection:
         sensing = self.scenario.perception
         draw = random.Random(f"{self.seed}|perceive|{feature.feature_id}|{robot_id}")
         guess = feature.type
@@ -180,16 +198,33 @@ class World:
         else:
             confidence = draw.uniform(*sensing.confidence_correct)
         noise = sensing.position_noise_m.get(robot_type, 0.0)
-        seen = (feature.position[0] + draw.gauss(0.0, noise),
-                feature.position[1] + draw.gauss(0.0, noise))
-        return Detection(feature.feature_id, robot_id, guess,
-                         self.domain.feature_types[guess].kind, round(confidence, 4),
-                         seen, distance, now)
+        seen = (
+            feature.position[0] + draw.gauss(0.0, noise),
+            feature.position[1] + draw.gauss(0.0, noise),
+        )
+        return Detection(
+            feature.feature_id,
+            robot_id,
+            guess,
+            self.domain.feature_types[guess].kind,
+            round(confidence, 4),
+            seen,
+            distance,
+            now,
+        )
 
     # ------------------------------------------------------------------ effects
-    def apply(self, skill: str, resource: str | None, feature_id: str, robot_ids: Iterable[str],
-              now: float, *, resource_id: str | None = None,
-              positions: Mapping[str, Sequence[float]] | None = None) -> EffectResult:
+    def apply(
+        self,
+        skill: str,
+        resource: str | None,
+        feature_id: str,
+        robot_ids: Iterable[str],
+        now: float,
+        *,
+        resource_id: str | None = None,
+        positions: Mapping[str, Sequence[float]] | None = None,
+    ) -> EffectResult:
         """Apply `skill` (with `resource`, a type name or "") to feature `feature_id`.
 
         The target is the task; `resource_id` picks the resource instance (else the nearest
@@ -201,13 +236,22 @@ class World:
         robots = sorted(set(robot_ids))
         skill_name = self.domain.canonical_skill(skill) or skill
         res_name = "" if not resource else (self.domain.canonical_resource(resource) or resource)
-        result = self._apply(skill_name, res_name, feature_id, robots, now, resource_id,
-                             positions or {})
+        result = self._apply(
+            skill_name, res_name, feature_id, robots, now, resource_id, positions or {}
+        )
         self._history.append(result)
         return result
 
-    def _apply(self, skill: str, resource: str, feature_id: str, robots: list[str], now: float,
-               resource_id: str | None, positions: Mapping[str, Sequence[float]]) -> EffectResult:
+    def _apply(
+        self,
+        skill: str,
+        resource: str,
+        feature_id: str,
+        robots: list[str],
+        now: float,
+        resource_id: str | None,
+        positions: Mapping[str, Sequence[float]],
+    ) -> EffectResult:
         def fail(cause: str) -> EffectResult:
             return EffectResult(False, feature_id, skill, resource, now, cause=cause)
 
@@ -232,15 +276,30 @@ class World:
                 return fail(instance)
         return self._affect(skill, resource, feature, now, instance)
 
-    def _affect(self, skill: str, resource: str, task: Feature, now: float,
-                instance: Feature | None, via: str | None = None) -> EffectResult:
+    def _affect(
+        self,
+        skill: str,
+        resource: str,
+        task: Feature,
+        now: float,
+        instance: Feature | None,
+        via: str | None = None,
+    ) -> EffectResult:
         live = self._live[task.feature_id]
-        verdict = self.scenario.effects.evaluate(task.type, skill, resource,
-                                                 frozenset(live.effects))
+        verdict = self.scenario.effects.evaluate(
+            task.type, skill, resource, frozenset(live.effects)
+        )
         rid = instance.feature_id if instance else None
         if not verdict.ok:
-            return EffectResult(False, via or task.feature_id, skill, resource, now,
-                                resource_id=rid, cause=verdict.cause)
+            return EffectResult(
+                False,
+                via or task.feature_id,
+                skill,
+                resource,
+                now,
+                resource_id=rid,
+                cause=verdict.cause,
+            )
         if instance is not None and self.domain.resources[resource].portable:
             stock = self._live[instance.feature_id]
             if stock.remaining is not None:
@@ -248,25 +307,55 @@ class World:
         new = tuple(e for e in verdict.effects if e not in live.effects)
         live.effects.update(verdict.effects)
         completed: tuple[str, ...] = ()
-        if live.completed_at is None and self.scenario.effects.is_complete(task.type,
-                                                                            frozenset(live.effects)):
+        if live.completed_at is None and self.scenario.effects.is_complete(
+            task.type, frozenset(live.effects)
+        ):
             live.completed_at = now
             completed = (task.feature_id,)
-        return EffectResult(True, via or task.feature_id, skill, resource, now, new, completed,
-                            (task.feature_id,), rid)
+        return EffectResult(
+            True,
+            via or task.feature_id,
+            skill,
+            resource,
+            now,
+            new,
+            completed,
+            (task.feature_id,),
+            rid,
+        )
 
-    def _apply_to_resource(self, skill: str, feature: Feature, robots: list[str],
-                           now: float) -> EffectResult:
+    def _apply_to_resource(
+        self, skill: str, feature: Feature, robots: list[str], now: float
+    ) -> EffectResult:
         spec = self.domain.resources[feature.type]
         if skill not in spec.used_by and skill != "transportation":
-            return EffectResult(False, feature.feature_id, skill, feature.type, now,
-                                cause=f"{skill} has no use on {feature.type}")
+            return EffectResult(
+                False,
+                feature.feature_id,
+                skill,
+                feature.type,
+                now,
+                cause=f"{skill} has no use on {feature.type}",
+            )
         if spec.portable:
             if self._live[feature.feature_id].remaining == 0:
-                return EffectResult(False, feature.feature_id, skill, feature.type, now,
-                                    cause=f"{feature.feature_id} ({feature.type}) is used up")
-            return EffectResult(True, feature.feature_id, skill, feature.type, now, ("acquired",),
-                                resource_id=feature.feature_id)
+                return EffectResult(
+                    False,
+                    feature.feature_id,
+                    skill,
+                    feature.type,
+                    now,
+                    cause=f"{feature.feature_id} ({feature.type}) is used up",
+                )
+            return EffectResult(
+                True,
+                feature.feature_id,
+                skill,
+                feature.type,
+                now,
+                ("acquired",),
+                resource_id=feature.feature_id,
+            )
         effects, completed, affected = [], [], []
         for task in self._tasks_near(feature, now):
             outcome = self._affect(skill, feature.type, task, now, feature, feature.feature_id)
@@ -274,14 +363,32 @@ class World:
                 effects += outcome.effects
                 completed += outcome.completed
                 affected.append(task.feature_id)
-        cause = "" if affected else f"no task within {self.scenario.control_radius_m:g} m " \
-                                    f"depends on {feature.feature_id} ({feature.type})"
-        return EffectResult(True, feature.feature_id, skill, feature.type, now,
-                            tuple(dict.fromkeys(effects)), tuple(completed), tuple(affected),
-                            feature.feature_id, cause)
+        cause = (
+            ""
+            if affected
+            else f"no task within {self.scenario.control_radius_m:g} m "
+            f"depends on {feature.feature_id} ({feature.type})"
+        )
+        return EffectResult(
+            True,
+            feature.feature_id,
+            skill,
+            feature.type,
+            now,
+            tuple(dict.fromkeys(effects)),
+            tuple(completed),
+            tuple(affected),
+            feature.feature_id,
+            cause,
+        )
 
-    def _check_robots(self, skill: str, feature: Feature, robots: list[str],
-                      positions: Mapping[str, Sequence[float]]) -> str:
+    def _check_robots(
+        self,
+        skill: str,
+        feature: Feature,
+        robots: list[str],
+        positions: Mapping[str, Sequence[float]],
+    ) -> str:
         if not robots:
             return "no robot applies the skill"
         if self.robots:
@@ -296,16 +403,19 @@ class World:
                 x, y = _position(positions[robot])
                 gap = math.hypot(feature.position[0] - x, feature.position[1] - y)
                 if gap > self.scenario.action_range_m:
-                    return (f"robot {robot} is {gap:.0f} m from {feature.feature_id} (action "
-                            f"range {self.scenario.action_range_m:g} m)")
+                    return (
+                        f"robot {robot} is {gap:.0f} m from {feature.feature_id} (action "
+                        f"range {self.scenario.action_range_m:g} m)"
+                    )
         if feature.kind == "task" and self.scenario.enforce_robot_counts:
             needed = self.domain.feature_types[feature.type].robot_count(skill, 1)
             if len(robots) < needed:
                 return f"{skill} on {feature.type} needs {needed} robots, got {len(robots)}"
         return ""
 
-    def _resource_instance(self, resource: str, task: Feature, resource_id: str | None,
-                           now: float) -> Feature | str:
+    def _resource_instance(
+        self, resource: str, task: Feature, resource_id: str | None, now: float
+    ) -> Feature | str:
         fixed = not self.domain.resources[resource].portable
         radius = self.scenario.control_radius_m
         if resource_id is not None:
@@ -315,11 +425,18 @@ class World:
             if not self._present(instance, now):
                 return f"{resource_id} ({resource}) is not available"
             if fixed and _distance(instance, task) > radius:
-                return (f"{resource_id} is {_distance(instance, task):.0f} m from "
-                        f"{task.feature_id}; a {resource} acts within {radius:g} m")
+                return (
+                    f"{resource_id} is {_distance(instance, task):.0f} m from "
+                    f"{task.feature_id}; a {resource} acts within {radius:g} m"
+                )
             return instance
-        candidates = [f for f in self.features.values() if f.type == resource
-                      and self._present(f, now) and (not fixed or _distance(f, task) <= radius)]
+        candidates = [
+            f
+            for f in self.features.values()
+            if f.type == resource
+            and self._present(f, now)
+            and (not fixed or _distance(f, task) <= radius)
+        ]
         if not candidates:
             where = f" within {radius:g} m" if fixed else " in the plant"
             return f"no {resource} available{where}"
@@ -327,9 +444,14 @@ class World:
 
     def _tasks_near(self, resource: Feature, now: float) -> list[Feature]:
         radius = self.scenario.control_radius_m
-        return sorted((f for f in self.features.values() if f.kind == "task"
-                       and self._present(f, now) and _distance(f, resource) <= radius),
-                      key=lambda f: (_distance(f, resource), f.feature_id))
+        return sorted(
+            (
+                f
+                for f in self.features.values()
+                if f.kind == "task" and self._present(f, now) and _distance(f, resource) <= radius
+            ),
+            key=lambda f: (_distance(f, resource), f.feature_id),
+        )
 
     # ------------------------------------------------------------------ truth
     def _present(self, feature: Feature, now: float) -> bool:
@@ -358,9 +480,17 @@ class World:
             state = "completed" if live.completed_at is not None else "active"
         else:
             state = "used_up" if live.remaining == 0 else "available"
-        return FeatureStatus(feature.feature_id, feature.type, feature.kind, feature.position,
-                             feature.appear_s, state, tuple(sorted(live.effects)),
-                             live.completed_at, live.remaining)
+        return FeatureStatus(
+            feature.feature_id,
+            feature.type,
+            feature.kind,
+            feature.position,
+            feature.appear_s,
+            state,
+            tuple(sorted(live.effects)),
+            live.completed_at,
+            live.remaining,
+        )
 
     def applications(self) -> list[EffectResult]:
         """Every apply() result so far, in call order."""
@@ -371,8 +501,10 @@ class World:
         status = self.feature_status(now)
         tasks = [s for s in status.values() if s.kind == "task"]
         return {
-            "scenario": self.scenario.name, "difficulty": self.scenario.difficulty,
-            "seed": self.seed, "size_m": list(self.scenario.size_m),
+            "scenario": self.scenario.name,
+            "difficulty": self.scenario.difficulty,
+            "seed": self.seed,
+            "size_m": list(self.scenario.size_m),
             "features": [_status_json(s) for s in status.values()],
             "tasks_total": len(tasks),
             "tasks_completed": sum(s.state == "completed" for s in tasks),
@@ -387,8 +519,10 @@ class World:
         for name, robot_type in self.domain.robot_types.items():
             if robot_type.platform == platform:
                 return name
-        raise WorldError(f"unknown platform {platform!r}; use a robot type "
-                         f"{sorted(self.domain.robot_types)} or a platform kind")
+        raise WorldError(
+            f"unknown platform {platform!r}; use a robot type "
+            f"{sorted(self.domain.robot_types)} or a platform kind"
+        )
 
 
 def _time(now: Any) -> float:
@@ -412,16 +546,39 @@ def _distance(a: Feature, b: Feature) -> float:
 
 
 def _status_json(s: FeatureStatus) -> dict[str, Any]:
-    return {"id": s.feature_id, "type": s.type, "kind": s.kind, "x": s.position[0],
-            "y": s.position[1], "appear_s": s.appear_s, "state": s.state,
-            "effects": list(s.effects), "completed_at": s.completed_at, "remaining": s.remaining}
+    return {
+        "id": s.feature_id,
+        "type": s.type,
+        "kind": s.kind,
+        "x": s.position[0],
+        "y": s.position[1],
+        "appear_s": s.appear_s,
+        "state": s.state,
+        "effects": list(s.effects),
+        "completed_at": s.completed_at,
+        "remaining": s.remaining,
+    }
 
 
 def _result_json(r: EffectResult) -> dict[str, Any]:
-    return {"ok": r.ok, "feature_id": r.feature_id, "skill": r.skill, "resource": r.resource,
-            "time": r.time, "effects": list(r.effects), "completed": list(r.completed),
-            "cause": r.cause}
+    return {
+        "ok": r.ok,
+        "feature_id": r.feature_id,
+        "skill": r.skill,
+        "resource": r.resource,
+        "time": r.time,
+        "effects": list(r.effects),
+        "completed": list(r.completed),
+        "cause": r.cause,
+    }
 
 
-__all__ = ["Appearance", "Detection", "EffectResult", "FeatureStatus", "ScenarioError", "World",
-           "WorldError"]
+__all__ = [
+    "Appearance",
+    "Detection",
+    "EffectResult",
+    "FeatureStatus",
+    "ScenarioError",
+    "World",
+    "WorldError",
+]

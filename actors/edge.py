@@ -1,0 +1,149 @@
+"""The edge actor of one robot group: aggregates the group's state, watches who is alive.
+
+It subscribes to every robot's state (keeping its own members'), watches the robots'
+liveliness tokens, publishes `GroupStatus` and a `Heartbeat` at `status_hz`, answers
+`query/robot/<id>/state` with the member's latest `RobotState`, and raises
+`AdaptationEvent(robot_failure)` when a member's token vanishes and `robot_recovered`
+when it comes back.
+
+Extension points for later capabilities (subtask generation, assignment):
+`on_member_lost(robot_id)`, `on_member_back(robot_id)`, `on_state(state)`, and
+`on_receive` for plans, observations and progress (call `super().on_receive` first).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from actors.base import Actor, Envelope
+from actors.swarm_config import EdgeSpec, SwarmConfig
+from protocols.clock import SimClock
+from protocols.keys import KeySpaceError
+from protocols.messages import AdaptationEvent
+from protocols.schema import Message
+from protocols.telemetry import ErrorReply, GroupStatus, MemberStatus, RobotState
+
+
+class EdgeActor(Actor):
+    """The edge of one group."""
+
+    role = "edge"
+
+    def __init__(self, spec: EdgeSpec, *, config: SwarmConfig, clock: SimClock) -> None:
+        super().__init__(spec.edge_id, keys=config.keys, clock=clock)
+        self.spec = spec
+        self.config = config
+        self.group = spec.group
+        self.member_ids = tuple(r.robot_id for r in config.members(spec.group))
+        self.latest: dict[str, RobotState] = {}  # robot id -> latest state sample
+        self.samples: Counter[str] = Counter()  # robot id -> state samples received
+        self.alive: set[str] = set()  # members whose liveliness token is present
+        self.lost: set[str] = set()  # members seen alive, then gone
+        self._event_seq = 0
+
+    async def on_start(self) -> None:
+        self.listen(self.keys.robot_state(), RobotState)
+        for robot_id in self.member_ids:
+            self.serve(self.keys.robot_state_query(robot_id))
+        self.watch_liveliness(self.keys.alive("robot", "*"), self._on_liveliness)
+        period = 1.0 / self.config.status_hz
+        self.every(period, self.publish_status)
+        self.start_heartbeat(period)
+
+    async def on_receive(self, envelope: Envelope) -> Message | None:
+        msg = envelope.message
+        if isinstance(msg, RobotState) and not envelope.is_request:
+            if msg.robot_id in self.member_ids:
+                self.latest[msg.robot_id] = msg
+                self.samples[msg.robot_id] += 1
+                await self.on_state(msg)
+            return None
+        if envelope.is_request and envelope.key.startswith(self.keys.prefix + "/query/robot/"):
+            robot_id = self.keys.robot_of(envelope.key)
+            state = self.latest.get(robot_id)
+            return state or ErrorReply(code="unknown", message=f"no state of {robot_id} yet")
+        return None
+
+    async def on_state(self, state: RobotState) -> None:
+        """A member's state sample arrived (hook)."""
+
+    async def on_member_lost(self, robot_id: str) -> None:
+        """A member's liveliness vanished (hook; the event is already published)."""
+
+    async def on_member_back(self, robot_id: str) -> None:
+        """A lost member is alive again (hook; the event is already published)."""
+
+    async def _on_liveliness(self, key: str, alive: bool) -> None:
+        try:
+            _, robot_id = self.keys.parse_alive(key)
+        except KeySpaceError:
+            return
+        if robot_id not in self.member_ids:
+            return
+        if alive and robot_id not in self.alive:
+            self.alive.add(robot_id)
+            if robot_id in self.lost:
+                self.lost.discard(robot_id)
+                self.log.info("edge.member_back", robot_id=robot_id, group=self.group)
+                self._event("robot_recovered", robot_id, "liveliness token back")
+                await self.on_member_back(robot_id)
+            else:
+                self.log.info("edge.member_joined", robot_id=robot_id, group=self.group)
+        elif not alive and robot_id in self.alive:
+            self.alive.discard(robot_id)
+            self.lost.add(robot_id)
+            self.log.warning("edge.member_lost", robot_id=robot_id, group=self.group)
+            self._event("robot_failure", robot_id, "liveliness token vanished")
+            await self.on_member_lost(robot_id)
+
+    def group_status(self) -> GroupStatus:
+        """The aggregate of the group now."""
+        members = []
+        for robot_id in self.member_ids:
+            state = self.latest.get(robot_id)
+            members.append(
+                MemberStatus(
+                    robot_id=robot_id,
+                    alive=robot_id in self.alive,
+                    last_seen=state.time if state else 0.0,
+                    mode=state.mode if state and robot_id in self.alive else "offline",
+                    position=state.position if state else None,
+                    samples=self.samples[robot_id],
+                )
+            )
+        return GroupStatus(
+            group_id=self.group,
+            edge_id=self.actor_id,
+            time=max(0.0, self.now()),
+            members=tuple(members),
+        )
+
+    def publish_status(self) -> None:
+        """Publish GroupStatus."""
+        self.publish(self.keys.group_status(self.group), self.group_status())
+
+    def alive_view(self) -> tuple[str, ...]:
+        return tuple(sorted(self.alive))
+
+    def status_detail(self) -> dict[str, str]:
+        return {
+            "group": self.group,
+            "members": str(len(self.member_ids)),
+            "alive": str(len(self.alive)),
+            "samples": str(sum(self.samples.values())),
+        }
+
+    def _event(self, kind: str, subject: str, detail: str) -> None:
+        self._event_seq += 1
+        self.publish(
+            self.keys.event(kind),
+            AdaptationEvent(
+                event_id=f"{self.actor_id}.{self._event_seq}",
+                kind=kind,  # type: ignore[arg-type]
+                source=self.actor_id,
+                subject=subject,
+                time=max(0.0, self.now()),
+                group_id=self.group,
+                detail=detail,
+            ),
+        )

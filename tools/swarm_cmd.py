@@ -1,0 +1,248 @@
+"""`ltlswarm swarm`: cloud, edges and robots of a swarm config in one process.
+
+All actors share one peer session (by default listening on tcp/127.0.0.1:7447, so
+`ltlswarm watch` and `zenoh ... subscribe` can connect and watch). Every two seconds a
+summary line shows each group's alive members and state rate; adaptation events print as
+they happen. `--kill ID@T[:T2]` stops an actor T seconds after start (its liveliness token
+vanishes, as if its process died) and restarts it at T2; the run then checks that the
+loss and the rejoin were reported. Ctrl-C or SIGTERM stops everything cleanly.
+Exit status: 0 when every actor ran to the end and every kill was reported, else 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import functools
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+from actors.bus import Bus, BusSample, ZenohSettings
+from actors.logs import configure_logging
+from actors.supervisor import Supervisor
+from actors.swarm_config import SwarmConfig, build_actor, load_swarm_config
+from protocols.clock import SimClock
+from protocols.codec import decode
+from protocols.keys import KeySpace
+from protocols.messages import AdaptationEvent
+from protocols.schema import MessageError
+from protocols.telemetry import ActorFailure, GroupStatus
+from tools.zenoh_args import add_zenoh_arguments, settings_from_args
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "swarm.toml"
+
+
+@dataclass(frozen=True)
+class Kill:
+    """Stop `actor_id` at `at` seconds after start; restart it at `restart_at` (if given)."""
+
+    actor_id: str
+    at: float
+    restart_at: float | None
+
+
+def parse_kill(text: str) -> Kill:
+    """Parse ID@T or ID@T:T2."""
+    actor_id, sep, times = text.partition("@")
+    start, _, restart = times.partition(":")
+    try:
+        if not sep or not actor_id:
+            raise ValueError
+        kill = Kill(actor_id, float(start), float(restart) if restart else None)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--kill {text!r}: expected ID@T or ID@T:T2") from None
+    if kill.at < 0 or (kill.restart_at is not None and kill.restart_at <= kill.at):
+        raise argparse.ArgumentTypeError(f"--kill {text!r}: need 0 <= T < T2")
+    return kill
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--swarm", default=str(DEFAULT_CONFIG), help="swarm config (TOML)")
+    parser.add_argument(
+        "--duration", type=float, default=0.0, help="seconds to run (default: until Ctrl-C)"
+    )
+    parser.add_argument(
+        "--kill",
+        type=parse_kill,
+        action="append",
+        default=[],
+        metavar="ID@T[:T2]",
+        help="stop actor ID at T s, restart it at T2 s",
+    )
+    parser.add_argument("--log-level", default="warning", help="JSON log level on stderr")
+    add_zenoh_arguments(parser, default_mode="peer", default_listen=("tcp/127.0.0.1:7447",))
+
+
+class SwarmObserver:
+    """Watches group status and events on a bus and prints what a person wants to see."""
+
+    def __init__(self, bus: Bus, keys: KeySpace, out: TextIO, started: float) -> None:
+        self.out, self.started = out, started
+        self.groups: dict[str, GroupStatus] = {}
+        self.events: list[AdaptationEvent] = []
+        self.failures: list[ActorFailure] = []
+        bus.subscribe(keys.group_status(), self._on_status)
+        bus.subscribe(keys.event(), self._on_event)
+
+    def _elapsed(self) -> float:
+        return time.monotonic() - self.started
+
+    def _on_status(self, sample: BusSample) -> None:
+        try:
+            status = decode(sample.payload, GroupStatus)
+        except MessageError:
+            return
+        self.groups[status.group_id] = status
+
+    def _on_event(self, sample: BusSample) -> None:
+        try:
+            msg = decode(sample.payload, (AdaptationEvent, ActorFailure))
+        except MessageError:
+            return
+        if isinstance(msg, AdaptationEvent):
+            self.events.append(msg)
+            self._print(f"event {msg.kind:<16} {msg.subject:<10} from {msg.source}: {msg.detail}")
+        else:
+            self.failures.append(msg)
+            self._print(f"actor {msg.actor_id} failed ({msg.error}); gave up: {msg.gave_up}")
+
+    def summary(self) -> str:
+        """One line: alive members and state samples of each group."""
+        parts = []
+        for group, status in sorted(self.groups.items()):
+            samples = sum(m.samples for m in status.members)
+            parts.append(
+                f"{group} {status.alive_count}/{len(status.members)} alive ({samples} states)"
+            )
+        return " | ".join(parts) or "waiting for group status"
+
+    def reported(self, kind: str, subject: str) -> bool:
+        """True if an event of `kind` about `subject` was seen."""
+        return any(e.kind == kind and e.subject == subject for e in self.events)
+
+    def _print(self, line: str) -> None:
+        print(f"[{self._elapsed():6.1f}s] {line}", file=self.out, flush=True)
+
+    def print_summary(self) -> None:
+        """Print the summary line."""
+        self._print(self.summary())
+
+
+def install_stop_signals(stop: asyncio.Event) -> None:
+    """SIGINT and SIGTERM set `stop` (so shutdown is orderly, never an exception mid-await)."""
+    loop = asyncio.get_running_loop()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(signum, stop.set)
+
+
+async def main(
+    settings: ZenohSettings,
+    config: SwarmConfig,
+    duration: float,
+    kills: list[Kill],
+    out: TextIO = sys.stdout,
+) -> int:
+    """Run the swarm; return the exit status."""
+    for kill in kills:
+        config.role_of(kill.actor_id)  # unknown ids fail before anything starts
+    try:
+        bus = await Bus.open(settings)
+    except Exception as error:
+        print(
+            f"swarm: cannot open the Zenoh session ({error}); is another run listening on "
+            f"{', '.join(settings.listen)}? Pass --listen tcp/127.0.0.1:PORT.",
+            file=sys.stderr,
+        )
+        return 2
+    started = time.monotonic()
+    stop = asyncio.Event()
+    install_stop_signals(stop)
+    supervisor = Supervisor(bus, config.keys)
+    observer = SwarmObserver(bus, config.keys, out, started)
+    clock = SimClock(wall_start=time.time(), speedup=config.speedup)
+    factories = {i: functools.partial(build_actor, config, i, clock) for i in config.actor_ids}
+    try:
+        for actor_id, factory in factories.items():
+            supervisor.start(actor_id, factory)
+        print(
+            f"swarm: {len(factories)} actors on {', '.join(settings.listen) or 'peer'}; "
+            f"keys under {config.keys.prefix}/",
+            file=out,
+            flush=True,
+        )
+        await _drive(supervisor, factories, observer, kills, duration, stop, started)
+    finally:
+        await supervisor.stop_all()
+        await bus.close()
+    return _verdict(supervisor, observer, config, kills, out)
+
+
+async def _drive(
+    supervisor: Supervisor,
+    factories,
+    observer: SwarmObserver,
+    kills: list[Kill],
+    duration: float,
+    stop: asyncio.Event,
+    started: float,
+) -> None:
+    schedule = sorted(
+        [(k.at, "stop", k.actor_id) for k in kills]
+        + [(k.restart_at, "start", k.actor_id) for k in kills if k.restart_at]
+    )
+    next_summary = 2.0
+    while not stop.is_set():
+        elapsed = time.monotonic() - started
+        if duration and elapsed >= duration:
+            return
+        while schedule and schedule[0][0] <= elapsed:
+            _, action, actor_id = schedule.pop(0)
+            observer._print(f"{'killing' if action == 'stop' else 'restarting'} {actor_id}")
+            if action == "stop":
+                await supervisor.stop(actor_id)
+            else:
+                supervisor.start(actor_id, factories[actor_id])
+        if elapsed >= next_summary:
+            observer.print_summary()
+            next_summary += 2.0
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(stop.wait(), 0.1)
+
+
+def _verdict(
+    supervisor: Supervisor,
+    observer: SwarmObserver,
+    config: SwarmConfig,
+    kills: list[Kill],
+    out: TextIO,
+) -> int:
+    problems = [f"{f.actor_id} failed: {f.error}" for f in supervisor.failures]
+    for kill in kills:
+        role = config.role_of(kill.actor_id)
+        if role == "cloud":
+            continue
+        lost, back = (
+            ("robot_failure", "robot_recovered")
+            if role == "robot"
+            else ("edge_failure", "edge_recovered")
+        )
+        if not observer.reported(lost, kill.actor_id):
+            problems.append(f"the loss of {kill.actor_id} was not reported")
+        if kill.restart_at is not None and not observer.reported(back, kill.actor_id):
+            problems.append(f"the rejoin of {kill.actor_id} was not reported")
+    print(f"swarm: final {observer.summary()}", file=out)
+    for problem in problems:
+        print(f"swarm: PROBLEM {problem}", file=out)
+    print(f"swarm: {'ok' if not problems else 'FAILED'}", file=out, flush=True)
+    return 0 if not problems else 1
+
+
+def run(args: argparse.Namespace) -> int:
+    configure_logging(args.log_level)
+    config = load_swarm_config(args.swarm)
+    return asyncio.run(main(settings_from_args(args), config, args.duration, args.kill))
