@@ -1,0 +1,11 @@
+"""LLM backends: async HTTP clients (httpx) for Ollama and OpenAI-compatible servers.
+
+The only part of planners/ allowed to import httpx and asyncio. `make_chat_model(settings)`
+builds a backend from `LlmSettings` (config or LTLSWARM_LLM_* environment); the scripted
+`fake_server.FakeLlmServer` speaks both APIs on loopback for tests and benches.
+"""
+
+from planners.subtasks.backends.http_chat import OllamaChat, OpenAIChat
+from planners.subtasks.backends.settings import LlmSettings, make_chat_model
+
+__all__ = ["LlmSettings", "OllamaChat", "OpenAIChat", "make_chat_model"]

@@ -1,0 +1,208 @@
+"""HTTP backends against the scripted fake server: repair loop, fallback, retries, timeouts."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from planners.subtasks.backends import OllamaChat, OpenAIChat
+from planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, by_stage, scripted
+from planners.subtasks.generator import SchemeGenerator
+from planners.subtasks.llm_protocol import LlmBackendError
+from planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
+from planners.subtasks.offline import OFFLINE_REASONER_NAME
+
+TASK = TaskRequest("fire1", "alkane gas flame near a pipe", "alkane_gas_flame", (1.0, 2.0))
+CONTEXT = PerceptionContext(resources=(ResourceSighting("water", (4.0, 4.0)),),
+                            candidate_locations={"*": ((9.0, 9.0),)})
+APIS = {"ollama": OllamaChat, "openai": OpenAIChat}
+
+
+def _answer(*steps) -> str:
+    return json.dumps({"schemes": [{"name": "s", "steps": list(steps)}]})
+
+
+def _step(i, skill, resource="", deps=()):
+    return {"id": f"step_{i}", "required_skill": skill, "resource": resource,
+            "dependency": list(deps)}
+
+
+VALID = _answer(_step(1, "inspection"), _step(2, "liquid_spray", "water", ["step_1"]),
+                _step(3, "monitoring", "", ["step_2"]))
+MALFORMED = '{"schemes": [{"steps": [ {"id": "step_1", "required_skill": '
+UNKNOWN_SKILL = _answer(_step(1, "teleport"))
+CYCLIC = _answer(_step(1, "inspection", "", ["step_2"]), _step(2, "monitoring", "", ["step_1"]))
+UNKNOWN_RESOURCE = _answer(_step(1, "liquid_spray", "unicorn_tears"))
+BAD = {"malformed": (MALFORMED, "not valid JSON"),
+       "unknown_skill": (UNKNOWN_SKILL, "unknown skill 'teleport'"),
+       "cyclic": (CYCLIC, "dependency cycle"),
+       "unknown_resource": (UNKNOWN_RESOURCE, "unknown resource 'unicorn_tears'")}
+
+
+def _generator(domain, chat, **kw):
+    return SchemeGenerator(domain, reasoner=chat, **kw)
+
+
+@pytest.mark.parametrize("api", sorted(APIS))
+async def test_valid_answer_three_stages(api, domain, alpha, assert_sound):
+    """A valid stage-3 answer comes out as an LLM scheme after three stage requests."""
+    responder = by_stage("analysis text", "guide text", [FakeReply(content=VALID)])
+    async with FakeLlmServer(responder) as server:
+        chat = APIS[api](server.url, "fake-model", timeout_s=5)
+        result = await _generator(domain, chat).generate_async(TASK, alpha, CONTEXT)
+    assert result.used_llm and result.attempts == 1
+    assert result.reasoner == f"{api}:fake-model"
+    assert len(server.requests) == 3
+    assert "analysis text" in server.requests[1].user_text
+    assert "guide text" in server.requests[2].user_text
+    assert "Related Knowledge" in server.requests[0].user_text
+    assert {"analysis", "guide", "sequencing", "retrieval"} <= set(result.timings)
+    (scheme,) = result.schemes
+    assert scheme.used_llm and [s.skill for s in scheme.steps] == [
+        "inspection", "liquid_spray", "monitoring"]
+    assert_sound(scheme, domain, alpha, CONTEXT)
+    path = "/api/chat" if api == "ollama" else "/v1/chat/completions"
+    assert all(r.path == path for r in server.requests)
+    if api == "ollama":
+        assert server.requests[2].payload["format"]["required"] == ["schemes"]
+    else:
+        schema = server.requests[2].payload["response_format"]["json_schema"]["schema"]
+        assert schema["required"] == ["schemes"]
+
+
+@pytest.mark.parametrize("api", sorted(APIS))
+@pytest.mark.parametrize("kind", sorted(BAD))
+async def test_bad_answer_repaired(api, kind, domain, alpha, assert_sound):
+    """A bad answer goes back with its reason; the corrected answer is used."""
+    bad, reason = BAD[kind]
+    responder = by_stage("a", "g", [FakeReply(content=bad), FakeReply(content=VALID)])
+    async with FakeLlmServer(responder) as server:
+        chat = APIS[api](server.url, "m", timeout_s=5)
+        result = await _generator(domain, chat).generate_async(TASK, alpha, CONTEXT)
+    assert result.used_llm and result.attempts == 2
+    kinds = [e.kind for e in result.events]
+    assert "invalid_answer" in kinds and "repair_request" in kinds
+    invalid = next(e for e in result.events if e.kind == "invalid_answer")
+    assert reason in invalid.detail
+    repair_prompt = server.requests[-1].user_text
+    assert "previous answer was rejected" in repair_prompt and reason in repair_prompt
+    for scheme in result.schemes:
+        assert_sound(scheme, domain, alpha, CONTEXT)
+
+
+@pytest.mark.parametrize("api", sorted(APIS))
+@pytest.mark.parametrize("kind", sorted(BAD))
+async def test_persistently_bad_answer_falls_back(api, kind, domain, alpha, assert_sound):
+    """After N repairs the task falls back to the offline reasoner, recorded as an event."""
+    bad, reason = BAD[kind]
+    responder = by_stage("a", "g", [FakeReply(content=bad)] * 3)
+    async with FakeLlmServer(responder) as server:
+        chat = APIS[api](server.url, "m", timeout_s=5)
+        result = await _generator(domain, chat, max_repairs=2).generate_async(
+            TASK, alpha, CONTEXT)
+    assert result.attempts == 3 and len(server.requests) == 5
+    assert not result.used_llm and result.reasoner == OFFLINE_REASONER_NAME
+    assert [e.kind for e in result.events].count("invalid_answer") == 3
+    assert any(e.kind == "fallback" for e in result.events)
+    assert result.schemes, "the offline reasoner handles an alkane flame"
+    for scheme in result.schemes:
+        assert not scheme.used_llm and "no LLM" in scheme.reasoner
+        assert_sound(scheme, domain, alpha, CONTEXT)
+        assert all(reason not in n for n in scheme.notes)
+
+
+@pytest.mark.parametrize("api", sorted(APIS))
+async def test_timeout_retried_then_fallback(api, domain, alpha):
+    """A server slower than the timeout is retried a bounded number of times, then fallback."""
+    responder = scripted([FakeReply(content=VALID, delay_s=1.0)] * 3)
+    async with FakeLlmServer(responder) as server:
+        chat = APIS[api](server.url, "m", timeout_s=0.2, retries=1, backoff_s=0.01)
+        result = await _generator(domain, chat).generate_async(TASK, alpha, CONTEXT)
+    assert chat.requests_sent == 2
+    error = next(e for e in result.events if e.kind == "backend_error")
+    assert "timed out after 0.2 s" in error.detail and "after 2 attempts" in error.detail
+    assert not result.used_llm and result.schemes
+
+
+@pytest.mark.parametrize("api", sorted(APIS))
+async def test_http_500_retried_and_recovers(api, domain, alpha):
+    """HTTP 500 is retried; the retry's answer is used."""
+    replies = [FakeReply(status=500, body="boom"),
+               FakeReply(content='{"related_knowledge_analysis": "x"}'),
+               FakeReply(content='{"schemes_draft": "y"}'), FakeReply(content=VALID)]
+    async with FakeLlmServer(scripted(replies)) as server:
+        chat = APIS[api](server.url, "m", timeout_s=5, retries=2, backoff_s=0.01)
+        result = await _generator(domain, chat).generate_async(TASK, alpha, CONTEXT)
+    assert result.used_llm and chat.requests_sent == 4
+
+
+async def test_http_500_exhausts_retries(domain, alpha):
+    """Persistent HTTP 500s end in LlmBackendError naming the status."""
+    async with FakeLlmServer(scripted([FakeReply(status=500, body="down")] * 5)) as server:
+        chat = OllamaChat(server.url, "m", timeout_s=5, retries=2, backoff_s=0.01)
+        with pytest.raises(LlmBackendError, match=r"HTTP 500.*after 3 attempts"):
+            await chat.chat([{"role": "user", "content": "hi"}], {})
+        result = await _generator(domain, chat).generate_async(TASK, alpha, CONTEXT)
+    assert any(e.kind == "fallback" for e in result.events) and not result.used_llm
+
+
+async def test_http_400_not_retried_and_bad_envelope(domain):
+    """Client errors are not retried; an envelope of the wrong shape is an error."""
+    async with FakeLlmServer(scripted([FakeReply(status=400, body="bad model"),
+                                       FakeReply(body='{"unexpected": 1}')])) as server:
+        chat = OpenAIChat(server.url, "m", timeout_s=5, retries=3, backoff_s=0.01)
+        with pytest.raises(LlmBackendError, match="HTTP 400"):
+            await chat.chat([], {})
+        assert chat.requests_sent == 1
+        with pytest.raises(LlmBackendError, match="envelope"):
+            await chat.chat([], {})
+
+
+async def test_connection_refused_is_backend_error():
+    """Nothing listening: a connection error after bounded retries."""
+    async with FakeLlmServer(scripted([])) as server:
+        url = server.url
+    chat = OllamaChat(url, "m", timeout_s=1, retries=1, backoff_s=0.01)
+    with pytest.raises(LlmBackendError, match="connection failed"):
+        await chat.chat([], {})
+
+
+async def test_single_stage_and_no_rag(domain, alpha):
+    """--single-stage sends one prompt per attempt; --no-rag leaves retrieval out."""
+    async with FakeLlmServer(scripted([FakeReply(content=VALID)])) as server:
+        chat = OllamaChat(server.url, "m", timeout_s=5)
+        gen = _generator(domain, chat, single_stage=True, use_rag=False)
+        result = await gen.generate_async(TASK, alpha, CONTEXT)
+    assert result.used_llm and len(server.requests) == 1
+    assert "Related Knowledge" not in server.requests[0].user_text
+    assert "retrieval" not in result.timings
+    assert server.requests[0].payload["format"]["required"] == [
+        "related_knowledge_analysis", "schemes_draft", "schemes"]
+
+
+async def test_fenced_and_thinking_answers_accepted(domain, alpha):
+    """A <think> block or a code fence around the JSON is removed and noted."""
+    content = "<think>hmm</think>\n```json\n" + VALID + "\n```"
+    async with FakeLlmServer(by_stage("a", "g", [FakeReply(content=content)])) as server:
+        chat = OllamaChat(server.url, "m", timeout_s=5)
+        result = await _generator(domain, chat).generate_async(TASK, alpha, CONTEXT)
+    assert result.used_llm
+    assert any("code fence" in n for n in result.schemes[0].notes)
+
+
+def test_sync_generate_refuses_io_reasoner(domain, alpha):
+    """The synchronous entry point refuses a reasoner that needs the event loop."""
+    chat = OllamaChat("http://127.0.0.1:9", "m", timeout_s=0.1, retries=0)
+    with pytest.raises(RuntimeError, match="generate_async"):
+        _generator(domain, chat).generate(TASK, alpha, CONTEXT)
+
+
+def test_fake_server_in_thread(domain, alpha):
+    """The fake server also runs in a thread for synchronous callers."""
+    import asyncio
+
+    with FakeLlmServer(by_stage("a", "g", [FakeReply(content=VALID)])).in_thread() as server:
+        chat = OpenAIChat(server.url + "/v1", "m", timeout_s=5)
+        result = asyncio.run(_generator(domain, chat).generate_async(TASK, alpha, CONTEXT))
+    assert result.used_llm and server.requests[0].path == "/v1/chat/completions"
