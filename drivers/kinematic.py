@@ -1,0 +1,154 @@
+"""Driver for robots with neither MAVLink nor a bridge: a kinematic body in process.
+
+The body moves in a straight line toward its goal at up to `max_speed` (simulated m/s),
+stepping every `period` wall seconds with `time_scale` simulated seconds per wall
+second; battery drains with distance and time. It understands the same actions as the
+other drivers (wait, actuate, route; takeoff/land when aerial; operate/rescue/fix and
+postures when legged), so skill primitives run on it unchanged. `inject_failure()`
+simulates a vehicle failure for tests of the robot actor.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
+
+LEGGED_ACTIONS = frozenset({"stand_up", "stand_down", "balance_stand", "operate", "rescue",
+                            "fix"})
+
+
+class KinematicDriver(Driver):
+    """See the module docstring."""
+
+    platform = "kinematic"
+
+    def __init__(self, robot_id: str, *, start: Site | None = None, max_speed: float = 2.0,
+                 time_scale: float = 1.0, aerial: bool = False, legged: bool = False,
+                 period: float = 0.05, endurance_s: float = 3600.0) -> None:
+        super().__init__(robot_id, time_scale)
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be positive, got {max_speed!r}")
+        self.max_speed = max_speed
+        self.aerial, self.legged = aerial, legged
+        self.period = period
+        self.endurance_s = endurance_s
+        origin = start or Site(0.0, 0.0, 0.0)
+        self._publish(replace(self.state, x=origin.x, y=origin.y, z=origin.z,
+                              battery=1.0, mode="idle"))
+        self.connected = False
+
+    @property
+    def actions(self) -> frozenset[str]:
+        names = {"wait", "actuate", "route"}
+        if self.aerial:
+            names |= {"takeoff", "land"}
+        if self.legged:
+            names |= LEGGED_ACTIONS
+        return frozenset(names)
+
+    async def connect(self) -> Outcome:
+        self.connected = True
+        self._set(armed=True, mode="ready")
+        return Outcome.success("connect")
+
+    async def close(self) -> None:
+        self._cancel_active()
+        self.connected = False
+
+    def inject_failure(self, reason: str = "injected failure") -> None:
+        """Make the vehicle fail now (the failure signal fires)."""
+        self._cancel_active()
+        self._signal_failure(Health.FAILED, reason)
+
+    def _set(self, **fields: Any) -> None:
+        self._publish(replace(self.state, stamp=time.monotonic(), **fields))
+
+    async def _move_to(self, site: Site, speed: float) -> None:
+        while True:
+            state = self.state
+            target_z = site.z if self.aerial else 0.0
+            dx, dy, dz = site.x - state.x, site.y - state.y, target_z - state.z
+            distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if distance < 1e-6:
+                self._set(speed=0.0, mode="holding")
+                return
+            dt = self.period * self.time_scale
+            step = min(distance, speed * dt)
+            drain = dt / self.endurance_s
+            heading = math.degrees(math.atan2(dx, dy)) % 360.0 if math.hypot(dx, dy) > 1e-6 \
+                else state.heading_deg
+            self._set(x=state.x + dx / distance * step, y=state.y + dy / distance * step,
+                      z=state.z + dz / distance * step, speed=step / dt, heading_deg=heading,
+                      battery=max(0.0, (state.battery or 0.0) - drain), mode="moving")
+            if (self.state.battery or 0.0) <= 0.0:
+                self._signal_failure(Health.FAILED, "battery empty")
+                return
+            await asyncio.sleep(self.period)
+
+    async def goto(self, site: Site, *, speed: float | None = None, tolerance: float = 1.0,
+                   timeout: float | None = None) -> Outcome:
+        if not self.connected:
+            return Outcome.refused("goto", "not connected")
+        top = min(speed or self.max_speed, self.max_speed)
+        if timeout is None:
+            timeout = (self.state.distance_to(site) + 10.0) / top * 2.0 / self.time_scale + 5.0
+        return await self._supervised("goto", self._goto(site, top), timeout)
+
+    async def _goto(self, site: Site, speed: float) -> Outcome:
+        await self._move_to(site, speed)
+        return Outcome.success("goto")
+
+    async def hold(self) -> Outcome:
+        self._cancel_active()
+        early = self._failure_outcome("hold")
+        if early is not None:
+            return early
+        self._set(speed=0.0, mode="holding")
+        return Outcome.success("hold")
+
+    async def stop(self) -> Outcome:
+        outcome = await self.hold()
+        return replace(outcome, action="stop")
+
+    async def perform(self, action: str, **args: Any) -> Outcome:
+        if action not in self.actions:
+            return Outcome.refused(action, f"{self.robot_id} cannot perform {action!r}; it can: "
+                                   f"{', '.join(sorted(self.actions))}")
+        try:
+            body = self._action(action, args)
+        except (TypeError, ValueError) as exc:
+            return Outcome.refused(action, f"bad arguments: {exc}")
+        return await self._supervised(action, body, args.get("timeout"))
+
+    def _action(self, action: str, args: dict[str, Any]) -> Any:
+        seconds = float(args.get("seconds", 0.0))
+        if not math.isfinite(seconds) or seconds < 0:
+            raise ValueError(f"seconds must be a non-negative number, got {seconds}")
+        if action == "route":
+            waypoints = [Site.from_value(v) for v in args.get("waypoints") or []]
+            if not waypoints:
+                raise ValueError("route needs a non-empty list of waypoints")
+            return self._route(waypoints)
+        if action in ("takeoff", "land"):
+            altitude = float(args.get("altitude", 10.0)) if action == "takeoff" else 0.0
+            here = self.state
+            return self._route([Site(here.x, here.y, altitude)])
+        if action == "operate" and args.get("target") not in ("valve", "switch"):
+            raise ValueError(f"operate target must be valve or switch, got {args.get('target')!r}")
+        return self._timed(action, seconds)
+
+    async def _route(self, waypoints: list[Site]) -> Outcome:
+        for site in waypoints:
+            await self._move_to(site, self.max_speed)
+        return Outcome.success("route")
+
+    async def _timed(self, action: str, seconds: float) -> Outcome:
+        self._set(speed=0.0, mode=action)
+        await self.sim_sleep(seconds)
+        self._set(mode="holding")
+        return Outcome(OutcomeStatus.SUCCEEDED, action)

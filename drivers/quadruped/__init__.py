@@ -1,0 +1,1 @@
+"""Quadruped bridge: protocol codec, simulated robot server, and the bridge driver."""

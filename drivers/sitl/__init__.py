@@ -1,0 +1,1 @@
+"""Simulated ArduPilot-like MAVLink vehicles (copter and rover) for `ltlswarm sitl`."""

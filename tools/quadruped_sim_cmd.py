@@ -1,0 +1,45 @@
+"""`ltlswarm quadruped-sim`: run a simulated quadruped behind the TCP bridge protocol."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import signal
+
+from drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+                        help=f"TCP port (default {DEFAULT_PORT})")
+    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
+    parser.add_argument("--speedup", "--time-scale", dest="speedup", type=float, default=1.0,
+                        help="simulated seconds per wall second (default 1)")
+    parser.add_argument("--x", type=float, default=0.0, help="start east, metres")
+    parser.add_argument("--y", type=float, default=0.0, help="start north, metres")
+    parser.add_argument("--yaw", type=float, default=0.0, help="start yaw, rad CCW from east")
+
+
+async def serve(args: argparse.Namespace) -> None:
+    server = QuadrupedServer(host=args.host, port=args.port, speedup=args.speedup,
+                             x=args.x, y=args.y, yaw=args.yaw)
+    await server.start()
+    print(f"quadruped-sim listening on {args.host}:{server.port} (speedup {args.speedup})",
+          flush=True)
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError):
+            loop.add_signal_handler(sig, stop.set)
+    await stop.wait()
+    await server.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        asyncio.run(serve(args))
+    except (ValueError, OSError) as exc:
+        print(f"ltlswarm quadruped-sim: {exc}")
+        return 2
+    return 0

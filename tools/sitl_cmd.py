@@ -1,0 +1,63 @@
+"""`ltlswarm sitl`: run a simulated ArduPilot-like MAVLink copter or rover.
+
+Listens on TCP 127.0.0.1:(5760 + 10·instance) like ArduPilot's SITL; point MAVProxy
+(`mavproxy.py --master tcp:127.0.0.1:5760`) or the MAVLink driver at it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import signal
+
+from drivers.geo import parse_geo
+from drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--type", choices=("copter", "rover"), default="copter",
+                        help="copter for helicopters and multirotors, rover for wheeled/tracked")
+    parser.add_argument("--instance", "-I", type=int, default=0,
+                        help="instance N listens on TCP 5760 + 10*N (default 0)")
+    parser.add_argument("--home", default=None,
+                        help="home as LAT,LON[,ALT[,HEADING]] (default ArduPilot's CMAC)")
+    parser.add_argument("--speed", type=float, default=2.0,
+                        help="maximum ground speed in m/s (table S2: 2.0)")
+    parser.add_argument("--speedup", "--time-scale", dest="speedup", type=float, default=1.0,
+                        help="simulated seconds per wall second (default 1)")
+    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
+    parser.add_argument("--port", type=int, default=None, help="override the TCP port")
+    parser.add_argument("--sysid", type=int, default=None,
+                        help="MAVLink system id (default instance+1)")
+
+
+async def serve(args: argparse.Namespace) -> None:
+    home = parse_geo(args.home) if args.home else DEFAULT_HOME
+    server = SitlServer(args.type, args.instance, home=home, speed=args.speed,
+                        speedup=args.speedup, host=args.host, port=args.port, sysid=args.sysid)
+    await server.start()
+    print(f"sitl {args.type} instance {args.instance} sysid {server.sysid} listening on "
+          f"tcp:{args.host}:{server.port} (speedup {args.speedup})", flush=True)
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError):
+            loop.add_signal_handler(sig, stop.set)
+    await stop.wait()
+    await server.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        if args.port is None:
+            instance_port(args.instance)
+        if args.home:
+            parse_geo(args.home)
+        if not args.speed > 0 or not args.speedup > 0:
+            raise ValueError("--speed and --speedup must be positive")
+        asyncio.run(serve(args))
+    except (ValueError, OSError) as exc:
+        print(f"ltlswarm sitl: {exc}")
+        return 2
+    return 0
