@@ -1,0 +1,224 @@
+"""Multi-process deployment: router + one process per actor; kill one, see it gone and back."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from actors.bus import Bus, BusSample, client_of
+from actors.swarm_config import ConfigError, load_deploy_config, parse_swarm_config
+from protocols import ActorStatus, AdaptationEvent, KeySpace, StatusQuery, decode, encode
+from tests.zenoh_ports import free_port
+
+ROOT = Path(__file__).resolve().parent.parent
+SWARM = """
+deployment = "deploytest"
+state_hz = 10.0
+status_hz = 2.0
+[cloud]
+id = "cloud"
+[[edges]]
+id = "edge-a"
+group = "a"
+[[edges]]
+id = "edge-b"
+group = "b"
+[[robots]]
+id = "uav-1"
+type = "uav"
+group = "a"
+[[robots]]
+id = "ugv-1"
+type = "ugv"
+group = "a"
+[[robots]]
+id = "dog-1"
+type = "dog"
+group = "b"
+"""
+KEYS = KeySpace("deploytest")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
+
+
+def _actor_process(swarm: Path, actor_id: str, endpoint: str) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tools.cli",
+            "actor",
+            "--swarm",
+            str(swarm),
+            "--id",
+            actor_id,
+            "--connect",
+            endpoint,
+        ],
+        cwd=ROOT,
+        stdin=subprocess.DEVNULL,
+    )
+
+
+async def _cloud_view(bus: Bus) -> tuple[str, ...]:
+    replies = await bus.get(KEYS.rpc("cloud"), encode(StatusQuery(asker="test")), timeout=1.0)
+    for reply in replies:
+        status = decode(reply.payload)
+        if isinstance(status, ActorStatus):
+            return status.alive
+    return ()
+
+
+async def _until(predicate, timeout: float) -> float:
+    """Wait until predicate() is true; return how long it took."""
+    start = time.monotonic()
+    while True:
+        result = predicate()
+        if asyncio.iscoroutine(result):
+            result = await result
+        if result:
+            return time.monotonic() - start
+        assert time.monotonic() - start < timeout, "condition not met in time"
+        await asyncio.sleep(0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
+    """Killing a robot and an edge process is reported within 2 s; restarted, they rejoin."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    swarm = tmp_path / "swarm.toml"
+    swarm.write_text(SWARM)
+    deploy_file = tmp_path / "deploy.toml"
+    deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "{endpoint}"\n')
+    deploy = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tools.cli",
+            "deploy",
+            str(deploy_file),
+            "--log-dir",
+            str(tmp_path / "logs"),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    pids: dict[str, int] = {}
+    restarted: list[subprocess.Popen[bytes]] = []
+    bus = None
+    try:
+        while len(pids) < 6:  # router + cloud + 2 edges + 3 robots
+            line = deploy.stdout.readline()  # type: ignore[union-attr]
+            assert line, "deploy ended early"
+            if line.startswith("deploy: started"):
+                _, _, name, _, pid = line.split()
+                pids[name] = int(pid)
+        bus = await Bus.open(client_of(endpoint))
+        events: list[AdaptationEvent] = []
+
+        def on_event(sample: BusSample) -> None:
+            msg = decode(sample.payload)
+            if isinstance(msg, AdaptationEvent):
+                events.append(msg)
+
+        bus.subscribe(KEYS.event(), on_event)
+        everyone = ("cloud", "dog-1", "edge-a", "edge-b", "ugv-1", "uav-1")
+        await _until(lambda: _has_all(bus, everyone), 60)
+
+        def reported(kind: str, subject: str, source: str) -> bool:
+            return any(
+                e.kind == kind and e.subject == subject and e.source == source for e in events
+            )
+
+        os.kill(pids["ugv-1"], signal.SIGKILL)
+        took = await _until(lambda: reported("robot_failure", "ugv-1", "edge-a"), 5)
+        assert took < 2.0
+        assert "ugv-1" not in await _cloud_view(bus)
+        os.kill(pids["edge-b"], signal.SIGKILL)
+        took = await _until(lambda: reported("edge_failure", "edge-b", "cloud"), 5)
+        assert took < 2.0
+
+        restarted.append(_actor_process(swarm, "ugv-1", endpoint))
+        restarted.append(_actor_process(swarm, "edge-b", endpoint))
+        await _until(lambda: reported("robot_recovered", "ugv-1", "edge-a"), 30)
+        await _until(lambda: reported("edge_recovered", "edge-b", "cloud"), 30)
+        await _until(lambda: _has_all(bus, everyone), 10)
+    finally:
+        if bus is not None:
+            await bus.close()
+        for process in restarted:
+            process.terminate()
+        deploy.send_signal(signal.SIGTERM)
+        code = deploy.wait(30)
+        for process in restarted:
+            process.wait(10)
+    assert code == 0
+    assert not [name for name, pid in pids.items() if _pid_alive(pid)], "orphaned children"
+
+
+async def _has_all(bus: Bus, everyone: tuple[str, ...]) -> bool:
+    return set(everyone) <= set(await _cloud_view(bus))
+
+
+def test_deploy_config_errors_name_the_field(tmp_path: Path) -> None:
+    """Bad deployment and swarm configs raise ConfigError naming the field."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('swarm = "nope.toml"\n')
+    with pytest.raises(ConfigError, match=r"nope\.toml"):
+        load_deploy_config(bad)
+    bad.write_text('swarm = "x.toml"\nrouter = 5\n')
+    with pytest.raises(ConfigError, match="router"):
+        load_deploy_config(bad)
+    cases = {
+        "robots[0].group": {
+            "edges": [{"id": "e", "group": "g"}],
+            "robots": [{"id": "r", "type": "uav", "group": "h"}],
+        },
+        "robots[0].type": {
+            "edges": [{"id": "e", "group": "g"}],
+            "robots": [{"id": "r", "type": "boat", "group": "g"}],
+        },
+        "unique": {
+            "edges": [{"id": "r", "group": "g"}],
+            "robots": [{"id": "r", "type": "uav", "group": "g"}],
+        },
+        "edges": {"robots": [{"id": "r", "type": "uav", "group": "g"}]},
+        "state_hz": {
+            "state_hz": 0,
+            "edges": [{"id": "e", "group": "g"}],
+            "robots": [{"id": "r", "type": "uav", "group": "g"}],
+        },
+        "robots[0].id": {
+            "edges": [{"id": "e", "group": "g"}],
+            "robots": [{"id": "r/1", "type": "uav", "group": "g"}],
+        },
+    }
+    for field, data in cases.items():
+        with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
+            parse_swarm_config(data)
+
+
+def test_shipped_configs_load() -> None:
+    """configs/swarm.toml has a cloud, 2 edges, 8 robots; the local deployment points at it."""
+    deploy = load_deploy_config(ROOT / "configs" / "deploy" / "local.toml")
+    from actors.swarm_config import load_swarm_config
+
+    swarm = load_swarm_config(deploy.swarm_path)
+    assert len(swarm.edges) == 2 and len(swarm.robots) == 8
+    assert deploy.router == "tcp/127.0.0.1:7447"

@@ -1,0 +1,207 @@
+"""`ltlswarm deploy CONFIG`: the router and one OS process per actor of a swarm.
+
+Starts the embedded router (unless the config says one already runs), waits until it
+accepts connections, then starts `ltlswarm actor` for the cloud, every edge and every
+robot, all sharing one simulated clock. It prints one line per child (`deploy: started
+<id> pid <pid>`), reports a child that exits, and restarts nothing by itself: bring an
+actor back with the `ltlswarm actor` command it prints.
+
+All children live in one process group of their own, and each asks the kernel to send it
+SIGTERM if deploy dies (PR_SET_PDEATHSIG), so nothing is orphaned even if deploy is killed.
+On Ctrl-C or SIGTERM, deploy sends SIGTERM to the actors, then to the router, waits up to
+`--grace` seconds, kills what is left, and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import ctypes
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from actors.swarm_config import ConfigError, load_deploy_config, load_swarm_config
+
+_PR_SET_PDEATHSIG = 1
+
+
+@dataclass
+class Child:
+    """One started process."""
+
+    name: str  # actor id, or "router"
+    process: subprocess.Popen[bytes]
+    reported: bool = False  # its exit was already reported
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("config", help="deployment config (TOML), e.g. configs/deploy/local.toml")
+    parser.add_argument(
+        "--duration", type=float, default=0.0, help="seconds to run (default: until Ctrl-C)"
+    )
+    parser.add_argument(
+        "--grace",
+        type=float,
+        default=5.0,
+        help="seconds children get to stop before they are killed",
+    )
+    parser.add_argument(
+        "--log-dir",
+        default=None,
+        help="write each child's stderr to DIR/<id>.log (default: inherit)",
+    )
+    parser.add_argument("--log-level", default="warning", help="children's JSON log level")
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM when the parent (deploy) dies."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def _wait_for_port(endpoint: str, timeout: float, router: Child | None) -> bool:
+    """True once a TCP endpoint like tcp/127.0.0.1:7447 accepts connections."""
+    host, _, port = endpoint.split("/", 1)[1].rpartition(":")
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if router is not None and router.process.poll() is not None:
+            return False
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.5):
+                return True
+        except OSError:
+            time.sleep(0.1)
+    return False
+
+
+class Deployment:
+    """Starts and stops the children of one deployment."""
+
+    def __init__(self, log_dir: Path | None, log_level: str) -> None:
+        self.children: list[Child] = []
+        self.group: int | None = None  # process group id of the children
+        self.log_dir = log_dir
+        self.log_level = log_level
+
+    def start(self, name: str, argv: list[str]) -> Child:
+        """Start one child in the children's process group."""
+        stderr = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            stderr = open(self.log_dir / f"{name}.log", "ab")  # noqa: SIM115 - child keeps it
+        process = subprocess.Popen(
+            [sys.executable, "-m", "tools.cli", *argv, "--log-level", self.log_level],
+            stdin=subprocess.DEVNULL,
+            stderr=stderr,
+            preexec_fn=_die_with_parent,
+            process_group=0 if self.group is None else self.group,
+            cwd=Path(__file__).resolve().parent.parent,
+        )
+        if self.group is None:
+            self.group = process.pid
+        child = Child(name, process)
+        self.children.append(child)
+        print(f"deploy: started {name} pid {process.pid}", flush=True)
+        return child
+
+    def report_exits(self) -> None:
+        """Print a line for each child that exited since the last call."""
+        for child in self.children:
+            code = child.process.poll()
+            if code is not None and not child.reported:
+                child.reported = True
+                print(
+                    f"deploy: {child.name} (pid {child.process.pid}) exited with {code}; "
+                    "not restarted",
+                    flush=True,
+                )
+
+    def stop(self, grace: float) -> None:
+        """SIGTERM actors, then the router; SIGKILL whatever outlives `grace`."""
+        actors = [c for c in self.children if c.name != "router"]
+        routers = [c for c in self.children if c.name == "router"]
+        for batch in (actors, routers):
+            for child in batch:
+                if child.process.poll() is None:
+                    child.process.send_signal(signal.SIGTERM)
+            deadline = time.monotonic() + grace
+            for child in batch:
+                try:
+                    child.process.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    child.process.kill()
+                    child.process.wait()
+        if self.group is not None:
+            with contextlib.suppress(ProcessLookupError):  # whatever a child started goes too
+                os.killpg(self.group, signal.SIGKILL)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        deploy = load_deploy_config(args.config)
+        swarm = load_swarm_config(deploy.swarm_path)
+    except ConfigError as error:
+        print(f"deploy: {error}", file=sys.stderr)
+        return 2
+    stop_requested: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop_requested.append(signum)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    deployment = Deployment(Path(args.log_dir) if args.log_dir else None, args.log_level)
+    clock_start = time.time()
+    status = 0
+    try:
+        router = None
+        if deploy.start_router:
+            router = deployment.start("router", ["router", "--listen", deploy.router])
+        if not _wait_for_port(deploy.router, 15.0, router):
+            print(f"deploy: no router answers on {deploy.router}", file=sys.stderr)
+            return 2
+        for actor_id in swarm.actor_ids:
+            deployment.start(
+                actor_id,
+                [
+                    "actor",
+                    "--swarm",
+                    str(deploy.swarm_path),
+                    "--id",
+                    actor_id,
+                    "--connect",
+                    deploy.router,
+                    "--clock-start",
+                    repr(clock_start),
+                ],
+            )
+        print(
+            f"deploy: {len(swarm.actor_ids)} actors through {deploy.router}; bring one back "
+            f"with: ltlswarm actor --swarm {deploy.swarm_path} --id ID --connect "
+            f"{deploy.router} --clock-start {clock_start!r}",
+            flush=True,
+        )
+        started = time.monotonic()
+        while not stop_requested:
+            if args.duration and time.monotonic() - started >= args.duration:
+                break
+            deployment.report_exits()
+            if router is not None and router.process.poll() is not None:
+                print("deploy: the router exited; stopping", file=sys.stderr)
+                status = 1
+                break
+            time.sleep(0.1)
+    finally:
+        deployment.stop(args.grace)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    print("deploy: stopped", flush=True)
+    return status
