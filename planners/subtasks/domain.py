@@ -292,3 +292,15 @@ def _expert_schemes(data: Any, domain: Domain, where: str) -> dict:
             parsed.append(ExpertScheme(task_type, str(scheme.get("name", "")), steps))
         result[task_type] = tuple(parsed)
     return result
+
+
+def load_paraphrases(path: str | Path | None = None) -> dict[str, str]:
+    """Retrieval test queries of a domain folder (`paraphrases.toml`): text -> task type."""
+    root = Path(path) if path is not None else DEFAULT_DOMAIN_DIR
+    file = root / "paraphrases.toml" if root.is_dir() else root
+    if not file.is_file():
+        return {}
+    queries = _table(_read(file), "queries", str(file))
+    if not all(isinstance(v, str) for v in queries.values()):
+        raise DomainError(f"{file}: every query must map to a task type name")
+    return dict(queries)
