@@ -172,12 +172,14 @@ class Store:
         try:
             if readonly:
                 uri = f"file:{self.path.resolve()}?mode=ro"
-                self._db = sqlite3.connect(uri, uri=True, timeout=timeout_s,
-                                           check_same_thread=False, isolation_level=None)
+                self._db = sqlite3.connect(
+                    uri, uri=True, timeout=timeout_s, check_same_thread=False, isolation_level=None
+                )
             else:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                self._db = sqlite3.connect(self.path, timeout=timeout_s,
-                                           check_same_thread=False, isolation_level=None)
+                self._db = sqlite3.connect(
+                    self.path, timeout=timeout_s, check_same_thread=False, isolation_level=None
+                )
             self._db.execute(f"PRAGMA busy_timeout = {int(timeout_s * 1000)}")
             if not readonly:
                 self._db.execute("PRAGMA journal_mode = WAL")
@@ -206,13 +208,16 @@ class Store:
     def _migrate(self) -> None:
         version = self.schema_version()
         if version > SCHEMA_VERSION:
-            raise StoreVersionError(f"{self.path}: schema version {version} is newer than "
-                                    f"{SCHEMA_VERSION}; upgrade ltlswarm to read it")
+            raise StoreVersionError(
+                f"{self.path}: schema version {version} is newer than "
+                f"{SCHEMA_VERSION}; upgrade ltlswarm to read it"
+            )
         if version == SCHEMA_VERSION:
             return
         if self.readonly:
-            raise StoreError(f"{self.path}: schema version {version}, needs migration; "
-                             "open it writable once")
+            raise StoreError(
+                f"{self.path}: schema version {version}, needs migration; open it writable once"
+            )
         self._db.execute("BEGIN IMMEDIATE")
         try:
             current = self.schema_version()  # another writer may have migrated meanwhile
@@ -263,19 +268,37 @@ class Store:
         x, y = _xy(task.position, "position")
         self._write(
             "INSERT OR REPLACE INTO tasks VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
-            (task.task_id, task.type, task.state, task.group, task.feature_id, x, y,
-             task.proposition, task.created_at, task.updated_at, task.cause,
-             _json(dict(task.data), "data")))
+            (
+                task.task_id,
+                task.type,
+                task.state,
+                task.group,
+                task.feature_id,
+                x,
+                y,
+                task.proposition,
+                task.created_at,
+                task.updated_at,
+                task.cause,
+                _json(dict(task.data), "data"),
+            ),
+        )
 
-    def set_task_state(self, task_id: str, state: str, now: float, *, cause: str = "",
-                       group: str | None = None) -> TaskRecord:
+    def set_task_state(
+        self, task_id: str, state: str, now: float, *, cause: str = "", group: str | None = None
+    ) -> TaskRecord:
         """Move a task to `state` (and group), returning the updated record."""
         with self.transaction():
             task = self.task(task_id)
             if task is None:
                 raise StoreError(f"unknown task {task_id!r}")
-            updated = replace(task, state=_choice(state, TASK_STATES, "state"), updated_at=now,
-                              cause=cause or task.cause, group=group or task.group)
+            updated = replace(
+                task,
+                state=_choice(state, TASK_STATES, "state"),
+                updated_at=now,
+                cause=cause or task.cause,
+                group=group or task.group,
+            )
             self.upsert_task(updated)
             return updated
 
@@ -283,24 +306,45 @@ class Store:
         """Insert or replace a resource."""
         _choice(resource.state, RESOURCE_STATES, "state")
         x, y = _xy(resource.position, "position")
-        self._write("INSERT OR REPLACE INTO resources VALUES (?,?,?,?,?,?,?,?)",
-                    (resource.resource_id, resource.type, resource.state, x, y,
-                     resource.found_at, resource.group, _json(dict(resource.data), "data")))
+        self._write(
+            "INSERT OR REPLACE INTO resources VALUES (?,?,?,?,?,?,?,?)",
+            (
+                resource.resource_id,
+                resource.type,
+                resource.state,
+                x,
+                y,
+                resource.found_at,
+                resource.group,
+                _json(dict(resource.data), "data"),
+            ),
+        )
 
     def put_scheme(self, scheme: SchemeRecord) -> None:
         """Insert or replace a candidate scheme."""
-        self._write("INSERT OR REPLACE INTO schemes VALUES (?,?,?,?,?,?,?,?)",
-                    (scheme.scheme_id, scheme.task_id, scheme.group, scheme.rank,
-                     int(scheme.chosen), scheme.source, scheme.created_at,
-                     _json(list(scheme.steps), "steps")))
+        self._write(
+            "INSERT OR REPLACE INTO schemes VALUES (?,?,?,?,?,?,?,?)",
+            (
+                scheme.scheme_id,
+                scheme.task_id,
+                scheme.group,
+                scheme.rank,
+                int(scheme.chosen),
+                scheme.source,
+                scheme.created_at,
+                _json(list(scheme.steps), "steps"),
+            ),
+        )
 
     def choose_scheme(self, task_id: str, scheme_id: str) -> None:
         """Mark `scheme_id` as the chosen scheme of its task (and no other)."""
         with self.transaction():
             if not any(s.scheme_id == scheme_id for s in self.schemes(task_id)):
                 raise StoreError(f"task {task_id!r} has no scheme {scheme_id!r}")
-            self._write("UPDATE schemes SET chosen = (scheme_id = ?) WHERE task_id = ?",
-                        (scheme_id, task_id))
+            self._write(
+                "UPDATE schemes SET chosen = (scheme_id = ?) WHERE task_id = ?",
+                (scheme_id, task_id),
+            )
 
     def save_mission(self, mission: MissionRecord) -> None:
         """Insert or replace a mission's monitor state."""
@@ -308,17 +352,27 @@ class Store:
         distance = mission.distance
         if distance is not None and math.isinf(distance):
             distance = None if distance < 0 else 1e308  # JSON/SQLite-safe infinity
-        self._write("INSERT OR REPLACE INTO missions VALUES (?,?,?,?,?,?,?)",
-                    (mission.mission_id, mission.formula,
-                     _json([sorted(s) for s in mission.automaton_state], "automaton_state"),
-                     mission.status, distance, _json(list(mission.completed_tasks),
-                                                     "completed_tasks"), mission.updated_at))
+        self._write(
+            "INSERT OR REPLACE INTO missions VALUES (?,?,?,?,?,?,?)",
+            (
+                mission.mission_id,
+                mission.formula,
+                _json([sorted(s) for s in mission.automaton_state], "automaton_state"),
+                mission.status,
+                distance,
+                _json(list(mission.completed_tasks), "completed_tasks"),
+                mission.updated_at,
+            ),
+        )
 
-    def append_event(self, time: float, kind: str, source: str,
-                     data: Mapping[str, Any] | None = None) -> int:
+    def append_event(
+        self, time: float, kind: str, source: str, data: Mapping[str, Any] | None = None
+    ) -> int:
         """Log an event; returns its sequence number (strictly increasing)."""
-        cursor = self._write("INSERT INTO events (time, kind, source, data) VALUES (?,?,?,?)",
-                             (time, kind, source, _json(dict(data or {}), "data")))
+        cursor = self._write(
+            "INSERT INTO events (time, kind, source, data) VALUES (?,?,?,?)",
+            (time, kind, source, _json(dict(data or {}), "data")),
+        )
         return int(cursor.lastrowid or 0)
 
     def put_meta(self, key: str, value: Any) -> None:
@@ -357,16 +411,20 @@ class Store:
         if type is None:
             rows = self._rows("SELECT * FROM resources ORDER BY found_at, resource_id")
         else:
-            rows = self._rows("SELECT * FROM resources WHERE type = ? ORDER BY found_at, "
-                              "resource_id", (type,))
+            rows = self._rows(
+                "SELECT * FROM resources WHERE type = ? ORDER BY found_at, resource_id", (type,)
+            )
         return [_resource(r) for r in rows]
 
     def schemes(self, task_id: str) -> list[SchemeRecord]:
         """Candidate schemes of a task, best rank first."""
-        rows = self._rows("SELECT * FROM schemes WHERE task_id = ? ORDER BY rank, scheme_id",
-                          (task_id,))
-        return [SchemeRecord(r[0], r[1], json.loads(r[7]), r[2], r[3], bool(r[4]), r[5], r[6])
-                for r in rows]
+        rows = self._rows(
+            "SELECT * FROM schemes WHERE task_id = ? ORDER BY rank, scheme_id", (task_id,)
+        )
+        return [
+            SchemeRecord(r[0], r[1], json.loads(r[7]), r[2], r[3], bool(r[4]), r[5], r[6])
+            for r in rows
+        ]
 
     def chosen_scheme(self, task_id: str) -> SchemeRecord | None:
         """The chosen scheme of a task, or None."""
@@ -381,8 +439,9 @@ class Store:
         """All missions, by id."""
         return [_mission(r) for r in self._rows("SELECT * FROM missions ORDER BY mission_id")]
 
-    def events(self, since: int = 0, kind: str | None = None,
-               limit: int | None = None) -> list[EventRecord]:
+    def events(
+        self, since: int = 0, kind: str | None = None, limit: int | None = None
+    ) -> list[EventRecord]:
         """Events with sequence number > `since`, oldest first."""
         sql, params = "SELECT * FROM events WHERE seq > ?", [since]
         if kind is not None:
@@ -390,8 +449,9 @@ class Store:
         sql += " ORDER BY seq"
         if limit is not None:
             sql, params = sql + " LIMIT ?", [*params, int(limit)]
-        return [EventRecord(r[0], r[1], r[2], r[3], json.loads(r[4]))
-                for r in self._rows(sql, params)]
+        return [
+            EventRecord(r[0], r[1], r[2], r[3], json.loads(r[4])) for r in self._rows(sql, params)
+        ]
 
     def meta(self, key: str, default: Any = None) -> Any:
         """The JSON value under `key`, or `default`."""
@@ -400,13 +460,16 @@ class Store:
 
     def counts(self) -> dict[str, int]:
         """Rows per table (for status lines and tests)."""
-        return {table: int(self._rows(f"SELECT COUNT(*) FROM {table}")[0][0])
-                for table in ("tasks", "resources", "schemes", "missions", "events")}
+        return {
+            table: int(self._rows(f"SELECT COUNT(*) FROM {table}")[0][0])
+            for table in ("tasks", "resources", "schemes", "missions", "events")
+        }
 
 
 def _task(r: tuple) -> TaskRecord:
-    return TaskRecord(r[0], r[1], r[2], r[3], r[4], _pos(r[5], r[6]), r[7], r[8], r[9], r[10],
-                      json.loads(r[11]))
+    return TaskRecord(
+        r[0], r[1], r[2], r[3], r[4], _pos(r[5], r[6]), r[7], r[8], r[9], r[10], json.loads(r[11])
+    )
 
 
 def _resource(r: tuple) -> ResourceRecord:
@@ -417,5 +480,12 @@ def _mission(r: tuple) -> MissionRecord:
     distance = r[4]
     if distance is not None and distance >= 1e308:
         distance = math.inf
-    return MissionRecord(r[0], r[1], tuple(tuple(s) for s in json.loads(r[2])), r[3], distance,
-                         tuple(json.loads(r[5])), r[6])
+    return MissionRecord(
+        r[0],
+        r[1],
+        tuple(tuple(s) for s in json.loads(r[2])),
+        r[3],
+        distance,
+        tuple(json.loads(r[5])),
+        r[6],
+    )

@@ -67,24 +67,34 @@ class Transition:
 
 
 _S, _E = RequestState, FlowEvent
-TRANSITIONS: Mapping[tuple[RequestState, FlowEvent], Transition] = MappingProxyType({
-    (_S.PENDING, _E.VALID_ANSWER): Transition(_S.ANSWERED, True, "operator answered"),
-    (_S.PENDING, _E.INVALID_ANSWER): Transition(_S.PENDING, False, "answer refused; pending"),
-    (_S.PENDING, _E.DEADLINE): Transition(_S.TIMED_OUT, True, "deadline passed"),
-    (_S.PENDING, _E.APPLY_DEFAULT): Transition(_S.PENDING, False, "no default before deadline"),
-    (_S.ANSWERED, _E.VALID_ANSWER): Transition(_S.ANSWERED, False, "already answered; ignored"),
-    (_S.ANSWERED, _E.INVALID_ANSWER): Transition(_S.ANSWERED, False, "already answered; ignored"),
-    (_S.ANSWERED, _E.DEADLINE): Transition(_S.ANSWERED, False, "answered in time; no timeout"),
-    (_S.ANSWERED, _E.APPLY_DEFAULT): Transition(_S.ANSWERED, False, "answered; no default"),
-    (_S.TIMED_OUT, _E.VALID_ANSWER): Transition(_S.TIMED_OUT, False, "late answer; default wins"),
-    (_S.TIMED_OUT, _E.INVALID_ANSWER): Transition(_S.TIMED_OUT, False, "late answer; default wins"),
-    (_S.TIMED_OUT, _E.DEADLINE): Transition(_S.TIMED_OUT, False, "already timed out"),
-    (_S.TIMED_OUT, _E.APPLY_DEFAULT): Transition(_S.DEFAULTED, True, "safe default applied"),
-    (_S.DEFAULTED, _E.VALID_ANSWER): Transition(_S.DEFAULTED, False, "late answer; default stays"),
-    (_S.DEFAULTED, _E.INVALID_ANSWER): Transition(_S.DEFAULTED, False, "late; default stays"),
-    (_S.DEFAULTED, _E.DEADLINE): Transition(_S.DEFAULTED, False, "already defaulted"),
-    (_S.DEFAULTED, _E.APPLY_DEFAULT): Transition(_S.DEFAULTED, False, "already defaulted"),
-})
+TRANSITIONS: Mapping[tuple[RequestState, FlowEvent], Transition] = MappingProxyType(
+    {
+        (_S.PENDING, _E.VALID_ANSWER): Transition(_S.ANSWERED, True, "operator answered"),
+        (_S.PENDING, _E.INVALID_ANSWER): Transition(_S.PENDING, False, "answer refused; pending"),
+        (_S.PENDING, _E.DEADLINE): Transition(_S.TIMED_OUT, True, "deadline passed"),
+        (_S.PENDING, _E.APPLY_DEFAULT): Transition(_S.PENDING, False, "no default before deadline"),
+        (_S.ANSWERED, _E.VALID_ANSWER): Transition(_S.ANSWERED, False, "already answered; ignored"),
+        (_S.ANSWERED, _E.INVALID_ANSWER): Transition(
+            _S.ANSWERED, False, "already answered; ignored"
+        ),
+        (_S.ANSWERED, _E.DEADLINE): Transition(_S.ANSWERED, False, "answered in time; no timeout"),
+        (_S.ANSWERED, _E.APPLY_DEFAULT): Transition(_S.ANSWERED, False, "answered; no default"),
+        (_S.TIMED_OUT, _E.VALID_ANSWER): Transition(
+            _S.TIMED_OUT, False, "late answer; default wins"
+        ),
+        (_S.TIMED_OUT, _E.INVALID_ANSWER): Transition(
+            _S.TIMED_OUT, False, "late answer; default wins"
+        ),
+        (_S.TIMED_OUT, _E.DEADLINE): Transition(_S.TIMED_OUT, False, "already timed out"),
+        (_S.TIMED_OUT, _E.APPLY_DEFAULT): Transition(_S.DEFAULTED, True, "safe default applied"),
+        (_S.DEFAULTED, _E.VALID_ANSWER): Transition(
+            _S.DEFAULTED, False, "late answer; default stays"
+        ),
+        (_S.DEFAULTED, _E.INVALID_ANSWER): Transition(_S.DEFAULTED, False, "late; default stays"),
+        (_S.DEFAULTED, _E.DEADLINE): Transition(_S.DEFAULTED, False, "already defaulted"),
+        (_S.DEFAULTED, _E.APPLY_DEFAULT): Transition(_S.DEFAULTED, False, "already defaulted"),
+    }
+)
 FINAL_STATES = frozenset({RequestState.ANSWERED, RequestState.DEFAULTED})
 
 
@@ -98,23 +108,40 @@ class KindSpec:
     why_default_is_safe: str
 
 
-KIND_SPECS: Mapping[RequestKind, KindSpec] = MappingProxyType({
-    RequestKind.LOW_CONFIDENCE_DETECTION: KindSpec(
-        ("confirm", "reclassify", "reject"), "confirm", 20.0,
-        "a suspected hazard is treated as real until a human rules it out"),
-    RequestKind.NEW_TASK_TYPE: KindSpec(
-        ("approve", "edit", "reject"), "approve", 30.0,
-        "the new task joins the mission under the standard response rule G(obs -> F rep)"),
-    RequestKind.SCHEME_CONFIRMATION: KindSpec(
-        ("accept", "choose", "reject"), "accept", 15.0,
-        "the top-ranked scheme has passed validation (skills, resources, acyclicity)"),
-    RequestKind.INFEASIBLE_ASSIGNMENT: KindSpec(
-        ("escalate", "wait", "drop"), "escalate", 20.0,
-        "the cloud re-allocates the task to a group that has the capability"),
-    RequestKind.EXPLORATION_FAILURE: KindSpec(
-        ("backup_scheme", "extend", "abandon"), "backup_scheme", 20.0,
-        "the validated backup scheme needs no missing resource"),
-})
+KIND_SPECS: Mapping[RequestKind, KindSpec] = MappingProxyType(
+    {
+        RequestKind.LOW_CONFIDENCE_DETECTION: KindSpec(
+            ("confirm", "reclassify", "reject"),
+            "confirm",
+            20.0,
+            "a suspected hazard is treated as real until a human rules it out",
+        ),
+        RequestKind.NEW_TASK_TYPE: KindSpec(
+            ("approve", "edit", "reject"),
+            "approve",
+            30.0,
+            "the new task joins the mission under the standard response rule G(obs -> F rep)",
+        ),
+        RequestKind.SCHEME_CONFIRMATION: KindSpec(
+            ("accept", "choose", "reject"),
+            "accept",
+            15.0,
+            "the top-ranked scheme has passed validation (skills, resources, acyclicity)",
+        ),
+        RequestKind.INFEASIBLE_ASSIGNMENT: KindSpec(
+            ("escalate", "wait", "drop"),
+            "escalate",
+            20.0,
+            "the cloud re-allocates the task to a group that has the capability",
+        ),
+        RequestKind.EXPLORATION_FAILURE: KindSpec(
+            ("backup_scheme", "extend", "abandon"),
+            "backup_scheme",
+            20.0,
+            "the validated backup scheme needs no missing resource",
+        ),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -178,15 +205,21 @@ class OperatorFlow:
         self._timeouts = {kind: spec.timeout_s for kind, spec in KIND_SPECS.items()}
         for name, seconds in (timeouts or {}).items():
             kind = _kind(name)
-            if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not (
-                math.isfinite(seconds) and seconds > 0
+            if (
+                isinstance(seconds, bool)
+                or not isinstance(seconds, int | float)
+                or not (math.isfinite(seconds) and seconds > 0)
             ):
                 raise OperatorFlowError(f"timeout for {name!r} must be a positive number")
             self._timeouts[kind] = float(seconds)
         self._entries: dict[str, _Entry] = {}
 
     def open(
-        self, request_id: str, kind: str | RequestKind, group: str, now: float,
+        self,
+        request_id: str,
+        kind: str | RequestKind,
+        group: str,
+        now: float,
         payload: Mapping[str, Any] | None = None,
     ) -> OperatorRequest:
         """Open a request; its deadline is `now` + the kind's timeout."""
@@ -195,8 +228,13 @@ class OperatorFlow:
         _check_time(now)
         kind = _kind(kind)
         request = OperatorRequest(
-            request_id, kind, group, now, now + self._timeouts[kind],
-            dict(payload or {}), KIND_SPECS[kind].options,
+            request_id,
+            kind,
+            group,
+            now,
+            now + self._timeouts[kind],
+            dict(payload or {}),
+            KIND_SPECS[kind].options,
         )
         self._entries[request_id] = _Entry(request)
         return request
@@ -217,11 +255,18 @@ class OperatorFlow:
         if not valid and entry.state is RequestState.PENDING:
             note = f"{note}: {choice!r} is not one of {list(entry.request.options)}"
         if transition.accepted:
-            entry.resolution = _resolve(entry.request, transition.next_state, choice, value,
-                                        "operator", now)
+            entry.resolution = _resolve(
+                entry.request, transition.next_state, choice, value, "operator", now
+            )
         entry.state = transition.next_state
-        return AnswerOutcome(request_id, transition.accepted, entry.state, note,
-                             entry.resolution if transition.accepted else None, applied_default)
+        return AnswerOutcome(
+            request_id,
+            transition.accepted,
+            entry.state,
+            note,
+            entry.resolution if transition.accepted else None,
+            applied_default,
+        )
 
     def tick(self, now: float) -> list[Resolution]:
         """Fire every passed deadline and apply the safe defaults; returns the new defaults."""
@@ -265,15 +310,25 @@ class OperatorFlow:
         transition = TRANSITIONS[(entry.state, event)]
         if transition.accepted and transition.next_state is RequestState.DEFAULTED:
             spec = KIND_SPECS[entry.request.kind]
-            entry.resolution = _resolve(entry.request, RequestState.DEFAULTED, spec.default,
-                                        None, "default", now)
+            entry.resolution = _resolve(
+                entry.request, RequestState.DEFAULTED, spec.default, None, "default", now
+            )
         entry.state = transition.next_state
 
 
-def _resolve(request: OperatorRequest, state: RequestState, choice: str, value: Any, by: str,
-             now: float) -> Resolution:
-    return Resolution(request.request_id, request.kind, state, choice, value, by, now,
-                      max(0.0, now - request.created_at))
+def _resolve(
+    request: OperatorRequest, state: RequestState, choice: str, value: Any, by: str, now: float
+) -> Resolution:
+    return Resolution(
+        request.request_id,
+        request.kind,
+        state,
+        choice,
+        value,
+        by,
+        now,
+        max(0.0, now - request.created_at),
+    )
 
 
 def _kind(name: str | RequestKind) -> RequestKind:
@@ -322,10 +377,12 @@ class ScriptedOperator:
             if rule.choice is not None and rule.choice not in KIND_SPECS[kind].options:
                 raise OperatorFlowError(
                     f"script for {kind.value!r}: choice {rule.choice!r} is not one of "
-                    f"{list(KIND_SPECS[kind].options)}")
+                    f"{list(KIND_SPECS[kind].options)}"
+                )
             if not 0.0 <= rule.answer_probability <= 1.0 or not rule.delay_s >= 0.0:
-                raise OperatorFlowError(f"script for {kind.value!r}: probability must be in "
-                                        "[0, 1] and delay_s >= 0")
+                raise OperatorFlowError(
+                    f"script for {kind.value!r}: probability must be in [0, 1] and delay_s >= 0"
+                )
         self.seed = seed
 
     @classmethod
@@ -339,13 +396,17 @@ class ScriptedOperator:
             if unknown:
                 raise OperatorFlowError(f"script for {name!r} has unknown fields {sorted(unknown)}")
             rules[name] = ScriptRule(
-                choice=fields.get("choice"), delay_s=float(fields.get("delay_s", 5.0)),
+                choice=fields.get("choice"),
+                delay_s=float(fields.get("delay_s", 5.0)),
                 answer_probability=float(fields.get("answer_probability", 1.0)),
-                use_truth=bool(fields.get("use_truth", False)))
+                use_truth=bool(fields.get("use_truth", False)),
+            )
         return cls(rules, seed)
 
     def plan(
-        self, request: OperatorRequest, truth: Callable[[str], str | None] | None = None,
+        self,
+        request: OperatorRequest,
+        truth: Callable[[str], str | None] | None = None,
     ) -> PlannedAnswer | None:
         """The answer to give to `request` (None: stay silent and let it time out)."""
         rule = self.rules.get(request.kind, ScriptRule())

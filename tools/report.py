@@ -101,8 +101,14 @@ class RunRecorder:
         self._robots[robot_id] = {"type": robot_type, "group": group}
 
     # ---------------------------------------------------------------- tasks
-    def task_found(self, task_id: str, task_type: str, group: str | None, t: float,
-                   feature_id: str | None = None) -> None:
+    def task_found(
+        self,
+        task_id: str,
+        task_type: str,
+        group: str | None,
+        t: float,
+        feature_id: str | None = None,
+    ) -> None:
         """A task was discovered (first report wins; later calls only fill the group)."""
         span = self._tasks.get(task_id)
         if span is None:
@@ -141,15 +147,18 @@ class RunRecorder:
         return self._tasks[task_id]
 
     # ---------------------------------------------------------------- subtasks
-    def subtask_started(self, subtask_id: str, task_id: str, robot_id: str, skill: str,
-                        t: float) -> None:
+    def subtask_started(
+        self, subtask_id: str, task_id: str, robot_id: str, skill: str, t: float
+    ) -> None:
         """A robot began a subtask (also marks its task started)."""
-        self._subtasks[f"{subtask_id}@{robot_id}"] = SubtaskSpan(subtask_id, task_id, robot_id,
-                                                                 skill, t)
+        self._subtasks[f"{subtask_id}@{robot_id}"] = SubtaskSpan(
+            subtask_id, task_id, robot_id, skill, t
+        )
         self.task_started(task_id, t)
 
-    def subtask_finished(self, subtask_id: str, robot_id: str, t: float, ok: bool = True,
-                         cause: str = "") -> None:
+    def subtask_finished(
+        self, subtask_id: str, robot_id: str, t: float, ok: bool = True, cause: str = ""
+    ) -> None:
         """The robot finished (or failed) the subtask."""
         span = self._subtasks.get(f"{subtask_id}@{robot_id}")
         if span is None:
@@ -166,16 +175,26 @@ class RunRecorder:
         """One call of a planning module and its wall-clock duration."""
         self._modules.setdefault(module, []).append(float(duration_s))
 
-    def operator_interaction(self, kind: str, t: float, by: str, choice: str,
-                             latency_s: float, group: str = "") -> None:
+    def operator_interaction(
+        self, kind: str, t: float, by: str, choice: str, latency_s: float, group: str = ""
+    ) -> None:
         """A resolved operator request (by "operator" or "default")."""
-        self._operator.append({"kind": kind, "time": t, "by": by, "choice": choice,
-                               "latency_s": latency_s, "group": group})
+        self._operator.append(
+            {
+                "kind": kind,
+                "time": t,
+                "by": by,
+                "choice": choice,
+                "latency_s": latency_s,
+                "group": group,
+            }
+        )
 
     def violation(self, mission_id: str, t: float, task_id: str = "", detail: str = "") -> None:
         """An LTL violation raised by the monitor."""
-        self._violations.append({"mission": mission_id, "time": t, "task": task_id,
-                                 "detail": detail})
+        self._violations.append(
+            {"mission": mission_id, "time": t, "task": task_id, "detail": detail}
+        )
 
     def message_sent(self, kind: str, n: int = 1) -> None:
         """Messages published, by message kind."""
@@ -190,8 +209,10 @@ class RunRecorder:
         path = self._paths.setdefault(robot_id, [])
         if path:
             last_t, last_x, last_y = path[-1]
-            if (math.hypot(x - last_x, y - last_y) < self._min_step
-                    and t - last_t < self._min_interval):
+            if (
+                math.hypot(x - last_x, y - last_y) < self._min_step
+                and t - last_t < self._min_interval
+            ):
                 return
         path.append((float(t), float(x), float(y)))
 
@@ -205,19 +226,25 @@ class RunRecorder:
 
     def data(self) -> ReportData:
         """A frozen copy of everything recorded."""
+
         def copy(span: Any) -> Any:
             return type(span)(**asdict(span))
 
         return ReportData(
-            dict(self.meta), {k: dict(v) for k, v in self._robots.items()},
+            dict(self.meta),
+            {k: dict(v) for k, v in self._robots.items()},
             tuple(copy(s) for s in self._tasks.values()),
             tuple(copy(s) for s in self._subtasks.values()),
             tuple(dict(e) for e in self._events),
             {k: tuple(v) for k, v in self._modules.items()},
-            tuple(dict(o) for o in self._operator), tuple(dict(v) for v in self._violations),
-            dict(self._sent), dict(self._rejected),
+            tuple(dict(o) for o in self._operator),
+            tuple(dict(v) for v in self._violations),
+            dict(self._sent),
+            dict(self._rejected),
             {k: tuple(v) for k, v in self._paths.items()},
-            {k: tuple(v) for k, v in self._automata.items()}, dict(self._world))
+            {k: tuple(v) for k, v in self._automata.items()},
+            dict(self._world),
+        )
 
 
 def summarize(data: ReportData) -> dict[str, Any]:
@@ -231,7 +258,9 @@ def summarize(data: ReportData) -> dict[str, Any]:
         "schema": REPORT_SCHEMA,
         "meta": dict(data.meta),
         "tasks": {
-            "found": len(tasks), "completed": len(completed), "failed": len(failed),
+            "found": len(tasks),
+            "completed": len(completed),
+            "failed": len(failed),
             "open": len(tasks) - len(completed) - len(failed),
             "success_rate": round(len(completed) / len(tasks), 4) if tasks else None,
             "failed_causes": dict(Counter(t.cause or "unknown" for t in failed)),
@@ -239,27 +268,40 @@ def summarize(data: ReportData) -> dict[str, Any]:
             "list": [asdict(t) for t in tasks],
         },
         "subtasks": {
-            "total": len(subtasks), "completed": sum(s.ok is True for s in subtasks),
+            "total": len(subtasks),
+            "completed": sum(s.ok is True for s in subtasks),
             "failed": sum(s.ok is False for s in subtasks),
             "by_skill": dict(Counter(s.skill for s in subtasks)),
             "list": [asdict(s) for s in subtasks],
         },
-        "events": {"total": len(data.events),
-                   "by_kind": dict(Counter(e["kind"] for e in data.events)),
-                   "list": list(data.events)},
-        "modules": {name: {"invocations": len(times), "mean_s": sum(times) / len(times),
-                           "total_s": sum(times)}
-                    for name, times in data.module_durations.items() if times},
-        "operator": {"interactions": len(data.operator),
-                     "by_kind": dict(Counter(o["kind"] for o in data.operator)),
-                     "by": dict(Counter(o["by"] for o in data.operator)),
-                     "mean_latency_s": sum(latencies) / len(latencies) if latencies else None,
-                     "list": list(data.operator)},
+        "events": {
+            "total": len(data.events),
+            "by_kind": dict(Counter(e["kind"] for e in data.events)),
+            "list": list(data.events),
+        },
+        "modules": {
+            name: {
+                "invocations": len(times),
+                "mean_s": sum(times) / len(times),
+                "total_s": sum(times),
+            }
+            for name, times in data.module_durations.items()
+            if times
+        },
+        "operator": {
+            "interactions": len(data.operator),
+            "by_kind": dict(Counter(o["kind"] for o in data.operator)),
+            "by": dict(Counter(o["by"] for o in data.operator)),
+            "mean_latency_s": sum(latencies) / len(latencies) if latencies else None,
+            "list": list(data.operator),
+        },
         "ltl": {"violations": len(data.violations), "list": list(data.violations)},
-        "messages": {"sent": sum(data.messages_sent.values()),
-                     "sent_by_kind": dict(data.messages_sent),
-                     "rejected": sum(data.messages_rejected.values()),
-                     "rejected_by_reason": dict(data.messages_rejected)},
+        "messages": {
+            "sent": sum(data.messages_sent.values()),
+            "sent_by_kind": dict(data.messages_sent),
+            "rejected": sum(data.messages_rejected.values()),
+            "rejected_by_reason": dict(data.messages_rejected),
+        },
         "automata": {m: [list(p) for p in points] for m, points in data.automata.items()},
         "world": {k: v for k, v in data.world.items() if k not in ("features", "applications")},
     }
@@ -294,8 +336,10 @@ def _clean(value: Any) -> Any:
 
 
 def _rows(pairs: Mapping[str, Any]) -> str:
-    return "".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_fmt(v))}</td></tr>"
-                   for k, v in pairs.items())
+    return "".join(
+        f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_fmt(v))}</td></tr>"
+        for k, v in pairs.items()
+    )
 
 
 def _fmt(value: Any) -> str:
@@ -308,20 +352,30 @@ def _fmt(value: Any) -> str:
 
 def _html(summary: dict[str, Any], pictures: Mapping[str, Path]) -> str:
     tasks, ops, msgs = summary["tasks"], summary["operator"], summary["messages"]
-    headline = {"tasks found": tasks["found"], "completed": tasks["completed"],
-                "failed": tasks["failed"], "success rate": tasks["success_rate"],
-                "failure causes": tasks["failed_causes"], "subtasks": summary["subtasks"]["total"],
-                "LTL violations": summary["ltl"]["violations"],
-                "operator interactions": ops["interactions"], "answered by": ops["by"],
-                "messages sent": msgs["sent"], "messages rejected": msgs["rejected"],
-                "rejections": msgs["rejected_by_reason"]}
+    headline = {
+        "tasks found": tasks["found"],
+        "completed": tasks["completed"],
+        "failed": tasks["failed"],
+        "success rate": tasks["success_rate"],
+        "failure causes": tasks["failed_causes"],
+        "subtasks": summary["subtasks"]["total"],
+        "LTL violations": summary["ltl"]["violations"],
+        "operator interactions": ops["interactions"],
+        "answered by": ops["by"],
+        "messages sent": msgs["sent"],
+        "messages rejected": msgs["rejected"],
+        "rejections": msgs["rejected_by_reason"],
+    }
     modules = "".join(
         f"<tr><th>{html.escape(n)}</th><td>{m['invocations']}</td><td>{m['mean_s']:.3g}</td></tr>"
-        for n, m in summary["modules"].items())
+        for n, m in summary["modules"].items()
+    )
     images = "".join(
         f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,"
         f"{base64.b64encode(path.read_bytes()).decode()}'><figcaption>{html.escape(name)}"
-        "</figcaption></figure>" for name, path in pictures.items())
+        "</figcaption></figure>"
+        for name, path in pictures.items()
+    )
     title = html.escape(f"ltlswarm report — {summary['meta'].get('scenario', 'run')}")
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>{title}</title>
@@ -339,10 +393,11 @@ text-align:left}}img{{max-width:100%}}figure{{margin:1em 0}}</style></head><body
 """
 
 
-def progress_line(now: float, duration: float, found: int, completed: int,
-                  width: int = 30) -> str:
+def progress_line(now: float, duration: float, found: int, completed: int, width: int = 30) -> str:
     """One status line for a terminal progress bar: `[#####.....] 220/660 s  tasks 9/12`."""
     share = 0.0 if duration <= 0 else min(1.0, max(0.0, now / duration))
     filled = round(share * width)
-    return (f"[{'#' * filled}{'.' * (width - filled)}] {now:5.0f}/{duration:.0f} s  "
-            f"tasks {completed}/{found} done")
+    return (
+        f"[{'#' * filled}{'.' * (width - filled)}] {now:5.0f}/{duration:.0f} s  "
+        f"tasks {completed}/{found} done"
+    )

@@ -14,10 +14,18 @@ from typing import Any
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-STATUS_COLOURS = {"completed": "#2e8b57", "failed": "#c0392b", "executing": "#e6a23c",
-                  "found": "#9aa5b1"}
-CATEGORY_MARKERS = {"fire_suppression": ("^", "#d35400"), "casualty_rescue": ("P", "#8e44ad"),
-                    "leak_containment": ("D", "#16a085"), "equipment_protection": ("s", "#2c3e50")}
+STATUS_COLOURS = {
+    "completed": "#2e8b57",
+    "failed": "#c0392b",
+    "executing": "#e6a23c",
+    "found": "#9aa5b1",
+}
+CATEGORY_MARKERS = {
+    "fire_suppression": ("^", "#d35400"),
+    "casualty_rescue": ("P", "#8e44ad"),
+    "leak_containment": ("D", "#16a085"),
+    "equipment_protection": ("s", "#2c3e50"),
+}
 
 
 def _save(figure: Figure, path: Path) -> Path:
@@ -39,19 +47,25 @@ def draw_tasks_gantt(data: Any, path: Path) -> Path:
     end = _end_time(data)
     heights = [max(1, sum((t.group or "unallocated") == g for t in data.tasks)) for g in groups]
     figure = Figure(figsize=(11, 1.2 + 0.28 * sum(heights) + 0.5 * len(groups)))
-    axes = figure.subplots(len(groups), 1, squeeze=False, sharex=True,
-                           gridspec_kw={"height_ratios": heights})[:, 0]
+    axes = figure.subplots(
+        len(groups), 1, squeeze=False, sharex=True, gridspec_kw={"height_ratios": heights}
+    )[:, 0]
     for ax, group in zip(axes, groups, strict=True):
-        spans = sorted((t for t in data.tasks if (t.group or "unallocated") == group),
-                       key=lambda t: t.found_at)
+        spans = sorted(
+            (t for t in data.tasks if (t.group or "unallocated") == group), key=lambda t: t.found_at
+        )
         for row, span in enumerate(spans):
             start = span.started_at if span.started_at is not None else span.found_at
             stop = span.ended_at if span.ended_at is not None else end
-            ax.barh(row, start - span.found_at, left=span.found_at, color="#dfe6ee")
-            ax.barh(row, max(stop - start, end * 0.003), left=start,
-                    color=STATUS_COLOURS.get(span.status, "#999"))
-        ax.set_yticks(range(len(spans)), [f"{s.task_id} {s.type}"[:34] for s in spans],
-                      fontsize=6)
+            if start > span.found_at:
+                ax.barh(row, start - span.found_at, left=span.found_at, color="#dfe6ee")
+            ax.barh(
+                row,
+                max(stop - start, end * 0.003),
+                left=start,
+                color=STATUS_COLOURS.get(span.status, "#999"),
+            )
+        ax.set_yticks(range(len(spans)), [f"{s.task_id} {s.type}"[:34] for s in spans], fontsize=6)
         ax.set_ylabel(group, rotation=0, ha="right", fontsize=9)
         ax.invert_yaxis()
     axes[-1].set_xlabel("mission time (s)")
@@ -72,9 +86,14 @@ def draw_subtasks_gantt(data: Any, path: Path) -> Path:
     index = {r: i for i, r in enumerate(robots)}
     for span in data.subtasks:
         stop = span.end if span.end is not None else end
-        ax.barh(index[span.robot_id], max(stop - span.start, end * 0.002), left=span.start,
-                color=colours[span.skill], edgecolor="#c0392b" if span.ok is False else "none",
-                linewidth=1.2)
+        ax.barh(
+            index[span.robot_id],
+            max(stop - span.start, end * 0.002),
+            left=span.start,
+            color=colours[span.skill],
+            edgecolor="#c0392b" if span.ok is False else "none",
+            linewidth=1.2,
+        )
     ax.set_yticks(range(len(robots)), robots, fontsize=6)
     ax.invert_yaxis()
     ax.set_xlim(0, end)
@@ -82,8 +101,12 @@ def draw_subtasks_gantt(data: Any, path: Path) -> Path:
     if skills:
         from matplotlib.patches import Patch
 
-        ax.legend(handles=[Patch(color=colours[s], label=s) for s in skills], fontsize=6,
-                  ncol=4, loc="upper right")
+        ax.legend(
+            handles=[Patch(color=colours[s], label=s) for s in skills],
+            fontsize=6,
+            ncol=4,
+            loc="upper right",
+        )
     ax.set_title("Subtasks per robot (red edge: failed)")
     figure.tight_layout()
     return _save(figure, path)
@@ -104,19 +127,41 @@ def draw_trajectories(data: Any, path: Path) -> Path:
     features = data.world.get("features", [])
     resources = [f for f in features if f.get("kind") == "resource"]
     if resources:
-        ax.scatter([f["x"] for f in resources], [f["y"] for f in resources], s=6,
-                   color="#b0b8c0", label="resource")
+        ax.scatter(
+            [f["x"] for f in resources],
+            [f["y"] for f in resources],
+            s=6,
+            color="#b0b8c0",
+            label="resource",
+        )
     categories = data.world.get("categories", {})
     for category, (marker, colour) in CATEGORY_MARKERS.items():
-        chosen = [f for f in features if f.get("kind") == "task"
-                  and categories.get(f.get("type")) == category]
+        chosen = [
+            f
+            for f in features
+            if f.get("kind") == "task" and categories.get(f.get("type")) == category
+        ]
         if chosen:
-            ax.scatter([f["x"] for f in chosen], [f["y"] for f in chosen], marker=marker,
-                       s=40, color=colour, edgecolor="black", linewidth=0.4, label=category)
+            ax.scatter(
+                [f["x"] for f in chosen],
+                [f["y"] for f in chosen],
+                marker=marker,
+                s=40,
+                color=colour,
+                edgecolor="black",
+                linewidth=0.4,
+                label=category,
+            )
     others = [f for f in features if f.get("kind") == "task" and f.get("type") not in categories]
     if others:
-        ax.scatter([f["x"] for f in others], [f["y"] for f in others], marker="*", s=50,
-                   color="#d35400", label="task")
+        ax.scatter(
+            [f["x"] for f in others],
+            [f["y"] for f in others],
+            marker="*",
+            s=50,
+            color="#d35400",
+            label="task",
+        )
     groups = sorted({v.get("group", "") for v in data.robots.values()})
     from matplotlib import colormaps
 
@@ -124,8 +169,9 @@ def draw_trajectories(data: Any, path: Path) -> Path:
     for robot, points in data.trajectories.items():
         group = data.robots.get(robot, {}).get("group", "")
         colour = cmap(groups.index(group) % 10) if group in groups else "#555"
-        ax.plot([p[1] for p in points], [p[2] for p in points], linewidth=0.8, color=colour,
-                alpha=0.8)
+        ax.plot(
+            [p[1] for p in points], [p[2] for p in points], linewidth=0.8, color=colour, alpha=0.8
+        )
     for i, group in enumerate(groups):
         ax.plot([], [], color=cmap(i % 10), label=f"group {group}")
     ax.set_xlim(0, size[0])

@@ -505,6 +505,11 @@ class World:
             "difficulty": self.scenario.difficulty,
             "seed": self.seed,
             "size_m": list(self.scenario.size_m),
+            "categories": {
+                name: f.category
+                for name, f in self.domain.feature_types.items()
+                if f.kind == "task"
+            },
             "features": [_status_json(s) for s in status.values()],
             "tasks_total": len(tasks),
             "tasks_completed": sum(s.state == "completed" for s in tasks),

@@ -122,8 +122,12 @@ def test_custom_timeouts_and_next_deadline() -> None:
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(["answer", "bad", "tick"]),
-                          st.floats(min_value=0, max_value=60)), max_size=12))
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["answer", "bad", "tick"]), st.floats(min_value=0, max_value=60)),
+        max_size=12,
+    )
+)
 def test_any_event_sequence_ends_with_at_most_one_resolution(steps: list) -> None:
     """Whatever happens, a request is resolved at most once, by operator or default."""
     flow = OperatorFlow()
@@ -149,11 +153,14 @@ def test_any_event_sequence_ends_with_at_most_one_resolution(steps: list) -> Non
 
 def test_scripted_operator_is_deterministic_and_respects_probability() -> None:
     """The script answers the same way in every run; answer_probability 0 never answers."""
-    script = ScriptedOperator.from_config({
-        "scheme_confirmation": {"choice": "accept", "delay_s": 4.0},
-        "exploration_failure": {"answer_probability": 0.0},
-        "new_task_type": {"answer_probability": 0.5},
-    }, seed=3)
+    script = ScriptedOperator.from_config(
+        {
+            "scheme_confirmation": {"choice": "accept", "delay_s": 4.0},
+            "exploration_failure": {"answer_probability": 0.0},
+            "new_task_type": {"answer_probability": 0.5},
+        },
+        seed=3,
+    )
     flow = OperatorFlow()
     req = flow.open("s1", "scheme_confirmation", "g1", now=10.0)
     planned = script.plan(req)
@@ -174,12 +181,15 @@ def test_scripted_operator_uses_truth_to_correct_detections() -> None:
     script = ScriptedOperator({"low_confidence_detection": ScriptRule(use_truth=True)})
     flow = OperatorFlow()
     truth = {"f1": "water", "f2": "trapped_person"}.get
-    right = flow.open("a", "low_confidence_detection", "g", 0.0,
-                      {"feature_id": "f1", "type_guess": "water"})
-    wrong = flow.open("b", "low_confidence_detection", "g", 0.0,
-                      {"feature_id": "f2", "type_guess": "foam"})
-    ghost = flow.open("c", "low_confidence_detection", "g", 0.0,
-                      {"feature_id": "f9", "type_guess": "foam"})
+    right = flow.open(
+        "a", "low_confidence_detection", "g", 0.0, {"feature_id": "f1", "type_guess": "water"}
+    )
+    wrong = flow.open(
+        "b", "low_confidence_detection", "g", 0.0, {"feature_id": "f2", "type_guess": "foam"}
+    )
+    ghost = flow.open(
+        "c", "low_confidence_detection", "g", 0.0, {"feature_id": "f9", "type_guess": "foam"}
+    )
     assert script.plan(right, truth).choice == "confirm"
     planned = script.plan(wrong, truth)
     assert (planned.choice, planned.value) == ("reclassify", "trapped_person")

@@ -18,8 +18,9 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 def _small_run() -> RunRecorder:
     """A short scripted run against the real easy world: robots fly, perceive and act."""
     world = World.from_config(SCENARIOS / "plant_easy.toml", domain())
-    world.scenario = type(world.scenario)(**{**world.scenario.__dict__,
-                                             "enforce_robot_counts": False})
+    world.scenario = type(world.scenario)(
+        **{**world.scenario.__dict__, "enforce_robot_counts": False}
+    )
     rec = RunRecorder()
     rec.set_meta(scenario="plant_easy", difficulty="easy", seed=world.seed, duration_s=660.0)
     rec.robot("g1_uheli1", "uheli", "g1")
@@ -71,14 +72,21 @@ def test_report_files_are_written_and_valid(tmp_path) -> None:
     assert report["tasks"]["success_rate"] == pytest.approx((found - 1) / found, abs=1e-4)
     assert report["tasks"]["failed_causes"] == {"robot g1_dog1 failed": 1}
     assert report["subtasks"]["total"] == found + 1 and report["subtasks"]["failed"] == 1
-    assert report["events"]["by_kind"] == {"new_task_type": 1, "new_task_instance": 2,
-                                           "robot_failure": 1}
+    assert report["events"]["by_kind"] == {
+        "new_task_type": 1,
+        "new_task_instance": 2,
+        "robot_failure": 1,
+    }
     sub = report["modules"]["subtask_generation"]
     assert sub["invocations"] == 2 and sub["mean_s"] == pytest.approx(0.3)
     assert report["operator"]["by"] == {"operator": 1, "default": 1}
     assert report["ltl"]["violations"] == 1
-    assert report["messages"] == {"sent": 72, "sent_by_kind": {"observation": 72},
-                                  "rejected": 1, "rejected_by_reason": {"bad schema version": 1}}
+    assert report["messages"] == {
+        "sent": 72,
+        "sent_by_kind": {"observation": 72},
+        "rejected": 1,
+        "rejected_by_reason": {"bad schema version": 1},
+    }
     assert report["automata"]["m2"][0][1] is None  # infinite distance -> null, valid JSON
     for name in PICTURES:
         data = (tmp_path / "out" / name).read_bytes()

@@ -28,16 +28,29 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_records_round_trip(tmp_path) -> None:
     """Tasks, resources, schemes, missions, events and meta come back as they went in."""
     with Store(tmp_path / "cloud.db") as store:
-        task = TaskRecord("t1", "alkane_gas_flame", "allocated", "g1", "f003", (10.5, 20.0),
-                          "af", 1.0, 2.0, "", {"priority": 2})
+        task = TaskRecord(
+            "t1",
+            "alkane_gas_flame",
+            "allocated",
+            "g1",
+            "f003",
+            (10.5, 20.0),
+            "af",
+            1.0,
+            2.0,
+            "",
+            {"priority": 2},
+        )
         store.upsert_task(task)
         resource = ResourceRecord("r1", "water", "available", (3.0, 4.0), 5.0, "g2", {"n": 1})
         store.upsert_resource(resource)
-        scheme = SchemeRecord("s1", "t1", [{"skill": "inspection", "deps": []}], "g1", 0,
-                              False, "offline", 6.0)
+        scheme = SchemeRecord(
+            "s1", "t1", [{"skill": "inspection", "deps": []}], "g1", 0, False, "offline", 6.0
+        )
         store.put_scheme(scheme)
-        mission = MissionRecord("m1", "F af & G(!tp U af)", ((0, 2), (1,)), "pending", 3.0,
-                                ("t1",), 7.0)
+        mission = MissionRecord(
+            "m1", "F af & G(!tp U af)", ((0, 2), (1,)), "pending", 3.0, ("t1",), 7.0
+        )
         store.save_mission(mission)
         seq = store.append_event(8.0, "new_task_instance", "edge/g1", {"task": "t1"})
         store.put_meta("clock", {"wall_start": 1.0, "speedup": 20.0})
@@ -55,8 +68,9 @@ def test_records_round_trip(tmp_path) -> None:
 def test_queries_filter_and_order(tmp_path) -> None:
     """tasks() filters by state and group; events() pages by sequence and kind."""
     with Store(tmp_path / "cloud.db") as store:
-        for i, (state, group) in enumerate([("found", "g1"), ("completed", "g1"),
-                                            ("completed", "g2")]):
+        for i, (state, group) in enumerate(
+            [("found", "g1"), ("completed", "g1"), ("completed", "g2")]
+        ):
             store.upsert_task(TaskRecord(f"t{i}", "damaged_tank", state, group, created_at=i))
         assert [t.task_id for t in store.tasks(state="completed")] == ["t1", "t2"]
         assert [t.task_id for t in store.tasks(group="g1")] == ["t0", "t1"]
@@ -99,15 +113,18 @@ def test_transaction_is_all_or_nothing(tmp_path) -> None:
         assert store.counts()["tasks"] == 0 and store.counts()["events"] == 0
 
 
-@pytest.mark.parametrize(("call", "message"), [
-    (lambda s: s.upsert_task(TaskRecord("t", "x", state="sleeping")), "state"),
-    (lambda s: s.upsert_task(TaskRecord("t", "x", data={"f": object()})), "data"),
-    (lambda s: s.upsert_task(TaskRecord("t", "x", position=(math.nan, 1.0))), "position"),
-    (lambda s: s.upsert_resource(ResourceRecord("r", "water", state="gone")), "state"),
-    (lambda s: s.save_mission(MissionRecord("m", "a", (), status="maybe")), "status"),
-    (lambda s: s.set_task_state("ghost", "completed", 1.0), "unknown task"),
-    (lambda s: s.append_event(0.0, "k", "s", {"nan": math.nan}), "data"),
-])
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda s: s.upsert_task(TaskRecord("t", "x", state="sleeping")), "state"),
+        (lambda s: s.upsert_task(TaskRecord("t", "x", data={"f": object()})), "data"),
+        (lambda s: s.upsert_task(TaskRecord("t", "x", position=(math.nan, 1.0))), "position"),
+        (lambda s: s.upsert_resource(ResourceRecord("r", "water", state="gone")), "state"),
+        (lambda s: s.save_mission(MissionRecord("m", "a", (), status="maybe")), "status"),
+        (lambda s: s.set_task_state("ghost", "completed", 1.0), "unknown task"),
+        (lambda s: s.append_event(0.0, "k", "s", {"nan": math.nan}), "data"),
+    ],
+)
 def test_bad_values_are_refused_with_the_field_named(tmp_path, call, message: str) -> None:
     """Invalid states, non-JSON data and non-finite positions raise StoreError."""
     with Store(tmp_path / "cloud.db") as store, pytest.raises(StoreError, match=message):
@@ -175,8 +192,9 @@ def test_kill_and_reopen_resumes(tmp_path) -> None:
     """A cloud killed with SIGKILL leaves every committed write and no half-done transaction."""
     path = tmp_path / "cloud.db"
     script = _KILLED_WRITER.format(root=str(ROOT), path=str(path))
-    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(script)], capture_output=True,
-                          text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(script)], capture_output=True, text=True, timeout=60
+    )
     assert proc.returncode == -9 and "ready" in proc.stdout, proc.stderr
     with Store(path) as store:
         assert len(store.tasks()) == 50
@@ -214,7 +232,10 @@ def test_concurrent_reader_process_never_sees_a_locked_or_shrinking_store(tmp_pa
     with Store(path) as writer:
         reader = subprocess.Popen(
             [sys.executable, "-c", _READER.format(root=str(ROOT), path=str(path), total=total)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         for i in range(total):
             writer.append_event(float(i), "tick", "test")
         out, err = reader.communicate(timeout=60)

@@ -21,8 +21,13 @@ from tests.system.world_helpers import SCENARIOS, domain, write_scenario
 def test_paper_swarm_has_40_robots_in_5_groups() -> None:
     """4 uheli, 10 uav, 6 dog, 10 tugv, 10 ugv; five groups; unique ids; known bodies."""
     swarm = load_swarm(SCENARIOS / "swarm_paper.toml", domain())
-    assert Counter(r.type for r in swarm.robots) == {"uheli": 4, "uav": 10, "dog": 6,
-                                                     "tugv": 10, "ugv": 10}
+    assert Counter(r.type for r in swarm.robots) == {
+        "uheli": 4,
+        "uav": 10,
+        "dog": 6,
+        "tugv": 10,
+        "ugv": 10,
+    }
     assert len(swarm.groups) == 5
     assert len({r.id for r in swarm.robots}) == 40
     assert {r.body for r in swarm.robots if r.type == "dog"} == {"quadruped"}
@@ -38,8 +43,9 @@ def test_every_group_can_staff_every_task_type_of_table_s3() -> None:
 def test_capability_gaps_are_reported() -> None:
     """A group without a dog cannot rescue, operate or fix, and the gap says so."""
     swarm = load_swarm(SCENARIOS / "swarm_paper.toml", domain())
-    no_dog = SwarmConfig("cut", tuple(r for r in swarm.robots
-                                      if not (r.group == "g2" and r.type == "dog")))
+    no_dog = SwarmConfig(
+        "cut", tuple(r for r in swarm.robots if not (r.group == "g2" and r.type == "dog"))
+    )
     gaps = group_capability_gaps(no_dog, domain())
     assert set(gaps) == {"g2"}
     assert any("rescue needs 1 robots, group has 0" in g for g in gaps["g2"])
@@ -69,19 +75,22 @@ def test_robot_override_changes_one_body(tmp_path) -> None:
         load_swarm(path, domain())
 
 
-@pytest.mark.parametrize(("edit", "message"), [
-    (("layout = \"even\"", "layout = \"spiral\""), "plant.layout"),
-    (("difficulty = \"easy\"", "difficulty = \"nightmare\""), "difficulty"),
-    (("[tasks]", "[tasks]\nvolcano = 3"), "not a task type"),
-    (("[tasks]", "[tasks]\nwater = 3"), "not a task type"),
-    (("[tasks]", "[tasks]\ntrapped_person = 5"), "more task features"),
-    (("uheli = 150.0, ", ""), "lacks robot types"),
-    (("misclassification_rate = 0.0", "misclassification_rate = 1.5"), "misclassification"),
-    (("seed = 5", "seed = \"five\""), "seed"),
-    (("[plant]", "[plant]\ncolour = 1"), "unknown fields"),
-    (("effects = ", "effects = \"missing.toml\"\n#"), "no such file"),
-    (("[scenario]", "[scenario"), "cannot parse"),
-])
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (('layout = "even"', 'layout = "spiral"'), "plant.layout"),
+        (('difficulty = "easy"', 'difficulty = "nightmare"'), "difficulty"),
+        (("[tasks]", "[tasks]\nvolcano = 3"), "not a task type"),
+        (("[tasks]", "[tasks]\nwater = 3"), "not a task type"),
+        (("[tasks]", "[tasks]\ntrapped_person = 5"), "more task features"),
+        (("uheli = 150.0, ", ""), "lacks robot types"),
+        (("misclassification_rate = 0.0", "misclassification_rate = 1.5"), "misclassification"),
+        (("seed = 5", 'seed = "five"'), "seed"),
+        (("[plant]", "[plant]\ncolour = 1"), "unknown fields"),
+        (("effects = ", 'effects = "missing.toml"\n#'), "no such file"),
+        (("[scenario]", "[scenario"), "cannot parse"),
+    ],
+)
 def test_bad_scenarios_name_the_problem(tmp_path, edit, message: str) -> None:
     """Malformed scenario files raise ScenarioError naming the key."""
     path = write_scenario(tmp_path)
@@ -94,8 +103,10 @@ def test_bad_explicit_feature_is_named(tmp_path) -> None:
     """A [[feature]] outside the plant or of an unknown type is refused."""
     from actors.world import World
 
-    for table, message in [('type = "water"\nposition = [2000.0, 1.0]', "inside the plant"),
-                           ('type = "unicorn"\nposition = [1.0, 1.0]', "not a feature type")]:
+    for table, message in [
+        ('type = "water"\nposition = [2000.0, 1.0]', "inside the plant"),
+        ('type = "unicorn"\nposition = [1.0, 1.0]', "not a feature type"),
+    ]:
         path = write_scenario(tmp_path, f"[[feature]]\n{table}\n")
         with pytest.raises(ScenarioError, match=message):
             World.from_config(path, domain())

@@ -8,35 +8,56 @@ from actors.world.config import read_toml
 from actors.world.effects import EffectRulesError, parse_effect_rules
 from tests.system.world_helpers import SCENARIOS, domain, world
 
-ROBOTS = {"uav1": "uav", "uav2": "uav", "ugv1": "ugv", "tugv1": "tugv", "tugv2": "tugv",
-          "dog1": "dog", "dog2": "dog"}
+ROBOTS = {
+    "uav1": "uav",
+    "uav2": "uav",
+    "ugv1": "ugv",
+    "tugv1": "tugv",
+    "tugv2": "tugv",
+    "dog1": "dog",
+    "dog2": "dog",
+}
 
 
-def feature(fid: str, ftype: str, x: float = 500.0, y: float = 500.0, appear: float = 0.0,
-            quantity: int | None = None) -> str:
+def feature(
+    fid: str,
+    ftype: str,
+    x: float = 500.0,
+    y: float = 500.0,
+    appear: float = 0.0,
+    quantity: int | None = None,
+) -> str:
     """One [[feature]] table."""
     extra = f"quantity = {quantity}\n" if quantity is not None else ""
-    return (f'[[feature]]\nid = "{fid}"\ntype = "{ftype}"\nposition = [{x}, {y}]\n'
-            f"appear_s = {appear}\n{extra}")
+    return (
+        f'[[feature]]\nid = "{fid}"\ntype = "{ftype}"\nposition = [{x}, {y}]\n'
+        f"appear_s = {appear}\n{extra}"
+    )
 
 
 @pytest.fixture
 def plant(tmp_path):
     """A small plant: one of each fire, casualties, a leak, a tank, and nearby resources."""
-    text = "".join([
-        feature("gas", "alkane_gas_flame", 100, 100), feature("valve", "valve", 180, 100),
-        feature("oil", "high_temp_liquid_flame", 400, 100),
-        feature("volt", "high-voltage_electrical_flame", 700, 100),
-        feature("switch", "switch", 760, 140),
-        feature("trap", "trapped_person", 100, 400), feature("poison", "poisoned_person", 400, 400),
-        feature("h2s", "hydrogen_sulfide_leakage", 700, 400), feature("tank", "damaged_tank",
-                                                                       100, 700),
-        feature("water", "water", 500, 500), feature("foam", "foam", 520, 500, quantity=1),
-        feature("felt", "asbestos_felt", 540, 500), feature("oxygen", "oxygen", 560, 500),
-        feature("carbon", "activated_carbon", 580, 500),
-        feature("net", "metal_net", 600, 500, appear=300.0),
-        feature("late_fire", "alkane_gas_flame", 900, 900, appear=200.0),
-    ])
+    text = "".join(
+        [
+            feature("gas", "alkane_gas_flame", 100, 100),
+            feature("valve", "valve", 180, 100),
+            feature("oil", "high_temp_liquid_flame", 400, 100),
+            feature("volt", "high-voltage_electrical_flame", 700, 100),
+            feature("switch", "switch", 760, 140),
+            feature("trap", "trapped_person", 100, 400),
+            feature("poison", "poisoned_person", 400, 400),
+            feature("h2s", "hydrogen_sulfide_leakage", 700, 400),
+            feature("tank", "damaged_tank", 100, 700),
+            feature("water", "water", 500, 500),
+            feature("foam", "foam", 520, 500, quantity=1),
+            feature("felt", "asbestos_felt", 540, 500),
+            feature("oxygen", "oxygen", 560, 500),
+            feature("carbon", "activated_carbon", 580, 500),
+            feature("net", "metal_net", 600, 500, appear=300.0),
+            feature("late_fire", "alkane_gas_flame", 900, 900, appear=200.0),
+        ]
+    )
     return world(tmp_path, text, robots=ROBOTS)
 
 
@@ -81,15 +102,20 @@ def test_a_poisoned_person_needs_treatment_and_rescue(plant) -> None:
     assert second.completed == ("poison",)
 
 
-@pytest.mark.parametrize(("fid", "steps"), [
-    ("oil", [("laying", "asbestos_felt", ["tugv1", "tugv2"])]),
-    ("h2s", [("ignition", "", ["ugv1"]), ("solid_spray", "activated_carbon", ["ugv1"])]),
-    ("tank", [("liquid_spray", "water", ["ugv1"]), ("fixing", "", ["dog1"])]),
-])
+@pytest.mark.parametrize(
+    ("fid", "steps"),
+    [
+        ("oil", [("laying", "asbestos_felt", ["tugv1", "tugv2"])]),
+        ("h2s", [("ignition", "", ["ugv1"]), ("solid_spray", "activated_carbon", ["ugv1"])]),
+        ("tank", [("liquid_spray", "water", ["ugv1"]), ("fixing", "", ["dog1"])]),
+    ],
+)
 def test_expert_schemes_complete_their_tasks(plant, fid: str, steps: list) -> None:
     """The authors' expert schemes, applied in order, complete the task at their last step."""
-    results = [plant.apply(skill, res, fid, robots, 10.0 + i) for i, (skill, res, robots)
-               in enumerate(steps)]
+    results = [
+        plant.apply(skill, res, fid, robots, 10.0 + i)
+        for i, (skill, res, robots) in enumerate(steps)
+    ]
     assert all(r.ok for r in results), [r.cause for r in results]
     assert results[-1].completed == (fid,)
     assert all(r.completed == () for r in results[:-1])
@@ -102,18 +128,21 @@ def test_inspection_and_monitoring_record_but_do_not_complete(plant) -> None:
     assert plant.feature_status(1.0)["gas"].effects == ("inspected",)
 
 
-@pytest.mark.parametrize(("args", "cause"), [
-    (("liquid_spray", "water", "trap", ["uav1"]), "has no effect on trapped_person"),
-    (("dance", "", "gas", ["uav1"]), "unknown skill"),
-    (("liquid_spray", "lava", "gas", ["uav1"]), "unknown resource"),
-    (("liquid_spray", "water", "nowhere", ["uav1"]), "unknown feature"),
-    (("liquid_spray", "water", "late_fire", ["uav1"]), "not present yet"),
-    (("liquid_spray", "water", "gas", ["ghost"]), "unknown robot"),
-    (("liquid_spray", "water", "gas", []), "no robot"),
-    (("fixing", "", "tank", ["uav1"]), "lacks skill fixing"),
-    (("cleanup", "", "trap", ["tugv1"]), "needs 2 robots"),
-    (("laying", "metal_net", "volt", ["tugv1"]), "no metal_net available"),
-])
+@pytest.mark.parametrize(
+    ("args", "cause"),
+    [
+        (("liquid_spray", "water", "trap", ["uav1"]), "has no effect on trapped_person"),
+        (("dance", "", "gas", ["uav1"]), "unknown skill"),
+        (("liquid_spray", "lava", "gas", ["uav1"]), "unknown resource"),
+        (("liquid_spray", "water", "nowhere", ["uav1"]), "unknown feature"),
+        (("liquid_spray", "water", "late_fire", ["uav1"]), "not present yet"),
+        (("liquid_spray", "water", "gas", ["ghost"]), "unknown robot"),
+        (("liquid_spray", "water", "gas", []), "no robot"),
+        (("fixing", "", "tank", ["uav1"]), "lacks skill fixing"),
+        (("cleanup", "", "trap", ["tugv1"]), "needs 2 robots"),
+        (("laying", "metal_net", "volt", ["tugv1"]), "no metal_net available"),
+    ],
+)
 def test_failed_actions_say_why(plant, args, cause: str) -> None:
     """Every failing action is a result with a cause, never an exception."""
     result = plant.apply(*args, 10.0)
@@ -123,11 +152,13 @@ def test_failed_actions_say_why(plant, args, cause: str) -> None:
 
 def test_robot_must_be_within_action_range(plant) -> None:
     """A robot far from the feature cannot act on it."""
-    result = plant.apply("liquid_spray", "water", "gas", ["uav1"], 10.0,
-                         positions={"uav1": (400.0, 400.0)})
+    result = plant.apply(
+        "liquid_spray", "water", "gas", ["uav1"], 10.0, positions={"uav1": (400.0, 400.0)}
+    )
     assert not result.ok and "action range" in result.cause
-    ok = plant.apply("liquid_spray", "water", "gas", ["uav1"], 10.0,
-                     positions={"uav1": (110.0, 95.0, 5.0)})
+    ok = plant.apply(
+        "liquid_spray", "water", "gas", ["uav1"], 10.0, positions={"uav1": (110.0, 95.0, 5.0)}
+    )
     assert ok.ok
 
 
@@ -164,20 +195,27 @@ def test_snapshot_is_json_ready(plant) -> None:
 def test_shipped_effect_rules_cover_every_task_type() -> None:
     """The shipped rules parse against the domain and name every task type."""
     d = domain()
-    rules = parse_effect_rules(read_toml(SCENARIOS / "effects_plant.toml"), list(d.skills),
-                               list(d.resources), list(d.task_types()))
+    rules = parse_effect_rules(
+        read_toml(SCENARIOS / "effects_plant.toml"),
+        list(d.skills),
+        list(d.resources),
+        list(d.task_types()),
+    )
     assert set(rules.tasks) == set(d.task_types())
 
 
-@pytest.mark.parametrize(("data", "message"), [
-    ({"tasks": {"volcano": {"requires": ["x"]}}}, "not a task type"),
-    ({"common": [{"skill": "juggling", "effects": ["x"]}]}, "not a skill"),
-    ({"common": [{"skill": "rescue", "resource": "gold", "effects": ["x"]}]}, "not a resource"),
-    ({"common": [{"skill": "rescue"}]}, "exactly one"),
-    ({"common": [{"skill": "rescue", "effects": ["x"], "colour": 1}]}, "unknown fields"),
-    ({"tasks": {"damaged_tank": {"requires": ["sealed"], "rules": []}}}, "no rule produces"),
-    ({"weather": {}}, "unknown tables"),
-])
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"tasks": {"volcano": {"requires": ["x"]}}}, "not a task type"),
+        ({"common": [{"skill": "juggling", "effects": ["x"]}]}, "not a skill"),
+        ({"common": [{"skill": "rescue", "resource": "gold", "effects": ["x"]}]}, "not a resource"),
+        ({"common": [{"skill": "rescue"}]}, "exactly one"),
+        ({"common": [{"skill": "rescue", "effects": ["x"], "colour": 1}]}, "unknown fields"),
+        ({"tasks": {"damaged_tank": {"requires": ["sealed"], "rules": []}}}, "no rule produces"),
+        ({"weather": {}}, "unknown tables"),
+    ],
+)
 def test_malformed_effect_rules_are_named(data, message: str) -> None:
     """Bad effect rules raise EffectRulesError naming what is wrong."""
     d = domain()

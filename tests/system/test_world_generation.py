@@ -40,10 +40,17 @@ def test_feature_counts_and_layout_per_difficulty(worlds, difficulty: str) -> No
 
 def test_hard_scenario_has_the_papers_task_mix(worlds) -> None:
     """Hard: 37 task features: 11 fires, 16 casualties, 5 equipment, 5 leaks (+4 exploration)."""
-    categories = Counter(domain().feature_types[f.type].category
-                         for f in worlds["hard"].features.values() if f.kind == "task")
-    assert categories == {"fire_suppression": 11, "casualty_rescue": 16,
-                          "equipment_protection": 5, "leak_containment": 5}
+    categories = Counter(
+        domain().feature_types[f.type].category
+        for f in worlds["hard"].features.values()
+        if f.kind == "task"
+    )
+    assert categories == {
+        "fire_suppression": 11,
+        "casualty_rescue": 16,
+        "equipment_protection": 5,
+        "leak_containment": 5,
+    }
 
 
 def test_layouts_are_measurably_different(worlds) -> None:
@@ -60,9 +67,10 @@ def test_layouts_are_measurably_different(worlds) -> None:
 
 def test_sparse_layout_keeps_its_minimum_separation() -> None:
     """Sparse placement never puts two features closer than the separation asked for."""
-    points = place_points("sparse", 100, (1000.0, 1000.0), np.random.default_rng(3),
-                          min_separation_m=70.0)
-    gaps = [math.dist(a, b) for i, a in enumerate(points) for b in points[i + 1:]]
+    points = place_points(
+        "sparse", 100, (1000.0, 1000.0), np.random.default_rng(3), min_separation_m=70.0
+    )
+    gaps = [math.dist(a, b) for i, a in enumerate(points) for b in points[i + 1 :]]
     assert min(gaps) >= 70.0
 
 
@@ -72,8 +80,14 @@ def test_clark_evans_matches_a_brute_force_oracle_and_is_one_for_random_points()
     ratios = []
     for _ in range(20):
         points = rng.uniform(0, 1000, (300, 2))
-        nearest = [min(math.dist(p, q) for j, q in enumerate(points) if j != i)
-                   for i, p in enumerate(points)] if not ratios else None
+        nearest = (
+            [
+                min(math.dist(p, q) for j, q in enumerate(points) if j != i)
+                for i, p in enumerate(points)
+            ]
+            if not ratios
+            else None
+        )
         ratio = clark_evans_ratio(points, 1e6)
         if nearest is not None:
             assert ratio == pytest.approx(np.mean(nearest) / (0.5 / math.sqrt(300 / 1e6)))

@@ -45,13 +45,17 @@ def test_aerial_platforms_see_farther_than_ground_ones(tmp_path) -> None:
 
 def test_features_are_seen_only_while_present(tmp_path) -> None:
     """A task is invisible before it appears and after it is completed."""
-    built = world(tmp_path, """
+    built = world(
+        tmp_path,
+        """
         [[feature]]
         id = "tank"
         type = "damaged_tank"
         position = [500.0, 500.0]
         appear_s = 100.0
-        """, enforce=False)
+        """,
+        enforce=False,
+    )
     assert built.perceive("r", (500, 500), "uav", 99.0) == []
     [seen] = built.perceive("r", (500, 500), "uav", 100.0)
     assert seen.feature_id == "tank" and seen.time == 100.0

@@ -18,15 +18,24 @@ def domain():
     return load_domain()
 
 
-def write_scenario(tmp: Path, features: str = "", *, extra: str = "", rate: float = 0.0,
-                   plant_features: int = 0, enforce: bool = True, tasks: str = "") -> Path:
+def write_scenario(
+    tmp: Path,
+    features: str = "",
+    *,
+    extra: str = "",
+    rate: float = 0.0,
+    plant_features: int = 0,
+    enforce: bool = True,
+    tasks: str = "",
+) -> Path:
     """A scenario file in `tmp` whose features are the given [[feature]] tables."""
-    text = textwrap.dedent(f"""
+    text = (
+        textwrap.dedent(f"""
         [scenario]
         name = "test"
         difficulty = "easy"
         seed = 5
-        effects = "{SCENARIOS / 'effects_plant.toml'}"
+        effects = "{SCENARIOS / "effects_plant.toml"}"
         [plant]
         size_m = [1000.0, 1000.0]
         features = {plant_features}
@@ -42,7 +51,10 @@ def write_scenario(tmp: Path, features: str = "", *, extra: str = "", rate: floa
         action_range_m = 25.0
         control_radius_m = 150.0
         enforce_robot_counts = {str(enforce).lower()}
-        """) + textwrap.dedent(extra) + textwrap.dedent(features)
+        """)
+        + textwrap.dedent(extra)
+        + textwrap.dedent(features)
+    )
     path = tmp / "scenario.toml"
     path.write_text(text)
     return path
