@@ -1,0 +1,210 @@
+"""Missions as the search sees them: automaton sets behind a small typed interface, cached.
+
+The allocator depends only on `MissionAutomatonSet` (a `typing.Protocol`), which the LTL
+engine's `planners.ltl.MissionAutomata` satisfies; tests may pass any object with the same
+methods. `MissionBank` holds the active missions and memoises the two operations the search
+calls millions of times: advancing every mission's reachable-state set by one letter (eq.
+S12, Q+_k = delta_k(Q_k, omega)) and the distance to acceptance (eq. S10's psi term).
+
+Letters. A completed task contributes ONE letter, the set holding its proposition (the
+contract's default). Each mission reads only its own propositions: a task whose proposition
+a mission does not mention is, for that mission, the empty letter (nothing it watches
+happened). A task whose proposition appears in no mission is still allocated (eq. S4 asks
+for complete allocation) and costs time, but it advances no automaton beyond that empty
+letter, which may matter: `a U b` is broken by ANY letter without a or b, so such a task can
+only run once b has happened.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Iterable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import structlog
+
+log = structlog.get_logger(__name__)
+
+
+@runtime_checkable
+class MissionAutomatonSet(Protocol):
+    """One mission as a set of automata explored on the fly (contract of planners.ltl)."""
+
+    @property
+    def propositions(self) -> frozenset[str]: ...
+
+    def initial(self) -> Hashable: ...
+
+    def advance(self, state: Hashable, letter: frozenset[str]) -> Hashable: ...
+
+    def distance(self, state: Hashable) -> float: ...
+
+    def is_violated(self, state: Hashable) -> bool: ...
+
+    def is_satisfied(self, state: Hashable) -> bool: ...
+
+
+MissionFactory = Callable[[str], MissionAutomatonSet]
+
+
+class MissionError(ValueError):
+    """A mission formula that cannot be compiled; names the mission."""
+
+    def __init__(self, mission_id: str, formula: str, reason: str) -> None:
+        super().__init__(f"mission {mission_id!r}: {reason} (formula: {formula})")
+        self.mission_id = mission_id
+        self.formula = formula
+        self.reason = reason
+
+
+def ltl_mission(formula: str) -> MissionAutomatonSet:
+    """The default factory: planners.ltl's MissionAutomata for one formula."""
+    from planners.ltl import MissionAutomata
+
+    return MissionAutomata.from_formula(formula)
+
+
+MissionStates = tuple[Hashable, ...]
+"""One automaton-set state per active mission, in mission order."""
+
+
+@dataclass(frozen=True)
+class SyncConstraints:
+    """Execution synchronisation from the missions' R-posets, over propositions.
+
+    `precedence` (a, b): a task of b that comes after a task of a in the trace starts no
+    earlier than it. `exclusion` {a, b}: a task of b after a task of a starts after it ends.
+    """
+
+    precedence: frozenset[tuple[str, str]] = frozenset()
+    exclusion: frozenset[tuple[str, str]] = frozenset()
+
+    @property
+    def propositions(self) -> frozenset[str]:
+        """Every proposition named by some constraint."""
+        pairs = self.precedence | self.exclusion
+        return frozenset(p for pair in pairs for p in pair)
+
+
+NO_SYNC = SyncConstraints()
+"""No synchronisation beyond the trace order."""
+
+
+class MissionBank:
+    """The active missions with memoised advance / distance / verdicts over state tuples."""
+
+    def __init__(self, missions: Iterable[tuple[str, MissionAutomatonSet]] = ()) -> None:
+        self.ids: list[str] = []
+        self.automata: list[MissionAutomatonSet] = []
+        self._props: list[frozenset[str]] = []
+        self._step: dict[tuple[MissionStates, str], MissionStates] = {}
+        self._distance: dict[MissionStates, tuple[float, ...]] = {}
+        self._satisfied: dict[MissionStates, bool] = {}
+        for mission_id, automata in missions:
+            self.add(mission_id, automata)
+
+    def add(self, mission_id: str, automata: MissionAutomatonSet) -> None:
+        """Append a mission (existing state tuples must then be extended, see `extend`)."""
+        self.ids.append(mission_id)
+        self.automata.append(automata)
+        self._props.append(frozenset(automata.propositions))
+        self._step.clear()
+        self._distance.clear()
+        self._satisfied.clear()
+
+    def remove(self, mission_id: str) -> int:
+        """Drop a mission; returns its former index (state tuples must drop that entry)."""
+        index = self.ids.index(mission_id)
+        del self.ids[index], self.automata[index], self._props[index]
+        self._step.clear()
+        self._distance.clear()
+        self._satisfied.clear()
+        return index
+
+    @property
+    def propositions(self) -> frozenset[str]:
+        """Union of every mission's propositions."""
+        return frozenset().union(*self._props)
+
+    def initial(self) -> MissionStates:
+        """Every mission's initial reachable-state set."""
+        return tuple(a.initial() for a in self.automata)
+
+    def letter_for(self, index: int, proposition: str) -> frozenset[str]:
+        """The letter mission `index` reads when a task of `proposition` completes."""
+        return frozenset((proposition,)) & self._props[index]
+
+    def step(self, states: MissionStates, proposition: str) -> MissionStates:
+        """Advance every mission by the letter of one completed task (memoised)."""
+        key = (states, proposition)
+        found = self._step.get(key)
+        if found is None:
+            found = tuple(
+                automata.advance(state, self.letter_for(index, proposition))
+                for index, (automata, state) in enumerate(zip(self.automata, states, strict=True))
+            )
+            self._step[key] = found
+        return found
+
+    def distances(self, states: MissionStates) -> tuple[float, ...]:
+        """Per mission: min psi over its reachable states (inf: violated)."""
+        found = self._distance.get(states)
+        if found is None:
+            found = tuple(a.distance(s) for a, s in zip(self.automata, states, strict=True))
+            self._distance[states] = found
+        return found
+
+    def violated(self, states: MissionStates) -> bool:
+        """Some mission can no longer be satisfied by any continuation."""
+        return any(d == float("inf") for d in self.distances(states))
+
+    def satisfied(self, states: MissionStates) -> bool:
+        """Every mission meets the acceptance criterion (paper S16)."""
+        found = self._satisfied.get(states)
+        if found is None:
+            found = all(a.is_satisfied(s) for a, s in zip(self.automata, states, strict=True))
+            self._satisfied[states] = found
+        return found
+
+    def replay(self, propositions: Iterable[str]) -> MissionStates:
+        """The state tuple after a sequence of completed tasks, from the initial states."""
+        states = self.initial()
+        for proposition in propositions:
+            states = self.step(states, proposition)
+        return states
+
+
+def compile_missions(
+    missions: Iterable[tuple[str, str]], factory: MissionFactory | None = None
+) -> list[tuple[str, MissionAutomatonSet]]:
+    """Compile (id, formula) pairs; raises MissionError naming the first bad mission."""
+    make = factory or ltl_mission
+    compiled: list[tuple[str, MissionAutomatonSet]] = []
+    for mission_id, formula in missions:
+        try:
+            compiled.append((mission_id, make(formula)))
+        except ValueError as error:
+            raise MissionError(mission_id, formula, str(error)) from error
+    return compiled
+
+
+def poset_constraints(formulas: Iterable[str]) -> SyncConstraints:
+    """Union of the missions' R-poset relations (empty where the LTL engine has none)."""
+    precedence: set[tuple[str, str]] = set()
+    exclusion: set[tuple[str, str]] = set()
+    try:
+        from planners.ltl import rposet
+    except ImportError:  # the LTL engine without R-posets: no extra synchronisation
+        log.debug("allocation.poset_unavailable")
+        return SyncConstraints()
+    for formula in formulas:
+        try:
+            poset = rposet(formula)
+        except Exception as error:
+            log.warning("allocation.poset_failed", formula=formula, error=str(error))
+            continue
+        precedence.update((str(a), str(b)) for a, b in poset.precedence)
+        for a, b in poset.exclusion:
+            exclusion.add((str(a), str(b)))
+            exclusion.add((str(b), str(a)))
+    return SyncConstraints(frozenset(precedence), frozenset(exclusion))

@@ -1,0 +1,71 @@
+"""Turn the allocator's incumbent into an `AllocationResult` (LP-scheduled, explained)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import structlog
+
+from planners.allocation.result import (
+    AllocationResult,
+    Explanation,
+    GroupPlan,
+    MissionVerdict,
+    SearchStats,
+)
+from planners.allocation.schedule_lp import solve_schedule_lp
+
+if TYPE_CHECKING:
+    from planners.allocation.search import Allocator
+
+log = structlog.get_logger(__name__)
+
+
+def _verdicts(allocator: Allocator, states: tuple[object, ...]) -> tuple[MissionVerdict, ...]:
+    bank = allocator.bank
+    distances = bank.distances(states)
+    return tuple(
+        MissionVerdict(mission_id, automata.is_satisfied(state), distance)
+        for mission_id, automata, state, distance in zip(
+            bank.ids, bank.automata, states, distances, strict=True)
+    )
+
+
+def build(allocator: Allocator, stats: SearchStats) -> AllocationResult:
+    """The result for the allocator's current state."""
+    if allocator.explanations:
+        return AllocationResult("infeasible", None, None,
+                                missions=_verdicts(allocator, allocator.root.states),
+                                explanations=tuple(allocator.explanations), stats=stats)
+    incumbent = allocator.incumbent
+    if incumbent is None:
+        if not stats.exhausted:
+            return AllocationResult("unknown", None, None, stats=stats,
+                                    missions=_verdicts(allocator, allocator.root.states))
+        explanation = Explanation(
+            "no_order", ",".join(allocator.bank.ids),
+            "the search exhausted every allocation and order without satisfying every "
+            "mission")
+        return AllocationResult("infeasible", None, None, explanations=(explanation,),
+                                missions=_verdicts(allocator, allocator.root.states),
+                                stats=stats)
+    steps = incumbent.steps()
+    schedule = solve_schedule_lp(allocator.tasks, allocator.groups, steps, allocator.sync)
+    if abs(schedule.makespan - incumbent.timing.makespan) > 1e-6 * max(1.0, schedule.makespan):
+        log.warning("allocation.lp_mismatch", lp=schedule.makespan,
+                    forward=incumbent.timing.makespan)
+    plans = []
+    for g, group in enumerate(allocator.groups):
+        own = tuple(s for s in schedule.tasks if s.group_id == group.id)
+        plans.append(GroupPlan(group.id, own, own[-1].end if own else group.available_at,
+                               incumbent.timing.cost[g]))
+    objective = schedule.makespan + allocator.options.eta1 * sum(incumbent.timing.cost)
+    return AllocationResult(
+        status="optimal" if stats.exhausted else "feasible",
+        makespan=schedule.makespan,
+        objective=objective,
+        groups=tuple(plans),
+        trace=tuple(s.task_id for s in schedule.tasks),
+        missions=_verdicts(allocator, incumbent.states),
+        stats=stats,
+    )

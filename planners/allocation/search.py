@@ -1,0 +1,410 @@
+"""Multiple-automaton-guided tree search over robot groups (paper eqs. 2-3, S9-S17).
+
+    allocator = Allocator(instance)           # compile missions, explain the impossible
+    result = allocator.solve(budget=2.0)      # anytime: first plan at once, then better ones
+    allocator.add_task(task); allocator.solve(1.0)   # continues from the current plans
+
+Stages, as the Supplementary Methods describe them:
+
+- **Selection (I).** Each round pops the H open nodes of lowest key. With
+  `options.selection == "paper"` the key is chi(v) = max_m T_m + eta1 sum_m C_m + eta2
+  sum_k min psi (S10). The default "bound" replaces max_m T_m by an admissible lower bound
+  on the final makespan (it also counts the unallocated work), which makes best-first
+  selection an A*-like search that can prove optimality on small instances.
+- **Expansion (II).** A child appends one unallocated task to one capable group (S11:
+  the skills match) such that the letter it completes keeps every mission satisfiable
+  (stronger than "some transition is enabled": a letter that makes a mission violated is
+  never a candidate), and the remaining tasks can still satisfy every mission in some order
+  (`CompletionOracle`). Reachable sets advance as in S12. Times come from the scheduling
+  model of `timing` (the LP of `schedule_lp`, solved incrementally); the returned plan is
+  scheduled by the OR-Tools LP itself.
+- **Bounding (III).** Pareto dominance of profiles, see `frontier` (nodes compared only when
+  they allocated the same tasks and reached the same reachable-state tuple), plus the
+  incumbent bound: a node whose lower bound is not below the best complete plan is pruned.
+- **Termination (IV).** On the time budget, the expansion budget, or when no open
+  non-dominated node is left (then the incumbent is optimal under the model). The
+  incumbent is the complete node (every task allocated, every mission satisfied, S16) of
+  least chi (S17).
+
+Anytime: before the first round a greedy dive (earliest completion first, guided by the
+completion oracle so it never dead-ends) gives a feasible plan; after each round a dive
+from the round's best child may improve it.
+
+Semantics the paper leaves open (tested in tests/allocation): a completed task is one letter
+`{proposition}` (see `missions`); several instances of one task type are separate tasks,
+each completion is its own letter and each must be allocated; a task whose proposition no
+mission mentions is allocated too (it costs time and reads as the empty letter).
+
+Incremental use: `add_mission`, `remove_mission`, `add_task`, `remove_task`, `add_group`,
+`remove_group` rebuild the tree around the current incumbent and the best open nodes
+(re-seeded by replaying their traces minus whatever was removed), so the next `solve`
+continues from them. Not thread-safe: call from one thread (the cloud calls it off its
+event loop).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import structlog
+
+from planners.allocation import explain, report
+from planners.allocation.feasibility import CompletionOracle
+from planners.allocation.frontier import Frontier, Node
+from planners.allocation.instance import Group, Instance, Mission, Task
+from planners.allocation.missions import (
+    MissionAutomatonSet,
+    MissionBank,
+    MissionError,
+    MissionFactory,
+    SyncConstraints,
+    compile_missions,
+    poset_constraints,
+)
+from planners.allocation.result import AllocationResult, Explanation, SearchStats
+from planners.allocation.timing import SyncIndex, append_step, earliest_start, initial_timing
+
+log = structlog.get_logger(__name__)
+
+SEEDS_KEPT = 64
+"""Open nodes (besides the incumbent) carried over by an incremental change."""
+
+
+class Allocator:
+    """The incremental, anytime allocation search over one instance."""
+
+    def __init__(
+        self,
+        instance: Instance,
+        *,
+        mission_factory: MissionFactory | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.options = instance.options
+        self._factory = mission_factory
+        self._clock = clock
+        self.missions: list[Mission] = list(instance.missions)
+        self.tasks: list[Task] = list(instance.tasks)
+        self.groups: list[Group] = list(instance.groups)
+        self._compiled: dict[str, MissionAutomatonSet] = {}
+        self._errors: dict[str, MissionError] = {}
+        self._posets: dict[str, SyncConstraints] = {}
+        for mission in self.missions:
+            self._compile(mission)
+        self.stats = SearchStats()
+        self._rebuild([])
+
+    # ----------------------------------------------------------------- incremental API
+    def add_mission(self, mission: Mission) -> None:
+        """Activate a mission (its reachable-state set joins every node)."""
+        if any(m.id == mission.id for m in self.missions):
+            raise ValueError(f"mission {mission.id!r} already exists")
+        seeds = self._seeds()
+        self.missions.append(mission)
+        self._compile(mission)
+        self._rebuild(seeds)
+
+    def remove_mission(self, mission_id: str) -> None:
+        """Deactivate a mission."""
+        self.missions = [m for m in self.missions if m.id != mission_id]
+        self._rebuild(self._seeds())
+
+    def add_task(self, task: Task) -> None:
+        """A new task instance (the current plans are kept; it is appended somewhere)."""
+        if any(t.id == task.id for t in self.tasks):
+            raise ValueError(f"task {task.id!r} already exists")
+        seeds = self._seeds()
+        self.tasks.append(task)
+        self._rebuild(seeds)
+
+    def remove_task(self, task_id: str) -> None:
+        """Drop a task instance (done elsewhere or cancelled)."""
+        self._index_of(self.tasks, task_id, "task")
+        seeds = [[s for s in seed if s[0] != task_id] for seed in self._seeds()]
+        self.tasks = [t for t in self.tasks if t.id != task_id]
+        self._rebuild(seeds)
+
+    def add_group(self, group: Group) -> None:
+        """A new robot group becomes available."""
+        if any(g.id == group.id for g in self.groups):
+            raise ValueError(f"group {group.id!r} already exists")
+        seeds = self._seeds()
+        self.groups.append(group)
+        self._rebuild(seeds)
+
+    def remove_group(self, group_id: str) -> None:
+        """A group is lost: its tasks return to the pool, the other plans are kept."""
+        self._index_of(self.groups, group_id, "group")
+        seeds = [[s for s in seed if s[1] != group_id] for seed in self._seeds()]
+        self.groups = [g for g in self.groups if g.id != group_id]
+        self._rebuild(seeds)
+
+    def best(self) -> AllocationResult:
+        """The current answer (incumbent plan, or the explanation of infeasibility)."""
+        return report.build(self, self.stats)
+
+    # ------------------------------------------------------------------------ search
+    def solve(
+        self, budget: float | None = None, max_expansions: int | None = None
+    ) -> AllocationResult:
+        """Search until the budget (seconds, expansions) ends or the frontier is exhausted."""
+        started = self._clock()
+        deadline = math.inf if budget is None else started + budget
+        limit = math.inf if max_expansions is None else max_expansions
+        self.stats = stats = SearchStats()
+        self._started = started
+        if self.explanations:
+            stats.exhausted = True
+            return self.best()
+        if self.incumbent is None:
+            self._dive(self._deepest_seed(), deadline)
+        while stats.expansions < limit and self._clock() < deadline:
+            bound = self.incumbent_objective
+            batch = []
+            for _ in range(self.options.H):
+                node = self.frontier.pop(bound)
+                if node is None:
+                    break
+                batch.append(node)
+            if not batch:
+                self._exhausted = True
+                break
+            best_child: Node | None = None
+            for node in batch:
+                for child in self._expand(node):
+                    if best_child is None or child.key < best_child.key:
+                        best_child = child
+            if best_child is not None:
+                self._dive(best_child, deadline)
+        stats.exhausted = self._exhausted
+        stats.open_nodes = len(self.frontier)
+        stats.dominated = self.frontier.dominated
+        stats.elapsed_s = self._clock() - started
+        log.debug("allocation.solved", expansions=stats.expansions, nodes=stats.nodes,
+                  objective=self.incumbent_objective, exhausted=stats.exhausted)
+        return self.best()
+
+    @property
+    def incumbent_objective(self) -> float:
+        """chi of the incumbent (inf when there is none)."""
+        return math.inf if self.incumbent is None else self._objective(self.incumbent)
+
+    # --------------------------------------------------------------------- internals
+    def _compile(self, mission: Mission) -> None:
+        try:
+            (_, automata), = compile_missions([(mission.id, mission.formula)], self._factory)
+            self._compiled[mission.id] = automata
+        except MissionError as error:
+            self._errors[mission.id] = error
+
+    @staticmethod
+    def _index_of(items: Sequence[Task] | Sequence[Group], item_id: str, kind: str) -> int:
+        for index, item in enumerate(items):
+            if item.id == item_id:
+                return index
+        raise KeyError(f"unknown {kind} {item_id!r}")
+
+    def _sync(self) -> SyncConstraints:
+        if not self.options.poset_sync:
+            return SyncConstraints()
+        precedence: set[tuple[str, str]] = set()
+        exclusion: set[tuple[str, str]] = set()
+        for mission in self.missions:
+            if mission.id in self._errors:
+                continue
+            if mission.formula not in self._posets:
+                self._posets[mission.formula] = poset_constraints([mission.formula])
+            poset = self._posets[mission.formula]
+            precedence |= poset.precedence
+            exclusion |= poset.exclusion
+        return SyncConstraints(frozenset(precedence), frozenset(exclusion))
+
+    def _rebuild(self, seeds: list[list[tuple[str, str]]]) -> None:
+        live = [m for m in self.missions if m.id not in self._errors]
+        self.bank = MissionBank((m.id, self._compiled[m.id]) for m in live)
+        self.sync = self._sync()
+        self._sync_index = SyncIndex(self.sync)
+        self.propositions = sorted({t.proposition for t in self.tasks})
+        self._slot = {p: i for i, p in enumerate(self.propositions)}
+        self._capable = [[g for g, group in enumerate(self.groups) if group.can_do(t)]
+                         for t in self.tasks]
+        self._twin = self._twins()
+        self._by_duration = sorted(range(len(self.tasks)), key=lambda t: -self.tasks[t].duration)
+        self._full = (1 << len(self.tasks)) - 1
+        self.oracle = CompletionOracle(self.bank, self.propositions)
+        self.frontier = Frontier(self.groups)
+        self.incumbent: Node | None = None
+        self._exhausted = False
+        self._seed_nodes: list[Node] = []
+        self._started = self._clock()
+        self.stats = SearchStats()
+        self.explanations = self._explain(live)
+        counts = tuple(sum(1 for t in self.tasks if t.proposition == p) for p in self.propositions)
+        states = self.bank.initial()
+        self.root = Node(None, -1, -1, 0, states, counts,
+                         initial_timing(self.groups, self._sync_index),
+                         sum(self.bank.distances(states)))
+        self._evaluate(self.root)
+        if self.explanations:
+            return
+        self._admit(self.root)
+        for seed in seeds:
+            self._replay(seed)
+
+    def _explain(self, live: list[Mission]) -> list[Explanation]:
+        found = explain.formula_explanations(list(self._errors.values()))
+        found += explain.capability_explanations(self.tasks, self.groups)
+        found += explain.mission_explanations(
+            self.bank, [m.formula for m in live], self.tasks, self._factory)
+        return found
+
+    def _twins(self) -> list[int]:
+        seen: dict[tuple[object, ...], int] = {}
+        twins = []
+        for index, t in enumerate(self.tasks):
+            signature = (t.proposition, t.site, t.duration, t.skills)
+            twins.append(seen.get(signature, -1))
+            seen[signature] = index
+        return twins
+
+    def _seeds(self) -> list[list[tuple[str, str]]]:
+        nodes = ([self.incumbent] if self.incumbent is not None else []) + self.frontier.best(
+            SEEDS_KEPT)
+        return [[(self.tasks[t].id, self.groups[g].id) for t, g in node.steps()]
+                for node in nodes]
+
+    def _replay(self, seed: list[tuple[str, str]]) -> None:
+        task_index = {t.id: i for i, t in enumerate(self.tasks)}
+        group_index = {g.id: i for i, g in enumerate(self.groups)}
+        node = self.root
+        for task_id, group_id in seed:
+            t, g = task_index.get(task_id), group_index.get(group_id)
+            if t is None or g is None or node.mask >> t & 1 or g not in self._capable[t]:
+                continue
+            child = self._child(node, t, g)
+            if child is None:
+                break
+            node = child
+        if node is not self.root:
+            self._seed_nodes.append(node)
+            self._admit(node)
+
+    def _deepest_seed(self) -> Node:
+        live = [n for n in self._seed_nodes if n.alive and n.mask != self._full]
+        return max(live, key=lambda n: n.depth, default=self.root)
+
+    def _admit(self, node: Node) -> bool:
+        """Offer a node: incumbent if complete, else the frontier unless bounded."""
+        self.stats.nodes += 1
+        if node.mask == self._full:
+            if self.bank.satisfied(node.states):
+                self._offer_incumbent(node)
+            return False
+        if node.lower >= self.incumbent_objective - 1e-9:
+            self.stats.bounded += 1
+            return False
+        return self.frontier.offer(node)
+
+    def _objective(self, node: Node) -> float:
+        return node.timing.makespan + self.options.eta1 * sum(node.timing.cost)
+
+    def _offer_incumbent(self, node: Node) -> None:
+        if self._objective(node) < self.incumbent_objective - 1e-9:
+            self.incumbent = node
+            elapsed = self._clock() - self._started
+            self.stats.improvements += 1
+            self.stats.best_found_s = elapsed
+            if self.stats.first_feasible_s is None:
+                self.stats.first_feasible_s = elapsed
+
+    def _letter_ok(self, node: Node, t: int) -> tuple[tuple[object, ...], tuple[int, ...]] | None:
+        """(next states, next counts) if task t may complete next, else None."""
+        if node.mask >> t & 1:
+            return None
+        twin = self._twin[t]
+        if twin >= 0 and not node.mask >> twin & 1:
+            return None
+        proposition = self.tasks[t].proposition
+        states = self.bank.step(node.states, proposition)
+        if self.bank.violated(states):
+            return None
+        slot = self._slot[proposition]
+        counts = (*node.counts[:slot], node.counts[slot] - 1, *node.counts[slot + 1:])
+        if not self.oracle.can_finish(states, counts):
+            return None
+        return states, counts
+
+    def _child(self, node: Node, t: int, g: int, ok: tuple | None = None) -> Node | None:
+        ok = ok or self._letter_ok(node, t)
+        if ok is None:
+            return None
+        states, counts = ok
+        task = self.tasks[t]
+        timing, _, _, _ = append_step(node.timing, task, g, self.groups[g], self._sync_index)
+        child = Node(node, t, g, node.mask | 1 << t, states, counts, timing,
+                     sum(self.bank.distances(states)))
+        self._evaluate(child)
+        return child
+
+    def _evaluate(self, node: Node) -> None:
+        timing, mask = node.timing, node.mask
+        work_left = sum(self.tasks[t].duration for t in range(len(self.tasks))
+                        if not mask >> t & 1) if mask != self._full else 0.0
+        lower = max(timing.makespan, timing.last_end,
+                    (sum(timing.ready) + work_left) / max(1, len(self.groups)))
+        for t in self._by_duration:
+            if not mask >> t & 1:
+                task = self.tasks[t]
+                lower = max(lower, min(
+                    timing.ready[g] + self.groups[g].travel_time(timing.where[g], task.site)
+                    for g in self._capable[t]) + task.duration)
+                break
+        eta1, eta2 = self.options.eta1, self.options.eta2
+        node.lower = lower + eta1 * (sum(timing.cost) + work_left)
+        if self.options.selection == "paper":
+            node.key = timing.makespan + eta1 * sum(timing.cost) + eta2 * node.distance
+        else:
+            node.key = node.lower + eta2 * node.distance
+
+    def _expand(self, node: Node) -> list[Node]:
+        node.expanded = True
+        self.stats.expansions += 1
+        children = []
+        for t in range(len(self.tasks)):
+            ok = self._letter_ok(node, t)
+            if ok is None:
+                continue
+            for g in self._capable[t]:
+                child = self._child(node, t, g, ok)
+                if child is not None and self._admit(child):
+                    children.append(child)
+        return children
+
+    def _dive(self, node: Node, deadline: float) -> None:
+        """Greedy completion: append the (task, group) that completes earliest, repeatedly."""
+        self.stats.dives += 1
+        while node.mask != self._full:
+            if self._clock() > deadline or node.lower >= self.incumbent_objective - 1e-9:
+                return
+            best: tuple[float, float, int, int] | None = None
+            best_ok = None
+            for t in range(len(self.tasks)):
+                ok = self._letter_ok(node, t)
+                if ok is None:
+                    continue
+                distance = sum(self.bank.distances(ok[0]))
+                for g in self._capable[t]:
+                    start, _ = earliest_start(node.timing, self.tasks[t], g, self.groups[g],
+                                              self._sync_index)
+                    score = (start + self.tasks[t].duration, distance, t, g)
+                    if best is None or score < best:
+                        best, best_ok = score, ok
+            if best is None:
+                return
+            child = self._child(node, best[2], best[3], best_ok)
+            if child is None:
+                return
+            node = child
+        self._admit(node)
