@@ -117,6 +117,8 @@ class Actor:
         self._pending: set[asyncio.Future[Any]] = set()
         self._bus: Bus | None = None
         self._stopping = False
+        self.subscribed: list[str] = []  # key expressions given to listen(), in order
+        self.served: list[str] = []  # key expressions given to serve(), in order
 
     # hooks
     async def on_start(self) -> None:
@@ -168,6 +170,7 @@ class Actor:
             self._enqueue(Envelope(sample.key, msg), sample.key)
 
         self._declared.append(self.bus.subscribe(key_expr, on_sample))
+        self.subscribed.append(key_expr)
 
     def serve(self, key_expr: str) -> None:
         """Deliver queries on `key_expr` to on_receive as requests."""
@@ -183,6 +186,7 @@ class Actor:
                 self._answer(query, ErrorReply(code="busy", message="inbox full"))
 
         self._declared.append(self.bus.queryable(key_expr, on_query))
+        self.served.append(key_expr)
 
     def watch_liveliness(
         self, key_expr: str, handler: Callable[[str, bool], Awaitable[None]]

@@ -193,9 +193,17 @@ class Bus:
             raise RuntimeError("bus is closed")
         self._session.put(key, payload, encoding=MSGPACK)
 
-    def put_raw(self, key: str, payload: bytes, encoding: str = MSGPACK_ENCODING) -> None:
-        """Publish arbitrary bytes (tests and fuzzing use this to send hostile payloads)."""
-        self._session.put(key, payload, encoding=zenoh.Encoding(encoding))
+    def put_raw(
+        self, key: str, payload: bytes, encoding: str = MSGPACK_ENCODING, block: bool = False
+    ) -> None:
+        """Publish arbitrary bytes (tests and fuzzing send hostile payloads with it).
+
+        `block=True` waits for queue space instead of dropping under load (exact counts).
+        """
+        congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        self._session.put(
+            key, payload, encoding=zenoh.Encoding(encoding), congestion_control=congestion
+        )
 
     # receiving
     def subscribe(self, key_expr: str, handler: Callable[[BusSample], None]) -> Declared:

@@ -13,6 +13,7 @@ import re
 from dataclasses import dataclass
 
 ROOT = "ltlswarm"
+ROLES = ("cloud", "edge", "robot", "operator", "world", "tool")  # roles in alive/<role>/<id>
 _CHUNK = re.compile(r"^[A-Za-z0-9_.:\-]{1,128}$")
 
 
@@ -180,8 +181,8 @@ class KeySpace:
     def parse_alive(self, key: str) -> tuple[str, str]:
         """`(role, id)` of a liveliness key."""
         parts = self.chunks(key)
-        if len(parts) != 3 or parts[0] != "alive":
-            raise KeySpaceError(f"{key!r} is not a liveliness key")
+        if len(parts) != 3 or parts[0] != "alive" or parts[1] not in ROLES:
+            raise KeySpaceError(f"{key!r} is not a liveliness key of a known role")
         return check_chunk(parts[1], "role"), check_chunk(parts[2], "id")
 
     def robot_of(self, key: str) -> str:

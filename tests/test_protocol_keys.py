@@ -59,7 +59,12 @@ def test_parsers_invert_builders() -> None:
     assert KEYS.parse_alive(KEYS.alive("robot", "uav-1")) == ("robot", "uav-1")
     assert KEYS.robot_of(KEYS.robot_state("ugv-2")) == "ugv-2"
     assert KEYS.robot_of(KEYS.dispatch("alpha", "ugv-2")) == "ugv-2"
-    for foreign in ("ltlswarm/other/alive/robot/x", "ltlswarm/demo/alive/robot", "x/y"):
+    for foreign in (
+        "ltlswarm/other/alive/robot/x",
+        "ltlswarm/demo/alive/robot",
+        "x/y",
+        "ltlswarm/demo/alive/pirate/x",
+    ):
         with pytest.raises(KeySpaceError):
             KEYS.parse_alive(foreign)
     with pytest.raises(KeySpaceError):
