@@ -77,9 +77,13 @@ class GcsLink:
         self.mission = MissionEndpoint(self.mav, self.vehicle)
         self.peer = writer.get_extra_info("peername")
         self.bad_packets = 0
+        self._deferred: list[str] | None = None
 
     # -- CommandContext ------------------------------------------------------------
     def send_message_now(self, name: str) -> None:
+        if self._deferred is not None:  # inside a command: the COMMAND_ACK goes first
+            self._deferred.append(name)
+            return
         if name == "AUTOPILOT_VERSION":
             telemetry.send_autopilot_version(self.mav, self.vehicle, self.server.sysid)
         else:
@@ -182,10 +186,16 @@ class GcsLink:
             self.mission.handle(msg, time.monotonic())
 
     def _command(self, msg: Any) -> None:
-        result, reason = commands.execute(self, msg.command, commands.params_of(msg))
+        self._deferred = []
+        try:
+            result, reason = commands.execute(self, msg.command, commands.params_of(msg))
+        finally:
+            deferred, self._deferred = self._deferred, None
         log.info("command", command=msg.command, result=result.name, reason=reason)
         self.mav.command_ack_send(msg.command, int(result), 0, 0, msg.get_srcSystem(),
                                   msg.get_srcComponent())
+        for name in deferred:
+            self.send_message_now(name)
         if result != commands.Result.ACCEPTED:
             self.statustext(reason, mavlink.MAV_SEVERITY_WARNING)
 
