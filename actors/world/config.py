@@ -63,6 +63,7 @@ class ScenarioConfig:
     action_range_m: float
     control_radius_m: float
     enforce_robot_counts: bool
+    join_window_s: float
     operator: Mapping[str, Any]
     effects: EffectRules
     swarm_path: Path | None
@@ -229,7 +230,7 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     if missing:
         raise ScenarioError(f"{where}: perception.range_m lacks robot types {missing}")
     action = root.sub("action")
-    action.only("action_range_m", "control_radius_m", "enforce_robot_counts")
+    action.only("action_range_m", "control_radius_m", "enforce_robot_counts", "join_window_s")
     task_counts = _named_numbers(root, "tasks", domain, "task", integer=True)
     feature_count = plant.integer("features", low=0)
     if sum(task_counts.values()) > feature_count:
@@ -298,6 +299,7 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
         action_range_m=action.number("action_range_m", 25.0, low=0.0),
         control_radius_m=action.number("control_radius_m", 150.0, low=0.0),
         enforce_robot_counts=bool(action.table.get("enforce_robot_counts", True)),
+        join_window_s=action.number("join_window_s", 60.0, low=0.0),
         operator=operator,
         effects=effects,
         swarm_path=(path.parent / head.table["swarm"]) if head.table.get("swarm") else None,

@@ -221,3 +221,26 @@ def test_malformed_effect_rules_are_named(data, message: str) -> None:
     d = domain()
     with pytest.raises(EffectRulesError, match=message):
         parse_effect_rules(data, list(d.skills), list(d.resources), list(d.task_types()))
+
+
+def test_robots_acting_one_by_one_add_up_within_the_join_window(plant) -> None:
+    """Two tracked robots clearing debris in separate calls count as the 2 table S3 asks for."""
+    first = plant.apply("cleanup", "", "trap", ["tugv1"], 10.0)
+    assert not first.ok and first.pending and "1 so far" in first.cause
+    second = plant.apply("cleanup", "", "trap", ["tugv2"], 40.0)
+    assert second.ok and second.robots == ("tugv1", "tugv2") and second.effects == ("cleared",)
+
+
+def test_contributions_expire_after_the_join_window(plant) -> None:
+    """A helper arriving after the join window does not complete an earlier robot's part."""
+    assert plant.apply("cleanup", "", "trap", ["tugv1"], 10.0).pending
+    late = plant.apply("cleanup", "", "trap", ["tugv2"], 10.0 + 61.0)
+    assert late.pending and "1 so far (tugv2)" in late.cause
+
+
+def test_locate_finds_the_nearest_present_instance(plant) -> None:
+    """locate() returns the nearest present feature of a type, honouring range and time."""
+    assert plant.locate("water", (0.0, 0.0), 0.0).feature_id == "water"
+    assert plant.locate("metal_net", (600.0, 500.0), 100.0) is None
+    assert plant.locate("metal net", (600.0, 500.0), 300.0).feature_id == "net"
+    assert plant.locate("water", (0.0, 0.0), 0.0, within_m=100.0) is None

@@ -129,3 +129,38 @@ def test_bad_perception_calls_are_named(tmp_path) -> None:
         built.perceive("r", (math.nan, 0.0), "uav", 0.0)
     with pytest.raises(WorldError, match="time"):
         built.perceive("r", (0, 0), "uav", math.inf)
+
+
+def test_perceive_matches_a_brute_force_oracle_on_the_hard_plant() -> None:
+    """Vectorised perception sees exactly the features a plain loop finds in range and present."""
+    from actors.world import World
+    from tests.system.world_helpers import SCENARIOS
+
+    built = World.from_config(SCENARIOS / "plant_hard.toml", domain())
+    built.apply(
+        "liquid_spray",
+        "water",
+        next(
+            f.feature_id
+            for f in built.features.values()
+            if f.type == "alkane_gas_flame" and f.appear_s == 0.0
+        ),
+        ["g1_uav1"],
+        5.0,
+    )
+    for robot, platform, (x, y), now in [
+        ("g1_uheli1", "uheli", (300, 300), 100.0),
+        ("g2_uav1", "uav", (700, 200), 400.0),
+        ("g3_dog1", "dog", (500, 500), 650.0),
+    ]:
+        reach = built.scenario.perception.range_m[platform]
+        status = built.feature_status(now)
+        expected = sorted(
+            fid
+            for fid, f in built.features.items()
+            if math.dist(f.position, (x, y)) <= reach
+            and f.appear_s <= now
+            and status[fid].state in ("active", "available")
+        )
+        got = sorted(d.feature_id for d in built.perceive(robot, (x, y), platform, now))
+        assert got == expected
