@@ -54,7 +54,10 @@ def load_domain(path: str | Path | None = None) -> Domain:
     if not files:
         raise DomainError(f"{root}: no domain.toml or domain.json in the folder")
     for file in files:
-        for key, value in _read(file).items():
+        content = _read(file)
+        if file.stem == "expert_schemes" and "expert_schemes" not in content:
+            content = {"expert_schemes": content}
+        for key, value in content.items():
             if key in data and isinstance(value, dict) and isinstance(data[key], dict):
                 data[key] = {**data[key], **value}
             else:
