@@ -67,6 +67,7 @@ class World(WorldActions):
         self._last_step = -math.inf
         self._history: list[EffectResult] = []
         self._joint: dict[tuple[str, str, str], dict[str, float]] = {}
+        self._draws: dict[tuple[str, str], tuple[str, float, tuple[float, float]]] = {}
         self._all_types = sorted(domain.feature_types)
         self._ids = list(self.features)
         self._index = {fid: i for i, fid in enumerate(self._ids)}
@@ -142,23 +143,23 @@ class World(WorldActions):
     def _detect(
         self, feature: Feature, robot_id: str, robot_type: str, distance: float, now: float
     ) -> Detection:
-        sensing = self.scenario.perception
-        draw = random.Random(f"{self.seed}|perceive|{feature.feature_id}|{robot_id}")
-        guess = feature.type
-        if draw.random() < sensing.misclassification_rate:
-            guess = draw.choice([t for t in self._all_types if t != feature.type])
-            confidence = draw.uniform(*sensing.confidence_wrong)
-        else:
-            confidence = draw.uniform(*sensing.confidence_correct)
-        noise = sensing.position_noise_m.get(robot_type, 0.0)
-        seen = (
-            feature.position[0] + draw.gauss(0.0, noise),
-            feature.position[1] + draw.gauss(0.0, noise),
-        )
+        key = (feature.feature_id, robot_id)
+        if key not in self._draws:  # deterministic per (seed, feature, robot): cache is exact
+            sensing = self.scenario.perception
+            draw = random.Random(f"{self.seed}|perceive|{feature.feature_id}|{robot_id}")
+            guess = feature.type
+            if draw.random() < sensing.misclassification_rate:
+                guess = draw.choice([t for t in self._all_types if t != feature.type])
+                confidence = draw.uniform(*sensing.confidence_wrong)
+            else:
+                confidence = draw.uniform(*sensing.confidence_correct)
+            noise = sensing.position_noise_m.get(robot_type, 0.0)
+            offset = (draw.gauss(0.0, noise), draw.gauss(0.0, noise))
+            self._draws[key] = (guess, round(confidence, 4), offset)
+        guess, confidence, (dx, dy) = self._draws[key]
+        seen = (feature.position[0] + dx, feature.position[1] + dy)
         kind = self.domain.feature_types[guess].kind
-        return Detection(
-            feature.feature_id, robot_id, guess, kind, round(confidence, 4), seen, distance, now
-        )
+        return Detection(feature.feature_id, robot_id, guess, kind, confidence, seen, distance, now)
 
     def locate(
         self, feature_type: str, position: Sequence[float], now: float, within_m: float = math.inf
