@@ -275,6 +275,9 @@ class Driver(ABC):
             if task.cancelled():
                 return Outcome(OutcomeStatus.CANCELLED, action, "stopped or superseded", elapsed)
             error = task.exception()
+            lost = self._failure_outcome(action)
+            if lost is not None and (error is not None or not task.result().ok):
+                return replace(lost, elapsed=elapsed)  # it failed because the link went
             if error is not None:
                 return Outcome(OutcomeStatus.FAILED, action, f"driver error: {error!r}", elapsed)
             return replace(task.result(), elapsed=elapsed)
