@@ -7,11 +7,11 @@ exactly once, eq. S4), is there an order after which every mission is satisfied 
 
 `CompletionOracle.can_finish` answers it by depth-first search over (states, counts) with a
 memo, cut early by a relaxation: using every remaining letter at least once (any number of
-times), can every mission still be satisfied (`reachable_with`, memoised per set of remaining propositions)?
-The search uses it to prune children that can never become complete nodes (so dives
-never dead-end), and the explainer uses it to prove infeasibility. The question is
-NP-hard in general; after `node_limit` fresh states the oracle answers "maybe" (True) and
-the tree search decides instead.
+times), can every mission still be satisfied (`reachable_with`, memoised per set of
+remaining propositions)? The search uses it to prune children that can never become
+complete nodes (so dives never dead-end), and the explainer uses it to prove
+infeasibility. The question is NP-hard in general; after `node_limit` fresh states the
+oracle answers "maybe" (True) and the tree search decides instead.
 """
 
 from __future__ import annotations

@@ -358,8 +358,8 @@ class Allocator:
             if not mask >> t & 1:
                 task = self.tasks[t]
                 lower = max(lower, min(
-                    timing.ready[g] + self.groups[g].travel_time(timing.where[g], task.site)
-                    for g in self._capable[t]) + task.duration)
+                    (timing.ready[g] + self.groups[g].travel_time(timing.where[g], task.site)
+                     for g in self._capable[t]), default=0.0) + task.duration)
                 break
         eta1, eta2 = self.options.eta1, self.options.eta2
         node.lower = lower + eta1 * (sum(timing.cost) + work_left)

@@ -1,0 +1,76 @@
+"""Instance JSON: parsing, defaults and errors that name the offending field."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from planners.allocation.instance import InstanceError, instance_from_data, load_instance
+
+GOOD = {
+    "missions": [{"id": "m1", "formula": "F a"}],
+    "tasks": [{"id": "t1", "proposition": "a", "site": [1, 2], "duration": 3,
+               "skills": ["x"]}],
+    "groups": [{"id": "g1", "skills": ["x"], "position": [0, 0], "speed": 2}],
+}
+
+
+def _with(path: list, value) -> dict:  # type: ignore[no-untyped-def]
+    data = json.loads(json.dumps(GOOD))
+    target = data
+    for key in path[:-1]:
+        target = target[key]
+    if value is KeyError:
+        del target[path[-1]]
+    else:
+        target[path[-1]] = value
+    return data
+
+
+def test_good_instance_round_trips() -> None:
+    """A valid instance parses, and to_json parses back to the same instance."""
+    parsed = instance_from_data(GOOD)
+    assert parsed.tasks[0].site == (1.0, 2.0) and parsed.groups[0].speed == 2.0
+    assert instance_from_data(parsed.to_json()) == parsed
+
+
+def test_type_stands_in_for_proposition() -> None:
+    """A task that gives only `type` uses it as its proposition."""
+    data = _with(["tasks", 0, "proposition"], KeyError)
+    data["tasks"][0]["type"] = "tp"
+    assert instance_from_data(data).tasks[0].proposition == "tp"
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "needle"),
+    [
+        (["tasks", 0, "site"], [1], "tasks[0].site"),
+        (["tasks", 0, "duration"], -1, "tasks[0].duration"),
+        (["tasks", 0, "duration"], float("nan"), "tasks[0].duration"),
+        (["tasks", 0, "proposition"], "a b", "tasks[0].proposition"),
+        (["tasks", 0, "proposition"], "G", "tasks[0].proposition"),
+        (["groups", 0, "speed"], 0, "groups[0].speed"),
+        (["groups", 0, "skills"], "x", "groups[0].skills"),
+        (["missions", 0, "formula"], "", "missions[0].formula"),
+        (["tasks", 0, "id"], None, "tasks[0].id"),
+        (["options"], {"eta3": 1}, "options.eta3"),
+        (["options"], {"H": 0}, "options.H"),
+    ],
+)
+def test_bad_fields_are_named(path: list, value, needle: str) -> None:  # type: ignore[no-untyped-def]
+    """Each malformed field raises InstanceError whose message names its JSON path."""
+    with pytest.raises(InstanceError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        instance_from_data(_with(path, value))
+
+
+def test_duplicate_ids_and_bad_json() -> None:
+    """Duplicate task ids and non-JSON text are rejected with a clear message."""
+    data = json.loads(json.dumps(GOOD))
+    data["tasks"].append(dict(data["tasks"][0]))
+    with pytest.raises(InstanceError, match=r"tasks\[1\]\.id: duplicate"):
+        instance_from_data(data)
+    with pytest.raises(InstanceError, match="not JSON"):
+        load_instance("{missions: ")
+    with pytest.raises(InstanceError, match="instance: expected an object"):
+        load_instance("[1, 2]")

@@ -1,0 +1,77 @@
+"""Oracle: the search against exhaustive enumeration on 120 random small instances.
+
+Done-when of the allocation issue: optimal makespan on >= 95% of the feasible instances,
+within 5% on the rest; the same verdict on infeasible ones; every returned plan checked by
+the LTL engine's monitor (via verify.plan_problems). The greedy baseline runs in the same
+harness and can never beat the optimum.
+"""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from planners.allocation.exhaustive import exhaustive_optimum
+from planners.allocation.greedy import greedy_allocation
+from planners.allocation.scenarios import random_small_instance
+from planners.allocation.search import Allocator
+from planners.allocation.verify import plan_problems
+
+SEEDS = range(120)
+
+
+def _run(seed: int):  # type: ignore[no-untyped-def]
+    instance = random_small_instance(random.Random(seed))
+    allocator = Allocator(instance)
+    result = allocator.solve(budget=10.0)
+    oracle = exhaustive_optimum(instance, allocator.sync)
+    greedy = greedy_allocation(instance, allocator.sync)
+    return instance, result, oracle, greedy
+
+
+@pytest.fixture(scope="module")
+def runs():  # type: ignore[no-untyped-def]
+    return {seed: _run(seed) for seed in SEEDS}
+
+
+def test_verdicts_agree_with_enumeration(runs) -> None:  # type: ignore[no-untyped-def]
+    """Feasible exactly when some order and assignment satisfies every mission."""
+    for seed, (_, result, oracle, _) in runs.items():
+        assert result.feasible == (oracle.makespan is not None), (seed, result.status)
+        if not result.feasible:
+            assert result.status == "infeasible" and result.explanations, seed
+
+
+def test_makespan_optimal_on_95_percent(runs) -> None:  # type: ignore[no-untyped-def]
+    """Optimal makespan on >= 95% of feasible instances, within 5% on the rest."""
+    feasible = [(s, r, o) for s, (_, r, o, _) in runs.items() if o.makespan is not None]
+    assert len(feasible) >= 80  # the generator keeps most instances feasible
+    optimal = 0
+    for seed, result, oracle in feasible:
+        assert result.makespan >= oracle.makespan - 1e-6, seed  # never beats the optimum
+        assert result.makespan <= oracle.makespan * 1.05 + 1e-6, seed
+        optimal += result.makespan <= oracle.makespan + 1e-6
+    assert optimal >= 0.95 * len(feasible)
+
+
+def test_objective_matches_enumeration(runs) -> None:  # type: ignore[no-untyped-def]
+    """An exhausted search returns the enumeration's least chi (makespan + eta1 cost)."""
+    for seed, (_, result, oracle, _) in runs.items():
+        if result.status == "optimal":
+            assert result.objective == pytest.approx(oracle.objective, abs=1e-6), seed
+
+
+def test_every_plan_passes_the_monitor(runs) -> None:  # type: ignore[no-untyped-def]
+    """Every returned plan is valid and satisfies every mission per planners.ltl.Monitor."""
+    for seed, (instance, result, _, _) in runs.items():
+        if result.feasible:
+            assert plan_problems(instance, result) == [], seed
+
+
+def test_greedy_never_beats_the_optimum(runs) -> None:  # type: ignore[no-untyped-def]
+    """The baseline finds a plan whenever one exists and is never below the optimum."""
+    for seed, (_, _, oracle, greedy) in runs.items():
+        assert (greedy.makespan is None) == (oracle.makespan is None), seed
+        if greedy.makespan is not None:
+            assert greedy.makespan >= oracle.makespan - 1e-6, seed

@@ -1,0 +1,133 @@
+"""`ltlswarm bench allocate`: tree-search allocation vs the greedy baseline, one run.
+
+The paper-sized case (`planners.allocation.scenarios.paper_instance`): 41 task instances
+(rescue tp/poi, fires af/htlf/hvf, leak h2s, tank, exploration), 5 groups built from the
+paper's 20 robots, 6 missions. For each seed: time to build (compile missions, explain
+checks), time to the first feasible plan and to the final (best) plan, both measured from
+the start of construction, expansions and nodes, and the makespan beside the greedy
+baseline's (fewest-tasks rule; with earliest-completion interleaving, and with the plain
+witness order) as ratios. `--oracle N` adds the oracle harness: N random small instances
+against exhaustive enumeration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+from planners.allocation.exhaustive import exhaustive_optimum
+from planners.allocation.greedy import greedy_allocation
+from planners.allocation.scenarios import paper_instance, random_small_instance
+from planners.allocation.search import Allocator
+from planners.allocation.verify import plan_problems
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of the allocation benchmark."""
+    parser.add_argument("--budget", type=float, default=2.5, help="search budget per case (s)")
+    parser.add_argument("--seeds", type=int, default=3, help="paper-sized cases (seeds 0..N-1)")
+    parser.add_argument("--oracle", type=int, default=0,
+                        help="also run N random small instances against exhaustive search")
+    parser.add_argument("--json", type=Path, default=None, help="write the figures here")
+
+
+def _paper_case(seed: int, budget: float) -> dict[str, Any]:
+    instance = paper_instance(seed)
+    started = time.perf_counter()
+    allocator = Allocator(instance)
+    built = time.perf_counter() - started
+    result = allocator.solve(budget=budget)
+    stats = result.stats
+    greedy = greedy_allocation(instance, allocator.sync)
+    witness = greedy_allocation(instance, allocator.sync, ordering="witness")
+    problems = plan_problems(instance, result) if result.feasible else ["no plan"]
+    return {
+        "seed": seed, "tasks": len(instance.tasks), "groups": len(instance.groups),
+        "missions": len(instance.missions), "status": result.status,
+        "build_s": built,
+        "first_feasible_s": None if stats.first_feasible_s is None
+        else built + stats.first_feasible_s,
+        "final_s": None if stats.best_found_s is None else built + stats.best_found_s,
+        "elapsed_s": built + stats.elapsed_s,
+        "expansions": stats.expansions, "nodes": stats.nodes, "improvements": stats.improvements,
+        "makespan": result.makespan, "greedy_makespan": greedy.makespan,
+        "greedy_witness_makespan": witness.makespan,
+        "ratio_vs_greedy": None if not (result.makespan and greedy.makespan)
+        else result.makespan / greedy.makespan,
+        "monitor_ok": not problems,
+    }
+
+
+def _oracle(count: int, budget: float) -> dict[str, Any]:
+    feasible = optimal = within = infeasible_agree = disagree = monitor_bad = 0
+    gaps = []
+    greedy_ratios = []
+    for seed in range(count):
+        instance = random_small_instance(random.Random(seed))
+        allocator = Allocator(instance)
+        result = allocator.solve(budget=budget)
+        oracle = exhaustive_optimum(instance, allocator.sync)
+        if oracle.makespan is None:
+            infeasible_agree += result.status == "infeasible"
+            disagree += result.status != "infeasible"
+            continue
+        feasible += 1
+        if not result.feasible:
+            disagree += 1
+            continue
+        monitor_bad += bool(plan_problems(instance, result))
+        gap = result.makespan / oracle.makespan - 1 if oracle.makespan else 0.0
+        gaps.append(gap)
+        optimal += gap <= 1e-9
+        within += gap <= 0.05
+        greedy = greedy_allocation(instance, allocator.sync)
+        if greedy.makespan and oracle.makespan:
+            greedy_ratios.append(greedy.makespan / oracle.makespan)
+    return {"instances": count, "feasible": feasible, "optimal": optimal,
+            "within_5_percent": within, "infeasible_agreed": infeasible_agree,
+            "verdict_disagreements": disagree, "monitor_failures": monitor_bad,
+            "max_gap": max(gaps, default=0.0),
+            "greedy_over_optimum_mean": statistics.fmean(greedy_ratios) if greedy_ratios else None}
+
+
+def _fmt(value: float | None, digits: int = 3) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the cases and print the table."""
+    rows = [_paper_case(seed, args.budget) for seed in range(args.seeds)]
+    print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s")
+    print(f"{'seed':>4} {'status':>9} {'build s':>8} {'first s':>8} {'final s':>8} "
+          f"{'exp':>6} {'nodes':>7} {'makespan':>9} {'greedy':>8} {'ratio':>6} "
+          f"{'greedy(w)':>9} {'monitor':>7}")
+    for row in rows:
+        print(f"{row['seed']:>4} {row['status']:>9} {_fmt(row['build_s']):>8} "
+              f"{_fmt(row['first_feasible_s']):>8} {_fmt(row['final_s']):>8} "
+              f"{row['expansions']:>6} {row['nodes']:>7} {_fmt(row['makespan'], 1):>9} "
+              f"{_fmt(row['greedy_makespan'], 1):>8} {_fmt(row['ratio_vs_greedy']):>6} "
+              f"{_fmt(row['greedy_witness_makespan'], 1):>9} "
+              f"{'ok' if row['monitor_ok'] else 'FAIL':>7}")
+    ratios = [r["ratio_vs_greedy"] for r in rows if r["ratio_vs_greedy"]]
+    if ratios:
+        print(f"mean makespan ratio search/greedy: {statistics.fmean(ratios):.3f}")
+    report: dict[str, Any] = {"paper_cases": rows}
+    if args.oracle:
+        summary = _oracle(args.oracle, max(args.budget, 5.0))
+        report["oracle"] = summary
+        print(f"oracle harness: {summary['instances']} random instances, "
+              f"{summary['feasible']} feasible: optimal {summary['optimal']}, within 5% "
+              f"{summary['within_5_percent']}, max gap {summary['max_gap']:.4f}; infeasible "
+              f"agreed {summary['infeasible_agreed']}, disagreements "
+              f"{summary['verdict_disagreements']}, monitor failures "
+              f"{summary['monitor_failures']}; greedy/optimum mean "
+              f"{_fmt(summary['greedy_over_optimum_mean'])}")
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=2))
+    ok = all(r["monitor_ok"] for r in rows)
+    return 0 if ok else 1
