@@ -3,19 +3,21 @@
 Per candidate subtask σ: a presence literal, one start variable S_σ (ticks after `time`),
 and for every capable robot r a literal x_{r,σ} with an optional interval
 [S_σ, S_σ + d_σ) — all robots of σ share S_σ, which is the synchronised start of eq. 9, and
-sum_r x_{r,σ} = (robot count of table S3) · present_σ. Per robot, a circuit over a depot and
-its candidate subtasks orders its work (the paper's y of S22/S24/S25); an arc i→j enforces
-S_j >= S_i + d_i + travel_r(i, j), the depot arc 0→i enforces S_i >= available_r +
-travel_r(start, i), and a skipped node (self-loop) is a subtask the robot does not do. A
-no-overlap over the robot's optional intervals is added as a redundant propagator.
-Precedence S21 and start >= time (S26) are plain bounds; the budget S23 is linear in the
-presence literals. The objective is lexicographic (dispatch_level.py explains why): the
-dispatched value is fixed to its optimum, then the makespan is minimised.
+sum_r x_{r,σ} = (robot count of table S3) · present_σ. Sequencing (the paper's S22/S24/S25)
+is disjunctive: one order literal o_{σ,σ'} per pair, shared by all robots (robots sharing
+two subtasks see them in the same order anyway, the starts being shared), and for each robot
+r that may do both, x_{r,σ} ∧ x_{r,σ'} ∧ o_{σ,σ'} ⇒ S_σ' >= S_σ + d_σ + travel_r(σ, σ')
+(and the mirror). Pairs suffice because rounded-up travel keeps the triangle inequality.
+x_{r,σ} ⇒ S_σ >= available_r + travel_r(position_r, σ); a no-overlap over each robot's
+optional intervals propagates. Precedence S21 and start >= time (S26) are plain bounds; the
+budget S23 is linear in the presence literals. The objective is lexicographic
+(dispatch_level.py says why): the dispatched value is fixed to its optimum, then the
+makespan is minimised. (A per-robot circuit formulation, closer to the paper's y, was 10-30x
+slower to prove optimality on the benchmark's 15-subtask case; see docs/assignment.md.)
 """
 
 from __future__ import annotations
 
-import itertools
 import time as wallclock
 
 import structlog
@@ -29,6 +31,14 @@ from planners.assignment.instance import Instance, Result
 log = structlog.get_logger(__name__)
 
 
+def earliest_possible_start(data: Discretised, i: int) -> int:
+    """A bound that helps the proof: a subtask needing k robots cannot start before its
+    release nor before the k-th earliest robot arrival (a robot coming from another subtask
+    arrives no earlier, by the triangle inequality of the rounded-up travel times)."""
+    arrivals = sorted(data.available[k] + data.travel_from_start[k][i] for k in data.capable[i])
+    return max(data.release[i], arrivals[data.subtasks[i].robots - 1])
+
+
 class _Model:
     """The CP-SAT variables of one solve, kept together for hints and read-out."""
 
@@ -39,15 +49,16 @@ class _Model:
         self.present, value = add_dispatch_variables(model, data)
         model.Add(value >= min_value)
         n = len(data.subtasks)
+        self.earliest = [earliest_possible_start(data, i) for i in range(n)]
         self.start = [
-            model.NewIntVar(data.release[i], horizon, f"start_{data.subtasks[i].id}")
+            model.NewIntVar(self.earliest[i], horizon, f"start_{data.subtasks[i].id}")
             for i in range(n)
         ]
         self.makespan = model.NewIntVar(0, horizon, "makespan")
         for i in range(n):
             end = self.start[i] + data.duration[i]
             model.Add(self.makespan >= end).OnlyEnforceIf(self.present[i])
-            model.Add(self.start[i] == data.release[i]).OnlyEnforceIf(self.present[i].Not())
+            model.Add(self.start[i] == self.earliest[i]).OnlyEnforceIf(self.present[i].Not())
             for p in data.predecessors[i]:
                 model.Add(self.start[i] >= self.start[p] + data.duration[p]).OnlyEnforceIf(
                     self.present[i]
@@ -60,62 +71,45 @@ class _Model:
                 self.assigned[(k, i)] = literal
                 literals.append(literal)
             model.Add(sum(literals) == data.subtasks[i].robots * self.present[i])
-        self.arcs: dict[tuple[int, int, int], cp_model.IntVar] = {}
+        self.order: dict[tuple[int, int], cp_model.IntVar] = {}
         for k in range(len(data.robots)):
-            self._robot_sequence(k)
+            self._robot_pairs(k)
         model.Minimize(self.makespan)
 
-    def _robot_sequence(self, k: int) -> None:
+    def _robot_pairs(self, k: int) -> None:
+        """Disjunctive form: one order literal per pair of subtasks, shared by all robots."""
         data, model = self.data, self.model
         mine = [i for i in range(len(data.subtasks)) if (k, i) in self.assigned]
-        if not mine:
-            return
-        idle = model.NewBoolVar(f"idle_{data.robots[k]}")
-        arcs: list[tuple[int, int, cp_model.IntVar]] = [(0, 0, idle)]
         intervals = []
         for i in mine:
             x = self.assigned[(k, i)]
-            model.AddImplication(x, idle.Not())
-            arcs.append((i + 1, i + 1, x.Not()))
-            first = self._arc(k, -1, i)
             model.Add(self.start[i] >= data.available[k] + data.travel_from_start[k][i]
-                      ).OnlyEnforceIf(first)
-            arcs.append((0, i + 1, first))
-            arcs.append((i + 1, 0, self._arc(k, i, -1)))
+                      ).OnlyEnforceIf(x)
             intervals.append(model.NewOptionalFixedSizeIntervalVar(
                 self.start[i], data.duration[i], x, f"on_{data.robots[k]}_{i}"))
-            for j in mine:
-                if i != j:
-                    arc = self._arc(k, i, j)
-                    model.Add(self.start[j] >= self.start[i] + data.duration[i]
-                              + data.travel[k][(i, j)]).OnlyEnforceIf(arc)
-                    arcs.append((i + 1, j + 1, arc))
-        model.AddCircuit(arcs)
+        for a in mine:
+            for b in mine:
+                if a < b:
+                    before = self.order.get((a, b))
+                    if before is None:
+                        before = self.order[(a, b)] = model.NewBoolVar(f"order_{a}_{b}")
+                    xa, xb = self.assigned[(k, a)], self.assigned[(k, b)]
+                    model.Add(self.start[b] >= self.start[a] + data.duration[a]
+                              + data.travel[k][(a, b)]).OnlyEnforceIf([xa, xb, before])
+                    model.Add(self.start[a] >= self.start[b] + data.duration[b]
+                              + data.travel[k][(b, a)]).OnlyEnforceIf([xa, xb, before.Not()])
         model.AddNoOverlap(intervals)
 
-    def _arc(self, k: int, i: int, j: int) -> cp_model.IntVar:
-        literal = self.model.NewBoolVar(f"arc_{k}_{i}_{j}")
-        self.arcs[(k, i, j)] = literal
-        return literal
-
     def hint(self, assignment: dict[int, tuple[int, ...]], start: dict[int, int]) -> None:
-        """A complete hint from a feasible plan (arcs from each robot's start order)."""
+        """A complete hint from a feasible plan (pair orders from its start order)."""
         data, model = self.data, self.model
         for i in range(len(data.subtasks)):
             model.AddHint(self.present[i], i in assignment)
-            model.AddHint(self.start[i], start.get(i, data.release[i]))
+            model.AddHint(self.start[i], start.get(i, self.earliest[i]))
             for k in data.capable[i]:
                 model.AddHint(self.assigned[(k, i)], i in assignment and k in assignment[i])
-        sequences: dict[int, list[int]] = {}
-        for i in sorted(assignment, key=lambda i: (start[i], i)):
-            for k in assignment[i]:
-                sequences.setdefault(k, []).append(i)
-        used = set()
-        for k, sequence in sequences.items():
-            chain = [-1, *sequence, -1]
-            used.update((k, a, b) for a, b in itertools.pairwise(chain))
-        for key, literal in self.arcs.items():
-            model.AddHint(literal, key in used)
+        for (a, b), literal in self.order.items():
+            model.AddHint(literal, (start.get(a, 0), a) <= (start.get(b, 0), b))
         model.AddHint(self.makespan,
                       max((start[i] + data.duration[i] for i in assignment), default=0))
 

@@ -1,4 +1,4 @@
-"""Oracle: CP-SAT matches exhaustive search on random small instances (value and makespan)."""
+"""Oracle: CP-SAT and the literal MILP match exhaustive search on random small instances."""
 
 from __future__ import annotations
 
@@ -7,20 +7,25 @@ import random
 import pytest
 from assign_helpers import solve_checked
 
+from planners.assignment.checker import check
 from planners.assignment.exhaustive import solve_exhaustive
 from planners.assignment.generate import small_instance
-from planners.assignment.instance import TICKS_PER_SECOND
+from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
+from planners.assignment.milp_literal import solve_literal
 
 
 def _compare(raw: dict) -> None:
     result = solve_checked(raw)
     oracle = solve_exhaustive(raw)
     ours = round((result["makespan"] - raw["time"]) * TICKS_PER_SECOND)
-    assert result["status"] in ("optimal", "infeasible")
+    assert result["status"] in ("optimal", "infeasible") and result["proven"]
     assert ours == oracle.makespan_ticks, (ours, oracle)
     dispatched = {e["subtask"] for e in result["schedule"]}
     weight = _value(raw, dispatched)
     assert weight == oracle.value, (dispatched, oracle)
+    literal = solve_literal(parse_instance(raw), seconds=20).to_json()
+    assert check(raw, literal) == []
+    assert round((literal["makespan"] - raw["time"]) * TICKS_PER_SECOND) == oracle.makespan_ticks
 
 
 def _value(raw: dict, dispatched: set[str]) -> int:
