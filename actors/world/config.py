@@ -52,6 +52,7 @@ class ScenarioConfig:
     layout: str
     clusters: int
     cluster_sigma_m: float
+    cluster_centres: tuple[tuple[float, float], ...]
     min_separation_m: float
     task_counts: Mapping[str, int]
     initial_tasks: int
@@ -196,6 +197,21 @@ def _per_robot_type(reader: _Reader, key: str, domain: Any) -> dict[str, float]:
     return {name: sub.number(name, low=0.0) for name in sub.table}
 
 
+def _centres(plant: _Reader, size: tuple[float, float]) -> tuple[tuple[float, float], ...]:
+    value = plant.table.get("cluster_centres", [])
+    ok = isinstance(value, list) and all(
+        isinstance(c, list)
+        and len(c) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in c)
+        and 0 <= c[0] <= size[0]
+        and 0 <= c[1] <= size[1]
+        for c in value
+    )
+    if not ok:
+        raise ScenarioError(f"{plant.where}.cluster_centres: must be [[x, y], ...] in the plant")
+    return tuple((float(c[0]), float(c[1])) for c in value)
+
+
 def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     """Parse and check a scenario file against `domain`."""
     path = Path(path)
@@ -208,7 +224,15 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     if difficulty not in DIFFICULTIES:
         raise ScenarioError(f"{where}: scenario.difficulty must be one of {DIFFICULTIES}")
     plant = root.sub("plant")
-    plant.only("size_m", "features", "layout", "clusters", "cluster_sigma_m", "min_separation_m")
+    plant.only(
+        "size_m",
+        "features",
+        "layout",
+        "clusters",
+        "cluster_sigma_m",
+        "cluster_centres",
+        "min_separation_m",
+    )
     layout = plant.table.get("layout")
     if layout not in LAYOUTS:
         raise ScenarioError(f"{where}: plant.layout must be one of {LAYOUTS}, got {layout!r}")
@@ -280,6 +304,7 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
         layout=layout,
         clusters=plant.integer("clusters", 6, low=1),
         cluster_sigma_m=plant.number("cluster_sigma_m", 45.0, low=1.0),
+        cluster_centres=_centres(plant, size),
         min_separation_m=plant.number("min_separation_m", 0.0, low=0.0),
         task_counts=task_counts,
         initial_tasks=discovery.integer("initial_tasks", 0),

@@ -56,6 +56,7 @@ def generate_features(
         rng,
         clusters=scenario.clusters,
         cluster_sigma_m=scenario.cluster_sigma_m,
+        cluster_centres=np.array(scenario.cluster_centres) if scenario.cluster_centres else None,
         min_separation_m=scenario.min_separation_m,
     )
     types = [t for t, n in scenario.task_counts.items() for _ in range(n)]

@@ -29,8 +29,10 @@ def place_points(
     clusters: int = 6,
     cluster_sigma_m: float = 45.0,
     min_separation_m: float = 0.0,
+    cluster_centres: np.ndarray | None = None,
 ) -> np.ndarray:
-    """`count` points (an array of shape (count, 2)) inside a `size` plant."""
+    """`count` points (an array of shape (count, 2)) inside a `size` plant; a clustered
+    layout uses `cluster_centres` when given (else `clusters` random, well-separated ones)."""
     if layout not in LAYOUTS:
         raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
     if count < 0:
@@ -44,7 +46,7 @@ def place_points(
         return _hard_core(count, width, height, rng, min_separation_m)
     if layout == "even":
         return _jittered_grid(count, width, height, rng)
-    return _clusters(count, width, height, rng, clusters, cluster_sigma_m)
+    return _clusters(count, width, height, rng, clusters, cluster_sigma_m, cluster_centres)
 
 
 def _hard_core(
@@ -81,22 +83,31 @@ def _jittered_grid(count: int, width: float, height: float, rng: np.random.Gener
 
 
 def _clusters(
-    count: int, width: float, height: float, rng: np.random.Generator, clusters: int, sigma: float
+    count: int,
+    width: float,
+    height: float,
+    rng: np.random.Generator,
+    clusters: int,
+    sigma: float,
+    given: np.ndarray | None = None,
 ) -> np.ndarray:
     if clusters < 1 or sigma <= 0:
         raise ValueError("clustered layout needs clusters >= 1 and cluster_sigma_m > 0")
     inner = 3 * sigma + _MARGIN_M
     if min(width, height) - 2 * inner <= 2 * _MARGIN_M:
         raise ValueError(f"cluster_sigma_m {sigma} is too large for a {width} x {height} plant")
-    centres = _hard_core(
-        clusters,
-        width - 2 * inner,
-        height - 2 * inner,
-        rng,
-        0.5 * math.sqrt((width - 2 * inner) * (height - 2 * inner) / clusters),
-    )
-    centres = centres - _MARGIN_M + inner
-    labels = rng.integers(0, clusters, count)
+    if given is not None and len(given):
+        centres = np.asarray(given, float).reshape(-1, 2)
+    else:
+        centres = _hard_core(
+            clusters,
+            width - 2 * inner,
+            height - 2 * inner,
+            rng,
+            0.5 * math.sqrt((width - 2 * inner) * (height - 2 * inner) / clusters),
+        )
+        centres = centres - _MARGIN_M + inner
+    labels = rng.integers(0, len(centres), count)
     points = centres[labels] + rng.normal(0.0, sigma, (count, 2))
     points[:, 0] = np.clip(points[:, 0], _MARGIN_M, width - _MARGIN_M)
     points[:, 1] = np.clip(points[:, 1], _MARGIN_M, height - _MARGIN_M)

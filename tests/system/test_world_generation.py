@@ -130,3 +130,41 @@ def test_every_task_type_is_achievable_with_the_resources_present(worlds, diffic
     present = frozenset(f.type for f in built.features.values() if f.kind == "resource")
     for task_type in {f.type for f in built.features.values() if f.kind == "task"}:
         assert built.scenario.effects.achievable(task_type, present), task_type
+
+
+@pytest.mark.parametrize("difficulty", list(DIFFICULTY))
+def test_every_task_can_be_reached_and_worked_within_the_mission(worlds, difficulty) -> None:
+    """Appearance + drive from the nearest group base (ground speed) + 150 s of work <= 660 s."""
+    from actors.world import load_swarm
+
+    swarm = load_swarm(SCENARIOS / "swarm_paper.toml", domain())
+    bases = [robots[0].start for robots in swarm.groups.values()]
+    speed = min(domain().robot_types[t].max_speed_mps for t in ("ugv", "tugv", "dog"))
+    built = worlds[difficulty]
+    for feature in built.features.values():
+        if feature.kind == "task":
+            drive = min(math.dist(feature.position, b) for b in bases) / speed
+            assert feature.appear_s + drive + 150.0 <= built.scenario.duration_s, feature
+
+
+def test_given_cluster_centres_are_used(tmp_path) -> None:
+    """Clustered points gather around the configured centres; bad centres are refused."""
+    from actors.world import ScenarioError, load_scenario
+    from tests.system.world_helpers import write_scenario
+
+    path = write_scenario(tmp_path, plant_features=300)
+    text = path.read_text().replace(
+        'layout = "even"',
+        'layout = "clustered"\ncluster_sigma_m = 30.0'
+        "\ncluster_centres = [[200.0, 200.0], [800.0, 700.0]]",
+    )
+    path.write_text(text)
+    built = World.from_config(path, domain())
+    near = [
+        min(math.dist(f.position, c) for c in ((200, 200), (800, 700)))
+        for f in built.features.values()
+    ]
+    assert max(near) < 30.0 * 5
+    path.write_text(text.replace("[800.0, 700.0]", "[1800.0, 700.0]"))
+    with pytest.raises(ScenarioError, match="cluster_centres"):
+        load_scenario(path, domain())
