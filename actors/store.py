@@ -20,7 +20,7 @@ import json
 import math
 import sqlite3
 import threading
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -120,6 +120,15 @@ class MissionRecord:
     distance: float | None = None
     completed_tasks: tuple[str, ...] = ()
     updated_at: float = 0.0
+
+    def state(self) -> tuple[frozenset[int], ...]:
+        """The stored state as the LTL engine's `MissionState` (a tuple of frozensets)."""
+        return tuple(frozenset(states) for states in self.automaton_state)
+
+    @staticmethod
+    def encode_state(state: Sequence[Iterable[int]]) -> tuple[tuple[int, ...], ...]:
+        """A `MissionState` as storable sorted tuples (inverse of `state()`)."""
+        return tuple(tuple(sorted(states)) for states in state)
 
 
 @dataclass(frozen=True)

@@ -242,3 +242,39 @@ def test_concurrent_reader_process_never_sees_a_locked_or_shrinking_store(tmp_pa
     assert reader.returncode == 0, err
     reads, last = map(int, out.split())
     assert last == total and reads >= 1
+
+
+def test_mission_monitor_resumes_from_the_store(tmp_path) -> None:
+    """A real LTL mission advanced halfway, stored, reopened and continued ends in the same
+    state as the uninterrupted run."""
+    from planners.ltl import MissionAutomata
+
+    formula = "F af & G(tp -> F af) & (!poi U af) & F tank"
+    mission = MissionAutomata.from_formula(formula)
+    letters = ["tp", "af", "tank", "poi"]
+    straight = mission.initial()
+    for letter in letters:
+        straight = mission.advance(straight, letter)
+    path = tmp_path / "cloud.db"
+    with Store(path) as store:
+        state = mission.initial()
+        for letter in letters[:2]:
+            state = mission.advance(state, letter)
+        store.save_mission(
+            MissionRecord(
+                "m1",
+                formula,
+                MissionRecord.encode_state(state),
+                "pending",
+                mission.distance(state),
+                ("tp", "af"),
+            )
+        )
+    with Store(path) as store:
+        record = store.mission("m1")
+        resumed = MissionAutomata.from_formula(record.formula)
+        state = record.state()
+        for letter in letters[len(record.completed_tasks) :]:
+            state = resumed.advance(state, letter)
+    assert state == straight
+    assert resumed.is_satisfied(state) == mission.is_satisfied(straight)
