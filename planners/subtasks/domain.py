@@ -133,7 +133,7 @@ def build_domain(data: dict[str, Any], source: str = "<data>") -> Domain:
                   for i, spec in enumerate(data.get("plans", [])))
     if len({p.id for p in plans}) != len(plans):
         raise DomainError(f"{where}: plan ids are not unique")
-    groups = {name: _group(name, spec, domain, f"{where}: groups.{name}")
+    groups = {name: parse_group(name, spec, domain, f"{where}: groups.{name}")
               for name, spec in _table(data, "groups", where, required=False).items()}
     experts = _expert_schemes(data.get("expert_schemes", {}), domain, where)
     return Domain(**{**domain.__dict__, "plans": plans, "groups": groups,
@@ -254,7 +254,8 @@ def _plan(index: int, spec: Any, domain: Domain, where: str) -> PlanEntry:
                      titles=_strings(spec, "titles", where), source=str(spec.get("source", "")))
 
 
-def _group(name: str, spec: Any, domain: Domain, where: str) -> GroupSpec:
+def parse_group(name: str, spec: Any, domain: Domain, where: str) -> GroupSpec:
+    """A group table `{robots = [{id, type, skills?}, ...]}` checked against the domain."""
     robots = spec.get("robots") if isinstance(spec, dict) else None
     if not isinstance(robots, list) or not robots:
         raise DomainError(f"{where}: robots must be a non-empty list")

@@ -19,7 +19,7 @@ import asyncio
 import contextlib
 import json
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -182,3 +182,41 @@ class FakeLlmServer:
                         "choices": [{"index": 0, "finish_reason": "stop",
                                      "message": {"role": "assistant", "content": content}}]}
         return reply.status, json.dumps(envelope).encode()
+
+
+def expert_responder(expert_schemes: Mapping[str, Sequence[Any]],
+                     faults: Sequence[str] = (), fault_every: int = 0) -> Responder:
+    """A stand-in "LLM" that answers stage 3 with the expert schemes of the prompt's task type.
+
+    It reads `**Task type**: X` from the prompt and returns X's expert schemes in the
+    Fig. S6 format. With `fault_every = n`, every n-th first answer is replaced by the next
+    of `faults` (raw contents such as malformed JSON) so the repair loop is exercised.
+    Stages 1 and 2 get short fixed texts. Used by `ltlswarm bench llm` without an endpoint.
+    """
+    state = {"first_answers": 0, "faults": 0}
+
+    def respond(request: FakeRequest) -> FakeReply:
+        required = _schema(request.payload).get("required", [])
+        if required == ["related_knowledge_analysis"]:
+            return FakeReply(content=json.dumps({"related_knowledge_analysis": "scripted"}))
+        if required == ["schemes_draft"]:
+            return FakeReply(content=json.dumps({"schemes_draft": "scripted"}))
+        text = request.user_text
+        repair = "previous answer was rejected" in text
+        if not repair and fault_every and faults:
+            state["first_answers"] += 1
+            if state["first_answers"] % fault_every == 0:
+                state["faults"] += 1
+                return FakeReply(content=faults[(state["faults"] - 1) % len(faults)])
+        marker = "**Task type**: "
+        task_type = text.split(marker, 1)[1].split("\n", 1)[0].strip() if marker in text else ""
+        schemes = [{"name": s.name, "steps": [
+            {"id": f"step_{x.id}", "required_skill": x.skill, "resource": x.resource or "",
+             "dependency": [f"step_{d}" for d in x.depends_on]} for x in s.steps]}
+            for s in expert_schemes.get(task_type, ())]
+        answer: dict[str, Any] = {"schemes": schemes}
+        if "related_knowledge_analysis" in required:
+            answer |= {"related_knowledge_analysis": "scripted", "schemes_draft": "scripted"}
+        return FakeReply(content=json.dumps(answer))
+
+    return respond
