@@ -16,6 +16,7 @@ from planners.ltl.mission import MissionAutomata, MissionState, decompose
 from planners.ltl.monitor import Monitor, MonitorStatus
 from planners.ltl.parser import LtlSyntaxError, parse
 from planners.ltl.product import ProductTooLarge
+from planners.ltl.rposet import RPoset, rposet
 from planners.ltl.semantics import holds_on_lasso
 from planners.ltl.syntax import Formula
 from planners.ltl.translate import TranslationTooLarge, translate
@@ -31,9 +32,11 @@ __all__ = [
     "Monitor",
     "MonitorStatus",
     "ProductTooLarge",
+    "RPoset",
     "TranslationTooLarge",
     "decompose",
     "holds_on_lasso",
     "parse",
+    "rposet",
     "translate",
 ]

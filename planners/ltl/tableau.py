@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from planners.ltl.guard import full_mask, variable_mask
+from planners.ltl.implication import implies, without_implied
 from planners.ltl.syntax import And as AndNode
 from planners.ltl.syntax import (
     Constant,
@@ -120,10 +121,11 @@ class _Expander:
             terms = self.product(terms, self.terms(formula))
             if not terms:
                 break
-        return terms
+        reduced = [Term(t.mask, without_implied(t.next), t.postponed) for t in terms]
+        return _prune(reduced, by_implication=True)
 
 
-def _prune(terms: list[Term]) -> list[Term]:
+def _prune(terms: list[Term], by_implication: bool = False) -> list[Term]:
     """Merge terms with equal obligations and drop terms another term subsumes."""
     merged: dict[tuple[Obligations, Obligations], int] = {}
     for term in terms:
@@ -133,16 +135,18 @@ def _prune(terms: list[Term]) -> list[Term]:
     items.sort(key=lambda t: (len(t.next), len(t.postponed)))
     kept: list[Term] = []
     for term in items:
-        if not any(_subsumes(other, term) for other in kept):
+        if not any(_subsumes(other, term, by_implication) for other in kept):
             kept.append(term)
     return kept
 
 
-def _subsumes(strong: Term, weak: Term) -> bool:
-    return (
-        strong.mask & weak.mask == weak.mask
-        and strong.next <= weak.next
-        and strong.postponed <= weak.postponed
+def _subsumes(strong: Term, weak: Term, by_implication: bool = False) -> bool:
+    if strong.mask & weak.mask != weak.mask or not strong.postponed <= weak.postponed:
+        return False
+    if strong.next <= weak.next:
+        return True
+    return by_implication and all(
+        any(implies(w, s) for w in weak.next) for s in strong.next
     )
 
 

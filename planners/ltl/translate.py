@@ -29,10 +29,12 @@ from planners.ltl.reduce import (
     quotient,
 )
 from planners.ltl.rewrite import normalize
+from planners.ltl.simulation import reduce_by_simulation
 from planners.ltl.syntax import Formula
 from planners.ltl.tableau import TableauLimit, build_tgba
 
 DEFAULT_STATE_LIMIT = 20000
+SIMULATION_LIMIT = 400  # direct simulation is quadratic; skip it on larger automata
 
 
 class TranslationTooLarge(RuntimeError):
@@ -57,6 +59,9 @@ def translate(formula: Formula | str, state_limit: int = DEFAULT_STATE_LIMIT) ->
     representative = merge_bisimilar(transitions, lambda s: 0)
     transitions = quotient(transitions, representative)
     initial: Hashable = representative[tgba.initial]
+    if len(transitions) <= SIMULATION_LIMIT:
+        transitions, initial = reduce_by_simulation(transitions, initial, lambda q, r: True)
+        transitions = prune_useless(transitions, initial, count)
     ba, initial, accepting = degeneralize(transitions, initial, count)
     return reduce_state_based(ba, initial, accepting, variables)
 
@@ -71,6 +76,10 @@ def reduce_state_based(transitions: Transitions, initial: Hashable, accepting: s
     transitions = quotient(transitions, representative)
     initial = representative[initial]
     accepting = {representative[s] for s in accepting if s in representative}
+    if len(transitions) <= SIMULATION_LIMIT:
+        transitions, initial = reduce_by_simulation(
+            transitions, initial, lambda q, r: q not in accepting or r in accepting)
+        transitions = prune_useless(transitions, initial, 1, lambda s: s in accepting)
     return renumber(transitions, initial, accepting, variables)
 
 
