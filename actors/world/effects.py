@@ -102,6 +102,36 @@ class EffectRules:
         return set(spec.requires) <= reached
 
 
+def plan_steps(
+    rules: EffectRules, task_type: str, resources: frozenset[str], max_steps: int = 8
+) -> list[tuple[str, str]] | None:
+    """A shortest sequence of (skill, resource) applications that completes `task_type`
+    using only `resources` (types), found by breadth-first search through `evaluate`
+    (so it obeys refusals and `needs` exactly as the world does); None if there is none."""
+    spec = rules.tasks.get(task_type)
+    if spec is None:
+        return None
+    actions = sorted(
+        {(r.skill, r.resource) for r in spec.rules if r.resource == "" or r.resource in resources}
+    )
+    start: frozenset[str] = frozenset()
+    frontier: list[tuple[frozenset[str], list[tuple[str, str]]]] = [(start, [])]
+    seen = {start}
+    for _ in range(max_steps + 1):
+        next_frontier = []
+        for state, steps in frontier:
+            if rules.is_complete(task_type, state):
+                return steps
+            for skill, resource in actions:
+                verdict = rules.evaluate(task_type, skill, resource, state)
+                after = state | set(verdict.effects)
+                if verdict.ok and after not in seen:
+                    seen.add(after)
+                    next_frontier.append((after, [*steps, (skill, resource)]))
+        frontier = next_frontier
+    return None
+
+
 def parse_effect_rules(
     data: Mapping[str, Any],
     skills: Sequence[str],

@@ -244,3 +244,34 @@ def test_locate_finds_the_nearest_present_instance(plant) -> None:
     assert plant.locate("metal_net", (600.0, 500.0), 100.0) is None
     assert plant.locate("metal net", (600.0, 500.0), 300.0).feature_id == "net"
     assert plant.locate("water", (0.0, 0.0), 0.0, within_m=100.0) is None
+
+
+def test_breadth_first_plans_agree_with_the_fixed_point_oracle() -> None:
+    """plan_steps (search through evaluate) and achievable (fixed point) agree for every task
+    type and every subset of the nine resource types; every plan really completes the task."""
+    import itertools
+
+    from actors.world.effects import plan_steps
+
+    d = domain()
+    rules = parse_effect_rules(
+        read_toml(SCENARIOS / "effects_plant.toml"),
+        list(d.skills),
+        list(d.resources),
+        list(d.task_types()),
+    )
+    names = sorted(d.resources)
+    for task_type in d.task_types():
+        for size in range(len(names) + 1):
+            for subset in itertools.combinations(names, size):
+                available = frozenset(subset)
+                steps = plan_steps(rules, task_type, available)
+                assert (steps is not None) == rules.achievable(task_type, available)
+                if steps is not None:
+                    state: frozenset[str] = frozenset()
+                    for skill, resource in steps:
+                        assert resource == "" or resource in available
+                        verdict = rules.evaluate(task_type, skill, resource, state)
+                        assert verdict.ok
+                        state |= set(verdict.effects)
+                    assert rules.is_complete(task_type, state)
