@@ -58,7 +58,7 @@ class WorldActions:
         `positions` (robot id -> (x, y)), when given, must lie within `action_range_m`.
         """
         now = check_time(now)
-        robots = sorted(set(robot_ids))
+        robots = sorted({robot_ids} if isinstance(robot_ids, str) else set(robot_ids))
         skill_name = self.domain.canonical_skill(skill) or skill
         res_name = "" if not resource else (self.domain.canonical_resource(resource) or resource)
         result = self._apply(

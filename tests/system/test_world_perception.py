@@ -164,3 +164,52 @@ def test_perceive_matches_a_brute_force_oracle_on_the_hard_plant() -> None:
         )
         got = sorted(d.feature_id for d in built.perceive(robot, (x, y), platform, now))
         assert got == expected
+
+
+_DIGEST = """
+import hashlib, sys
+sys.path.insert(0, {root!r})
+from actors.world import World
+world = World.from_config({path!r})
+parts = [repr(sorted(world.features.items()))]
+for robot in ("g1_uheli1", "g3_uav2", "g5_dog1"):
+    parts.append(repr(world.perceive(robot, (520.0, 540.0), "uheli", 300.0)))
+print(hashlib.sha256("".join(parts).encode()).hexdigest())
+"""
+
+
+def test_world_is_identical_across_processes_and_hash_seeds() -> None:
+    """Two interpreters with different PYTHONHASHSEED build the same plant and detections."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from tests.system.world_helpers import SCENARIOS
+
+    root = str(Path(__file__).resolve().parents[2])
+    code = _DIGEST.format(root=root, path=str(SCENARIOS / "plant_hard.toml"))
+    digests = set()
+    for seed in ("1", "12345"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        out = subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+            check=True,
+        )
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1
+
+
+def test_a_single_robot_id_string_is_one_robot(tmp_path) -> None:
+    """apply() given one id as a plain string treats it as one robot, not its characters."""
+    built = world(
+        tmp_path,
+        '[[feature]]\nid = "t"\ntype = "damaged_tank"\nposition = [5.0, 5.0]\n',
+        robots={"dog1": "dog"},
+    )
+    result = built.apply("fixing", "", "t", "dog1", 1.0)
+    assert result.ok and result.robots == ("dog1",)
