@@ -105,6 +105,7 @@ class EmbeddingRetriever:
         self.cache_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
         self._texts = [(i, text) for i, p in enumerate(self.plans) for text in p.index_texts()]
         self._matrix: Any = None
+        self._index_lock = threading.Lock()
         self.cache_hit: bool | None = None  # after the first search: was the cache used?
 
     def cache_key(self) -> str:
@@ -116,8 +117,12 @@ class EmbeddingRetriever:
         return f"{slug}-{digest.hexdigest()[:24]}"
 
     def _index(self) -> Any:
-        if self._matrix is not None:
+        with self._index_lock:  # concurrent first searches build the index once
+            if self._matrix is None:
+                self._build_index()
             return self._matrix
+
+    def _build_index(self) -> None:
         import numpy as np
 
         path = self.cache_dir / f"{self.cache_key()}.npy"
@@ -126,16 +131,18 @@ class EmbeddingRetriever:
                 matrix = np.load(path)
                 if matrix.shape[0] == len(self._texts):
                     self._matrix, self.cache_hit = matrix, True
-                    return matrix
+                    return
             except (OSError, ValueError) as exc:
                 _log.warning("embedding_cache_unreadable", path=str(path), error=str(exc))
         matrix = self._encode([text for _, text in self._texts])
-        self.cache_dir.mkdir(parents=True, exist_ok=True)
-        partial = path.with_suffix(f".{os.getpid()}.tmp.npy")
-        np.save(partial, matrix)
-        os.replace(partial, path)
         self._matrix, self.cache_hit = matrix, False
-        return matrix
+        partial = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp.npy")
+        try:
+            self.cache_dir.mkdir(parents=True, exist_ok=True)
+            np.save(partial, matrix)
+            os.replace(partial, path)
+        except OSError as exc:  # a read-only cache only costs time
+            _log.warning("embedding_cache_not_written", path=str(path), error=str(exc))
 
     def _encode(self, texts: list[str]) -> Any:
         model = load_model(self.model_name)

@@ -172,3 +172,26 @@ def test_assignment_export(domain, alpha, seen_water):
     assert len(instance.subtasks) == len(subtasks)
     with pytest.raises(ValueError, match="no location"):
         to_assignment_subtasks(result.schemes[0], TaskRequest("x", "y"))
+
+
+async def test_generate_async_runs_retrieval_off_the_loop(domain, alpha):
+    """Retrieval runs in a worker thread; concurrent generations both succeed."""
+    import asyncio
+    import threading
+
+    from planners.subtasks.retrieval import KeywordRetriever
+
+    threads = []
+
+    class Recording(KeywordRetriever):
+        def search(self, query, k=3):
+            threads.append(threading.get_ident())
+            return super().search(query, k)
+
+    generator = SchemeGenerator(domain, Recording(domain.plans))
+    tasks = [TaskRequest(f"t{i}", text, None, (0.0, 0.0))
+             for i, text in enumerate(["gas flame", "damaged storage tank"])]
+    results = await asyncio.gather(*(generator.generate_async(t, alpha, ALL_RESOURCES)
+                                     for t in tasks))
+    assert all(r.schemes for r in results)
+    assert threads and threading.get_ident() not in threads
