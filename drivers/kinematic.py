@@ -61,8 +61,7 @@ class KinematicDriver(Driver):
         self.connected = False
 
     def inject_failure(self, reason: str = "injected failure") -> None:
-        """Make the vehicle fail now (the failure signal fires)."""
-        self._cancel_active()
+        """Make the vehicle fail now (the failure signal fires, the running command fails)."""
         self._signal_failure(Health.FAILED, reason)
 
     def _set(self, **fields: Any) -> None:

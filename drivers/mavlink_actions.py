@@ -1,6 +1,7 @@
 """The `perform` actions of `MavlinkDriver`, one coroutine each.
 
-- takeoff(altitude): GUIDED, arm, NAV_TAKEOFF, climb (copters).
+- takeoff(altitude, arm=True): GUIDED, arm, NAV_TAKEOFF, climb (copters). With
+  arm=False no mode change or arming is attempted: the vehicle judges the takeoff as is.
 - land(): LAND mode, wait until disarmed on the ground (copters).
 - wait(seconds): hold position for `seconds` of simulated time.
 - actuate(payload, seconds, relay=0): a payload (sprayer, thrower, igniter, camera) is a
@@ -41,6 +42,9 @@ async def _takeoff(driver: MavlinkDriver, args: dict[str, Any]) -> None:
     altitude = _number(args, "altitude", driver.cruise_altitude, 0.5, 500.0)
     if driver.rel_alt >= 0.5:
         raise ValueError("already flying")
+    if args.get("arm", True):
+        await driver.set_mode("GUIDED")
+        await driver.arm()
     await driver.takeoff(altitude)
 
 

@@ -83,7 +83,7 @@ async def test_takeoff_before_arming_is_refused_and_reported(copter: SitlServer)
     """NAV_TAKEOFF while disarmed in GUIDED: REFUSED with the vehicle's reason; nothing flies."""
     driver = await connected(copter)
     await driver.set_mode("GUIDED")
-    outcome = await driver.perform("takeoff", altitude=10)
+    outcome = await driver.perform("takeoff", altitude=10, arm=False)
     assert outcome.status is OutcomeStatus.REFUSED
     assert "DENIED" in outcome.reason and "not armed" in outcome.reason
     await asyncio.sleep(0.5)

@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from drivers.sitl.server import instance_port  # noqa: E402
-from tests.drivers.conftest import free_instances, start_sitl_process  # noqa: E402
+from drivers.sitl.server import instance_port
+from tests.drivers.conftest import free_instances, start_sitl_process
 
 MAVPROXY = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "mavproxy.py"
 

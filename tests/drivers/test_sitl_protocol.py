@@ -9,11 +9,11 @@ import time
 from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.geo import offset  # noqa: E402
-from drivers.sitl.server import SitlServer  # noqa: E402
+from drivers.geo import offset
+from drivers.sitl.server import SitlServer
 
 
 class Client:
@@ -48,7 +48,7 @@ async def client_for(server: SitlServer) -> Client:
 
 
 async def test_streams_the_ardupilot_telemetry_set(copter: SitlServer) -> None:
-    """HEARTBEAT, SYS_STATUS, ATTITUDE, GPS_RAW_INT, GLOBAL_POSITION_INT, LOCAL_POSITION_NED arrive."""
+    """The six ArduPilot telemetry messages (HEARTBEAT ... LOCAL_POSITION_NED) all arrive."""
     client = await client_for(copter)
     wanted = {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "GPS_RAW_INT", "GLOBAL_POSITION_INT",
               "LOCAL_POSITION_NED"}
@@ -79,7 +79,8 @@ async def test_command_acks_accepted_denied_unsupported(copter: SitlServer) -> N
         mavlink.MAV_RESULT_DENIED
     text = await run(client.expect, "STATUSTEXT")
     assert "GUIDED" in text.text
-    assert await run(client.command, mavlink.MAV_CMD_DO_SET_MODE, 1, 4) == mavlink.MAV_RESULT_ACCEPTED
+    assert await run(client.command, mavlink.MAV_CMD_DO_SET_MODE, 1, 4) == \
+        mavlink.MAV_RESULT_ACCEPTED
     assert await run(client.command, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10) == \
         mavlink.MAV_RESULT_DENIED
     assert await run(client.command, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == \

@@ -78,7 +78,8 @@ def test_guided_target_reached_exactly() -> None:
     vehicle = flying_copter()
     vehicle.set_position_target(-7, 12, -15)
     run(vehicle, 20)
-    assert (round(vehicle.north, 6), round(vehicle.east, 6), round(vehicle.down, 6)) == (-7, 12, -15)
+    position = (round(vehicle.north, 6), round(vehicle.east, 6), round(vehicle.down, 6))
+    assert position == (-7, 12, -15)
 
 
 def test_targets_ignored_outside_guided_or_when_landed() -> None:

@@ -1,0 +1,174 @@
+"""Skill primitives per platform, the kinematic driver, and driver construction from config."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import pytest
+
+from drivers.base import Health, OutcomeStatus, Site
+from drivers.config import make_driver
+from drivers.kinematic import KinematicDriver
+from drivers.mavlink_driver import MavlinkDriver
+from drivers.primitives import SkillRefused, execute_plan, perform_skill, plan_skill
+from drivers.quadruped.driver import QuadrupedDriver
+from drivers.quadruped.server import QuadrupedServer
+from drivers.sitl.server import SitlServer
+from planners.subtasks.domain import load_domain
+
+# Table S2 of the paper, typed in from the text (independent of configs/domain/).
+TABLE_S2 = {
+    "uheli": {"global_exploration"},
+    "uav": {"local_exploration", "inspection", "monitoring", "detection", "throwing",
+            "liquid_spray", "gas_spray", "ignition"},
+    "ugv": {"local_exploration", "inspection", "monitoring", "transportation", "ignition",
+            "solid_spray", "liquid_spray", "gas_spray"},
+    "tugv": {"local_exploration", "inspection", "monitoring", "transportation", "ignition",
+             "building", "solid_spray", "laying", "cleanup", "liquid_spray", "gas_spray"},
+    "dog": {"local_exploration", "inspection", "monitoring", "operation", "building", "rescue",
+            "cleanup", "ignition", "fixing"},
+}
+ALL_SKILLS = set().union(*TABLE_S2.values())
+
+
+def test_every_skill_plans_exactly_where_table_s2_allows() -> None:
+    """All 17 × 5 (skill, robot type) pairs: planned iff table S2 lists the skill, else refused."""
+    assert len(ALL_SKILLS) == 17
+    site = Site(40.0, 30.0)
+    for robot_type, skills in TABLE_S2.items():
+        for skill in sorted(ALL_SKILLS):
+            if skill in skills:
+                plan = plan_skill(skill, robot_type, site, seconds=5)
+                assert plan.steps and plan.duration_s > 0
+            else:
+                with pytest.raises(SkillRefused, match="lacks skill"):
+                    plan_skill(skill, robot_type, site)
+
+
+def test_skill_names_match_the_domain() -> None:
+    """The domain loader's skill names are table S2's."""
+    assert set(load_domain().skills) == ALL_SKILLS
+
+
+def test_aliases_and_unknown_names() -> None:
+    """'inspect' resolves to inspection; unknown skills and robot types are refused by name."""
+    assert plan_skill("inspect", "ugv", Site(1, 1)).skill == "inspection"
+    with pytest.raises(SkillRefused, match="unknown skill 'teleport'"):
+        plan_skill("teleport", "ugv", Site(1, 1))
+    with pytest.raises(SkillRefused, match="unknown robot type"):
+        plan_skill("inspection", "submarine", Site(1, 1))
+    with pytest.raises(SkillRefused, match="seconds"):
+        plan_skill("inspection", "ugv", Site(1, 1), seconds=-3)
+    with pytest.raises(SkillRefused, match="valve or switch"):
+        plan_skill("operation", "dog", Site(1, 1), target="door")
+
+
+def test_liquid_spray_on_multirotor_is_takeoff_goto_hold_spray() -> None:
+    """The brief's example: go to the site, hold at altitude, spray for d seconds."""
+    plan = plan_skill("liquid_spray", "uav", Site(30, 40), seconds=12, altitude=8)
+    assert [s.kind if s.kind != "perform" else s.action for s in plan.steps] == \
+        ["takeoff", "goto", "hold", "actuate"]
+    assert plan.steps[1].site == Site(30, 40, 8)
+    assert plan.steps[3].args == {"payload": "liquid_sprayer", "seconds": 12}
+    # duration oracle: climb 8 m at 1.5 m/s, fly the 3-D distance at 2 m/s, spray 12 s
+    expected = 8 / 1.5 + math.dist((0, 0, 8), (30, 40, 8)) / 2.0 + 12
+    assert math.isclose(plan.duration_s, expected)
+
+
+def test_ground_and_legged_plans() -> None:
+    """Ground robots drive to the site at z=0; the dog's rescue is a bridge rescue command."""
+    plan = plan_skill("solid_spray", "tugv", Site(6, 8, 5), start=Site(0, 0), seconds=4)
+    assert plan.steps[0].site == Site(6, 8, 0) and math.isclose(plan.duration_s, 5 + 4)
+    rescue = plan_skill("rescue", "dog", Site(3, 4))
+    assert rescue.steps[-1].action == "rescue"
+    assert rescue.steps[-1].args["seconds"] == load_domain().skills["rescue"].duration_s
+    carry = plan_skill("transportation", "ugv", Site(0, 0), pickup=(10, 0), dropoff=(10, 10),
+                       seconds=6)
+    assert [s.site for s in carry.steps if s.kind == "goto"] == [Site(10, 0), Site(10, 10)]
+    assert math.isclose(carry.duration_s, 5 + 3 + 5 + 3)
+
+
+def test_exploration_is_a_lawnmower_route() -> None:
+    """global_exploration sweeps a square: rows alternate direction, route length is the cost."""
+    plan = plan_skill("global_exploration", "uheli", Site(0, 0), radius=20, spacing=10)
+    route = plan.steps[-1].args["waypoints"]
+    assert len(route) == 10 and {p.z for p in route} == {10.0}
+    assert route[0].x == -20 and route[1].x == 20 and route[2].x == 20 and route[3].x == -20
+    with pytest.raises(SkillRefused, match="too large"):
+        plan_skill("global_exploration", "uheli", Site(0, 0), radius=5000, spacing=1)
+
+
+async def test_kinematic_driver_runs_skills_and_refuses_missing_actions() -> None:
+    """A kinematic UGV runs solid_spray; a ground body cannot take off for a UAV plan."""
+    ugv = KinematicDriver("ugv1", time_scale=50.0)
+    await ugv.connect()
+    outcome = await perform_skill(ugv, "ugv", "solid_spray", Site(20, -10), seconds=10)
+    assert outcome.ok, outcome
+    assert ugv.state.distance_to(Site(20, -10)) < 1e-6
+    plan = plan_skill("liquid_spray", "uav", Site(5, 5))
+    refused = await execute_plan(ugv, plan)
+    assert refused.status is OutcomeStatus.REFUSED and "takeoff" in refused.reason
+    uav = KinematicDriver("uav1", time_scale=50.0, aerial=True)
+    await uav.connect()
+    assert (await perform_skill(uav, "uav", "inspection", Site(5, 5), seconds=2)).ok
+    assert math.isclose(uav.state.z, 10.0)
+
+
+async def test_kinematic_failure_injection_fails_running_command() -> None:
+    """inject_failure mid-goto: FAILED outcome, failure signal, later commands fail at once."""
+    body = KinematicDriver("k", time_scale=1.0)
+    await body.connect()
+    seen: list[Health] = []
+    body.on_failure(lambda health, _reason: seen.append(health))
+    task = asyncio.create_task(body.goto(Site(100, 0)))
+    await asyncio.sleep(0.2)
+    body.inject_failure("motor fault")
+    outcome = await task
+    assert outcome.status is OutcomeStatus.FAILED and "motor fault" in outcome.reason
+    assert seen == [Health.FAILED]
+    assert (await body.perform("wait", seconds=1)).status is OutcomeStatus.FAILED
+
+
+async def test_liquid_spray_on_simulated_copter(copter: SitlServer) -> None:
+    """uav liquid_spray over MAVLink: takes off, flies to 8 m over the site, relay on then off."""
+    driver = MavlinkDriver("uav1", f"tcp:127.0.0.1:{copter.port}", time_scale=copter.speedup)
+    assert (await driver.connect()).ok
+    outcome = await perform_skill(driver, "uav", "liquid_spray", Site(12, 9), seconds=5,
+                                  altitude=8)
+    assert outcome.ok, outcome
+    vehicle = copter.vehicle
+    assert math.hypot(vehicle.east - 12, vehicle.north - 9) <= 1.0
+    assert abs(vehicle.altitude - 8) <= 1.0 and vehicle.relays == {0: 0}
+    await driver.close()
+
+
+async def test_operation_on_simulated_quadruped(quadruped: QuadrupedServer) -> None:
+    """dog operation(valve) over the bridge: walk to the valve, operate it."""
+    driver = QuadrupedDriver("dog1", port=quadruped.port, time_scale=quadruped.speedup)
+    assert (await driver.connect()).ok
+    outcome = await perform_skill(driver, "dog", "operation", Site(-8, 6), target="valve",
+                                  seconds=4)
+    assert outcome.ok, outcome
+    assert quadruped.robot.completed == ["operate"]
+    assert math.hypot(quadruped.robot.x + 8, quadruped.robot.y - 6) <= 1.0
+    await driver.close()
+
+
+def test_make_driver_from_config_dicts() -> None:
+    """Each driver kind builds from a dict; unknown keys and kinds are errors naming them."""
+    mav = make_driver({"id": "uav1", "driver": "mavlink", "connection": "tcp:127.0.0.1:5770",
+                       "origin": "-35.36,149.16,584", "time_scale": 5})
+    assert isinstance(mav, MavlinkDriver) and mav.origin is not None and mav.time_scale == 5
+    dog = make_driver({"id": "dog1", "driver": "quadruped", "port": 9101})
+    assert isinstance(dog, QuadrupedDriver) and dog.port == 9101
+    body = make_driver({"id": "k", "driver": "kinematic", "start": [1, 2], "aerial": True})
+    assert isinstance(body, KinematicDriver) and body.state.x == 1 and "takeoff" in body.actions
+    with pytest.raises(ValueError, match="unknown mavlink driver settings"):
+        make_driver({"driver": "mavlink", "connection": "tcp:127.0.0.1:1", "colour": "red"})
+    with pytest.raises(ValueError, match="needs 'connection'"):
+        make_driver({"driver": "mavlink"})
+    with pytest.raises(ValueError, match="driver must be one of"):
+        make_driver({"driver": "ros"})
+    with pytest.raises(ValueError, match="time_scale"):
+        make_driver({"driver": "kinematic", "time_scale": 0})

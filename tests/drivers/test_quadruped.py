@@ -1,0 +1,255 @@
+"""Quadruped bridge: codec, robot model, simulated server and driver."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import random
+import struct
+import time
+
+import msgpack
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drivers.base import OutcomeStatus, Site
+from drivers.quadruped.codec import (
+    MAX_FRAME,
+    FrameDecoder,
+    FrameTooLarge,
+    ProtocolError,
+    decode_body,
+    encode_frame,
+    parse_request,
+)
+from drivers.quadruped.driver import QuadrupedDriver
+from drivers.quadruped.robot import QuadrupedRobot, Refused
+from drivers.quadruped.server import QuadrupedServer
+
+
+class BridgeClient:
+    """A raw bridge client: send maps or bytes, read replies."""
+
+    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.reader, self.writer = reader, writer
+        self.decoder = FrameDecoder()
+        self.pending: list[dict] = []
+
+    @classmethod
+    async def open(cls, port: int) -> BridgeClient:
+        return cls(*await asyncio.open_connection("127.0.0.1", port))
+
+    async def reply(self, timeout: float = 2.0) -> dict:
+        while not self.pending:
+            data = await asyncio.wait_for(self.reader.read(65536), timeout)
+            if not data:
+                raise ConnectionError("closed")
+            self.pending += [decode_body(body) for body in self.decoder.feed(data)]
+        return self.pending.pop(0)
+
+    async def call(self, cmd: str, request_id: int = 1, **args) -> dict:
+        self.writer.write(encode_frame({"id": request_id, "cmd": cmd, "args": args}))
+        return await self.reply()
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+# -- codec ---------------------------------------------------------------------------------
+def test_frames_roundtrip_in_any_chunking() -> None:
+    """Frames split at every byte boundary decode to the same objects in order."""
+    objects = [{"id": i, "cmd": "move", "args": {"vx": i / 10}} for i in range(5)]
+    stream = b"".join(encode_frame(obj) for obj in objects)
+    for cut in range(1, len(stream)):
+        decoder = FrameDecoder()
+        bodies = decoder.feed(stream[:cut]) + decoder.feed(stream[cut:])
+        assert [decode_body(b) for b in bodies] == objects
+
+
+def test_oversized_frame_length_is_fatal() -> None:
+    """A length prefix above MAX_FRAME raises FrameTooLarge (stream cannot resync)."""
+    with pytest.raises(FrameTooLarge):
+        FrameDecoder().feed(struct.pack(">I", MAX_FRAME + 1))
+
+
+@pytest.mark.parametrize(("request_obj", "message"), [
+    ([1, 2], "must be a map"),
+    ({"id": 1}, "'cmd'"),
+    ({"id": "x", "cmd": "stop"}, "id must be an integer"),
+    ({"id": 1, "cmd": "jump"}, "unknown command 'jump'"),
+    ({"id": 1, "cmd": "move", "args": {"vx": 2.5}}, "out of range"),
+    ({"id": 1, "cmd": "move", "args": {"vx": float("nan")}}, "finite"),
+    ({"id": 1, "cmd": "move", "args": {"vx": "fast"}}, "must be a number"),
+    ({"id": 1, "cmd": "move", "args": {"vx": True}}, "must be a number"),
+    ({"id": 1, "cmd": "move", "args": {"speed": 1}}, "unknown arguments"),
+    ({"id": 1, "cmd": "move", "args": [1]}, "'args' must be a map"),
+    ({"id": 1, "cmd": "operate", "args": {"target": "door"}}, "valve"),
+    ({"id": 1, "cmd": "fix", "args": {"seconds": -1}}, "out of range"),
+    ({"id": 1, "cmd": "tool", "args": {"seconds": 1}}, "needs a name"),
+])
+def test_malformed_requests_refused_with_reason(request_obj: object, message: str) -> None:
+    """Each malformed or out-of-range request names its problem."""
+    with pytest.raises(ProtocolError, match=message):
+        parse_request(request_obj)
+
+
+@given(st.binary(max_size=300))
+@settings(max_examples=200, deadline=None)
+def test_decoder_never_raises_anything_but_protocol_errors(data: bytes) -> None:
+    """Arbitrary bytes: the decoder and parser either succeed or raise ProtocolError."""
+    decoder = FrameDecoder()
+    try:
+        for body in decoder.feed(data):
+            parse_request(decode_body(body))
+    except ProtocolError:
+        pass
+
+
+# -- robot model -----------------------------------------------------------------------------
+def test_watchdog_stops_half_a_second_after_last_move() -> None:
+    """A move is honoured for 0.5 s (wall clock) and then the command is zeroed."""
+    robot = QuadrupedRobot()
+    robot.stand_up()
+    robot.step(1.5, 0.0)
+    robot.command_move(1.0, 0.0, 0.0, now=10.0)
+    robot.step(0.1, 10.4)
+    assert robot.command == (1.0, 0.0, 0.0)
+    robot.step(0.1, 10.51)
+    assert robot.command == (0.0, 0.0, 0.0) and robot.watchdog_stops == 1
+
+
+def test_robot_refuses_moves_lying_down_and_skills_while_moving() -> None:
+    """Moves need standing; skills need standing still."""
+    robot = QuadrupedRobot()
+    with pytest.raises(Refused, match="lying"):
+        robot.command_move(0.5, 0, 0, now=0.0)
+    robot.balance_stand()
+    robot.step(1.5, 0.0)
+    robot.command_move(0.5, 0, 0, now=0.0)
+    with pytest.raises(Refused, match="moving"):
+        robot.start_skill("rescue", 5)
+    with pytest.raises(Refused, match="moving"):
+        robot.stand_down()
+
+
+def test_kinematics_follow_body_velocity_with_acceleration_limit() -> None:
+    """Facing north, vx drives north; speed ramps at the acceleration limit."""
+    robot = QuadrupedRobot(yaw=math.pi / 2)
+    robot.stand_up()
+    robot.step(1.5, 0.0)
+    robot.command_move(2.0, 0.0, 0.0, now=0.0)
+    robot.step(0.25, 0.0)
+    assert math.isclose(robot.velocity[0], 1.0)  # 4 m/s² × 0.25 s
+    for _ in range(20):
+        robot.step(0.1, 0.0)
+    assert robot.velocity[0] == 2.0
+    assert abs(robot.x) < 1e-9 and robot.y > 4.0
+
+
+# -- server + driver ----------------------------------------------------------------------
+async def test_server_refuses_bad_requests_and_stays_up(quadruped: QuadrupedServer) -> None:
+    """Malformed/out-of-range requests get ok=false + reason; the same connection still works."""
+    client = await BridgeClient.open(quadruped.port)
+    reply = await client.call("move", vx=9.0)
+    assert reply["ok"] is False and "out of range" in reply["reason"]
+    client.writer.write(struct.pack(">I", 3) + b"\xc1\xc1\xc1")  # not msgpack
+    reply = await client.reply()
+    assert reply["ok"] is False and "msgpack" in reply["reason"]
+    client.writer.write(encode_frame("just a string"))
+    assert (await client.reply())["ok"] is False
+    reply = await client.call("move", request_id=5, vx=1.0)
+    assert reply["ok"] is False and "lying" in reply["reason"] and reply["id"] == 5
+    assert (await client.call("stand_up", request_id=6))["ok"] is True
+    state = (await client.call("get_state", request_id=7))["state"]
+    assert state["posture"] == "standing"
+    client.close()
+
+
+async def test_oversized_frame_closes_only_that_connection(quadruped: QuadrupedServer) -> None:
+    """An impossible length prefix: error reply, that connection closed, server still serving."""
+    bad = await BridgeClient.open(quadruped.port)
+    bad.writer.write(struct.pack(">I", 10 * MAX_FRAME))
+    reply = await bad.reply()
+    assert reply["ok"] is False and "exceeds" in reply["reason"]
+    with pytest.raises(ConnectionError):
+        await bad.reply()
+    good = await BridgeClient.open(quadruped.port)
+    assert (await good.call("get_state"))["ok"] is True
+    good.close()
+
+
+async def test_random_bytes_do_not_crash_the_bridge(quadruped: QuadrupedServer) -> None:
+    """Connections spraying random bytes and random msgpack leave the bridge up."""
+    rng = random.Random(5)
+    for _ in range(15):
+        _, writer = await asyncio.open_connection("127.0.0.1", quadruped.port)
+        writer.write(bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 3000))))
+        junk = msgpack.packb({"id": rng.random(), "cmd": [1], "args": {"vx": {}}})
+        writer.write(struct.pack(">I", len(junk)) + junk)
+        await writer.drain()
+        writer.close()
+    driver = QuadrupedDriver("dog", port=quadruped.port, time_scale=quadruped.speedup)
+    assert (await driver.connect()).ok
+    await driver.close()
+
+
+async def test_stop_half_a_second_after_last_move(quadruped: QuadrupedServer) -> None:
+    """One move command, then silence: the robot is commanded to zero 0.5 s later and halts."""
+    quadruped.speedup = 1.0
+    client = await BridgeClient.open(quadruped.port)
+    await client.call("stand_up")
+    await asyncio.sleep(1.2)  # stand-up transition (1 s)
+    assert (await client.call("move", vx=1.0))["ok"] is True
+    sent = time.monotonic()
+    await asyncio.sleep(0.3)
+    moving = (await client.call("get_state"))["state"]
+    assert moving["vx"] > 0.5
+    while quadruped.robot.command != (0.0, 0.0, 0.0):
+        await asyncio.sleep(0.005)
+    stopped_after = time.monotonic() - sent
+    assert 0.45 <= stopped_after <= 0.7
+    await asyncio.sleep(0.6)
+    still = (await client.call("get_state"))["state"]
+    assert still["vx"] == 0.0 and still["watchdog_stops"] == 1
+    client.close()
+
+
+async def test_driver_goto_over_the_bridge(quadruped: QuadrupedServer) -> None:
+    """The driver closes the loop with repeated moves and arrives within 1 m, then halts."""
+    driver = QuadrupedDriver("dog", port=quadruped.port, time_scale=quadruped.speedup)
+    assert (await driver.connect()).ok
+    for site in (Site(12.0, -8.0), Site(-6.0, 4.0)):
+        outcome = await driver.goto(site)
+        assert outcome.ok, outcome
+        robot = quadruped.robot
+        assert math.hypot(robot.x - site.x, robot.y - site.y) <= 1.0
+        assert robot.velocity == (0.0, 0.0, 0.0)
+    assert quadruped.robot.watchdog_stops == 0  # the loop never let the watchdog fire
+    await driver.close()
+
+
+async def test_driver_skills_and_refusals(quadruped: QuadrupedServer) -> None:
+    """operate/rescue/fix run to completion; a bad target or missing skill is refused."""
+    driver = QuadrupedDriver("dog", port=quadruped.port, time_scale=quadruped.speedup)
+    assert (await driver.connect()).ok
+    assert (await driver.perform("operate", target="switch", seconds=3)).ok
+    assert (await driver.perform("rescue", seconds=2)).ok
+    assert (await driver.perform("actuate", payload="cleaner", seconds=1)).ok
+    assert quadruped.robot.completed == ["operate", "rescue", "tool:cleaner"]
+    refused = await driver.perform("operate", target="door")
+    assert refused.status is OutcomeStatus.REFUSED and "valve" in refused.reason
+    refused = await driver.perform("liquid_spray")
+    assert refused.status is OutcomeStatus.REFUSED
+    await driver.close()
+
+
+async def test_bridge_going_away_is_link_lost(quadruped: QuadrupedServer) -> None:
+    """Closing the server: the driver raises link-lost and later commands say so."""
+    driver = QuadrupedDriver("dog", port=quadruped.port, time_scale=quadruped.speedup)
+    assert (await driver.connect()).ok
+    await quadruped.close()
+    await asyncio.wait_for(driver.failed.wait(), 3.0)
+    outcome = await driver.goto(Site(1, 1))
+    assert outcome.status is OutcomeStatus.LINK_LOST
+    await driver.close()
