@@ -200,7 +200,7 @@ class Actor:
 
     def publish(self, key: str, msg: Message) -> None:
         """Put one message on `key`."""
-        self.bus.put(key, encode(msg))
+        self.bus.put(key, encode(msg), droppable=msg.DROPPABLE)
         self.metrics.sent[msg.TAG] += 1
 
     def every(self, period: float, tick: Callable[[], Awaitable[None] | None]) -> None:

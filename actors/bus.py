@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import asyncio
 import json
+import threading
+from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -27,6 +29,8 @@ from protocols.codec import MSGPACK_ENCODING
 
 log = structlog.get_logger("ltlswarm.bus")
 MSGPACK = zenoh.Encoding(MSGPACK_ENCODING)
+_DROP, _BLOCK = zenoh.CongestionControl.DROP, zenoh.CongestionControl.BLOCK
+_DRAIN_BURST = 512  # handed-over items run per loop turn before yielding to other work
 Mode = Literal["peer", "client", "router"]
 
 
@@ -158,6 +162,10 @@ class Bus:
         self._declared: set[Declared] = set()
         self._closed = False
         self.zid = str(session.zid())
+        # hand-over from Zenoh threads: items queue here; one loop wake-up drains a burst
+        self._pending: deque[tuple[Callable[[Any], Any], Any]] = deque()
+        self._lock = threading.Lock()
+        self._drain_scheduled = False
 
     @classmethod
     async def open(cls, settings: ZenohSettings) -> Bus:
@@ -187,11 +195,16 @@ class Bus:
         await asyncio.to_thread(self._session.close)
 
     # publishing
-    def put(self, key: str, payload: bytes) -> None:
-        """Publish a msgpack payload on `key` (never blocks; errors are logged)."""
+    def put(self, key: str, payload: bytes, *, droppable: bool = False) -> None:
+        """Publish a msgpack payload on `key`.
+
+        `droppable=True` (periodic telemetry) lets Zenoh drop it when its queues are full;
+        otherwise the put waits for queue space, so plans, dispatches and events are not lost.
+        """
         if self._closed:
             raise RuntimeError("bus is closed")
-        self._session.put(key, payload, encoding=MSGPACK)
+        congestion = _DROP if droppable else _BLOCK
+        self._session.put(key, payload, encoding=MSGPACK, congestion_control=congestion)
 
     def put_raw(
         self, key: str, payload: bytes, encoding: str = MSGPACK_ENCODING, block: bool = False
@@ -246,10 +259,7 @@ class Bus:
         if payload is not None:
             kwargs.update(payload=payload, encoding=MSGPACK)
         self._session.get(selector, zenoh.handlers.Callback(on_reply, on_done), **kwargs)
-        try:
-            await asyncio.wait_for(asyncio.shield(done), timeout + 1.0)
-        except TimeoutError:
-            log.warning("bus.get_unfinished", selector=selector, timeout=timeout)
+        await self._wait_done(done, timeout + 1.0, selector)
         return list(replies)
 
     # liveliness
@@ -287,22 +297,57 @@ class Bus:
         self._session.liveliness().get(
             key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout
         )
-        try:
-            await asyncio.wait_for(asyncio.shield(done), timeout + 1.0)
-        except TimeoutError:
-            log.warning("bus.liveliness_get_unfinished", key_expr=key_expr)
+        await self._wait_done(done, timeout + 1.0, key_expr)
         return sorted(keys)
 
     # internals
+    async def _wait_done(self, done: asyncio.Future[None], limit: float, what: str) -> None:
+        """Wait for a query's end; Zenoh's own timeout should end it first."""
+
+        def give_up() -> None:
+            if not done.done():
+                log.warning("bus.query_unfinished", selector=what, limit=limit)
+                done.set_result(None)
+
+        guard = self._loop.call_later(limit, give_up)
+        try:
+            await done
+        finally:
+            guard.cancel()
+
     def _hand_over(self, handler: Callable[[Any], Any], item: Any) -> bool:
-        """From a Zenoh thread: schedule `handler(item)` on the loop. False if impossible."""
+        """From a Zenoh thread: schedule `handler(item)` on the loop. False if impossible.
+
+        Items keep their order; a burst costs one loop wake-up, not one per sample.
+        """
         if self._closed or self._loop.is_closed():
             return False
+        self._pending.append((handler, item))
+        with self._lock:
+            if self._drain_scheduled:
+                return True
+            self._drain_scheduled = True
         try:
-            self._loop.call_soon_threadsafe(_run_handler, handler, item)
+            self._loop.call_soon_threadsafe(self._drain)
         except RuntimeError:  # the loop closed between the check and the call
             return False
         return True
+
+    def _drain(self) -> None:
+        """On the loop: run the handed-over items (at most a bounded burst per turn)."""
+        with self._lock:
+            self._drain_scheduled = False
+        for _ in range(_DRAIN_BURST):
+            try:
+                handler, item = self._pending.popleft()
+            except IndexError:
+                return
+            _run_handler(handler, item)
+        with self._lock:  # more left: continue on the next loop turn, after other work
+            if self._drain_scheduled:
+                return
+            self._drain_scheduled = True
+        self._loop.call_soon(self._drain)
 
     def _remember(self, entity: Any, what: str) -> Declared:
         declared = Declared(self, entity, what)

@@ -9,7 +9,7 @@ reports `ActorFailure`; `StatusQuery`/`ActorStatus` and `Ping`/`Pong` are reques
 from __future__ import annotations
 
 from dataclasses import field
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from protocols.messages import Position
 from protocols.schema import (
@@ -34,6 +34,8 @@ FeatureKind = Literal["task", "resource", "obstacle"]
 @message("robot_state")
 class RobotState(Message):
     """A robot's pose and condition, published at 10 Hz."""
+
+    DROPPABLE: ClassVar[bool] = True  # superseded by the next sample
 
     robot_id: Id  # the robot
     group_id: Id  # its group (edge)
@@ -66,6 +68,8 @@ class Observation(Message):
 class Heartbeat(Message):
     """A periodic sign of life with the sender's sequence number."""
 
+    DROPPABLE: ClassVar[bool] = True  # superseded by the next sample
+
     actor_id: Id  # sender
     role: Role  # its role
     time: Seconds  # simulated time
@@ -87,6 +91,8 @@ class MemberStatus(Record):
 @message("group_status")
 class GroupStatus(Message):
     """An edge's aggregate of its group, published about once a second."""
+
+    DROPPABLE: ClassVar[bool] = True  # superseded by the next sample
 
     group_id: Id  # the group
     edge_id: Id  # the edge reporting
