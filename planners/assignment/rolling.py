@@ -1,0 +1,312 @@
+"""Rolling-horizon dispatch: a pure state machine the edge actor drives with events.
+
+`RollingDispatcher.update(event) -> list[Dispatch]` applies one event (a task arrived, a
+subtask completed or failed, a robot failed, joined or moved, a resource changed a
+subtask's location, or a plain tick), re-solves the assignment for the current eligibility
+set and returns the subtasks to send to robots now. It does no I/O and keeps no clock: every
+event carries its time.
+
+Life of a subtask: pending -> dispatched -> done, or back to pending (failed with retry, or
+its robot failed), or abandoned (failed without retry; its scheme is dropped and the task
+may use another scheme). A task is committed to a scheme once a subtask of it is dispatched.
+
+Each solve sees the eligibility set E(t): pending subtasks of open schemes whose every
+predecessor is done, dispatched, or itself in E(t), at most `horizon` of them taken layer by
+layer in topological order. Dispatched subtasks stay fixed — their robots keep them — and
+enter the instance only as each robot's `available` time and place (its planned end, at
+the subtask's site) and as `release` times of their successors. The previous plan is the
+warm start (CP-SAT hints). The solve is bounded by `seconds`; the best plan found is used.
+
+A planned subtask is dispatched when all its robots are idle, it is the first subtask of
+each of them in the new plan, and its predecessors are done or dispatched (a robot may then
+travel ahead and wait at the site for its partners and its predecessors).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import structlog
+
+from planners.assignment.instance import Instance, Result, Robot, Subtask, parse_instance
+
+log = structlog.get_logger(__name__)
+
+Solver = Callable[..., Result]
+
+
+@dataclass(frozen=True)
+class TaskAdded:
+    """New subtasks (a new task with its schemes, as instance JSON objects)."""
+
+    time: float
+    subtasks: tuple[dict[str, Any], ...]
+
+
+@dataclass(frozen=True)
+class SubtaskCompleted:
+    time: float
+    subtask: str
+
+
+@dataclass(frozen=True)
+class SubtaskFailed:
+    """`retry`: run it again (any robots); otherwise abandon it and its scheme."""
+
+    time: float
+    subtask: str
+    retry: bool = True
+
+
+@dataclass(frozen=True)
+class RobotFailed:
+    time: float
+    robot: str
+
+
+@dataclass(frozen=True)
+class RobotJoined:
+    """A robot joins the group, or reports a new position (same id)."""
+
+    time: float
+    robot: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class ResourceMoved:
+    """A (closer) resource was found: these subtasks now happen at `location`."""
+
+    time: float
+    subtasks: tuple[str, ...]
+    location: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Re-plan without any change (e.g. periodically)."""
+
+    time: float
+
+
+Event = (TaskAdded | SubtaskCompleted | SubtaskFailed | RobotFailed | RobotJoined
+         | ResourceMoved | Tick)
+
+
+@dataclass(frozen=True)
+class Dispatch:
+    """Send `subtask` to `robots` now; they start together at `start` (planned)."""
+
+    subtask: str
+    robots: tuple[str, ...]
+    start: float
+    end: float
+
+
+class RollingError(ValueError):
+    """An event names an unknown subtask or robot, or is out of place."""
+
+
+@dataclass
+class _Running:
+    robots: tuple[str, ...]
+    start: float
+    end: float
+
+
+class RollingDispatcher:
+    """Event-driven re-planning over one robot group (see the module docstring)."""
+
+    def __init__(self, robots: Iterable[dict[str, Any]], *, uncertainty_budget: float,
+                 seconds: float = 0.1, horizon: int = 16, workers: int = 2, seed: int = 0,
+                 solver: Solver | None = None) -> None:
+        from planners.assignment.cpsat_model import solve
+
+        self.now = 0.0
+        self.budget = uncertainty_budget
+        self.seconds, self.horizon, self.workers, self.seed = seconds, horizon, workers, seed
+        self._solve = solver or solve
+        self.robots: dict[str, Robot] = {}
+        self.subtasks: dict[str, Subtask] = {}
+        self.state: dict[str, str] = {}  # pending / dispatched / done / abandoned
+        self.running: dict[str, _Running] = {}
+        self.commitment: dict[str, str] = {}  # task -> scheme
+        self.dropped: set[tuple[str, str]] = set()  # (task, scheme) abandoned
+        self.plan: Result | None = None
+        self.history: list[Dispatch] = []
+        for raw in robots:
+            self._add_robot(raw)
+
+    # ------------------------------------------------------------------ events
+    def update(self, event: Event) -> list[Dispatch]:
+        """Apply `event`, re-plan, and return what to dispatch now."""
+        self.now = max(self.now, event.time)
+        handler = {
+            TaskAdded: self._task_added, SubtaskCompleted: self._completed,
+            SubtaskFailed: self._failed, RobotFailed: self._robot_failed,
+            RobotJoined: lambda e: self._add_robot(e.robot), ResourceMoved: self._moved,
+            Tick: lambda e: None,
+        }[type(event)]
+        handler(event)
+        return self._replan()
+
+    def _task_added(self, event: TaskAdded) -> None:
+        parsed = parse_instance({"time": self.now, "robots": [], "subtasks": list(event.subtasks)})
+        for s in parsed.subtasks:
+            if s.id in self.subtasks:
+                raise RollingError(f"subtask {s.id!r} is already known")
+        for s in parsed.subtasks:
+            self.subtasks[s.id] = s
+            self.state[s.id] = "pending"
+
+    def _completed(self, event: SubtaskCompleted) -> None:
+        running = self._running(event.subtask)
+        site = self.subtasks[event.subtask].location
+        for robot_id in running.robots:
+            if robot_id in self.robots:
+                self.robots[robot_id] = replace(self.robots[robot_id], position=site)
+        self.state[event.subtask] = "done"
+
+    def _failed(self, event: SubtaskFailed) -> None:
+        running = self._running(event.subtask)
+        subtask = self.subtasks[event.subtask]
+        for robot_id in running.robots:
+            if robot_id in self.robots:
+                self.robots[robot_id] = replace(self.robots[robot_id], position=subtask.location)
+        if event.retry:
+            self.state[event.subtask] = "pending"
+            return
+        self.state[event.subtask] = "abandoned"
+        if subtask.task is not None and subtask.scheme is not None:
+            self.dropped.add((subtask.task, subtask.scheme))
+            self.commitment.pop(subtask.task, None)
+            for other in self.subtasks.values():
+                same = (other.task, other.scheme) == (subtask.task, subtask.scheme)
+                if same and self.state[other.id] == "pending":
+                    self.state[other.id] = "abandoned"
+
+    def _robot_failed(self, event: RobotFailed) -> None:
+        if event.robot not in self.robots:
+            raise RollingError(f"unknown robot {event.robot!r}")
+        del self.robots[event.robot]
+        for subtask_id, running in list(self.running.items()):
+            if event.robot in running.robots:  # partners are released, the work re-planned
+                del self.running[subtask_id]
+                self.state[subtask_id] = "pending"
+
+    def _moved(self, event: ResourceMoved) -> None:
+        for subtask_id in event.subtasks:
+            if subtask_id not in self.subtasks:
+                raise RollingError(f"unknown subtask {subtask_id!r}")
+            if self.state[subtask_id] == "pending":
+                location = (float(event.location[0]), float(event.location[1]))
+                self.subtasks[subtask_id] = replace(self.subtasks[subtask_id], location=location)
+
+    def _add_robot(self, raw: dict[str, Any]) -> None:
+        robot = parse_instance({"time": self.now, "robots": [raw], "subtasks": []}).robots[0]
+        self.robots[robot.id] = robot
+
+    def _running(self, subtask_id: str) -> _Running:
+        if subtask_id not in self.subtasks:
+            raise RollingError(f"unknown subtask {subtask_id!r}")
+        if subtask_id not in self.running:
+            raise RollingError(f"subtask {subtask_id!r} is not dispatched "
+                               f"(it is {self.state[subtask_id]})")
+        return self.running.pop(subtask_id)
+
+    # ------------------------------------------------------------------ planning
+    def eligible(self) -> list[Subtask]:
+        """E(t): open pending subtasks whose predecessors are done, dispatched or in E(t),
+        layer by layer in topological order, at most `horizon` of them."""
+        candidates = [s for s in self.subtasks.values() if self._open(s)]
+        chosen: list[Subtask] = []
+        inside: set[str] = set()
+        while len(chosen) < self.horizon:
+            layer = [s for s in candidates if s.id not in inside and all(
+                self.state.get(a) in ("done", "dispatched") or a in inside for a in s.after)]
+            if not layer:
+                break
+            layer = layer[: self.horizon - len(chosen)]
+            chosen.extend(layer)
+            inside.update(s.id for s in layer)
+        return chosen
+
+    def _open(self, s: Subtask) -> bool:
+        if self.state[s.id] != "pending":
+            return False
+        if s.task is None or s.scheme is None:
+            return True
+        if (s.task, s.scheme) in self.dropped:
+            return False
+        committed = self.commitment.get(s.task)
+        return committed is None or committed == s.scheme
+
+    def instance(self) -> Instance:
+        """The assignment instance of the current eligibility set (busy robots fixed)."""
+        chosen = self.eligible()
+        inside = {s.id for s in chosen}
+        robots = []
+        for robot in self.robots.values():
+            busy = [(r.end, self.subtasks[sid].location) for sid, r in self.running.items()
+                    if robot.id in r.robots]
+            if busy:
+                end, site = max(busy)
+                robots.append(replace(robot, available=max(self.now, end), position=site))
+            else:
+                robots.append(replace(robot, available=self.now))
+        subtasks = []
+        for s in chosen:
+            ends = [self.running[a].end for a in s.after if a in self.running]
+            subtasks.append(replace(
+                s, after=tuple(a for a in s.after if a in inside),
+                release=max([s.release, self.now, *ends]),
+            ))
+        return Instance(self.now, tuple(robots), tuple(subtasks), self.budget)
+
+    def _replan(self) -> list[Dispatch]:
+        instance = self.instance()
+        if not instance.subtasks:
+            return []
+        self.plan = self._solve(instance, seconds=self.seconds, workers=self.workers,
+                                seed=self.seed, previous=self.plan)
+        decisions = self._decisions(self.plan)
+        log.info("assignment.rolling.replanned", time=self.now, eligible=len(instance.subtasks),
+                 status=self.plan.status, dispatched=[d.subtask for d in decisions],
+                 seconds=round(self.plan.solve_seconds, 4))
+        return decisions
+
+    def _decisions(self, plan: Result) -> list[Dispatch]:
+        claimed: set[str] = {r for running in self.running.values() for r in running.robots}
+        decisions: list[Dispatch] = []
+        for entry in sorted(plan.schedule, key=lambda e: (e.start, e.subtask)):
+            ready = all(self.state.get(a) in ("done", "dispatched") for a in
+                        self.subtasks[entry.subtask].after)
+            free = not claimed.intersection(entry.robots)
+            claimed.update(entry.robots)
+            if ready and free:
+                decisions.append(self._dispatch(entry.subtask, entry.robots, entry.start,
+                                                entry.end))
+        return decisions
+
+    def _dispatch(self, subtask_id: str, robots: Sequence[str], start: float,
+                  end: float) -> Dispatch:
+        subtask = self.subtasks[subtask_id]
+        self.state[subtask_id] = "dispatched"
+        self.running[subtask_id] = _Running(tuple(robots), start, end)
+        if subtask.task is not None and subtask.scheme is not None:
+            self.commitment[subtask.task] = subtask.scheme
+        decision = Dispatch(subtask_id, tuple(robots), start, end)
+        self.history.append(decision)
+        return decision
+
+    def blocked(self) -> dict[str, str]:
+        """Pending subtasks that can never run now, and why (abandoned predecessors)."""
+        reasons: dict[str, str] = {}
+        for s in self.subtasks.values():
+            if self.state[s.id] != "pending":
+                continue
+            dead = [a for a in s.after if self.state.get(a) == "abandoned" or a in reasons]
+            if dead:
+                reasons[s.id] = f"depends on {dead[0]}, which was abandoned"
+        return reasons
