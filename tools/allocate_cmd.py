@@ -14,6 +14,7 @@ import json
 import sys
 from pathlib import Path
 
+from actors.logs import configure_logging
 from planners.allocation.instance import InstanceError, load_instance
 from planners.allocation.result import AllocationResult
 from planners.allocation.search import Allocator
@@ -27,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-expansions", type=int, default=None,
                         help="stop after this many node expansions")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument("--log-level", default="warning",
+                        help="structlog level on stderr (default warning)")
 
 
 def _text(result: AllocationResult) -> str:
@@ -57,6 +60,7 @@ def _text(result: AllocationResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Load, solve, print."""
+    configure_logging(args.log_level)
     try:
         text = sys.stdin.read() if args.instance == "-" else Path(args.instance).read_text()
     except OSError as error:

@@ -188,23 +188,24 @@ def compile_missions(
     return compiled
 
 
-def poset_constraints(formulas: Iterable[str]) -> SyncConstraints:
-    """Union of the missions' R-poset relations (empty where the LTL engine has none)."""
-    precedence: set[tuple[str, str]] = set()
-    exclusion: set[tuple[str, str]] = set()
+def poset_constraints(missions: Iterable[MissionAutomatonSet]) -> SyncConstraints:
+    """Union of the missions' R-poset relations (planners.ltl.rposet; empty where absent)."""
     try:
-        from planners.ltl import rposet
-    except ImportError:  # the LTL engine without R-posets: no extra synchronisation
+        from planners.ltl.rposet import rposet
+    except ImportError:  # an LTL engine without R-posets: no extra synchronisation
         log.debug("allocation.poset_unavailable")
         return SyncConstraints()
-    for formula in formulas:
+    precedence: set[tuple[str, str]] = set()
+    exclusion: set[tuple[str, str]] = set()
+    for automata in missions:
         try:
-            poset = rposet(formula)
-        except Exception as error:
-            log.warning("allocation.poset_failed", formula=formula, error=str(error))
+            poset = rposet(automata)
+        except Exception as error:  # a poset failure must not stop allocation
+            log.warning("allocation.poset_failed", mission=repr(automata)[:80], error=str(error))
             continue
-        precedence.update((str(a), str(b)) for a, b in poset.precedence)
+        precedence.update((str(a), str(b)) for a, b in poset.precedence if a != b)
         for a, b in poset.exclusion:
-            exclusion.add((str(a), str(b)))
-            exclusion.add((str(b), str(a)))
+            if a != b:
+                exclusion.add((str(a), str(b)))
+                exclusion.add((str(b), str(a)))
     return SyncConstraints(frozenset(precedence), frozenset(exclusion))

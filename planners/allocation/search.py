@@ -45,6 +45,7 @@ event loop).
 from __future__ import annotations
 
 import math
+import random
 import time
 from collections.abc import Callable, Sequence
 
@@ -67,6 +68,9 @@ from planners.allocation.result import AllocationResult, Explanation, SearchStat
 from planners.allocation.timing import SyncIndex, append_step, earliest_start, initial_timing
 
 log = structlog.get_logger(__name__)
+
+DIVE_NOISE = 0.15
+"""Relative random perturbation of completion times in the improvement dives."""
 
 SEEDS_KEPT = 64
 """Open nodes (besides the incumbent) carried over by an incremental change."""
@@ -94,6 +98,7 @@ class Allocator:
         for mission in self.missions:
             self._compile(mission)
         self.stats = SearchStats()
+        self._rng = random.Random(self.options.seed)
         self._rebuild([])
 
     # ----------------------------------------------------------------- incremental API
@@ -103,6 +108,8 @@ class Allocator:
             raise ValueError(f"mission {mission.id!r} already exists")
         seeds = self._seeds()
         self.missions.append(mission)
+        self._posets.pop(mission.id, None)
+        self._errors.pop(mission.id, None)
         self._compile(mission)
         self._rebuild(seeds)
 
@@ -177,7 +184,9 @@ class Allocator:
                     if best_child is None or child.key < best_child.key:
                         best_child = child
             if best_child is not None:
-                self._dive(best_child, deadline)
+                self._dive(best_child, deadline, noise=DIVE_NOISE)
+            if self.incumbent is not None and self.incumbent.depth > 2:
+                self._dive(self._incumbent_ancestor(), deadline, noise=DIVE_NOISE)
         stats.exhausted = self._exhausted
         stats.open_nodes = len(self.frontier)
         stats.dominated = self.frontier.dominated
@@ -214,9 +223,9 @@ class Allocator:
         for mission in self.missions:
             if mission.id in self._errors:
                 continue
-            if mission.formula not in self._posets:
-                self._posets[mission.formula] = poset_constraints([mission.formula])
-            poset = self._posets[mission.formula]
+            if mission.id not in self._posets:
+                self._posets[mission.id] = poset_constraints([self._compiled[mission.id]])
+            poset = self._posets[mission.id]
             precedence |= poset.precedence
             exclusion |= poset.exclusion
         return SyncConstraints(frozenset(precedence), frozenset(exclusion))
@@ -382,9 +391,22 @@ class Allocator:
                     children.append(child)
         return children
 
-    def _dive(self, node: Node, deadline: float) -> None:
-        """Greedy completion: append the (task, group) that completes earliest, repeatedly."""
+    def _incumbent_ancestor(self) -> Node:
+        """A random node on the incumbent's path, in the second half of its depth."""
+        node = self.incumbent
+        assert node is not None
+        depth = self._rng.randint(node.depth // 2, node.depth - 1)
+        while node.depth > depth and node.parent is not None:
+            node = node.parent
+        return node
+
+    def _dive(self, node: Node, deadline: float, noise: float = 0.0) -> None:
+        """Greedy completion: append the (task, group) that completes earliest, repeatedly.
+
+        With `noise` > 0 each completion time is scaled by a random factor in
+        [1, 1 + noise] (seeded), so successive dives probe different branches."""
         self.stats.dives += 1
+        rng = self._rng
         while node.mask != self._full:
             if self._clock() > deadline or node.lower >= self.incumbent_objective - 1e-9:
                 return
@@ -398,7 +420,10 @@ class Allocator:
                 for g in self._capable[t]:
                     start, _ = earliest_start(node.timing, self.tasks[t], g, self.groups[g],
                                               self._sync_index)
-                    score = (start + self.tasks[t].duration, distance, t, g)
+                    end = start + self.tasks[t].duration
+                    if noise:
+                        end *= 1.0 + noise * rng.random()
+                    score = (end, distance, t, g)
                     if best is None or score < best:
                         best, best_ok = score, ok
             if best is None:

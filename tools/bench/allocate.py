@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from actors.logs import configure_logging
 from planners.allocation.exhaustive import exhaustive_optimum
 from planners.allocation.greedy import greedy_allocation
 from planners.allocation.scenarios import paper_instance, random_small_instance
@@ -34,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--oracle", type=int, default=0,
                         help="also run N random small instances against exhaustive search")
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
+    parser.add_argument("--log-level", default="warning",
+                        help="structlog level on stderr (default warning)")
 
 
 def _paper_case(seed: int, budget: float) -> dict[str, Any]:
@@ -101,6 +104,7 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the cases and print the table."""
+    configure_logging(args.log_level)
     rows = [_paper_case(seed, args.budget) for seed in range(args.seeds)]
     print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s")
     print(f"{'seed':>4} {'status':>9} {'build s':>8} {'first s':>8} {'final s':>8} "

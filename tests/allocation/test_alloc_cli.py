@@ -1,0 +1,66 @@
+"""`ltlswarm allocate` and `ltlswarm bench allocate` end to end (in process)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from tools.cli import main
+
+INSTANCE = {
+    "missions": [{"id": "order", "formula": "!b U a"}, {"id": "all", "formula": "F a & F b"}],
+    "tasks": [
+        {"id": "a1", "proposition": "a", "site": [10, 0], "duration": 5, "skills": ["x"]},
+        {"id": "b1", "type": "b", "site": [0, 10], "duration": 3},
+    ],
+    "groups": [
+        {"id": "g1", "skills": ["x"], "position": [0, 0], "speed": 1},
+        {"id": "g2", "skills": [], "position": [0, 0], "speed": 2},
+    ],
+}
+
+
+def _write(tmp_path: Path, data: object) -> str:
+    path = tmp_path / "instance.json"
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def test_allocate_json_output(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """--json prints the documented result document with an optimal plan."""
+    code = main(["allocate", _write(tmp_path, INSTANCE), "--budget", "2", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["status"] == "optimal"
+    assert out["trace"] == ["a1", "b1"] and out["makespan"] == 15.0
+    assert {g["id"] for g in out["groups"]} == {"g1", "g2"}
+    assert all(m["satisfied"] for m in out["missions"])
+
+
+def test_allocate_text_output(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The text form lists each group's tasks with start and end times."""
+    assert main(["allocate", _write(tmp_path, INSTANCE)]) == 0
+    out = capsys.readouterr().out
+    assert "group g1" in out and "a1" in out and "makespan: 15.0" in out
+
+
+def test_allocate_infeasible_and_malformed(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Infeasible: exit 1 with the explanation; malformed: exit 2 naming the field."""
+    bad = json.loads(json.dumps(INSTANCE))
+    bad["tasks"][0]["skills"] = ["teleport"]
+    assert main(["allocate", _write(tmp_path, bad)]) == 1
+    assert "no_capable_group" in capsys.readouterr().out
+    bad["tasks"][0]["site"] = "here"
+    assert main(["allocate", _write(tmp_path, bad)]) == 2
+    assert "tasks[0].site" in capsys.readouterr().err
+    assert main(["allocate", str(tmp_path / "missing.json")]) == 2
+
+
+def test_bench_allocate_runs(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """The benchmark runs one paper-sized case and writes its figures as JSON."""
+    target = tmp_path / "bench.json"
+    code = main(["bench", "allocate", "--seeds", "1", "--budget", "0.5", "--json", str(target)])
+    assert code == 0
+    (row,) = json.loads(target.read_text())["paper_cases"]
+    assert row["tasks"] == 41 and row["groups"] == 5 and row["monitor_ok"]
+    assert row["makespan"] <= row["greedy_makespan"]
+    assert "ratio" in capsys.readouterr().out
