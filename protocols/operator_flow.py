@@ -12,17 +12,14 @@ file keeps (h11 style — the table is the protocol):
 - Every kind has a timeout and a safe default in `KIND_SPECS`; an answer whose choice is
   not one of the kind's options is rejected and the request stays pending.
 
-`ScriptedOperator` is the scripted operator policy for demos and tests: per kind, which
-choice, after how many seconds, with what probability of answering at all (a draw that
-depends only on the seed and the request id, so every run and process agrees).
+The scripted operator policy for demos and tests is `protocols.operator_script`.
 """
 
 from __future__ import annotations
 
 import enum
 import math
-import random
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -204,7 +201,7 @@ class OperatorFlow:
     def __init__(self, timeouts: Mapping[str, float] | None = None) -> None:
         self._timeouts = {kind: spec.timeout_s for kind, spec in KIND_SPECS.items()}
         for name, seconds in (timeouts or {}).items():
-            kind = _kind(name)
+            kind = parse_kind(name)
             if (
                 isinstance(seconds, bool)
                 or not isinstance(seconds, int | float)
@@ -226,7 +223,7 @@ class OperatorFlow:
         if request_id in self._entries:
             raise OperatorFlowError(f"request id {request_id!r} is already open")
         _check_time(now)
-        kind = _kind(kind)
+        kind = parse_kind(kind)
         request = OperatorRequest(
             request_id,
             kind,
@@ -331,7 +328,8 @@ def _resolve(
     )
 
 
-def _kind(name: str | RequestKind) -> RequestKind:
+def parse_kind(name: str | RequestKind) -> RequestKind:
+    """The RequestKind named `name`; OperatorFlowError listing the known kinds if none."""
     try:
         return RequestKind(name)
     except ValueError:
@@ -345,82 +343,32 @@ def _check_time(now: float) -> None:
         raise OperatorFlowError(f"time must be a finite number, got {now!r}")
 
 
-@dataclass(frozen=True)
-class ScriptRule:
-    """How the scripted operator answers one request kind."""
-
-    choice: str | None = None
-    """Option to answer; None answers the kind's default option."""
-    delay_s: float = 5.0
-    answer_probability: float = 1.0
-    """Chance of answering at all; the rest are left to time out."""
-    use_truth: bool = False
-    """Low-confidence detections: confirm if the guess is right, else reclassify to the truth."""
-
-
-@dataclass(frozen=True)
-class PlannedAnswer:
-    """An answer the scripted operator will give at simulated time `at`."""
-
-    request_id: str
-    choice: str
-    value: Any
-    at: float
+# ---------------------------------------------------------------- bridge to protocols.messages
+# OperatorRequest / OperatorResponse messages carry a coarser `kind` and an accept / edit /
+# reject `decision`. Every kind's options are ordered (accept-like, edit-like, reject-like),
+# so a decision maps to an option and back.
+MESSAGE_KINDS: Mapping[RequestKind, str] = MappingProxyType(
+    {
+        RequestKind.LOW_CONFIDENCE_DETECTION: "confirm_detection",
+        RequestKind.NEW_TASK_TYPE: "acknowledge",
+        RequestKind.SCHEME_CONFIRMATION: "review_scheme",
+        RequestKind.INFEASIBLE_ASSIGNMENT: "review_assignment",
+        RequestKind.EXPLORATION_FAILURE: "draw_exploration_area",
+    }
+)
+DECISIONS = ("accept", "edit", "reject")
 
 
-class ScriptedOperator:
-    """Deterministic operator for demos and tests (the same answers in every process)."""
+def choice_for_decision(kind: str | RequestKind, decision: str) -> str:
+    """The option of `kind` that an accept / edit / reject decision stands for."""
+    if decision not in DECISIONS:
+        raise OperatorFlowError(f"decision must be one of {DECISIONS}, got {decision!r}")
+    return KIND_SPECS[parse_kind(kind)].options[DECISIONS.index(decision)]
 
-    def __init__(self, rules: Mapping[str, ScriptRule] | None = None, seed: int = 0) -> None:
-        self.rules = {_kind(name): rule for name, rule in (rules or {}).items()}
-        for kind, rule in self.rules.items():
-            if rule.choice is not None and rule.choice not in KIND_SPECS[kind].options:
-                raise OperatorFlowError(
-                    f"script for {kind.value!r}: choice {rule.choice!r} is not one of "
-                    f"{list(KIND_SPECS[kind].options)}"
-                )
-            if not 0.0 <= rule.answer_probability <= 1.0 or not rule.delay_s >= 0.0:
-                raise OperatorFlowError(
-                    f"script for {kind.value!r}: probability must be in [0, 1] and delay_s >= 0"
-                )
-        self.seed = seed
 
-    @classmethod
-    def from_config(cls, table: Mapping[str, Any], seed: int = 0) -> ScriptedOperator:
-        """Build from a TOML table `{kind: {choice, delay_s, answer_probability, use_truth}}`."""
-        rules = {}
-        for name, fields in table.items():
-            if not isinstance(fields, Mapping):
-                raise OperatorFlowError(f"script for {name!r} must be a table")
-            unknown = set(fields) - {"choice", "delay_s", "answer_probability", "use_truth"}
-            if unknown:
-                raise OperatorFlowError(f"script for {name!r} has unknown fields {sorted(unknown)}")
-            rules[name] = ScriptRule(
-                choice=fields.get("choice"),
-                delay_s=float(fields.get("delay_s", 5.0)),
-                answer_probability=float(fields.get("answer_probability", 1.0)),
-                use_truth=bool(fields.get("use_truth", False)),
-            )
-        return cls(rules, seed)
-
-    def plan(
-        self,
-        request: OperatorRequest,
-        truth: Callable[[str], str | None] | None = None,
-    ) -> PlannedAnswer | None:
-        """The answer to give to `request` (None: stay silent and let it time out)."""
-        rule = self.rules.get(request.kind, ScriptRule())
-        draw = random.Random(f"{self.seed}:{request.request_id}").random()
-        if draw >= rule.answer_probability:
-            return None
-        choice = rule.choice or KIND_SPECS[request.kind].default
-        value: Any = None
-        if rule.use_truth and request.kind is RequestKind.LOW_CONFIDENCE_DETECTION and truth:
-            true_type = truth(str(request.payload.get("feature_id", "")))
-            if true_type is None:
-                choice = "reject"
-            elif true_type == request.payload.get("type_guess"):
-                choice = "confirm"
-            else:
-                choice, value = "reclassify", true_type
-        return PlannedAnswer(request.request_id, choice, value, request.created_at + rule.delay_s)
+def decision_for_choice(kind: str | RequestKind, choice: str) -> str:
+    """The accept / edit / reject decision an option of `kind` belongs to."""
+    options = KIND_SPECS[parse_kind(kind)].options
+    if choice not in options:
+        raise OperatorFlowError(f"{choice!r} is not one of {list(options)}")
+    return DECISIONS[options.index(choice)]

@@ -29,7 +29,8 @@ from actors.world.model import (
     World,
     WorldError,
 )
-from protocols.operator_flow import OperatorFlow, ScriptedOperator
+from protocols.operator_flow import OperatorFlow
+from protocols.operator_script import ScriptedOperator
 
 
 def make_operator(scenario: ScenarioConfig) -> tuple[OperatorFlow, ScriptedOperator | None]:

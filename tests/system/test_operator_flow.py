@@ -17,9 +17,8 @@ from protocols.operator_flow import (
     OperatorFlowError,
     RequestKind,
     RequestState,
-    ScriptedOperator,
-    ScriptRule,
 )
+from protocols.operator_script import ScriptedOperator, ScriptRule
 
 
 def test_table_defines_every_state_event_pair() -> None:
@@ -205,3 +204,33 @@ def test_script_config_errors_are_named() -> None:
         ScriptedOperator.from_config({"scheme_confirmation": {"mood": "grumpy"}})
     with pytest.raises(OperatorFlowError, match="unknown request kind"):
         ScriptedOperator.from_config({"tea": {}})
+
+
+def test_decisions_map_to_options_and_back() -> None:
+    """accept/edit/reject map onto each kind's options one-to-one; defaults are accept-like."""
+    from protocols.operator_flow import (
+        DECISIONS,
+        MESSAGE_KINDS,
+        choice_for_decision,
+        decision_for_choice,
+    )
+
+    assert set(MESSAGE_KINDS) == set(RequestKind)
+    for kind, spec in KIND_SPECS.items():
+        assert [choice_for_decision(kind, d) for d in DECISIONS] == list(spec.options)
+        assert [decision_for_choice(kind, c) for c in spec.options] == list(DECISIONS)
+        assert decision_for_choice(kind, spec.default) == "accept"
+    with pytest.raises(OperatorFlowError, match="decision"):
+        choice_for_decision("new_task_type", "shrug")
+    with pytest.raises(OperatorFlowError, match="not one of"):
+        decision_for_choice("new_task_type", "confirm")
+
+
+def test_message_kinds_are_valid_operator_request_kinds() -> None:
+    """Every mapped kind is one the OperatorRequest message accepts."""
+    import typing
+
+    from protocols.messages import OperatorRequestKind
+    from protocols.operator_flow import MESSAGE_KINDS
+
+    assert set(MESSAGE_KINDS.values()) <= set(typing.get_args(OperatorRequestKind))
