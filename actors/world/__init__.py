@@ -29,8 +29,26 @@ from actors.world.model import (
     World,
     WorldError,
 )
+from protocols.messages import Position
 from protocols.operator_flow import OperatorFlow
 from protocols.operator_script import ScriptedOperator
+from protocols.telemetry import Observation
+
+
+def to_observation(detection: Detection) -> Observation:
+    """The `Observation` message a robot publishes for a detection (the feature id rides
+    in `attributes["feature_id"]`, so edges can merge repeated sightings)."""
+    x, y = detection.position
+    return Observation(
+        observation_id=f"{detection.robot_id}:{detection.feature_id}:{detection.time:.1f}",
+        robot_id=detection.robot_id,
+        feature_type=detection.type_guess,
+        kind=detection.kind_guess,
+        position=Position(x=float(x), y=float(y)),
+        time=detection.time,
+        confidence=detection.confidence,
+        attributes={"feature_id": detection.feature_id},
+    )
 
 
 def make_operator(scenario: ScenarioConfig) -> tuple[OperatorFlow, ScriptedOperator | None]:
@@ -64,4 +82,5 @@ __all__ = [
     "load_scenario",
     "load_swarm",
     "make_operator",
+    "to_observation",
 ]

@@ -213,3 +213,16 @@ def test_a_single_robot_id_string_is_one_robot(tmp_path) -> None:
     )
     result = built.apply("fixing", "", "t", "dog1", 1.0)
     assert result.ok and result.robots == ("dog1",)
+
+
+def test_detections_become_valid_observation_messages(tmp_path) -> None:
+    """to_observation builds an Observation that survives the msgpack codec round trip."""
+    from actors.world import to_observation
+    from protocols.codec import decode, encode
+
+    built = world(tmp_path, _grid(5), rate=0.0)
+    [first, *_] = built.perceive("g1_uav1", (497, 497), "uav", 12.5)
+    message = to_observation(first)
+    assert message.attributes["feature_id"] == first.feature_id
+    assert message.kind == "task" and message.feature_type == "trapped_person"
+    assert decode(encode(message)) == message
