@@ -57,13 +57,15 @@ class SchemeGenerator:
     def __init__(self, domain: Domain, retriever: Retriever | None = None,
                  reasoner: Any = None, *, top_k: int = 3, max_repairs: int = 2,
                  use_rag: bool = True, single_stage: bool = False,
-                 fallback: OfflineReasoner | None = None) -> None:
+                 fallback: OfflineReasoner | None = None,
+                 llm_budget_s: float | None = None) -> None:
         self.domain = domain
         self.retriever = retriever or KeywordRetriever(domain.plans)
         self.reasoner = reasoner or OfflineReasoner()
         self.fallback = fallback or OfflineReasoner()
         self.top_k, self.max_repairs = top_k, max_repairs
         self.use_rag, self.single_stage = use_rag, single_stage
+        self.llm_budget_s = llm_budget_s  # whole LLM path (all stages and repairs)
 
     def generate(self, task: TaskRequest, group: GroupProfile,
                  context: PerceptionContext | None = None) -> GenerationResult:
@@ -83,18 +85,29 @@ class SchemeGenerator:
         """Generate inside an event loop; retrieval runs in a worker thread."""
         from planners.subtasks.backends.aio import run_in_thread
 
-        return await self._run(task, group, context or PerceptionContext(), run_in_thread)
+        return await self._run(task, group, context or PerceptionContext(), run_in_thread,
+                               self._with_budget)
+
+    async def _with_budget(self, run: _Run) -> AnswerCheck | None:
+        from planners.subtasks.backends.aio import within
+
+        try:
+            return await within(self._llm(run), self.llm_budget_s, "the LLM path")
+        except LlmBackendError as exc:
+            run.event("backend_error", str(exc))
+            return None
 
     # -- the pipeline ------------------------------------------------------------------
     async def _run(self, task: TaskRequest, group: GroupProfile, context: PerceptionContext,
-                   offload: Offload) -> GenerationResult:
+                   offload: Offload, llm: Callable[[_Run], Awaitable[AnswerCheck | None]]
+                   | None = None) -> GenerationResult:
         started = time.perf_counter()
         run = _Run(task, group, context)
         uses_llm = bool(getattr(self.reasoner, "uses_llm", False))
         if self.use_rag or not uses_llm:
             await self._retrieve(run, offload)
         if uses_llm:
-            check = await self._llm(run)
+            check = await (llm or self._llm)(run)
             if check is None or not check.ok:
                 run.event("fallback", f"LLM {self.reasoner.name!r} gave no valid answer; "
                                       f"using {self.fallback.name}")

@@ -206,3 +206,60 @@ def test_fake_server_in_thread(domain, alpha):
         chat = OpenAIChat(server.url + "/v1", "m", timeout_s=5)
         result = asyncio.run(_generator(domain, chat).generate_async(TASK, alpha, CONTEXT))
     assert result.used_llm and server.requests[0].path == "/v1/chat/completions"
+
+
+async def test_llm_budget_bounds_the_whole_path(domain, alpha):
+    """A slow model over the generator's LLM budget falls back in bounded time."""
+    async with FakeLlmServer(scripted([FakeReply(content=VALID, delay_s=2.0)] * 3)) as server:
+        chat = OllamaChat(server.url, "m", timeout_s=10, retries=0)
+        generator = _generator(domain, chat, llm_budget_s=0.3)
+        result = await generator.generate_async(TASK, alpha, CONTEXT)
+    error = next(e for e in result.events if e.kind == "backend_error")
+    assert "budget of 0.3 s" in error.detail
+    assert not result.used_llm and result.schemes
+
+
+def test_settings_from_env_and_factory():
+    """LTLSWARM_LLM_* select the backend; the API is inferred from the endpoint."""
+    from planners.subtasks.backends import LlmSettings, make_chat_model
+
+    assert make_chat_model(LlmSettings.from_env({})) is None
+    ollama = make_chat_model(LlmSettings.from_env({
+        "LTLSWARM_LLM_ENDPOINT": "http://127.0.0.1:11434", "LTLSWARM_LLM_MODEL": "qwen3:8b",
+        "LTLSWARM_LLM_TIMEOUT": "12.5", "LTLSWARM_LLM_RETRIES": "1"}))
+    assert isinstance(ollama, OllamaChat) and ollama.timeout_s == 12.5 and ollama.retries == 1
+    assert ollama.url() == "http://127.0.0.1:11434/api/chat"
+    openai = make_chat_model(LlmSettings.from_env({
+        "LTLSWARM_LLM_ENDPOINT": "http://h:8000/v1", "LTLSWARM_LLM_MODEL": "m",
+        "LTLSWARM_LLM_API_KEY": "k"}))
+    assert isinstance(openai, OpenAIChat) and openai.url() == "http://h:8000/v1/chat/completions"
+    assert openai.headers() == {"Authorization": "Bearer k"}
+    forced = LlmSettings.from_mapping({"backend": "openai", "endpoint": "http://h:1",
+                                       "model": "m"})
+    assert make_chat_model(forced).url() == "http://h:1/v1/chat/completions"
+    with pytest.raises(ValueError, match="needs an endpoint and a model"):
+        make_chat_model(LlmSettings(backend="ollama"))
+    with pytest.raises(ValueError, match="unknown LLM backend"):
+        make_chat_model(LlmSettings(backend="gpt", endpoint="x", model="m"))
+    with pytest.raises(ValueError, match="unknown LLM settings"):
+        LlmSettings.from_mapping({"temprature": 1})
+    with pytest.raises(ValueError, match="bad LLM setting"):
+        LlmSettings.from_env({"LTLSWARM_LLM_TIMEOUT": "soon"})
+
+
+def test_bench_llm_against_an_endpoint(tmp_path, domain, monkeypatch):
+    """With --endpoint the bench measures that server (here the expert-answering fake)."""
+    from planners.subtasks.backends.fake_server import expert_responder
+    from tools.cli import main
+
+    monkeypatch.delenv("LTLSWARM_LLM_ENDPOINT", raising=False)
+    out = tmp_path / "bench.json"
+    with FakeLlmServer(expert_responder(domain.expert_schemes)).in_thread() as server:
+        rc = main(["bench", "llm", "--endpoint", server.url, "--model", "expert",
+                   "--retriever", "keyword", "--tasks", "alkane_gas_flame,damaged_tank",
+                   "--repeats", "2", "--json", str(out)])
+    assert rc == 0
+    row = json.loads(out.read_text())["rows"][1]
+    assert row["config"] == "ollama:expert" and row["runs"] == 4
+    assert row["first_answer_valid"] == 1.0 and row["quality_0_10"] == 10.0
+    assert len(server.requests) == 4 * 3
