@@ -278,3 +278,23 @@ def test_mission_monitor_resumes_from_the_store(tmp_path) -> None:
             state = resumed.advance(state, letter)
     assert state == straight
     assert resumed.is_satisfied(state) == mission.is_satisfied(straight)
+
+
+async def test_store_is_safe_from_asyncio_to_thread_callers(tmp_path) -> None:
+    """Concurrent asyncio.to_thread writers and readers on one Store lose nothing."""
+    import asyncio
+
+    with Store(tmp_path / "cloud.db") as store:
+
+        async def writer(n: int) -> None:
+            for i in range(50):
+                await asyncio.to_thread(store.append_event, float(i), "tick", f"w{n}")
+
+        async def reader() -> None:
+            for _ in range(50):
+                await asyncio.to_thread(store.counts)
+
+        await asyncio.gather(*(writer(n) for n in range(4)), reader())
+        events = store.events()
+        assert len(events) == 200
+        assert [e.seq for e in events] == list(range(1, 201))
