@@ -158,6 +158,19 @@ class _Reader:
             raise ScenarioError(f"{self.where}.{key}: must be [low, high], got {value!r}")
         return float(value[0]), float(value[1])
 
+    def point(self, key: str, default: tuple[float, float]) -> tuple[float, float]:
+        value = self.table.get(key, list(default))
+        if (
+            not isinstance(value, list)
+            or len(value) != 2
+            or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in value
+            )
+        ):
+            raise ScenarioError(f"{self.where}.{key}: must be [x, y], got {value!r}")
+        return float(value[0]), float(value[1])
+
     def sub(self, key: str) -> _Reader:
         return _Reader(self.table.get(key, {}), f"{self.where}.{key}")
 
@@ -347,23 +360,24 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
                 f"{bodies.where}.{robot_type}: needs a robot type and a body in {BODIES}"
             )
     overrides = {}
-    for i, spec in enumerate(data.get("robot", [])):
+    robot_tables = data.get("robot", [])
+    if not isinstance(robot_tables, list):
+        raise ScenarioError(f"{path}: [[robot]] must be an array of tables")
+    for i, spec in enumerate(robot_tables):
         reader = _Reader(spec, f"{path}: robot[{i}]")
         reader.only("id", "body", "start")
+        if not isinstance(spec.get("id"), str):
+            raise ScenarioError(f"{reader.where}.id: must name a robot")
         if spec.get("body") not in (*BODIES, None):
             raise ScenarioError(f"{reader.where}.body: must be one of {BODIES}")
-        overrides[spec.get("id")] = spec
+        if "start" in spec:
+            reader.point("start", (0.0, 0.0))
+        overrides[spec["id"]] = spec
     robots = []
     for group, spec in root.sub("groups").table.items():
         reader = _Reader(spec, f"{path}: groups.{group}")
         reader.only("base", "robots")
-        base = _Reader({"base": spec.get("base", [50.0, 50.0])}, reader.where).table["base"]
-        if (
-            not isinstance(base, list)
-            or len(base) != 2
-            or not all(isinstance(v, int | float) for v in base)
-        ):
-            raise ScenarioError(f"{reader.where}.base: must be [x, y]")
+        base = reader.point("base", (50.0, 50.0))
         counts = reader.sub("robots")
         for robot_type in counts.table:
             if robot_type not in domain.robot_types:
@@ -372,7 +386,7 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
                 robot_id = f"{group}_{robot_type}{k}"
                 over = overrides.pop(robot_id, {})
                 offset = 6.0 * len([r for r in robots if r.group == group])
-                start = tuple(over.get("start", (base[0] + offset, base[1])))
+                start = tuple(over.get("start", (base[0] + offset, base[1])))  # checked above
                 body = over.get("body") or bodies.table.get(robot_type, "kinematic")
                 robots.append(
                     RobotConfig(

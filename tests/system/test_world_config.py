@@ -110,3 +110,21 @@ def test_bad_explicit_feature_is_named(tmp_path) -> None:
         path = write_scenario(tmp_path, f"[[feature]]\n{table}\n")
         with pytest.raises(ScenarioError, match=message):
             World.from_config(path, domain())
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ('[[robot]]\nid = "g1_uav1"\nbody = "steam"\n', "body"),
+        ('[[robot]]\nid = "g1_uav1"\nstart = [1.0]\n', "start"),
+        ('[[robot]]\nbody = "kinematic"\n', "id"),
+        ('[groups.g9]\nbase = "north"\nrobots = { uav = 1 }\n', "base"),
+        ("[groups.g9]\nrobots = { submarine = 1 }\n", "not a robot type"),
+    ],
+)
+def test_bad_swarm_files_name_the_problem(tmp_path, extra: str, message: str) -> None:
+    """Malformed swarm files raise ScenarioError naming the key."""
+    path = tmp_path / "swarm.toml"
+    path.write_text((SCENARIOS / "swarm_paper.toml").read_text() + "\n" + extra)
+    with pytest.raises(ScenarioError, match=message):
+        load_swarm(path, domain())
