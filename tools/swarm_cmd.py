@@ -18,6 +18,7 @@ import functools
 import signal
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -133,11 +134,18 @@ class SwarmObserver:
         self._print(self.summary())
 
 
-def install_stop_signals(stop: asyncio.Event) -> None:
-    """SIGINT and SIGTERM set `stop` (so shutdown is orderly, never an exception mid-await)."""
+def install_stop_signals(stop: asyncio.Event) -> Callable[[], None]:
+    """SIGINT and SIGTERM set `stop` (orderly shutdown); returns the function that undoes it."""
     loop = asyncio.get_running_loop()
-    for signum in (signal.SIGINT, signal.SIGTERM):
+    signals = (signal.SIGINT, signal.SIGTERM)
+    for signum in signals:
         loop.add_signal_handler(signum, stop.set)
+
+    def remove() -> None:
+        for signum in signals:
+            loop.remove_signal_handler(signum)
+
+    return remove
 
 
 async def main(
@@ -161,7 +169,7 @@ async def main(
         return 2
     started = time.monotonic()
     stop = asyncio.Event()
-    install_stop_signals(stop)
+    remove_signals = install_stop_signals(stop)
     supervisor = Supervisor(bus, config.keys)
     observer = SwarmObserver(bus, config.keys, out, started)
     clock = SimClock(wall_start=time.time(), speedup=config.speedup)
@@ -179,6 +187,7 @@ async def main(
     finally:
         await supervisor.stop_all()
         await bus.close()
+        remove_signals()
     return _verdict(supervisor, observer, config, kills, out)
 
 
