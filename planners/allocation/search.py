@@ -54,6 +54,7 @@ import structlog
 from planners.allocation import explain, report
 from planners.allocation.feasibility import CompletionOracle
 from planners.allocation.frontier import Frontier, Node
+from planners.allocation.improve import improve_incumbent
 from planners.allocation.instance import Group, Instance, Mission, Task
 from planners.allocation.missions import (
     MissionAutomatonSet,
@@ -167,7 +168,11 @@ class Allocator:
             return self.best()
         if self.incumbent is None:
             self._dive(self._deepest_seed(), deadline)
+        polished: Node | None = None
         while stats.expansions < limit and self._clock() < deadline:
+            if self.incumbent is not None and self.incumbent is not polished:
+                improve_incumbent(self, lambda: self._clock() > deadline)
+                polished = self.incumbent
             bound = self.incumbent_objective
             batch = []
             for _ in range(self.options.H):
@@ -198,7 +203,7 @@ class Allocator:
     @property
     def incumbent_objective(self) -> float:
         """chi of the incumbent (inf when there is none)."""
-        return math.inf if self.incumbent is None else self._objective(self.incumbent)
+        return math.inf if self.incumbent is None else self.objective(self.incumbent)
 
     # --------------------------------------------------------------------- internals
     def _compile(self, mission: Mission) -> None:
@@ -292,7 +297,7 @@ class Allocator:
             t, g = task_index.get(task_id), group_index.get(group_id)
             if t is None or g is None or node.mask >> t & 1 or g not in self._capable[t]:
                 continue
-            child = self._child(node, t, g)
+            child = self.child(node, t, g)
             if child is None:
                 break
             node = child
@@ -316,11 +321,12 @@ class Allocator:
             return False
         return self.frontier.offer(node)
 
-    def _objective(self, node: Node) -> float:
+    def objective(self, node: Node) -> float:
+        """chi of a complete node: makespan + eta1 * summed cost."""
         return node.timing.makespan + self.options.eta1 * sum(node.timing.cost)
 
     def _offer_incumbent(self, node: Node) -> None:
-        if self._objective(node) < self.incumbent_objective - 1e-9:
+        if self.objective(node) < self.incumbent_objective - 1e-9:
             self.incumbent = node
             elapsed = self._clock() - self._started
             self.stats.improvements += 1
@@ -345,7 +351,16 @@ class Allocator:
             return None
         return states, counts
 
-    def _child(self, node: Node, t: int, g: int, ok: tuple | None = None) -> Node | None:
+    def capable(self, t: int) -> list[int]:
+        """Indices of the groups that can do task t."""
+        return self._capable[t]
+
+    def offer_complete(self, node: Node) -> None:
+        """Offer a complete node built outside expansion (improve.py)."""
+        self._admit(node)
+
+    def child(self, node: Node, t: int, g: int, ok: tuple | None = None) -> Node | None:
+        """The child appending task t to group g, or None if its letter is not allowed."""
         ok = ok or self._letter_ok(node, t)
         if ok is None:
             return None
@@ -386,7 +401,7 @@ class Allocator:
             if ok is None:
                 continue
             for g in self._capable[t]:
-                child = self._child(node, t, g, ok)
+                child = self.child(node, t, g, ok)
                 if child is not None and self._admit(child):
                     children.append(child)
         return children
@@ -428,7 +443,7 @@ class Allocator:
                         best, best_ok = score, ok
             if best is None:
                 return
-            child = self._child(node, best[2], best[3], best_ok)
+            child = self.child(node, best[2], best[3], best_ok)
             if child is None:
                 return
             node = child

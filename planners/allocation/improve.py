@@ -1,0 +1,89 @@
+"""Local improvement of the incumbent: re-allocate or shift one step, replay, keep if better.
+
+The tree search's dives complete partial plans greedily; on large instances the last
+tasks of the latest-finishing group decide the makespan. This neighbourhood search takes
+the incumbent's trace and tries, for the steps of the group that ends last (latest
+first): allocating the step to another capable group, and moving it a few places earlier
+or later in the trace. Each candidate is replayed from the incumbent's own path node
+before the change through the allocator's `child` (so every letter is checked against
+the missions and the completion oracle, exactly as in expansion) and offered as a complete
+node; the first improvement is kept and the pass restarts. It is an addition to the
+paper's four stages, used only once an incumbent exists; it never changes what counts as
+feasible or optimal.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from planners.allocation.frontier import Node
+
+if TYPE_CHECKING:
+    from planners.allocation.search import Allocator
+
+SHIFT = 3
+"""How many places a step may move earlier or later in the trace."""
+
+
+def _path(node: Node) -> list[Node]:
+    path = []
+    current: Node | None = node
+    while current is not None:
+        path.append(current)
+        current = current.parent
+    path.reverse()
+    return path  # path[k] is the node after k steps
+
+
+def _replay(allocator: Allocator, start: Node, steps: list[tuple[int, int]]) -> Node | None:
+    node = start
+    for t, g in steps:
+        child = allocator.child(node, t, g)
+        if child is None:
+            return None
+        node = child
+    return node
+
+
+def _candidates(allocator: Allocator, steps: list[tuple[int, int]], critical: int):  # type: ignore[no-untyped-def]
+    """(first changed position, new step list) for moves of the critical group's steps."""
+    for i in range(len(steps) - 1, -1, -1):
+        t, g = steps[i]
+        if g != critical:
+            continue
+        for other in allocator.capable(t):
+            if other != g:
+                yield i, [*steps[:i], (t, other), *steps[i + 1 :]]
+        for j in range(max(0, i - SHIFT), min(len(steps), i + SHIFT + 1)):
+            if j != i:
+                moved = steps[:i] + steps[i + 1 :]
+                moved.insert(j, (t, g))
+                yield min(i, j), moved
+
+
+def improve_incumbent(allocator: Allocator, expired: Callable[[], bool]) -> int:
+    """Hill-climb on the incumbent until no move helps or `expired()`; returns improvements."""
+    improvements = 0
+    while allocator.incumbent is not None and not expired():
+        incumbent = allocator.incumbent
+        best = allocator.incumbent_objective
+        path = _path(incumbent)
+        steps = incumbent.steps()
+        ready = incumbent.timing.ready
+        critical = max(range(len(ready)), key=lambda m: ready[m])
+        improved = False
+        for position, candidate in _candidates(allocator, steps, critical):
+            if expired():
+                return improvements
+            node = _replay(allocator, path[position], candidate[position:])
+            if node is None or allocator.objective(node) >= best - 1e-9:
+                continue
+            allocator.offer_complete(node)
+            improvements += 1
+            improved = True
+            break
+        if not improved or math.isinf(best):
+            return improvements
+    return improvements
