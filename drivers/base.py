@@ -20,9 +20,9 @@ import enum
 import math
 import time
 from abc import ABC, abstractmethod
-from collections.abc import AsyncIterator, Callable, Coroutine
+from collections.abc import AsyncGenerator, AsyncIterator, Callable, Coroutine
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, cast
 
 
 class Health(enum.StrEnum):
@@ -103,7 +103,8 @@ class Site:
             return cls(float(value["x"]), float(value["y"]), float(value.get("z", 0.0)),
                        str(value.get("name", "")))
         if isinstance(value, (tuple, list)) and len(value) in (2, 3):
-            return cls(*(float(v) for v in value))
+            coords = [float(v) for v in value]
+            return cls(coords[0], coords[1], coords[2] if len(coords) == 3 else 0.0)
         raise ValueError(f"cannot read a site from {value!r}")
 
 
@@ -206,7 +207,7 @@ class Driver(ABC):
         """The first state (current included) meeting `predicate`, or None on timeout/failure."""
         if predicate(self._state):
             return self._state
-        stream = self.states()
+        stream = cast(AsyncGenerator[VehicleState, None], self.states())
         try:
             async with asyncio.timeout(timeout):
                 async for state in stream:

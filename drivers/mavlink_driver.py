@@ -93,14 +93,15 @@ class MavlinkDriver(Driver):
         except (OSError, TimeoutError, ValueError) as exc:
             return Outcome(OutcomeStatus.FAILED, "connect", f"cannot open {self.link.connection}: "
                            f"{exc or type(exc).__name__}")
+        # Our GCS heartbeat goes out first: over udpout the vehicle learns our address from it.
+        self._start(self._send_heartbeats())
         try:
             await asyncio.wait_for(self._heartbeat_seen.wait(), self.connect_timeout)
         except TimeoutError:
-            await self.link.close()
+            await self.close()
             return Outcome(OutcomeStatus.TIMEOUT, "connect",
                            f"no HEARTBEAT within {self.connect_timeout} s")
         self._start(self._watch_heartbeat())
-        self._start(self._send_heartbeats())
         self._request_streams()
         await self.wait_for_state(lambda _s: self.home is not None, 5.0)
         if self.home is None:
@@ -134,7 +135,7 @@ class MavlinkDriver(Driver):
         while not self.failed.is_set():
             self.link.send("heartbeat", mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
                            mavlink.MAV_STATE_ACTIVE)
-            await asyncio.sleep(1.0)
+            await asyncio.sleep(1.0 if self._heartbeat_seen.is_set() else 0.25)
 
     def _on_closed(self, reason: str) -> None:
         if not self._closing:

@@ -30,6 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=int, default=None, help="override the TCP port")
     parser.add_argument("--sysid", type=int, default=None,
                         help="MAVLink system id (default instance+1)")
+    parser.add_argument("--udp-out", action="append", default=[], metavar="HOST:PORT",
+                        help="also send to a ground station at HOST:PORT (it uses udpin:)")
+    parser.add_argument("--udp-in", action="append", default=[], metavar="HOST:PORT",
+                        help="also listen for a ground station on UDP HOST:PORT (udpout:)")
 
 
 async def serve(args: argparse.Namespace) -> None:
@@ -37,6 +41,10 @@ async def serve(args: argparse.Namespace) -> None:
     server = SitlServer(args.type, args.instance, home=home, speed=args.speed,
                         speedup=args.speedup, host=args.host, port=args.port, sysid=args.sysid)
     await server.start()
+    for endpoint in args.udp_out:
+        await server.add_udp(endpoint, listen=False)
+    for endpoint in args.udp_in:
+        await server.add_udp(endpoint, listen=True)
     print(f"sitl {args.type} instance {args.instance} sysid {server.sysid} listening on "
           f"tcp:{args.host}:{server.port} (speedup {args.speedup})", flush=True)
     stop = asyncio.Event()

@@ -119,8 +119,8 @@ class QuadrupedDriver(Driver):
         state = reply.get("state")
         if isinstance(state, dict):
             self._absorb(state)
-        future = self._pending.pop(reply.get("id"), None) if isinstance(reply.get("id"), int) \
-            else None
+        reply_id = reply.get("id")
+        future = self._pending.pop(reply_id, None) if isinstance(reply_id, int) else None
         if future is not None and not future.done():
             future.set_result(reply)
 

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+import structlog
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+log = structlog.get_logger(__name__)
 
 
 @dataclass
@@ -49,3 +55,55 @@ def checked_value(param: Param, value: float) -> float:
     if not param.low <= value <= param.high:
         raise ValueError(f"value {value} outside {param.low}..{param.high}")
     return value
+
+
+def handle_param_message(server: Any, link: Any, msg: Any) -> None:
+    """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET, answered with PARAM_VALUE.
+
+    Unknown names are ignored (as ArduPilot does); an out-of-range PARAM_SET keeps the
+    old value, says why in a STATUSTEXT, and echoes the unchanged value."""
+    params: dict[str, Param] = server.params
+    names = list(params)
+    kind = msg.get_type()
+    if kind == "PARAM_REQUEST_LIST":
+        for index, name in enumerate(names):
+            _send_param(link, params, name, index)
+        return
+    name = msg.param_id.rstrip("\0") if isinstance(msg.param_id, str) else ""
+    if kind == "PARAM_REQUEST_READ" and msg.param_index >= 0:
+        if msg.param_index >= len(names):
+            return
+        name = names[msg.param_index]
+    if name not in params:
+        log.info("param_unknown", name=name)
+        return
+    if kind == "PARAM_SET":
+        try:
+            value = checked_value(params[name], float(msg.param_value))
+        except ValueError as exc:
+            link.statustext(f"param {name}: {exc}", mavlink.MAV_SEVERITY_WARNING)
+        else:
+            params[name].value = value
+            _apply_param(server, name, value)
+    _send_param(link, params, name, names.index(name))
+
+
+def _send_param(link: Any, params: dict[str, Param], name: str, index: int) -> None:
+    link.mav.param_value_send(name.encode(), params[name].value,
+                              mavlink.MAV_PARAM_TYPE_REAL32, len(params), index)
+
+
+def _apply_param(server: Any, name: str, value: float) -> None:
+    vehicle = server.vehicle
+    if name == "WPNAV_SPEED":
+        vehicle.change_speed(value / 100.0)
+    elif name == "WP_SPEED":
+        vehicle.change_speed(value)
+    elif name == "WPNAV_SPEED_UP":
+        vehicle.climb_speed = value / 100.0
+    elif name == "DISARM_DELAY":
+        vehicle.disarm_delay_s = value
+    elif name == "SIM_SPEEDUP":
+        server.speedup = value
+    elif name == "BATT_CAPACITY" and value > 0:
+        vehicle.battery.capacity_mah = value

@@ -26,10 +26,10 @@ from typing import Any
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.geo import GeoPoint, displacement
-from drivers.sitl import commands, telemetry
+from drivers.geo import GeoPoint
+from drivers.sitl import commands, telemetry, udp
 from drivers.sitl.mission import MissionEndpoint
-from drivers.sitl.params import Param, checked_value, default_params
+from drivers.sitl.params import Param, default_params, handle_param_message
 from drivers.sitl.vehicle import Battery, Refusal, SimVehicle
 
 log = structlog.get_logger(__name__)
@@ -65,7 +65,7 @@ class _Sink:
 class GcsLink:
     """One ground-station connection."""
 
-    def __init__(self, server: SitlServer, reader: asyncio.StreamReader,
+    def __init__(self, server: SitlServer, reader: asyncio.StreamReader | None,
                  writer: asyncio.StreamWriter) -> None:
         self.server = server
         self.vehicle = server.vehicle
@@ -111,6 +111,7 @@ class GcsLink:
 
     # -- I/O ----------------------------------------------------------------------
     async def run(self) -> None:
+        assert self.reader is not None
         log.info("gcs_connected", peer=self.peer, port=self.server.port)
         try:
             while True:
@@ -178,7 +179,7 @@ class GcsLink:
                 self._target_global(msg)
         elif kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             if self._for_us(msg):
-                self.server.params_handler(self, msg)
+                handle_param_message(self.server, self, msg)
         elif kind == "REQUEST_DATA_STREAM":
             if self._for_us(msg):
                 self._data_stream(msg)
@@ -291,6 +292,17 @@ class SitlServer:
         log.info("sitl_started", type=self.vehicle.vehicle_type, port=self.port,
                  sysid=self.sysid, speedup=self.speedup)
 
+    async def add_udp(self, endpoint: str, *, listen: bool) -> int:
+        """Serve one more ground station over UDP at "HOST:PORT": send to it (listen=False;
+        the GCS uses udpin:) or listen there (listen=True; the GCS uses udpout:)."""
+        host, _, port_text = endpoint.rpartition(":")
+        if not host or not port_text.isdigit():
+            raise ValueError(f"UDP endpoint must be HOST:PORT, got {endpoint!r}")
+        if listen:
+            return await udp.udp_server(self, host, int(port_text))
+        await udp.udp_client(self, host, int(port_text))
+        return int(port_text)
+
     async def serve_forever(self) -> None:
         if self._server is None:
             await self.start()
@@ -353,52 +365,3 @@ class SitlServer:
                 link.statustext(text)
             for seq in reached:
                 link.mav.mission_item_reached_send(seq)
-
-    # -- parameters ----------------------------------------------------------------
-    def params_handler(self, link: GcsLink, msg: Any) -> None:
-        names = list(self.params)
-        kind = msg.get_type()
-        if kind == "PARAM_REQUEST_LIST":
-            for index, name in enumerate(names):
-                self._send_param(link, name, index)
-            return
-        name = msg.param_id.rstrip("\0") if isinstance(msg.param_id, str) else ""
-        if kind == "PARAM_REQUEST_READ" and msg.param_index >= 0:
-            if msg.param_index >= len(names):
-                return
-            name = names[msg.param_index]
-        if name not in self.params:
-            log.info("param_unknown", name=name)
-            return
-        if kind == "PARAM_SET":
-            try:
-                value = checked_value(self.params[name], float(msg.param_value))
-            except ValueError as exc:
-                link.statustext(f"param {name}: {exc}", mavlink.MAV_SEVERITY_WARNING)
-            else:
-                self.params[name].value = value
-                self._apply_param(name, value)
-        self._send_param(link, name, names.index(name))
-
-    def _send_param(self, link: GcsLink, name: str, index: int) -> None:
-        link.mav.param_value_send(name.encode(), self.params[name].value,
-                                  mavlink.MAV_PARAM_TYPE_REAL32, len(self.params), index)
-
-    def _apply_param(self, name: str, value: float) -> None:
-        vehicle = self.vehicle
-        if name == "WPNAV_SPEED":
-            vehicle.change_speed(value / 100.0)
-        elif name == "WP_SPEED":
-            vehicle.change_speed(value)
-        elif name == "WPNAV_SPEED_UP":
-            vehicle.climb_speed = value / 100.0
-        elif name == "DISARM_DELAY":
-            vehicle.disarm_delay_s = value
-        elif name == "SIM_SPEEDUP":
-            self.speedup = value
-        elif name == "BATT_CAPACITY" and value > 0:
-            vehicle.battery.capacity_mah = value
-
-    def local_offset(self, point: GeoPoint) -> tuple[float, float, float]:
-        """(north, east, up) of `point` from this vehicle's home."""
-        return displacement(self.vehicle.home, point)

@@ -231,3 +231,35 @@ async def test_connect_failures_are_outcomes() -> None:
     assert outcome.status is OutcomeStatus.FAILED and "cannot open" in outcome.reason
     with pytest.raises(ValueError, match="connection string"):
         MavlinkDriver("bad", "http://127.0.0.1:5760")
+
+
+def free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+async def test_udpin_connection_string(copter: SitlServer) -> None:
+    """The vehicle sends to our UDP port (udpclient); the driver listens with udpin: and flies."""
+    port = free_udp_port()
+    driver = MavlinkDriver("udp-in", f"udpin:127.0.0.1:{port}", time_scale=copter.speedup)
+    connecting = asyncio.create_task(driver.connect())
+    await asyncio.sleep(0.3)
+    await copter.add_udp(f"127.0.0.1:{port}", listen=False)
+    outcome = await connecting
+    assert outcome.ok, outcome
+    assert (await driver.goto(Site(5, 5, 5))).ok
+    await driver.close()
+
+
+async def test_udpout_connection_string(rover: SitlServer) -> None:
+    """The vehicle listens on UDP; the driver reaches it with udpout: (its heartbeat goes first)."""
+    port = await rover.add_udp("127.0.0.1:0", listen=True)
+    driver = MavlinkDriver("udp-out", f"udpout:127.0.0.1:{port}", vehicle_type="rover",
+                           time_scale=rover.speedup)
+    outcome = await driver.connect()
+    assert outcome.ok, outcome
+    assert (await driver.goto(Site(-5, 5))).ok
+    await driver.close()
