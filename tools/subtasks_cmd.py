@@ -16,6 +16,7 @@ import asyncio
 import json
 import sys
 from pathlib import Path
+from typing import TextIO, cast
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -187,4 +188,4 @@ class _CurrentStderr:
 def _configure_logs() -> None:
     from actors.logs import configure_logging
 
-    configure_logging("warning", stream=_CurrentStderr())
+    configure_logging("warning", stream=cast(TextIO, _CurrentStderr()))

@@ -30,7 +30,12 @@ import structlog
 
 from planners.subtasks import prompts
 from planners.subtasks.domain_model import Domain, PlanEntry
-from planners.subtasks.llm_protocol import LlmBackendError, MalformedAnswer, parse_json_answer
+from planners.subtasks.llm_protocol import (
+    ChatModel,
+    LlmBackendError,
+    MalformedAnswer,
+    parse_json_answer,
+)
 from planners.subtasks.models import (
     GenerationEvent,
     GenerationResult,
@@ -55,13 +60,14 @@ class SchemeGenerator:
     """Produces validated candidate schemes for a group's task."""
 
     def __init__(self, domain: Domain, retriever: Retriever | None = None,
-                 reasoner: Any = None, *, top_k: int = 3, max_repairs: int = 2,
+                 reasoner: ChatModel | OfflineReasoner | None = None, *, top_k: int = 3,
+                 max_repairs: int = 2,
                  use_rag: bool = True, single_stage: bool = False,
                  fallback: OfflineReasoner | None = None,
                  llm_budget_s: float | None = None) -> None:
         self.domain = domain
         self.retriever = retriever or KeywordRetriever(domain.plans)
-        self.reasoner = reasoner or OfflineReasoner()
+        self.reasoner: Any = reasoner or OfflineReasoner()
         self.fallback = fallback or OfflineReasoner()
         self.top_k, self.max_repairs = top_k, max_repairs
         self.use_rag, self.single_stage = use_rag, single_stage

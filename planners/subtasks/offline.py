@@ -35,8 +35,9 @@ class OfflineReasoner:
         variants = read_plan(plan.text, domain, self.max_schemes) if plan else []
         if plan is not None:
             notes.append(f"read {len(variants)} alternative(s) from plan {plan.id!r}")
-        if not variants and task_type and domain.canonical_feature(task_type):
-            feature = domain.feature_types[domain.canonical_feature(task_type)]
+        canonical = domain.canonical_feature(task_type) if task_type else None
+        if not variants and canonical is not None:
+            feature = domain.feature_types[canonical]
             variants = [[Action(skill) for skill, _ in feature.required_skills]]
             notes.append(f"no action read from the plan text; used the required skills of "
                          f"{feature.name!r} (table S3) in order")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import networkx as nx
 
@@ -35,7 +36,7 @@ class PlainStep:
     depends_on: tuple[str, ...]
 
 
-def plain_steps(scheme: object) -> list[PlainStep]:
+def plain_steps(scheme: Any) -> list[PlainStep]:
     """`Scheme` or `ExpertScheme` steps as PlainSteps (exploration steps dropped)."""
     steps = [s for s in scheme.steps if getattr(s, "kind", "action") == "action"]
     kept = {s.id for s in steps}
@@ -76,7 +77,7 @@ def _f1(precision: float, recall: float) -> float:
     return 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
 
 
-def scheme_similarity(generated: object, expert: object) -> float:
+def scheme_similarity(generated: Any, expert: Any) -> float:
     """Similarity in [0, 1] of a generated scheme to an expert scheme (1 = same DAG)."""
     gen, exp = plain_steps(generated), plain_steps(expert)
     if not gen or not exp:
@@ -103,7 +104,7 @@ class SetQuality:
     length_gap: float  # mean |steps - best expert's steps| over generated schemes
 
 
-def set_quality(generated: Sequence[object], experts: Sequence[object]) -> SetQuality:
+def set_quality(generated: Sequence[Any], experts: Sequence[Any]) -> SetQuality:
     """Compare generated schemes with the expert schemes of the same task."""
     if not generated or not experts:
         return SetQuality(0.0, 0.0, 0.0, float("nan"))
@@ -113,6 +114,7 @@ def set_quality(generated: Sequence[object], experts: Sequence[object]) -> SetQu
                    for j in range(len(experts))) / len(experts)
     gaps = []
     for i, g in enumerate(generated):
-        best = max(range(len(experts)), key=lambda j, row=table[i]: row[j])
+        row = table[i]
+        best = max(range(len(experts)), key=row.__getitem__)
         gaps.append(abs(len(plain_steps(g)) - len(plain_steps(experts[best]))))
     return SetQuality(precision, coverage, _f1(precision, coverage), sum(gaps) / len(gaps))

@@ -189,9 +189,9 @@ def _robot_count(raw: Any, skill: str | None, task: TaskRequest, group: GroupPro
     capable = group.capable(skill) if skill else 0
     if raw is None:
         wanted = 1
-        if task.task_type and domain.canonical_feature(task.task_type) and skill:
-            feature = domain.feature_types[domain.canonical_feature(task.task_type)]
-            wanted = feature.robot_count(skill)
+        canonical = domain.canonical_feature(task.task_type) if task.task_type else None
+        if canonical is not None and skill:
+            wanted = domain.feature_types[canonical].robot_count(skill)
         if 0 < capable < wanted:
             notes.append(f"{where}: table S3 asks {wanted} robots with {skill!r}; "
                          f"group has {capable}, using {capable}")

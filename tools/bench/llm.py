@@ -23,8 +23,9 @@ import asyncio
 import json
 import statistics
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TextIO, cast
 
 FAULTS = ('{"schemes": [{"steps": [{"id": "step_1", "required_skill": "teleport", '
           '"resource": "", "dependency": []}]}]}',
@@ -71,7 +72,7 @@ class Row:
     coverage: list[float] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
-        def mean(values: list[float]) -> float | None:
+        def mean(values: Sequence[float]) -> float | None:
             return round(statistics.fmean(values), 4) if values else None
 
         runs = max(1, self.runs)
@@ -84,7 +85,8 @@ class Row:
             "time_s": {k: mean(v) for k, v in self.stage_times.items()},
             "scheme_length": mean(self.lengths), "expert_length": mean(self.expert_lengths),
             "length_gap": mean(self.gaps),
-            "quality_0_10": None if not self.quality else round(10 * mean(self.quality), 2),
+            "quality_0_10": (None if not self.quality
+                             else round(10 * statistics.fmean(self.quality), 2)),
             "coverage": mean(self.coverage),
         }
 
@@ -114,6 +116,7 @@ async def _main(args: argparse.Namespace) -> int:
                            retriever)]
     if settings.endpoint:
         chat = make_chat_model(settings.merged(model=settings.model or "unknown"))
+        assert chat is not None  # an endpoint is set
         rows.append(await _measure(_label(chat.name, args), chat, args, domain, group,
                                    task_types, retriever))
     else:
@@ -237,4 +240,4 @@ class _CurrentStderr:
 def _configure_logs() -> None:
     from actors.logs import configure_logging
 
-    configure_logging("warning", stream=_CurrentStderr())
+    configure_logging("warning", stream=cast(TextIO, _CurrentStderr()))
