@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections import Counter
 from collections.abc import Awaitable, Callable, Coroutine
-from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
 import structlog
 
 from actors.bus import Bus, BusQuery, BusSample, Declared
+from actors.envelope import ActorMetrics, Crash, Envelope, RequestError
 from protocols.clock import SimClock
 from protocols.codec import decode, encode
 from protocols.keys import KeySpace
@@ -39,58 +38,7 @@ from protocols.telemetry import (
 )
 
 _M = TypeVar("_M", bound=Message)
-
-
-class RequestError(RuntimeError):
-    """A request got no usable reply: timeout, error reply, wrong type, or the actor stopped."""
-
-    def __init__(self, key: str, problem: str, code: str = "failed") -> None:
-        super().__init__(f"request to {key}: {problem}")
-        self.key, self.problem, self.code = key, problem, code
-
-
-@dataclass
-class Envelope:
-    """A message as delivered to `on_receive`: where it came from, and how to answer it."""
-
-    key: str  # the key it arrived on
-    message: Message  # the decoded, validated message
-    query: BusQuery | None = None  # set when it is a request expecting a reply
-    received_at: float = field(default_factory=time.monotonic)  # wall monotonic seconds
-
-    @property
-    def is_request(self) -> bool:
-        """True when the sender waits for a reply."""
-        return self.query is not None
-
-
-@dataclass
-class ActorMetrics:
-    """Counters an actor keeps; `rejected` is keyed by MessageError reason (or inbox_full)."""
-
-    received: Counter[str] = field(default_factory=Counter)  # accepted messages by type tag
-    sent: Counter[str] = field(default_factory=Counter)  # published/replied messages by tag
-    rejected: Counter[str] = field(default_factory=Counter)  # rejected payloads by reason
-
-    @property
-    def received_total(self) -> int:
-        """All accepted messages."""
-        return sum(self.received.values())
-
-    @property
-    def sent_total(self) -> int:
-        """All sent messages."""
-        return sum(self.sent.values())
-
-    @property
-    def rejected_total(self) -> int:
-        """All rejected payloads."""
-        return sum(self.rejected.values())
-
-
-class _Crash:
-    def __init__(self, error: BaseException) -> None:
-        self.error = error
+__all__ = ["Actor", "ActorMetrics", "Envelope", "RequestError"]
 
 
 class Actor:
@@ -163,7 +111,7 @@ class Actor:
                 self._reject(sample.key, MessageError("payload", "delete sample", "not_msgpack"))
                 return
             try:
-                msg = decode(sample.payload, expected)
+                msg: Message = decode(sample.payload, expected)
             except MessageError as error:
                 self._reject(sample.key, error)
                 return
@@ -226,7 +174,7 @@ class Actor:
             except asyncio.CancelledError:
                 raise
             except Exception as error:
-                self._inbox.put_nowait(_Crash(error))
+                self._inbox.put_nowait(Crash(error))
 
         task = asyncio.get_running_loop().create_task(guarded())
         self._timers.add(task)
@@ -275,7 +223,7 @@ class Actor:
             raise RequestError(key, f"no reply within {timeout} s", "timeout")
         reply = replies[0]
         try:
-            answer = decode(reply.payload)
+            answer: Message = decode(reply.payload)
         except MessageError as error:
             raise RequestError(key, f"undecodable reply: {error}", "bad_reply") from None
         if isinstance(answer, ErrorReply):
@@ -315,7 +263,7 @@ class Actor:
             item = await self._inbox.get()
             if item is None:
                 return
-            if isinstance(item, _Crash):
+            if isinstance(item, Crash):
                 raise item.error
             if isinstance(item, Envelope):
                 await self._handle(item)

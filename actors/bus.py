@@ -253,7 +253,7 @@ class Bus:
             self._hand_over(replies.append, _to_bus_reply(reply))
 
         def on_done() -> None:
-            self._hand_over(lambda _: done.done() or done.set_result(None), None)
+            self._hand_over(_finish, done)
 
         kwargs: dict[str, Any] = {"timeout": timeout}
         if payload is not None:
@@ -292,7 +292,7 @@ class Bus:
                 self._hand_over(keys.append, str(reply.ok.key_expr))
 
         def on_done() -> None:
-            self._hand_over(lambda _: done.done() or done.set_result(None), None)
+            self._hand_over(_finish, done)
 
         self._session.liveliness().get(
             key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout
@@ -356,6 +356,11 @@ class Bus:
 
     def _forget(self, declared: Declared) -> None:
         self._declared.discard(declared)
+
+
+def _finish(done: asyncio.Future[None]) -> None:
+    if not done.done():
+        done.set_result(None)
 
 
 def _run_handler(handler: Callable[[Any], Any], item: Any) -> None:

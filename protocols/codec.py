@@ -9,7 +9,7 @@ the type tag, then every field; any failure raises `MessageError` naming the fie
 from __future__ import annotations
 
 import json
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 import msgpack
 
@@ -68,14 +68,22 @@ def decode_plain(payload: bytes) -> dict[str, Any]:
     return envelope
 
 
-def decode(payload: bytes, expected: type[_M] | tuple[type[_M], ...] | None = None) -> _M:
+@overload
+def decode(payload: bytes) -> Message: ...
+@overload
+def decode(payload: bytes, expected: type[_M] | tuple[type[_M], ...]) -> _M: ...
+@overload
+def decode(payload: bytes, expected: None) -> Message: ...
+
+
+def decode(payload: bytes, expected: Any = None) -> Any:
     """Decode and validate one message; with `expected`, also require its type."""
     envelope = decode_plain(payload)
     cls = MESSAGE_TYPES[envelope["type"]]
     if expected is not None and not issubclass(cls, expected):
         names = expected.__name__ if isinstance(expected, type) else [e.__name__ for e in expected]
         raise MessageError("type", f"{cls.__name__} where {names} expected", "wrong_message")
-    return from_plain(cls, envelope["body"], "body")  # type: ignore[return-value]
+    return from_plain(cls, envelope["body"], "body")
 
 
 def to_json(msg: Message) -> str:

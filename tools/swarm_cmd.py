@@ -31,7 +31,7 @@ from protocols.clock import SimClock
 from protocols.codec import decode
 from protocols.keys import KeySpace
 from protocols.messages import AdaptationEvent
-from protocols.schema import MessageError
+from protocols.schema import Message, MessageError
 from protocols.telemetry import ActorFailure, GroupStatus
 from tools.zenoh_args import add_zenoh_arguments, settings_from_args
 
@@ -102,13 +102,13 @@ class SwarmObserver:
 
     def _on_event(self, sample: BusSample) -> None:
         try:
-            msg = decode(sample.payload, (AdaptationEvent, ActorFailure))
+            msg: Message = decode(sample.payload)
         except MessageError:
             return
         if isinstance(msg, AdaptationEvent):
             self.events.append(msg)
             self._print(f"event {msg.kind:<16} {msg.subject:<10} from {msg.source}: {msg.detail}")
-        else:
+        elif isinstance(msg, ActorFailure):
             self.failures.append(msg)
             self._print(f"actor {msg.actor_id} failed ({msg.error}); gave up: {msg.gave_up}")
 

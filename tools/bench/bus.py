@@ -153,7 +153,10 @@ async def _actor_latency(requester: Actor, rounds: int) -> tuple[float, float]:
 async def _counts(session: zenoh.Session, reset: bool = False) -> dict[str, list[float]]:
     selector = PLAIN_COUNT + ("?reset=1" if reset else "")
     replies = await asyncio.to_thread(lambda: list(session.get(selector, timeout=2.0)))
-    return msgpack.unpackb(replies[0].ok.payload.to_bytes())
+    sample = replies[0].ok if replies else None
+    if sample is None:
+        raise RuntimeError("the responder did not report its counts")
+    return msgpack.unpackb(sample.payload.to_bytes())
 
 
 async def _publish_rate(
