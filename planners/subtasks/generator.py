@@ -194,13 +194,15 @@ class SchemeGenerator:
                 guide = await self._stage(run, "guide", prompts.guide_messages(ctx, analysis),
                                           prompts.GUIDE_SCHEMA, "schemes_draft")
             feedback: tuple[str, ...] = ()
+            previous = ""
             check: AnswerCheck | None = None
             for attempt in range(1 + self.max_repairs):
                 if attempt:
                     run.event("repair_request", f"asking again ({attempt}/{self.max_repairs}) "
                                                 f"with {len(feedback)} reason(s)")
-                messages = (prompts.single_stage_messages(ctx, feedback) if self.single_stage
-                            else prompts.sequencing_messages(ctx, analysis, guide, feedback))
+                messages = (prompts.single_stage_messages(ctx, feedback, previous)
+                            if self.single_stage else
+                            prompts.sequencing_messages(ctx, analysis, guide, feedback, previous))
                 schema = (prompts.SINGLE_STAGE_SCHEMA if self.single_stage
                           else prompts.SCHEMES_SCHEMA)
                 run.attempts += 1
@@ -211,7 +213,7 @@ class SchemeGenerator:
                 if check.ok:
                     return check
                 run.event("invalid_answer", "; ".join(check.errors))
-                feedback = tuple(check.errors)
+                feedback, previous = tuple(check.errors), content
             return check
         except LlmBackendError as exc:
             run.event("backend_error", str(exc))

@@ -109,18 +109,19 @@ def guide_messages(ctx: PromptContext, analysis: str) -> list[Message]:
 
 
 def sequencing_messages(ctx: PromptContext, analysis: str, guide: str,
-                        feedback: tuple[str, ...] = ()) -> list[Message]:
+                        feedback: tuple[str, ...] = (), previous: str = "") -> list[Message]:
     """Stage 3 (Fig. S6): the schemes as strict JSON (with repair reasons if any)."""
     text = (f"{core(ctx)}\n**Related Knowledge Analysis**: {analysis}\n"
             f"**Subtask Guide**: {guide}\n{_scheme_format()}")
-    return _messages(text + _feedback(feedback))
+    return _messages(text + _feedback(feedback, previous))
 
 
-def single_stage_messages(ctx: PromptContext, feedback: tuple[str, ...] = ()) -> list[Message]:
+def single_stage_messages(ctx: PromptContext, feedback: tuple[str, ...] = (),
+                          previous: str = "") -> list[Message]:
     """All three stages in one prompt (ablation)."""
     ask = ('Give "related_knowledge_analysis" (analyse the knowledge), "schemes_draft" '
            '(describe the schemes) and "schemes" in one JSON object.\n')
-    return _messages(core(ctx) + "\n" + ask + _scheme_format() + _feedback(feedback))
+    return _messages(core(ctx) + "\n" + ask + _scheme_format() + _feedback(feedback, previous))
 
 
 def _scheme_format() -> str:
@@ -135,10 +136,17 @@ def _scheme_format() -> str:
             "many robots with the skill the step needs. JSON like: " + json.dumps(example))
 
 
-def _feedback(feedback: tuple[str, ...]) -> str:
+MAX_ECHO = 3000  # characters of a rejected answer repeated in the repair prompt
+
+
+def _feedback(feedback: tuple[str, ...], previous: str = "") -> str:
     if not feedback:
         return ""
-    return ("\n**Your previous answer was rejected**, for these reasons:\n"
+    echo = previous.strip()
+    if len(echo) > MAX_ECHO:
+        echo = echo[:MAX_ECHO] + " ...(cut)"
+    shown = f"\n**Your previous answer**: {echo}" if echo else ""
+    return (f"{shown}\n**Your previous answer was rejected**, for these reasons:\n"
             + "\n".join(f"- {reason}" for reason in feedback)
             + "\nAnswer again with corrected strict JSON.")
 
