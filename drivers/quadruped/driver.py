@@ -59,7 +59,7 @@ class QuadrupedDriver(Driver):
 
     @property
     def actions(self) -> frozenset[str]:
-        return frozenset(POSTURES | SKILL_COMMANDS | {"actuate", "wait"})
+        return frozenset(POSTURES | SKILL_COMMANDS | {"actuate", "wait", "route"})
 
     # -- link ----------------------------------------------------------------------
     async def connect(self) -> Outcome:
@@ -242,6 +242,18 @@ class QuadrupedDriver(Driver):
         args = {k: v for k, v in args.items() if k != "timeout"}
         if action in POSTURES:
             return await self._simple(action)
+        if action == "route":
+            try:
+                sites = [Site.from_value(v) for v in args.get("waypoints") or []]
+            except (TypeError, ValueError, KeyError) as exc:
+                return Outcome.refused("route", f"bad waypoints: {exc}")
+            if not sites:
+                return Outcome.refused("route", "route needs a non-empty list of waypoints")
+            for site in sites:
+                outcome = await self._goto(site, self.limits.vx, 1.0)
+                if not outcome.ok:
+                    return Outcome(outcome.status, "route", outcome.reason)
+            return Outcome.success("route")
         if action == "wait":
             outcome = await self._simple("stop", action="wait")
             if outcome.ok:

@@ -115,6 +115,19 @@ async def test_kinematic_driver_runs_skills_and_refuses_missing_actions() -> Non
     assert math.isclose(uav.state.z, 10.0)
 
 
+async def test_every_planned_skill_executes_on_a_matching_body() -> None:
+    """Each (robot type, skill) of table S2 runs to success on a kinematic body of its kind."""
+    for robot_type, skills in TABLE_S2.items():
+        for skill in sorted(skills):
+            body = KinematicDriver(f"{robot_type}-{skill}", time_scale=2000.0, period=0.005,
+                                   aerial=robot_type in ("uheli", "uav"),
+                                   legged=robot_type == "dog")
+            await body.connect()
+            outcome = await perform_skill(body, robot_type, skill, Site(8, 6), seconds=1,
+                                          radius=6, spacing=3)
+            assert outcome.ok, (robot_type, skill, outcome)
+
+
 async def test_kinematic_failure_injection_fails_running_command() -> None:
     """inject_failure mid-goto: FAILED outcome, failure signal, later commands fail at once."""
     body = KinematicDriver("k", time_scale=1.0)

@@ -241,6 +241,10 @@ async def test_driver_skills_and_refusals(quadruped: QuadrupedServer) -> None:
     assert refused.status is OutcomeStatus.REFUSED and "valve" in refused.reason
     refused = await driver.perform("liquid_spray")
     assert refused.status is OutcomeStatus.REFUSED
+    assert (await driver.perform("route", waypoints=[(4, 0), (4, 4)])).ok
+    assert math.hypot(quadruped.robot.x - 4, quadruped.robot.y - 4) <= 1.0
+    refused = await driver.perform("route", waypoints=[])
+    assert refused.status is OutcomeStatus.REFUSED and "waypoints" in refused.reason
     await driver.close()
 
 
