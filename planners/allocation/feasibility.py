@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from planners.allocation.missions import MissionBank, MissionStates
+from planners.allocation.missions import MissionBank
 
 Counts = tuple[int, ...]
 RELAXED_LIMIT = 20_000
@@ -35,10 +35,10 @@ class CompletionOracle:
         self.explored = 0
         self.exhausted = False
         """True once the node limit cut a question short (answers may be 'maybe')."""
-        self._memo: dict[tuple[MissionStates, Counts], bool] = {}
-        self._relaxed: dict[tuple[MissionStates, frozenset[str]], bool] = {}
+        self._memo: dict[tuple[int, Counts], bool] = {}
+        self._relaxed: dict[tuple[int, frozenset[str]], bool] = {}
 
-    def can_finish(self, states: MissionStates, counts: Counts) -> bool:
+    def can_finish(self, states: int, counts: Counts) -> bool:
         """True if some order of the remaining letters satisfies every mission (or unsure)."""
         if self.bank.violated(states):
             return False
@@ -50,22 +50,23 @@ class CompletionOracle:
             answer = self.bank.satisfied(states)
             self._memo[key] = answer
             return answer
-        if not self.reachable_with(states, frozenset(
-                p for p, c in zip(self.propositions, counts, strict=True) if c)):
+        present = frozenset(p for p, c in zip(self.propositions, counts, strict=True) if c)
+        if not self.reachable_with(states, present):
             self._memo[key] = False
             return False
         if self.explored >= self.node_limit:
             self.exhausted = True
             return True
         self.explored += 1
-        answer = any(
-            self.can_finish(next_states, next_counts)
-            for next_states, next_counts in self._children(states, counts)
-        )
+        answer = False
+        for _, (next_states, next_counts) in self._indexed_children(states, counts):
+            if self.can_finish(next_states, next_counts):
+                answer = True
+                break
         self._memo[key] = answer
         return answer
 
-    def reachable_with(self, states: MissionStates, letters: frozenset[str]) -> bool:
+    def reachable_with(self, states: int, letters: frozenset[str]) -> bool:
         """Relaxation of the counts: some sequence that uses every letter of `letters` at
         least once (and nothing else) satisfies every mission. False is a proof."""
         key = (states, letters)
@@ -94,7 +95,7 @@ class CompletionOracle:
         self._relaxed[key] = answer
         return answer
 
-    def witness(self, states: MissionStates, counts: Counts) -> list[str] | None:
+    def witness(self, states: int, counts: Counts) -> list[str] | None:
         """One satisfying order of the remaining propositions, or None if none exists."""
         order: list[str] = []
         while any(counts):
@@ -107,19 +108,15 @@ class CompletionOracle:
                 return None
         return order if self.bank.satisfied(states) else None
 
-    def _indexed_children(self, states: MissionStates, counts: Counts):  # type: ignore[no-untyped-def]
+    def _indexed_children(self, states: int, counts: Counts):  # type: ignore[no-untyped-def]
+        """(proposition index, (next state, next counts)), closest to acceptance first;
+        the counts tuples are built lazily, only for the children actually tried."""
         options = []
         for index, count in enumerate(counts):
-            if count == 0:
-                continue
-            next_states = self.bank.step(states, self.propositions[index])
-            if self.bank.violated(next_states):
-                continue
-            next_counts = (*counts[:index], count - 1, *counts[index + 1:])
-            options.append((sum(self.bank.distances(next_states)), index, next_states,
-                            next_counts))
-        options.sort(key=lambda option: (option[0], option[1]))
-        return [(index, (s, c)) for _, index, s, c in options]
-
-    def _children(self, states: MissionStates, counts: Counts):  # type: ignore[no-untyped-def]
-        return [pair for _, pair in self._indexed_children(states, counts)]
+            if count:
+                next_states = self.bank.step(states, self.propositions[index])
+                if not self.bank.violated(next_states):
+                    options.append((self.bank.distance(next_states), index, next_states))
+        options.sort()
+        for _, index, next_states in options:
+            yield index, (next_states, (*counts[:index], counts[index] - 1, *counts[index + 1:]))

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 
 from planners.allocation.instance import Group
 from planners.allocation.timing import TimingState
@@ -37,7 +37,7 @@ class Node:
         task: int,
         group: int,
         mask: int,
-        states: tuple[Hashable, ...],
+        states: int,
         counts: tuple[int, ...],
         timing: TimingState,
         distance: float,
@@ -48,6 +48,7 @@ class Node:
         self.depth = 0 if parent is None else parent.depth + 1
         self.mask = mask
         self.states = states
+        """Interned reachable-state tuple (MissionBank id)."""
         self.counts = counts
         self.timing = timing
         self.distance = distance
@@ -88,7 +89,7 @@ class Frontier:
 
     def __init__(self, groups: Sequence[Group]) -> None:
         self.groups = groups
-        self._buckets: dict[tuple[int, tuple[Hashable, ...]], list[Node]] = {}
+        self._buckets: dict[tuple[int, int], list[Node]] = {}
         self._heap: list[tuple[float, int, Node]] = []
         self._counter = itertools.count()
         self.dominated = 0

@@ -17,6 +17,7 @@ only run once b has happened.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -91,87 +92,97 @@ NO_SYNC = SyncConstraints()
 
 
 class MissionBank:
-    """The active missions with memoised advance / distance / verdicts over state tuples."""
+    """The active missions, with state tuples interned to small ints and every operation
+    memoised per (state id, proposition): the search hashes ints, not nested tuples."""
 
     def __init__(self, missions: Iterable[tuple[str, MissionAutomatonSet]] = ()) -> None:
         self.ids: list[str] = []
         self.automata: list[MissionAutomatonSet] = []
         self._props: list[frozenset[str]] = []
-        self._step: dict[tuple[MissionStates, str], MissionStates] = {}
-        self._distance: dict[MissionStates, tuple[float, ...]] = {}
-        self._satisfied: dict[MissionStates, bool] = {}
         for mission_id, automata in missions:
-            self.add(mission_id, automata)
-
-    def add(self, mission_id: str, automata: MissionAutomatonSet) -> None:
-        """Append a mission (existing state tuples must then be extended, see `extend`)."""
-        self.ids.append(mission_id)
-        self.automata.append(automata)
-        self._props.append(frozenset(automata.propositions))
-        self._step.clear()
-        self._distance.clear()
-        self._satisfied.clear()
-
-    def remove(self, mission_id: str) -> int:
-        """Drop a mission; returns its former index (state tuples must drop that entry)."""
-        index = self.ids.index(mission_id)
-        del self.ids[index], self.automata[index], self._props[index]
-        self._step.clear()
-        self._distance.clear()
-        self._satisfied.clear()
-        return index
+            self.ids.append(mission_id)
+            self.automata.append(automata)
+            self._props.append(frozenset(automata.propositions))
+        self._index: dict[MissionStates, int] = {}
+        self._states: list[MissionStates] = []
+        self._distances: list[tuple[float, ...]] = []
+        self._distance: list[float] = []
+        self._violated: list[bool] = []
+        self._satisfied: list[bool | None] = []
+        self._step: dict[tuple[int, str], int] = {}
 
     @property
     def propositions(self) -> frozenset[str]:
         """Union of every mission's propositions."""
         return frozenset().union(*self._props)
 
-    def initial(self) -> MissionStates:
-        """Every mission's initial reachable-state set."""
-        return tuple(a.initial() for a in self.automata)
+    def intern(self, states: MissionStates) -> int:
+        """The id of a state tuple (one reachable-state set per mission)."""
+        found = self._index.get(states)
+        if found is None:
+            found = len(self._states)
+            self._index[states] = found
+            self._states.append(states)
+            distances = tuple(
+                float(a.distance(s)) for a, s in zip(self.automata, states, strict=True))
+            self._distances.append(distances)
+            self._distance.append(math.inf if math.inf in distances else sum(distances))
+            self._violated.append(math.inf in distances)
+            self._satisfied.append(None)
+        return found
+
+    def states_of(self, state: int) -> MissionStates:
+        """The state tuple behind an id."""
+        return self._states[state]
+
+    def initial(self) -> int:
+        """Id of every mission's initial reachable-state set."""
+        return self.intern(tuple(a.initial() for a in self.automata))
 
     def letter_for(self, index: int, proposition: str) -> frozenset[str]:
         """The letter mission `index` reads when a task of `proposition` completes."""
         return frozenset((proposition,)) & self._props[index]
 
-    def step(self, states: MissionStates, proposition: str) -> MissionStates:
-        """Advance every mission by the letter of one completed task (memoised)."""
-        key = (states, proposition)
+    def step(self, state: int, proposition: str) -> int:
+        """Advance every mission by the letter of one completed task (eq. S12, memoised)."""
+        key = (state, proposition)
         found = self._step.get(key)
         if found is None:
-            found = tuple(
-                automata.advance(state, self.letter_for(index, proposition))
-                for index, (automata, state) in enumerate(zip(self.automata, states, strict=True))
-            )
+            states = self._states[state]
+            found = self.intern(tuple(
+                automata.advance(part, self.letter_for(index, proposition))
+                for index, (automata, part) in enumerate(zip(self.automata, states, strict=True))
+            ))
             self._step[key] = found
         return found
 
-    def distances(self, states: MissionStates) -> tuple[float, ...]:
+    def distances(self, state: int) -> tuple[float, ...]:
         """Per mission: min psi over its reachable states (inf: violated)."""
-        found = self._distance.get(states)
-        if found is None:
-            found = tuple(a.distance(s) for a, s in zip(self.automata, states, strict=True))
-            self._distance[states] = found
-        return found
+        return self._distances[state]
 
-    def violated(self, states: MissionStates) -> bool:
+    def distance(self, state: int) -> float:
+        """Sum over missions of min psi (the eta2 term of chi); inf if any is violated."""
+        return self._distance[state]
+
+    def violated(self, state: int) -> bool:
         """Some mission can no longer be satisfied by any continuation."""
-        return any(d == float("inf") for d in self.distances(states))
+        return self._violated[state]
 
-    def satisfied(self, states: MissionStates) -> bool:
+    def satisfied(self, state: int) -> bool:
         """Every mission meets the acceptance criterion (paper S16)."""
-        found = self._satisfied.get(states)
+        found = self._satisfied[state]
         if found is None:
-            found = all(a.is_satisfied(s) for a, s in zip(self.automata, states, strict=True))
-            self._satisfied[states] = found
+            found = all(a.is_satisfied(s)
+                        for a, s in zip(self.automata, self._states[state], strict=True))
+            self._satisfied[state] = found
         return found
 
-    def replay(self, propositions: Iterable[str]) -> MissionStates:
-        """The state tuple after a sequence of completed tasks, from the initial states."""
-        states = self.initial()
+    def replay(self, propositions: Iterable[str]) -> int:
+        """The state id after a sequence of completed tasks, from the initial states."""
+        state = self.initial()
         for proposition in propositions:
-            states = self.step(states, proposition)
-        return states
+            state = self.step(state, proposition)
+        return state
 
 
 def compile_missions(

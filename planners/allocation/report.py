@@ -21,9 +21,10 @@ if TYPE_CHECKING:
 log = structlog.get_logger(__name__)
 
 
-def _verdicts(allocator: Allocator, states: tuple[object, ...]) -> tuple[MissionVerdict, ...]:
+def _verdicts(allocator: Allocator, state: int) -> tuple[MissionVerdict, ...]:
     bank = allocator.bank
-    distances = bank.distances(states)
+    distances = bank.distances(state)
+    states = bank.states_of(state)
     return tuple(
         MissionVerdict(mission_id, automata.is_satisfied(state), distance)
         for mission_id, automata, state, distance in zip(

@@ -259,7 +259,7 @@ class Allocator:
         states = self.bank.initial()
         self.root = Node(None, -1, -1, 0, states, counts,
                          initial_timing(self.groups, self._sync_index),
-                         sum(self.bank.distances(states)))
+                         self.bank.distance(states))
         self._evaluate(self.root)
         if self.explanations:
             return
@@ -334,7 +334,7 @@ class Allocator:
             if self.stats.first_feasible_s is None:
                 self.stats.first_feasible_s = elapsed
 
-    def _letter_ok(self, node: Node, t: int) -> tuple[tuple[object, ...], tuple[int, ...]] | None:
+    def _letter_ok(self, node: Node, t: int) -> tuple[int, tuple[int, ...]] | None:
         """(next states, next counts) if task t may complete next, else None."""
         if node.mask >> t & 1:
             return None
@@ -368,7 +368,7 @@ class Allocator:
         task = self.tasks[t]
         timing, _, _, _ = append_step(node.timing, task, g, self.groups[g], self._sync_index)
         child = Node(node, t, g, node.mask | 1 << t, states, counts, timing,
-                     sum(self.bank.distances(states)))
+                     self.bank.distance(states))
         self._evaluate(child)
         return child
 
@@ -431,7 +431,7 @@ class Allocator:
                 ok = self._letter_ok(node, t)
                 if ok is None:
                     continue
-                distance = sum(self.bank.distances(ok[0]))
+                distance = self.bank.distance(ok[0])
                 for g in self._capable[t]:
                     start, _ = earliest_start(node.timing, self.tasks[t], g, self.groups[g],
                                               self._sync_index)
