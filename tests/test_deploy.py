@@ -165,11 +165,49 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
         for process in restarted:
             process.terminate()
         deploy.send_signal(signal.SIGTERM)
-        code = deploy.wait(30)
+        rest, _ = deploy.communicate(timeout=30)
         for process in restarted:
             process.wait(10)
-    assert code == 0
+    assert deploy.returncode == 0
+    assert "ugv-1 (pid" in rest and "not restarted" in rest  # deploy restarts nothing itself
+    assert rest.rstrip().endswith("deploy: stopped")
     assert not [name for name, pid in pids.items() if _pid_alive(pid)], "orphaned children"
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(60)
+def test_ctrl_c_stops_every_child(tmp_path: Path) -> None:
+    """SIGINT (Ctrl-C) to deploy stops the router and all actor processes, leaving none."""
+    port = free_port()
+    swarm = tmp_path / "swarm.toml"
+    swarm.write_text(SWARM)
+    deploy_file = tmp_path / "deploy.toml"
+    deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "tcp/127.0.0.1:{port}"\n')
+    deploy = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tools.cli",
+            "deploy",
+            str(deploy_file),
+            "--log-dir",
+            str(tmp_path / "logs"),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    pids = []
+    for line in deploy.stdout:  # type: ignore[union-attr]
+        if line.startswith("deploy: started"):
+            pids.append(int(line.split()[-1]))
+        if line.startswith("deploy: 6 actors"):
+            break
+    time.sleep(1.0)
+    deploy.send_signal(signal.SIGINT)
+    deploy.communicate(timeout=30)
+    assert deploy.returncode == 0
+    assert len(pids) == 7 and not [pid for pid in pids if _pid_alive(pid)]
 
 
 async def _has_all(bus: Bus, everyone: tuple[str, ...]) -> bool:
