@@ -6,13 +6,17 @@ import argparse
 import asyncio
 import contextlib
 import signal
+import sys
 
+from actors.logs import configure_logging
 from drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=int, default=DEFAULT_PORT,
                         help=f"TCP port (default {DEFAULT_PORT})")
+    parser.add_argument("--log-level", default="info",
+                        help="debug, info, warning or error (JSON lines on stderr)")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
     parser.add_argument("--speedup", "--time-scale", dest="speedup", type=float, default=1.0,
                         help="simulated seconds per wall second (default 1)")
@@ -38,8 +42,9 @@ async def serve(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
+        configure_logging(args.log_level)
         asyncio.run(serve(args))
     except (ValueError, OSError) as exc:
-        print(f"ltlswarm quadruped-sim: {exc}")
+        print(f"ltlswarm quadruped-sim: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -10,7 +10,9 @@ import argparse
 import asyncio
 import contextlib
 import signal
+import sys
 
+from actors.logs import configure_logging
 from drivers.geo import parse_geo
 from drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
 
@@ -26,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="maximum ground speed in m/s (table S2: 2.0)")
     parser.add_argument("--speedup", "--time-scale", dest="speedup", type=float, default=1.0,
                         help="simulated seconds per wall second (default 1)")
+    parser.add_argument("--log-level", default="info",
+                        help="debug, info, warning or error (JSON lines on stderr)")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
     parser.add_argument("--port", type=int, default=None, help="override the TCP port")
     parser.add_argument("--sysid", type=int, default=None,
@@ -58,6 +62,7 @@ async def serve(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
+        configure_logging(args.log_level)
         if args.port is None:
             instance_port(args.instance)
         if args.home:
@@ -66,6 +71,6 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--speed and --speedup must be positive")
         asyncio.run(serve(args))
     except (ValueError, OSError) as exc:
-        print(f"ltlswarm sitl: {exc}")
+        print(f"ltlswarm sitl: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -263,3 +263,24 @@ async def test_udpout_connection_string(rover: SitlServer) -> None:
     assert outcome.ok, outcome
     assert (await driver.goto(Site(-5, 5))).ok
     await driver.close()
+
+
+async def test_connect_to_something_that_is_not_a_vehicle() -> None:
+    """A TCP peer that only sends junk: connect times out with a reason, nothing raises."""
+    rng = random.Random(2)
+
+    async def junk_peer(_reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        with contextlib.suppress(ConnectionError):
+            for _ in range(40):
+                writer.write(bytes(rng.getrandbits(8) for _ in range(256)))
+                await writer.drain()
+                await asyncio.sleep(0.05)
+        writer.close()
+
+    server = await asyncio.start_server(junk_peer, "127.0.0.1", 0)
+    port = server.sockets[0].getsockname()[1]
+    driver = MavlinkDriver("confused", f"tcp:127.0.0.1:{port}", connect_timeout=1.5)
+    outcome = await driver.connect()
+    assert outcome.status is OutcomeStatus.TIMEOUT and "HEARTBEAT" in outcome.reason
+    server.close()
+    await server.wait_closed()

@@ -242,3 +242,24 @@ async def test_random_bytes_do_not_crash_the_vehicle(copter: SitlServer) -> None
     client = await client_for(copter)
     assert await asyncio.to_thread(client.command, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
     client.close()
+
+
+async def test_random_datagrams_do_not_crash_the_udp_link(rover: SitlServer) -> None:
+    """Random datagrams at the vehicle's UDP port: it keeps answering real MAVLink there."""
+    port = await rover.add_udp("127.0.0.1:0", listen=True)
+    rng = __import__("random").Random(9)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        for _ in range(200):
+            sock.sendto(bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 600))),
+                        ("127.0.0.1", port))
+    await asyncio.sleep(0.2)
+
+    def heartbeat_over_udp() -> Any:
+        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=249)
+        conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        found = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=3)
+        conn.close()
+        return found
+
+    heartbeat = await asyncio.to_thread(heartbeat_over_udp)
+    assert heartbeat is not None and heartbeat.type == mavlink.MAV_TYPE_GROUND_ROVER

@@ -1,0 +1,30 @@
+"""`ltlswarm sitl` and `ltlswarm quadruped-sim`: bad options are refused with a message."""
+
+from __future__ import annotations
+
+import pytest
+
+from tools.cli import main
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["sitl", "--home", "95,1"], "out of range"),
+    (["sitl", "--home", "north,south"], "non-numeric"),
+    (["sitl", "--instance", "99999"], "instance must be in"),
+    (["sitl", "--speed", "0"], "must be positive"),
+    (["sitl", "--log-level", "loud"], "unknown log level"),
+    (["quadruped-sim", "--speedup", "-2"], "speedup must be positive"),
+])
+def test_bad_options_exit_2_with_reason(argv: list[str], message: str,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """Each bad option exits with status 2 and names the problem on stderr."""
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_unknown_vehicle_type_rejected_by_argparse(capsys: pytest.CaptureFixture[str]) -> None:
+    """--type plane is not a choice."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(["sitl", "--type", "plane"])
+    assert exit_info.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
