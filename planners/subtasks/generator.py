@@ -135,7 +135,7 @@ class SchemeGenerator:
             self.fallback.name if uses_llm else self.reasoner.name)
         result = GenerationResult(run.task.task_id, tuple(check.schemes), tuple(run.events),
                                   dict(run.timings), run.used_llm, reasoner_name,
-                                  tuple(run.hits), run.attempts)
+                                  tuple(run.hits), run.attempts, dict(run.outputs))
         _log.info("schemes_generated", task=task.task_id, group=group.group_id,
                   schemes=len(result.schemes), used_llm=result.used_llm,
                   reasoner=reasoner_name, attempts=run.attempts)
@@ -208,6 +208,7 @@ class SchemeGenerator:
                 run.attempts += 1
                 with run.timed("sequencing"):
                     content = await self.reasoner.chat(messages, schema)
+                run.outputs[f"answer_{attempt + 1}"] = content
                 with run.timed("validation"):
                     check = self._check(content, run, origin)
                 if check.ok:
@@ -231,10 +232,12 @@ class SchemeGenerator:
                      schema: dict[str, Any], key: str) -> str:
         with run.timed(stage):
             content = await self.reasoner.chat(messages, schema)
+        run.outputs[stage] = content
         try:
             answer, _ = parse_json_answer(content)
             value = answer.get(key)
             if isinstance(value, str) and value.strip():
+                run.outputs[stage] = value
                 return value
             run.event("stage_answer_unusual", f"{stage}: no string {key!r}; using the raw "
                                               f"JSON as text")
@@ -255,6 +258,7 @@ class _Run:
         self.hits: list[RetrievalHit] = []
         self.attempts = 0
         self.used_llm = False
+        self.outputs: dict[str, str] = {}
 
     def event(self, kind: str, detail: str) -> None:
         self.events.append(GenerationEvent(kind, detail))

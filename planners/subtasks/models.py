@@ -87,6 +87,8 @@ class PerceptionContext:
     resources: tuple[ResourceSighting, ...] = ()
     # resource -> regions worth exploring for it; "*" applies to every resource
     candidate_locations: Mapping[str, tuple[Location, ...]] = field(default_factory=dict)
+    # resources searched for and not found (a scheme needing one is not offered)
+    unavailable: frozenset[str] = frozenset()
     notes: str = ""  # free text from perception (fed to the LLM prompt)
 
     def available(self) -> frozenset[str]:
@@ -188,12 +190,15 @@ class GenerationResult:
     reasoner: str
     retrieved: tuple[RetrievalHit, ...] = ()
     attempts: int = 0  # LLM sequencing answers requested (0 for the offline reasoner)
+    # what each LLM stage said (analysis, guide, answer_N): for the operator to verify
+    stage_outputs: Mapping[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able form."""
         return {
             "task_id": self.task_id, "used_llm": self.used_llm, "reasoner": self.reasoner,
             "attempts": self.attempts, "timings": dict(self.timings),
+            "stage_outputs": dict(self.stage_outputs),
             "schemes": [s.to_dict() for s in self.schemes],
             "events": [{"kind": e.kind, "detail": e.detail} for e in self.events],
             "retrieved": [{"plan_id": h.plan_id, "task_type": h.task_type,

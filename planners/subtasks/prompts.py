@@ -77,6 +77,9 @@ def core(ctx: PromptContext) -> str:
         lines.append(f"**Task type**: {ctx.task_type}")
     nearby = sorted(ctx.context.available())
     lines.append("**Resources nearby**: " + (", ".join(nearby) or "none seen yet"))
+    if ctx.context.unavailable:
+        lines.append("**Searched for and not found (do not use)**: "
+                     + ", ".join(sorted(ctx.context.unavailable)))
     lines.append("**Known resource types** (others may be found by exploring): "
                  + ", ".join(f"{n} (used by {', '.join(sorted(r.used_by))})"
                              for n, r in domain.resources.items()))

@@ -8,7 +8,8 @@ in words:
 
 - schema: types, 1..3 schemes, 1..MAX_STEPS steps, unique step ids;
 - every skill exists in the domain (aliases resolve) and some robot of the group has it;
-- every resource exists in the domain and the step's skill uses it;
+- every resource exists in the domain, the step's skill uses it, and it is not one the
+  group searched for in vain (`PerceptionContext.unavailable`);
 - robot counts are integers within the number of capable robots of the group;
 - durations > 0, success estimates in (0, 1];
 - dependencies point at existing steps and are acyclic.
@@ -121,7 +122,7 @@ def _scheme(raw: Any, scheme_id: str, task: TaskRequest, group: GroupProfile,
         return None
     ids = {step_id for step_id, _ in entries}
     notes: list[str] = []
-    steps = [_step(step_id, spec, ids, task, group, domain, errors, notes)
+    steps = [_step(step_id, spec, ids, task, group, context, domain, errors, notes)
              for step_id, spec in entries]
     if errors:
         return None
@@ -137,7 +138,8 @@ def _scheme(raw: Any, scheme_id: str, task: TaskRequest, group: GroupProfile,
 
 
 def _step(step_id: str, spec: dict, ids: set[str], task: TaskRequest, group: GroupProfile,
-          domain: Domain, errors: list[str], notes: list[str]) -> Step:
+          context: PerceptionContext, domain: Domain, errors: list[str],
+          notes: list[str]) -> Step:
     where = f"step {step_id}"
     bad = len(errors)
     raw_skill = spec.get("required_skill", spec.get("skill"))
@@ -149,7 +151,7 @@ def _step(step_id: str, spec: dict, ids: set[str], task: TaskRequest, group: Gro
     if skill is not None and group.capable(skill) == 0:
         errors.append(f"{where}: no robot of group {group.group_id!r} has skill {skill!r}")
     resource = _resource(spec.get("resource", spec.get("required_resources")), skill, domain,
-                         where, errors)
+                         where, errors, context.unavailable)
     robots = _robot_count(spec.get("robots"), skill, task, group, domain, where, errors, notes)
     default = domain.skills.get(skill) if skill else None
     duration = _bounded(spec.get("duration"), default.duration_s if default else 1.0,
@@ -165,7 +167,7 @@ def _step(step_id: str, spec: dict, ids: set[str], task: TaskRequest, group: Gro
 
 
 def _resource(raw: Any, skill: str | None, domain: Domain, where: str,
-              errors: list[str]) -> str | None:
+              errors: list[str], unavailable: frozenset[str] = frozenset()) -> str | None:
     if isinstance(raw, list):
         if len(raw) > 1:
             errors.append(f"{where}: at most one resource per step, got {raw!r}")
@@ -177,6 +179,10 @@ def _resource(raw: Any, skill: str | None, domain: Domain, where: str,
     if resource is None:
         errors.append(f"{where}: unknown resource {raw!r} (known: {', '.join(domain.resources)})")
         return None
+    if resource in unavailable:
+        errors.append(f"{where}: resource {resource!r} was searched for and not found; "
+                      f"use another resource or way")
+        return resource
     users = domain.resources[resource].used_by
     if skill is not None and skill not in users and skill not in domain.exploration_skills:
         errors.append(f"{where}: resource {resource!r} is not used by skill {skill!r} "

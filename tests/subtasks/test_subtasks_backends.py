@@ -58,6 +58,9 @@ async def test_valid_answer_three_stages(api, domain, alpha, assert_sound):
     assert "guide text" in server.requests[2].user_text
     assert "Related Knowledge" in server.requests[0].user_text
     assert {"analysis", "guide", "sequencing", "retrieval"} <= set(result.timings)
+    assert result.stage_outputs["analysis"] == "analysis text"
+    assert result.stage_outputs["guide"] == "guide text"
+    assert result.stage_outputs["answer_1"] == VALID
     (scheme,) = result.schemes
     assert scheme.used_llm and [s.skill for s in scheme.steps] == [
         "inspection", "liquid_spray", "monitoring"]
@@ -87,6 +90,7 @@ async def test_bad_answer_repaired(api, kind, domain, alpha, assert_sound):
     assert reason in invalid.detail
     repair_prompt = server.requests[-1].user_text
     assert "previous answer was rejected" in repair_prompt and reason in repair_prompt
+    assert bad[:40] in repair_prompt  # the rejected answer is shown back to the model
     for scheme in result.schemes:
         assert_sound(scheme, domain, alpha, CONTEXT)
 

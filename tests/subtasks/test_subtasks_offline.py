@@ -195,3 +195,13 @@ async def test_generate_async_runs_retrieval_off_the_loop(domain, alpha):
                                      for t in tasks))
     assert all(r.schemes for r in results)
     assert threads and threading.get_ident() not in threads
+
+
+def test_regeneration_after_failed_exploration(domain, alpha):
+    """Fig. 3B: the felt was not found, so only the water scheme is offered."""
+    context = PerceptionContext(resources=(ResourceSighting("water", (1.0, 1.0)),),
+                                unavailable=frozenset({"asbestos_felt"}))
+    task = TaskRequest("t", "liquid flame", "high_temp_liquid_flame", (0.0, 0.0))
+    result = SchemeGenerator(domain).generate(task, alpha, context)
+    assert [_plain(s) for s in result.schemes] == [EXPECTED["high_temp_liquid_flame"][1]]
+    assert any("searched for and not found" in e.detail for e in result.events)

@@ -185,3 +185,11 @@ def test_fuzzed_answers_never_crash_and_never_leak_invalid(answer, domain, alpha
     check = validate_answer(answer, TASK, alpha, context, domain, ORIGIN)
     for scheme in check.schemes:
         assert_sound(scheme, domain, alpha, context)
+
+
+def test_unavailable_resource_rejected(domain, alpha):
+    """A resource the group searched for in vain is refused with that reason."""
+    context = PerceptionContext(unavailable=frozenset({"metal_net"}))
+    answer = {"schemes": [{"steps": [_step(1, "laying", "metal_net")]}]}
+    check = _check(answer, domain, alpha, context)
+    assert "'metal_net' was searched for and not found" in check.errors[0]
