@@ -6,6 +6,10 @@ zenoh-python has no asyncio API, so this module bridges it:
   `loop.call_soon_threadsafe` — never block, never call back into Zenoh there;
 - `get` uses a callback handler whose drop hook resolves an asyncio future, so nothing
   blocks; opening and closing a session (which may block) go through `asyncio.to_thread`;
+- get-reply and queryable callbacks run directly on Zenoh's thread (`indirect=False`):
+  with the default, zenoh-python starts a Python thread for every get (profiled: most of a
+  request's cost). They only copy and enqueue, so they never hold Zenoh up. Subscribers
+  keep Zenoh's own callback thread, which absorbs bursts better;
 - every put and reply carries `Encoding("application/msgpack")`;
 - `close()` undeclares everything and closes the session (a session left open with a
   callback subscriber hangs interpreter exit); `async with Bus.open(...)` does it for you.
@@ -239,7 +243,9 @@ class Bus:
             if not self._hand_over(handler, bus_query):
                 query.drop()
 
-        queryable = self._session.declare_queryable(key_expr, on_query)
+        queryable = self._session.declare_queryable(
+            key_expr, zenoh.handlers.Callback(on_query, indirect=False)
+        )
         return self._remember(queryable, f"queryable {key_expr}")
 
     async def get(
@@ -258,7 +264,9 @@ class Bus:
         kwargs: dict[str, Any] = {"timeout": timeout}
         if payload is not None:
             kwargs.update(payload=payload, encoding=MSGPACK)
-        self._session.get(selector, zenoh.handlers.Callback(on_reply, on_done), **kwargs)
+        self._session.get(
+            selector, zenoh.handlers.Callback(on_reply, on_done, indirect=False), **kwargs
+        )
         await self._wait_done(done, timeout + 1.0, selector)
         return list(replies)
 
@@ -295,7 +303,7 @@ class Bus:
             self._hand_over(_finish, done)
 
         self._session.liveliness().get(
-            key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout
+            key_expr, zenoh.handlers.Callback(on_reply, on_done, indirect=False), timeout=timeout
         )
         await self._wait_done(done, timeout + 1.0, key_expr)
         return sorted(keys)
