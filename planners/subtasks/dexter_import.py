@@ -78,6 +78,10 @@ class DexterImport:
                            "exploration_skills": list(domain.exploration_skills)},
                 "skills": skills, "robot_types": self.robot_types, "tasks": tasks,
                 "resources": resources, "plans": self.plans,
+                "groups": {name: {"description": g.description,
+                                  "robots": [{"id": r.id, "type": r.type}
+                                             for r in g.robots if r.type in self.robot_types]}
+                           for name, g in domain.groups.items()},
                 "expert_schemes": self.expert_schemes_json()}
 
 

@@ -48,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--tasks", help="comma-separated task types (default: all)")
     parser.add_argument("--group", default="alpha")
+    parser.add_argument("--domain", help="domain folder or file (default: chemical plant)")
     parser.add_argument("--retriever", choices=("embedding", "keyword"), default="embedding")
     parser.add_argument("--retrieval", action="store_true",
                         help="also measure retrieval accuracy on the domain's paraphrases")
@@ -101,8 +102,12 @@ async def _main(args: argparse.Namespace) -> int:
     from planners.subtasks.backends import LlmSettings, make_chat_model
     from planners.subtasks.groups import resolve_group
 
-    domain = load_domain()
-    group = resolve_group(args.group, domain)
+    try:
+        domain = load_domain(args.domain)
+        group = resolve_group(args.group, domain)
+    except ValueError as exc:  # DomainError is a ValueError
+        print(f"bench llm: {exc}", file=sys.stderr)
+        return 2
     task_types = args.tasks.split(",") if args.tasks else list(domain.task_types())
     unknown = [t for t in task_types if t not in domain.expert_schemes]
     if unknown:
@@ -192,7 +197,7 @@ def _retrieval_accuracy(domain, retriever) -> dict[str, Any]:
     from planners.subtasks.domain import load_paraphrases
     from planners.subtasks.retrieval import KeywordRetriever
 
-    queries = load_paraphrases()
+    queries = {q: t for q, t in load_paraphrases().items() if t in domain.task_types()}
     out = {}
     for candidate in (retriever, KeywordRetriever(domain.plans)):
         hits = sum(candidate.search(q, 1)[0].task_type == t for q, t in queries.items())
