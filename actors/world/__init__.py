@@ -1,7 +1,7 @@
 """The simulated chemical plant (pure; the world actor wraps it in asyncio).
 
 `World.from_config("configs/scenarios/plant_hard.toml")` builds the paper's hard plant;
-see `model.py` for the API, `config.py` for the scenario and swarm file formats,
+see `model.py` for the API, `config.py` and `swarm.py` for the file formats,
 `effects.py` for the effect rules and `layout.py` for the point patterns.
 """
 
@@ -9,16 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from actors.world.config import (
-    PerceptionConfig,
-    RobotConfig,
-    ScenarioConfig,
-    ScenarioError,
-    SwarmConfig,
-    group_capability_gaps,
-    load_scenario,
-    load_swarm,
-)
+from actors.world.config import PerceptionConfig, ScenarioConfig, ScenarioError, load_scenario
 from actors.world.effects import EffectRule, EffectRules, EffectRulesError, Verdict
 from actors.world.generate import Feature
 from actors.world.model import (
@@ -29,6 +20,7 @@ from actors.world.model import (
     World,
     WorldError,
 )
+from actors.world.swarm import RobotConfig, SwarmConfig, group_capability_gaps, load_swarm
 from protocols.messages import Position
 from protocols.operator_flow import OperatorFlow
 from protocols.operator_script import ScriptedOperator

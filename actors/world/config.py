@@ -1,4 +1,4 @@
-"""Scenario and swarm configs (TOML): how many features of what, where, when; who flies.
+"""Scenario configs (TOML): how many features of what, where and when (swarms: swarm.py).
 
 A scenario file (`configs/scenarios/plant_*.toml`) names its swarm file and its effect
 rules file (paths relative to the scenario). Feature, skill and resource names are the
@@ -19,7 +19,6 @@ from typing import Any
 from actors.world.effects import EffectRules, EffectRulesError, parse_effect_rules
 from actors.world.layout import LAYOUTS
 
-BODIES = ("mavlink", "quadruped", "kinematic")
 DIFFICULTIES = ("easy", "medium", "hard")
 
 
@@ -76,33 +75,6 @@ class ScenarioConfig:
     def task_total(self) -> int:
         """Task features the generator places (explicit ones not counted)."""
         return sum(self.task_counts.values())
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """One robot of the swarm."""
-
-    id: str
-    type: str
-    group: str
-    body: str
-    start: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class SwarmConfig:
-    """The swarm: robots with their groups and bodies."""
-
-    name: str
-    robots: tuple[RobotConfig, ...]
-
-    @property
-    def groups(self) -> dict[str, tuple[RobotConfig, ...]]:
-        """Robots of each group, in file order."""
-        result: dict[str, list[RobotConfig]] = {}
-        for robot in self.robots:
-            result.setdefault(robot.group, []).append(robot)
-        return {name: tuple(robots) for name, robots in result.items()}
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -345,72 +317,3 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
         extra={k: v for k, v in data.items() if k not in known},
         source=where,
     )
-
-
-def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
-    """Parse a swarm file: groups with robot counts per type, bodies, optional overrides."""
-    path = Path(path)
-    data = read_toml(path)
-    root = _Reader(data, str(path))
-    root.only("swarm", "bodies", "groups", "robot")
-    bodies = root.sub("bodies")
-    for robot_type, body in bodies.table.items():
-        if robot_type not in domain.robot_types or body not in BODIES:
-            raise ScenarioError(
-                f"{bodies.where}.{robot_type}: needs a robot type and a body in {BODIES}"
-            )
-    overrides = {}
-    robot_tables = data.get("robot", [])
-    if not isinstance(robot_tables, list):
-        raise ScenarioError(f"{path}: [[robot]] must be an array of tables")
-    for i, spec in enumerate(robot_tables):
-        reader = _Reader(spec, f"{path}: robot[{i}]")
-        reader.only("id", "body", "start")
-        if not isinstance(spec.get("id"), str):
-            raise ScenarioError(f"{reader.where}.id: must name a robot")
-        if spec.get("body") not in (*BODIES, None):
-            raise ScenarioError(f"{reader.where}.body: must be one of {BODIES}")
-        if "start" in spec:
-            reader.point("start", (0.0, 0.0))
-        overrides[spec["id"]] = spec
-    robots = []
-    for group, spec in root.sub("groups").table.items():
-        reader = _Reader(spec, f"{path}: groups.{group}")
-        reader.only("base", "robots")
-        base = reader.point("base", (50.0, 50.0))
-        counts = reader.sub("robots")
-        for robot_type in counts.table:
-            if robot_type not in domain.robot_types:
-                raise ScenarioError(f"{counts.where}.{robot_type}: not a robot type")
-            for k in range(1, counts.integer(robot_type, low=0) + 1):
-                robot_id = f"{group}_{robot_type}{k}"
-                over = overrides.pop(robot_id, {})
-                offset = 6.0 * len([r for r in robots if r.group == group])
-                start = tuple(over.get("start", (base[0] + offset, base[1])))  # checked above
-                body = over.get("body") or bodies.table.get(robot_type, "kinematic")
-                robots.append(
-                    RobotConfig(
-                        robot_id, robot_type, group, body, (float(start[0]), float(start[1]))
-                    )
-                )
-    if overrides:
-        raise ScenarioError(f"{path}: [[robot]] overrides name unknown robots {sorted(overrides)}")
-    if not robots:
-        raise ScenarioError(f"{path}: the swarm has no robots")
-    return SwarmConfig(str(data.get("swarm", {}).get("name", path.stem)), tuple(robots))
-
-
-def group_capability_gaps(
-    swarm: SwarmConfig, domain: Any, task_types: list[str] | None = None
-) -> dict[str, list[str]]:
-    """Per group, the table S3 requirements it cannot staff ("task: skill needs n, has m")."""
-    gaps: dict[str, list[str]] = {}
-    for group, robots in swarm.groups.items():
-        for task in task_types or list(domain.task_types()):
-            for skill, count in domain.feature_types[task].required_skills:
-                able = sum(skill in domain.robot_types[r.type].skills for r in robots)
-                if able < count:
-                    gaps.setdefault(group, []).append(
-                        f"{task}: {skill} needs {count} robots, group has {able}"
-                    )
-    return gaps

@@ -27,8 +27,9 @@ from typing import Any
 import numpy as np
 
 from actors.world.actions import WorldActions
-from actors.world.config import ScenarioConfig, SwarmConfig, load_scenario, load_swarm
+from actors.world.config import ScenarioConfig, load_scenario
 from actors.world.generate import Feature, generate_features
+from actors.world.swarm import SwarmConfig, load_swarm
 from actors.world.types import (
     Appearance,
     Detection,

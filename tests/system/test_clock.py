@@ -38,7 +38,8 @@ def test_rebased_clock_is_continuous(speedup: float, new_speed: float, wall: flo
     clock = SimClock(wall_start=0.0, speedup=speedup)
     faster = clock.rebased(wall, new_speed)
     assert faster.now(wall) == pytest.approx(clock.now(wall), rel=1e-9, abs=1e-6)
-    assert faster.now(wall + 1.0) - faster.now(wall) == pytest.approx(new_speed, rel=1e-6)
+    scale = max(1.0, abs(faster.now(wall)))  # float spacing of the values subtracted
+    assert faster.now(wall + 1.0) - faster.now(wall) == pytest.approx(new_speed, abs=1e-9 * scale)
 
 
 def test_dict_round_trip() -> None:
