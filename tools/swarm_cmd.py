@@ -158,9 +158,12 @@ async def main(
     """Run the swarm; return the exit status."""
     for kill in kills:
         config.role_of(kill.actor_id)  # unknown ids fail before anything starts
+    stop = asyncio.Event()
+    remove_signals = install_stop_signals(stop)  # before opening: Ctrl-C never strands a session
     try:
         bus = await Bus.open(settings)
     except Exception as error:
+        remove_signals()
         print(
             f"swarm: cannot open the Zenoh session ({error}); is another run listening on "
             f"{', '.join(settings.listen)}? Pass --listen tcp/127.0.0.1:PORT.",
@@ -168,8 +171,6 @@ async def main(
         )
         return 2
     started = time.monotonic()
-    stop = asyncio.Event()
-    remove_signals = install_stop_signals(stop)
     supervisor = Supervisor(bus, config.keys)
     observer = SwarmObserver(bus, config.keys, out, started)
     clock = SimClock(wall_start=time.time(), speedup=config.speedup)
