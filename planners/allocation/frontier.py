@@ -87,8 +87,11 @@ def dominates(a: TimingState, b: TimingState, groups: Sequence[Group]) -> bool:
 class Frontier:
     """Non-dominated open nodes (S15), bucketed for dominance and heaped for selection."""
 
-    def __init__(self, groups: Sequence[Group]) -> None:
+    def __init__(self, groups: Sequence[Group], max_open: int = 250_000) -> None:
         self.groups = groups
+        self.max_open = max_open
+        self.trimmed = False
+        """True once nodes were dropped for memory: exhaustion then proves nothing."""
         self._buckets: dict[tuple[int, int], list[Node]] = {}
         self._heap: list[tuple[float, int, Node]] = []
         self._counter = itertools.count()
@@ -115,7 +118,21 @@ class Frontier:
         survivors.append(node)
         self._buckets[bucket_key] = survivors
         heapq.heappush(self._heap, (node.key, next(self._counter), node))
+        if len(self._heap) > self.max_open:
+            self._trim()
         return True
+
+    def _trim(self) -> None:
+        """Keep the better half (by key) of the live open nodes; the rest are dropped."""
+        live = sorted(entry for entry in self._heap if entry[2].alive and not entry[2].expanded)
+        keep = live[: self.max_open // 2]
+        for _, _, node in live[self.max_open // 2 :]:
+            node.alive = False
+        self._heap = keep  # a sorted list is a valid heap
+        self._buckets = {}
+        for _, _, node in keep:
+            self._buckets.setdefault((node.mask, node.states), []).append(node)
+        self.trimmed = True
 
     def pop(self, bound: float) -> Node | None:
         """The live unexpanded node of lowest key whose lower bound is below `bound`."""

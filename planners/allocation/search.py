@@ -73,6 +73,9 @@ log = structlog.get_logger(__name__)
 DIVE_NOISE = 0.15
 """Relative random perturbation of completion times in the improvement dives."""
 
+IMPROVE_SHARE = 0.3
+"""Largest share of the remaining time budget one local-improvement call may take."""
+
 SEEDS_KEPT = 64
 """Open nodes (besides the incumbent) carried over by an incremental change."""
 
@@ -171,7 +174,9 @@ class Allocator:
         polished: Node | None = None
         while stats.expansions < limit and self._clock() < deadline:
             if self.incumbent is not None and self.incumbent is not polished:
-                improve_incumbent(self, lambda: self._clock() > deadline)
+                now = self._clock()
+                stop = now + IMPROVE_SHARE * (deadline - now) if budget is not None else math.inf
+                improve_incumbent(self, lambda: self._clock() > stop)  # noqa: B023
                 polished = self.incumbent
             bound = self.incumbent_objective
             batch = []
@@ -181,7 +186,7 @@ class Allocator:
                     break
                 batch.append(node)
             if not batch:
-                self._exhausted = True
+                self._exhausted = not self.frontier.trimmed
                 break
             best_child: Node | None = None
             for node in batch:
@@ -425,25 +430,30 @@ class Allocator:
         while node.mask != self._full:
             if self._clock() > deadline or node.lower >= self.incumbent_objective - 1e-9:
                 return
-            best: tuple[float, float, int, int] | None = None
-            best_ok = None
+            candidates: list[tuple[float, float, int, int]] = []
             for t in range(len(self.tasks)):
-                ok = self._letter_ok(node, t)
-                if ok is None:
+                if node.mask >> t & 1:
                     continue
-                distance = self.bank.distance(ok[0])
+                twin = self._twin[t]
+                if twin >= 0 and not node.mask >> twin & 1:
+                    continue
+                following = self.bank.step(node.states, self.tasks[t].proposition)
+                if self.bank.violated(following):
+                    continue
+                distance = self.bank.distance(following)
                 for g in self._capable[t]:
                     start, _ = earliest_start(node.timing, self.tasks[t], g, self.groups[g],
                                               self._sync_index)
                     end = start + self.tasks[t].duration
                     if noise:
                         end *= 1.0 + noise * rng.random()
-                    score = (end, distance, t, g)
-                    if best is None or score < best:
-                        best, best_ok = score, ok
-            if best is None:
-                return
-            child = self.child(node, best[2], best[3], best_ok)
+                    candidates.append((end, distance, t, g))
+            candidates.sort()
+            child = None
+            for _, _, t, g in candidates:  # the completion oracle only as far as needed
+                child = self.child(node, t, g)
+                if child is not None:
+                    break
             if child is None:
                 return
             node = child
