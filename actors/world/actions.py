@@ -56,14 +56,15 @@ class WorldActions:
         present one is used). Operating a valve or switch may also target the resource
         feature itself: it then acts on the tasks within `control_radius_m` that it feeds.
         `positions` (robot id -> (x, y)), when given, must lie within `action_range_m`.
+        A failed action is a result with a `cause`; malformed arguments (a non-finite time,
+        a position that is not two finite numbers) raise `WorldError`.
         """
         now = check_time(now)
         robots = sorted({robot_ids} if isinstance(robot_ids, str) else set(robot_ids))
         skill_name = self.domain.canonical_skill(skill) or skill
         res_name = "" if not resource else (self.domain.canonical_resource(resource) or resource)
-        result = self._apply(
-            skill_name, res_name, feature_id, robots, now, resource_id, positions or {}
-        )
+        checked = {robot: check_position(xy) for robot, xy in (positions or {}).items()}
+        result = self._apply(skill_name, res_name, feature_id, robots, now, resource_id, checked)
         self._history.append(result)
         return result
 

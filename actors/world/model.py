@@ -102,7 +102,10 @@ class World(WorldActions):
 
     # ------------------------------------------------------------------ time
     def step(self, now: float) -> list[Appearance]:
-        """Features that appeared up to `now` and were not reported before, by time."""
+        """Features that appeared up to `now` and were not reported before, by time.
+
+        Ground truth for the world actor and the report; the swarm itself learns about
+        features only through `perceive`."""
         now = check_time(now)
         if now < self._last_step:
             raise WorldError(f"step time went backwards: {now} < {self._last_step}")

@@ -226,3 +226,14 @@ def test_detections_become_valid_observation_messages(tmp_path) -> None:
     assert message.attributes["feature_id"] == first.feature_id
     assert message.kind == "task" and message.feature_type == "trapped_person"
     assert decode(encode(message)) == message
+
+
+def test_an_empty_plant_is_quiet(tmp_path) -> None:
+    """A plant without features perceives nothing and reports nothing."""
+    built = world(tmp_path, "")
+    assert built.features == {}
+    assert built.perceive("r", (1.0, 2.0), "uheli", 0.0) == []
+    assert built.step(10.0) == []
+    assert built.snapshot(10.0)["tasks_total"] == 0
+    with pytest.raises(WorldError, match="position"):
+        built.apply("fixing", "", "x", ["r"], 1.0, positions={"r": (math.inf, 0.0)})
