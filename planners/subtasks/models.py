@@ -142,6 +142,21 @@ class Scheme:
             out[step.layer].append(step)
         return out
 
+    def critical_path_s(self) -> float:
+        """Longest chain of step durations (a lower bound of the scheme's makespan)."""
+        finish: dict[str, float] = {}
+        for step in sorted(self.steps, key=lambda s: s.layer):
+            finish[step.id] = step.duration + max((finish[d] for d in step.depends_on),
+                                                  default=0.0)
+        return max(finish.values(), default=0.0)
+
+    def success_estimate(self) -> float:
+        """Product of the steps' success estimates (all must succeed)."""
+        product = 1.0
+        for step in self.steps:
+            product *= step.success
+        return product
+
     def action_steps(self) -> tuple[Step, ...]:
         """Steps that act on the task (not exploration)."""
         return tuple(s for s in self.steps if s.kind == "action")
@@ -152,6 +167,8 @@ class Scheme:
             "scheme_id": self.scheme_id, "task_id": self.task_id, "task_type": self.task_type,
             "reasoner": self.reasoner, "used_llm": self.used_llm, "plan_id": self.plan_id,
             "notes": list(self.notes),
+            "critical_path_s": self.critical_path_s(),
+            "success_estimate": round(self.success_estimate(), 6),
             "steps": [{"id": s.id, "skill": s.skill, "resource": s.resource, "robots": s.robots,
                        "duration": s.duration, "success": s.success,
                        "depends_on": list(s.depends_on), "kind": s.kind, "layer": s.layer,

@@ -205,3 +205,22 @@ def test_regeneration_after_failed_exploration(domain, alpha):
     result = SchemeGenerator(domain).generate(task, alpha, context)
     assert [_plain(s) for s in result.schemes] == [EXPECTED["high_temp_liquid_flame"][1]]
     assert any("searched for and not found" in e.detail for e in result.events)
+
+
+def test_scheme_estimates(domain, alpha):
+    """Critical path and success estimate follow the DAG (checked by hand)."""
+    from planners.subtasks.validation import Origin, validate_answer
+
+    answer = {"schemes": [{"steps": [
+        {"id": "a", "required_skill": "inspection", "resource": "", "dependency": [],
+         "duration": 10, "success": 0.9},
+        {"id": "b", "required_skill": "monitoring", "resource": "", "dependency": ["a"],
+         "duration": 30, "success": 0.8},
+        {"id": "c", "required_skill": "rescue", "resource": "", "dependency": ["a"],
+         "duration": 5, "success": 0.5}]}]}
+    task = TaskRequest("t", "x", "trapped_person", (0.0, 0.0))
+    (scheme,) = validate_answer(answer, task, alpha, PerceptionContext(), domain,
+                                Origin("test", False)).schemes
+    assert scheme.critical_path_s() == 40.0
+    assert abs(scheme.success_estimate() - 0.9 * 0.8 * 0.5) < 1e-12
+    assert scheme.to_dict()["critical_path_s"] == 40.0
