@@ -19,6 +19,7 @@ slower to prove optimality on the benchmark's 15-subtask case; see docs/assignme
 from __future__ import annotations
 
 import time as wallclock
+from collections.abc import Callable
 
 import structlog
 from ortools.sat.python import cp_model
@@ -129,11 +130,24 @@ def _previous_plan(data: Discretised, previous: Result | None
     return preferred, key
 
 
+class _Progress(cp_model.CpSolverSolutionCallback):
+    """Reports (seconds since the solve began, makespan ticks) for each improving solution."""
+
+    def __init__(self, began: float, report: Callable[[float, int], None]) -> None:
+        super().__init__()
+        self.began, self.report = began, report
+
+    def on_solution_callback(self) -> None:
+        self.report(wallclock.monotonic() - self.began, round(self.ObjectiveValue()))
+
+
 def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: int = 0,
-          previous: Result | None = None) -> Result:
+          previous: Result | None = None,
+          progress: Callable[[float, int], None] | None = None) -> Result:
     """Solve within `seconds` (wall clock, both levels); the best plan found is returned.
 
-    `previous` (e.g. the last rolling-horizon plan) warm-starts the solver through hints."""
+    `previous` (e.g. the last rolling-horizon plan) warm-starts the solver through hints;
+    `progress(seconds, makespan_ticks)` hears every improving solution (benchmarks)."""
     began = wallclock.monotonic()
     data = discretise(instance)
     if not data.subtasks:
@@ -154,7 +168,8 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     solver.parameters.max_time_in_seconds = max(0.01, remaining)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
-    status = solver.Solve(built.model)
+    callback = _Progress(began, progress) if progress is not None else None
+    status = solver.Solve(built.model, callback)
     proven = status == cp_model.OPTIMAL and choice.proven
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         assignment = {

@@ -52,6 +52,44 @@ def greedy_schedule(
     return assignment, start
 
 
+def earliest_first_schedule(data: Discretised, dispatched: set[int]
+                            ) -> tuple[dict[int, tuple[int, ...]], dict[int, int]]:
+    """Serial schedule generation, earliest-start-first: repeatedly place the ready subtask
+    that can start soonest (ties: the longer one) on the robots that get there first."""
+    free = {k: data.available[k] for k in range(len(data.robots))}
+    last: dict[int, int | None] = dict.fromkeys(free)
+    assignment: dict[int, tuple[int, ...]] = {}
+    start: dict[int, int] = {}
+    remaining = set(dispatched)
+
+    def arrival(k: int, i: int) -> int:
+        previous = last[k]
+        trip = (data.travel_from_start[k][i] if previous is None
+                else data.travel[k][(previous, i)])
+        return free[k] + trip
+
+    while remaining:
+        best: tuple[int, int, int, list[int]] | None = None
+        for i in remaining:
+            if not all(p in start for p in data.predecessors[i]):
+                continue
+            chosen = sorted(data.capable[i], key=lambda k, i=i: arrival(k, i))
+            chosen = chosen[: data.subtasks[i].robots]
+            begin = max([data.release[i], *(arrival(k, i) for k in chosen)]
+                        + [start[p] + data.duration[p] for p in data.predecessors[i]])
+            candidate = (begin, -data.duration[i], i, chosen)
+            if best is None or candidate[:3] < best[:3]:
+                best = candidate
+        if best is None:
+            raise ValueError("earliest_first_schedule: the set is not closed under 'after'")
+        begin, _, i, chosen = best
+        remaining.discard(i)
+        assignment[i], start[i] = tuple(sorted(chosen)), begin
+        for k in chosen:
+            free[k], last[k] = begin + data.duration[i], i
+    return assignment, start
+
+
 def makespan_ticks(data: Discretised, assignment: dict[int, tuple[int, ...]],
                    start: dict[int, int]) -> int:
     return max((start[i] + data.duration[i] for i in assignment), default=0)
