@@ -275,3 +275,65 @@ def test_breadth_first_plans_agree_with_the_fixed_point_oracle() -> None:
                         assert verdict.ok
                         state |= set(verdict.effects)
                     assert rules.is_complete(task_type, state)
+
+
+def test_random_action_sequences_keep_the_world_consistent(tmp_path) -> None:
+    """Whatever robots do, completed tasks hold their required effects, stocks never go
+    negative, and nothing un-completes."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from tests.system.world_helpers import write_scenario
+
+    d = domain()
+    scenario_path = write_scenario(
+        tmp_path,
+        "".join(
+            [
+                feature("gas", "alkane_gas_flame", 100, 100),
+                feature("valve", "valve", 150, 100),
+                feature("volt", "high-voltage_electrical_flame", 300, 100),
+                feature("switch", "switch", 320, 120),
+                feature("trap", "trapped_person", 100, 400),
+                feature("poison", "poisoned_person", 400, 400),
+                feature("foam", "foam", 520, 500, quantity=2),
+                feature("water", "water", 500, 500),
+                feature("oxygen", "oxygen", 560, 500, quantity=1),
+            ]
+        ),
+    )
+    targets = ["gas", "valve", "volt", "switch", "trap", "poison", "foam"]
+    skills = sorted(d.skills)
+    resources = ["", *sorted(d.resources)]
+    robots = sorted(ROBOTS)
+
+    @settings(max_examples=60, deadline=None)
+    @given(
+        st.lists(
+            st.tuples(
+                st.sampled_from(skills),
+                st.sampled_from(resources),
+                st.sampled_from(targets),
+                st.lists(st.sampled_from(robots), min_size=1, max_size=3),
+            ),
+            max_size=25,
+        )
+    )
+    def run(actions: list) -> None:
+        from actors.world import World
+
+        built = World.from_config(scenario_path, d)
+        built.robots = dict(ROBOTS)
+        done: dict[str, float] = {}
+        for t, (skill, resource, target, team) in enumerate(actions):
+            built.apply(skill, resource, target, team, float(t))
+            for fid, status in built.feature_status(float(t)).items():
+                if status.remaining is not None:
+                    assert status.remaining >= 0
+                if status.kind == "task" and status.state == "completed":
+                    spec = built.scenario.effects.tasks[status.type]
+                    assert set(spec.requires) <= set(status.effects)
+                    assert done.setdefault(fid, status.completed_at) == status.completed_at
+                assert fid not in done or status.state == "completed"
+
+    run()
