@@ -304,6 +304,8 @@ class MavlinkDriver(Driver):
             if speed is not None:
                 await self.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, speed, -1)
             while not self._arrived(site, rel_alt, tolerance):
+                if not self.armed or self.mode != "GUIDED":  # e.g. auto-disarmed, pilot took over
+                    await self._airborne(rel_alt)
                 self._send_target(lat, lon, rel_alt)
                 await self.wait_for_state(lambda _s: self._arrived(site, rel_alt, tolerance), 1.0)
         except (CommandRefused, TimeoutError) as exc:
@@ -321,8 +323,10 @@ class MavlinkDriver(Driver):
 
     async def _hold(self) -> Outcome:
         try:
-            if self.platform == "rover" or not self.armed or self.rel_alt < 0.5:
-                await self.set_mode("HOLD" if self.platform == "rover" else self.mode or "GUIDED")
+            if self.platform == "rover":
+                await self.set_mode("HOLD")
+            elif not self.armed or self.rel_alt < 0.5:
+                pass  # a copter on the ground holds by itself
             else:
                 await self.set_mode("GUIDED")
                 here = Site(self.state.x, self.state.y, self.state.z)

@@ -285,6 +285,9 @@ class SimVehicle:
             self.target = (0.0, 0.0, 0.0) if self.is_copter else None
 
     def _auto_disarm(self) -> None:
+        """ArduCopter's DISARM_DELAY: idle on the ground too long → disarm (rovers don't)."""
+        if not self.is_copter:
+            return
         moving = self.target is not None or self.mode == "AUTO"
         if not self.landed or (moving and self.mode != "LAND"):
             self.idle_since = self.time_s
