@@ -159,12 +159,11 @@ async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() ->
         assert supervisor.failures == []
         assert all(supervisor.running(a) and supervisor.actors[a] is actors[a] for a in actors)
         # still working: a valid dispatch is executed, states still flow to the edge
-        spray = sample_messages()["subtask"]
         order = Dispatch(
             dispatch_id="d-fuzz",
             robot_id="uav-1",
             group_id="a",
-            subtask=spray.__class__(subtask_id="st-f", task_id="t", skill="hover", duration=0.2),
+            subtask=Subtask(subtask_id="st-f", task_id="t", skill="hover", duration=0.2),
             start_at=0.0,
         )
         attacker.put(KEYS.dispatch("a", "uav-1"), encode(order))
