@@ -14,7 +14,7 @@ from structlog.testing import capture_logs
 from actors.bus import Bus, loopback_peer
 from actors.supervisor import Supervisor
 from actors.swarm_config import build_actor, parse_swarm_config
-from protocols import SCHEMA_VERSION, Dispatch, Progress, decode, encode
+from protocols import SCHEMA_VERSION, Dispatch, Progress, Subtask, decode, encode
 from protocols.clock import SimClock
 from protocols.samples import sample_messages
 from tests.zenoh_ports import free_port
