@@ -129,7 +129,7 @@ def _eval_gate(tokens: tuple[str, ...], at: int, true_ids: frozenset[str]) -> tu
 def parse_lbt_output(text: str, names: dict[str, str], state_cap: int,
                      seconds: float = 0.0) -> LbtAutomaton:
     """Read lbt's output format; raise LbtFailure if malformed or over `state_cap`."""
-    tokens = text.split()
+    tokens = tuple(text.split())
     try:
         state_count, set_count = int(tokens[0]), int(tokens[1])
     except (IndexError, ValueError):
@@ -154,7 +154,7 @@ def parse_lbt_output(text: str, names: dict[str, str], state_cap: int,
             while tokens[at] != "-1":
                 target = int(tokens[at])
                 start = at + 1
-                _, at = _eval_gate(tuple(tokens), start, frozenset())
+                _, at = _eval_gate(tokens, start, frozenset())
                 items.append((target, tuple(tokens[start:at])))
             at += 1
             if is_initial:

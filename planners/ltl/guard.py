@@ -13,6 +13,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
+MAX_VARIABLES = 20  # truth tables have 2^n bits; beyond this, decompose the formula
+
 Cube = tuple[tuple[str, bool], ...]  # (proposition, polarity) pairs, in variable order
 
 
@@ -25,12 +27,13 @@ def full_mask(count: int) -> int:
 @lru_cache(maxsize=4096)
 def variable_mask(index: int, count: int) -> int:
     """The truth table of variable number `index` over `count` variables."""
-    block = (1 << (1 << index)) - 1  # 2^index ones
-    pattern = block << (1 << index)  # zeros then ones, period 2^(index+1)
-    mask = 0
-    period = 1 << (index + 1)
-    for start in range(0, 1 << count, period):
-        mask |= pattern << start
+    half = 1 << index
+    mask = ((1 << half) - 1) << half  # one period: 2^index zeros, then 2^index ones
+    length = half << 1
+    total = 1 << count
+    while length < total:  # repeat the period by doubling
+        mask |= mask << length
+        length <<= 1
     return mask
 
 

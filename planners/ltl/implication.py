@@ -28,7 +28,7 @@ from planners.ltl.syntax import (
 @lru_cache(maxsize=262144)
 def implies(f: Formula, g: Formula) -> bool:
     """Whether f ⇒ g can be shown syntactically."""
-    if f == g or g == TRUE or f == FALSE:
+    if f in (g, FALSE) or g == TRUE:
         return True
     # decompose the conclusion first where that is exact
     if isinstance(g, And):

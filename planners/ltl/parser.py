@@ -4,8 +4,9 @@ Operators, loosest binding first: `<->` (also `<=>`), `->` (also `=>`, right
 associative), `|` / `||` / `\\/`, `&` / `&&` / `/\\`, the binary temporal operators
 `U R W M` (and ltl2ba's `V` for release, right associative), then the unary operators
 `! ~ X F G [] <>`. Constants `true false` (also `1 0`). A proposition is an identifier
-such as `tp`, `h2s`, `insp_1`. As in Spot, a word made only of `F G X` letters
-(`GF`, `FGX`) is read as that chain of unary operators.
+such as `tp`, `h2s`, `insp_1`. As in Spot, `F G X` letters glued to the front of a lowercase name are
+unary operators (`GFa` is `G F a`, so write `Fire` as a name only if you mean `F ire`);
+other capitalised names (`Tank`) are propositions.
 
 Errors raise `LtlSyntaxError` with the 1-based `column` and what was `expected` there.
 """
@@ -102,7 +103,15 @@ def _word_tokens(word: str, offset: int) -> list[Token]:
         return [Token("binary", _CANONICAL.get(word, word), offset)]
     if set(word) <= _UNARY_WORDS:
         return [Token("unary", letter, offset + i) for i, letter in enumerate(word)]
+    glued = _GLUED.match(word)
+    if glued:  # Spot style: GFa is G F a
+        prefix = glued.group(1)
+        tokens = [Token("unary", letter, offset + i) for i, letter in enumerate(prefix)]
+        return [*tokens, *_word_tokens(word[len(prefix):], offset + len(prefix))]
     return [Token("prop", word, offset)]
+
+
+_GLUED = re.compile(r"([FGX]+)(?=[a-z_])")
 
 
 # binary operator -> (precedence, right associative)
@@ -117,11 +126,15 @@ _BUILD_BINARY = {
 _BUILD_UNARY = {"!": Not, "X": Next, "F": Finally, "G": Globally}
 
 
+MAX_NESTING = 200  # deeper formulas are rejected instead of exhausting the stack
+
+
 class _Parser:
     def __init__(self, text: str) -> None:
         self.text = text
         self.tokens = tokenize(text)
         self.index = 0
+        self.depth = 0
 
     def peek(self) -> Token:
         return self.tokens[self.index]
@@ -153,6 +166,15 @@ class _Parser:
             left = _BUILD_BINARY[token.text](left, right)
 
     def unary(self) -> Formula:
+        self.depth += 1
+        try:
+            if self.depth > MAX_NESTING:
+                raise self.fail(f"at most {MAX_NESTING} nested operators or parentheses")
+            return self._unary()
+        finally:
+            self.depth -= 1
+
+    def _unary(self) -> Formula:
         token = self.peek()
         if token.kind == "unary":
             self.index += 1
@@ -179,4 +201,21 @@ def parse(text: str) -> Formula:
     """Parse `text` into a `Formula`; raise `LtlSyntaxError` naming column and expectation."""
     if not isinstance(text, str):
         raise TypeError(f"parse() needs a str, got {type(text).__name__}")
-    return _Parser(text).parse()
+    formula = _Parser(text).parse()
+    if _depth(formula) > MAX_DEPTH:
+        raise LtlSyntaxError(text, 1, f"a formula at most {MAX_DEPTH} operators deep",
+                             "a deeper formula")
+    return formula
+
+
+MAX_DEPTH = 300  # the rewriting and translation recurse over the syntax tree
+
+
+def _depth(formula: Formula) -> int:
+    deepest = 0
+    stack = [(formula, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        stack.extend((child, depth + 1) for child in node.children())
+    return deepest

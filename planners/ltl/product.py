@@ -12,7 +12,7 @@ from collections import deque
 from collections.abc import Sequence
 
 from planners.ltl.buchi import Buchi
-from planners.ltl.guard import Guard, full_mask, variable_mask
+from planners.ltl.guard import MAX_VARIABLES, Guard, full_mask, variable_mask
 from planners.ltl.reduce import Transitions, degeneralize, merge_parallel, prune_useless
 from planners.ltl.translate import reduce_state_based
 
@@ -40,6 +40,8 @@ def lift(guard: Guard, variables: tuple[str, ...]) -> int:
 def product_of(automata: Sequence[Buchi], state_limit: int) -> Buchi:
     """The product automaton of `automata`; raise ProductTooLarge past `state_limit`."""
     variables = tuple(sorted({p for a in automata for p in a.propositions}))
+    if len(variables) > MAX_VARIABLES:
+        raise ProductTooLarge(f"{len(variables)} propositions (at most {MAX_VARIABLES})")
     lifted = [
         {s: [(lift(e.guard, variables), e.target) for e in a.outgoing(s)] for s in a.states}
         for a in automata

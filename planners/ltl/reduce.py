@@ -124,17 +124,45 @@ def quotient(transitions: Transitions, representative: dict) -> Transitions:
     return merge_parallel(result)
 
 
+def _full_transitions_suffice(transitions: Transitions, component: set,
+                              relevant: list[int]) -> bool:
+    """Whether every accepting cycle of `component` takes a transition meeting all sets.
+
+    Then "a transition that postpones nothing" is an equivalent single acceptance set:
+    removing those transitions must leave no cycle that still meets every set.
+    """
+    wanted = set(relevant)
+    rest: Transitions = {
+        s: [(m, t, g) for m, t, g in transitions[s] if t in component and not wanted <= g]
+        for s in component
+    }
+    for sub in _components(rest):
+        met: set[int] = set()
+        for s in sub:
+            for _, t, tag in rest[s]:
+                if t in sub:
+                    met |= tag
+        if wanted <= met:
+            return False
+    return True
+
+
 def degeneralize(transitions: Transitions, initial: Hashable, set_count: int
                  ) -> tuple[Transitions, Hashable, set]:
     """Generalized transition-based to state-based Büchi: (transitions, initial, accepting).
 
-    Each SCC keeps a counter over the acceptance sets that occur on some but not all of
-    its internal transitions; the counter advances through consecutive sets met on a
-    transition, and the copy where it completes is accepting. An SCC whose internal
-    transitions all carry every set needs no counter (one accepting copy).
+    Per SCC, only the acceptance sets that occur on some but not all internal
+    transitions matter. If every accepting cycle of the SCC takes a transition meeting
+    all of them, one bit suffices: the accepting copy is entered exactly by transitions
+    that postpone nothing (so an accepting state means "no obligation left open", which
+    is what monitoring wants). Otherwise a counter advances through consecutive sets met
+    on a transition; the copy where it completes is accepting. The initial state starts
+    in the accepting copy (it behaves like counter 0 and is visited once); a transition
+    into another SCC enters the accepting copy only if it postpones nothing there.
     """
     component_of: dict = {}
     relevant: dict[int, list[int]] = {}
+    single_bit: dict[int, bool] = {}
     accepting_component: dict[int, bool] = {}
     for number, component in enumerate(_components(transitions)):
         for s in component:
@@ -144,17 +172,29 @@ def degeneralize(transitions: Transitions, initial: Hashable, set_count: int
         accepting_component[number] = bool(tags) and len(met) >= set_count
         everywhere = set(range(set_count)).intersection(*tags) if tags else set()
         relevant[number] = sorted(met - everywhere)
+        single_bit[number] = bool(relevant[number]) and accepting_component[number] and (
+            _full_transitions_suffice(transitions, component, relevant[number]))
 
     def levels(state: Hashable) -> int:
-        return len(relevant[component_of[state]])
+        number = component_of[state]
+        return 1 if single_bit[number] else len(relevant[number])
+
+    def advance(state: Hashable, level: int, tag: frozenset) -> int:
+        number = component_of[state]
+        order = relevant[number]
+        if set(order) <= tag:
+            return levels(state)
+        if single_bit[number]:
+            return 0
+        position = 0 if level == len(order) else level
+        while position < len(order) and order[position] in tag:
+            position += 1
+        return position
 
     def is_accepting(node: tuple) -> bool:
         state, level = node
         return accepting_component[component_of[state]] and level == levels(state)
 
-    # Entry points (the initial state, transitions between SCCs) take the completed
-    # counter: it behaves like counter 0 and is marked accepting, which is harmless
-    # because a run enters an SCC only finitely often.
     start = (initial, levels(initial))
     result: Transitions = {}
     queue = deque([start])
@@ -165,13 +205,10 @@ def degeneralize(transitions: Transitions, initial: Hashable, set_count: int
         items = []
         for mask, target, tag in transitions[state]:
             if component_of[target] != component_of[state]:
-                nxt = (target, levels(target))
+                full = set(relevant[component_of[target]]) <= tag
+                nxt = (target, levels(target) if full else 0)
             else:
-                order = relevant[component_of[state]]
-                position = 0 if level == len(order) else level
-                while position < len(order) and order[position] in tag:
-                    position += 1
-                nxt = (target, position)
+                nxt = (target, advance(state, level, tag))
             items.append((mask, nxt, None))
             if nxt not in seen:
                 seen.add(nxt)

@@ -90,12 +90,19 @@ def _one_task_letters(automaton: Buchi, tasks: frozenset[str]) -> int:
     """Truth table of 'at most one task atom is true' over the automaton's variables."""
     variables = automaton.propositions
     count = len(variables)
-    allowed = 0
-    for minterm in range(1 << count):
-        true_tasks = sum(1 for i, v in enumerate(variables) if v in tasks and minterm >> i & 1)
-        if true_tasks <= 1:
-            allowed |= 1 << minterm
-    return allowed & full_mask(count)
+    everything = full_mask(count)
+    task_masks = [variable_mask(i, count) for i, v in enumerate(variables) if v in tasks]
+    none = everything
+    for mask in task_masks:
+        none &= everything ^ mask
+    allowed = none
+    for i, mask in enumerate(task_masks):
+        only = mask
+        for j, other in enumerate(task_masks):
+            if j != i:
+                only &= everything ^ other
+        allowed |= only
+    return allowed
 
 
 def _reachable_one_at_a_time(automaton: Buchi, tasks: frozenset[str]) -> list[int]:

@@ -175,6 +175,11 @@ def build_tgba(formula: Formula, variables: tuple[str, ...], state_limit: int) -
             raw[source].append((term.mask, term.next, term.postponed))
             for event in term.postponed:
                 eventualities.setdefault(event, len(eventualities))
+    # Number the eventualities outermost first: a degeneralization counter then waits
+    # for inner promises (made when outer ones are fulfilled) last, so its accepting
+    # copy is seldom reached while an obligation is still open.
+    ordered = sorted(eventualities, key=lambda e: (-e.size(), str(e)))
+    eventualities = {e: i for i, e in enumerate(ordered)}
     count = len(eventualities)
     everything_sets = frozenset(range(count))
     transitions: dict[int, list[tuple[int, int, frozenset[int]]]] = {}

@@ -18,7 +18,7 @@ from collections import deque
 from collections.abc import Hashable
 
 from planners.ltl.buchi import Buchi, Edge
-from planners.ltl.guard import Guard
+from planners.ltl.guard import MAX_VARIABLES, Guard
 from planners.ltl.parser import parse
 from planners.ltl.reduce import (
     Transitions,
@@ -46,6 +46,10 @@ def translate(formula: Formula | str, state_limit: int = DEFAULT_STATE_LIMIT) ->
     if isinstance(formula, str):
         formula = parse(formula)
     variables = tuple(sorted(formula.propositions()))
+    if len(variables) > MAX_VARIABLES:
+        raise TranslationTooLarge(
+            f"{len(variables)} propositions in one automaton (at most {MAX_VARIABLES}); "
+            "decompose the formula into conjuncts")
     nnf = normalize(formula)
     try:
         tgba = build_tgba(nnf, variables, state_limit)
