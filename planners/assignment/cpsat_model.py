@@ -26,7 +26,7 @@ from ortools.sat.python import cp_model
 
 from planners.assignment.discrete import Discretised, build_result, discretise, earliest_starts
 from planners.assignment.dispatch_level import add_dispatch_variables, best_dispatch
-from planners.assignment.greedy import greedy_schedule
+from planners.assignment.greedy import earliest_first_schedule, greedy_schedule, makespan_ticks
 from planners.assignment.instance import Instance, Result
 
 log = structlog.get_logger(__name__)
@@ -161,6 +161,10 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         earlier = {data.index(e.subtask) for e in previous.schedule if e.subtask in data.positions}
         dispatched = _closed_choice(data, earlier) or dispatched
     assignment, start = greedy_schedule(data, dispatched, preferred, key)
+    if previous is None:  # no plan to follow: take the better of two list schedules
+        other = earliest_first_schedule(data, dispatched)
+        if makespan_ticks(data, *other) < makespan_ticks(data, assignment, start):
+            assignment, start = other
     built = _Model(data, choice.value)
     built.hint(assignment, start)
     solver = cp_model.CpSolver()
