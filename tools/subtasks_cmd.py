@@ -128,7 +128,9 @@ def _render(result) -> str:
     for hit in result.retrieved:
         lines.append(f"  retrieved {hit.plan_id} (score {hit.score:.3f})")
     for scheme in result.schemes:
-        lines.append(f"\n{scheme.scheme_id} (task type {scheme.task_type}, plan {scheme.plan_id})")
+        lines.append(f"\n{scheme.scheme_id} (task type {scheme.task_type}, plan {scheme.plan_id}"
+                     f"; critical path {scheme.critical_path_s():g} s, success "
+                     f"{scheme.success_estimate():.2f})")
         for depth, layer in enumerate(scheme.layers()):
             for step in layer:
                 extra = f" resource={step.resource}" if step.resource else ""

@@ -267,3 +267,15 @@ def test_bench_llm_against_an_endpoint(tmp_path, domain, monkeypatch):
     assert row["config"] == "ollama:expert" and row["runs"] == 4
     assert row["first_answer_valid"] == 1.0 and row["quality_0_10"] == 10.0
     assert len(server.requests) == 4 * 3
+
+
+async def test_openai_server_without_json_schema_is_asked_with_json_object():
+    """HTTP 400 about response_format downgrades json_schema to json_object once."""
+    replies = [FakeReply(status=400, body='{"error": "response_format json_schema unsupported"}'),
+               FakeReply(content='{"ok": true}'), FakeReply(content='{"ok": 2}')]
+    async with FakeLlmServer(scripted(replies)) as server:
+        chat = OpenAIChat(server.url, "m", timeout_s=5, retries=0)
+        assert await chat.chat([], {"type": "object"}) == '{"ok": true}'
+        assert await chat.chat([], {"type": "object"}) == '{"ok": 2}'
+    formats = [r.payload["response_format"]["type"] for r in server.requests]
+    assert formats == ["json_schema", "json_object", "json_object"]

@@ -5,6 +5,8 @@
 - `OpenAIChat`: POST `{endpoint}/v1/chat/completions` (vLLM, llama.cpp server, LM Studio,
   hosted APIs); `response_format` is `json_schema` (default), `json_object` or omitted;
   the reply is `choices[0].message.content`; an API key goes in `Authorization: Bearer`.
+  A server that answers HTTP 400 about `response_format` to `json_schema` is asked again
+  with `json_object`, and keeps that setting.
 
 Both time out after `timeout_s` per request and retry timeouts, connection errors, HTTP
 429 and 5xx up to `retries` more times with exponential backoff; other HTTP errors and
@@ -53,16 +55,19 @@ class _HttpChat:
     def content(self, envelope: Any) -> str:
         raise NotImplementedError
 
+    def degrade(self, response: httpx.Response) -> bool:
+        """Whether a client error means "feature unsupported" and a simpler body may work."""
+        return False
+
     def headers(self) -> dict[str, str]:
         return {"Authorization": f"Bearer {self.api_key}"} if self.api_key else {}
 
     async def chat(self, messages: list[dict[str, str]], schema: dict[str, Any]) -> str:
         """The model's reply content; LlmBackendError after bounded retries."""
         body, last = self.body(messages, schema), "no attempt made"
+        failures = 0
         async with httpx.AsyncClient(timeout=self.timeout_s) as client:
-            for attempt in range(self.retries + 1):
-                if attempt:
-                    await asyncio.sleep(self.backoff_s * 2 ** (attempt - 1))
+            while failures <= self.retries:
                 self.requests_sent += 1
                 try:
                     response = await client.post(self.url(), json=body, headers=self.headers())
@@ -71,18 +76,24 @@ class _HttpChat:
                 except httpx.TransportError as exc:
                     last = f"connection failed: {exc!r}"
                 else:
+                    if response.status_code < 400:
+                        return self._read(response)
                     if response.status_code in RETRYABLE_STATUS:
                         last = f"HTTP {response.status_code}: {response.text[:200]!r}"
-                    elif response.status_code >= 400:
+                    elif self.degrade(response):  # a simpler request; not a failure
+                        body = self.body(messages, schema)
+                        continue
+                    else:
                         raise LlmBackendError(f"{self.name} at {self.url()}: HTTP "
                                               f"{response.status_code} (not retried): "
                                               f"{response.text[:200]!r}")
-                    else:
-                        return self._read(response)
-                _log.warning("llm_request_failed", backend=self.name, attempt=attempt + 1,
+                failures += 1
+                _log.warning("llm_request_failed", backend=self.name, attempt=failures,
                              reason=last)
+                if failures <= self.retries:
+                    await asyncio.sleep(self.backoff_s * 2 ** (failures - 1))
         raise LlmBackendError(f"{self.name} at {self.url()}: {last} "
-                              f"(after {self.retries + 1} attempts)")
+                              f"(after {failures} attempts)")
 
     def _read(self, response: httpx.Response) -> str:
         try:
@@ -148,3 +159,12 @@ class OpenAIChat(_HttpChat):
 
     def content(self, envelope: Any) -> str:
         return envelope["choices"][0]["message"]["content"]
+
+    def degrade(self, response: httpx.Response) -> bool:
+        """A server refusing `json_schema` is asked again with `json_object` (remembered)."""
+        if self.response_format == "json_schema" and "response_format" in response.text:
+            _log.warning("llm_json_schema_unsupported", backend=self.name,
+                         reply=response.text[:200])
+            self.response_format = "json_object"
+            return True
+        return False
