@@ -240,9 +240,12 @@ class Actor:
 
     # the run loop
     async def run(self, bus: Bus) -> None:
-        """Connect, start, process the inbox until stopped; teardown always runs."""
+        """Connect, start, process the inbox until stopped; teardown always runs.
+
+        One run per instance (the supervisor builds a fresh one for every start); a stop
+        requested before `run` begins ends it right after `on_start`.
+        """
         self._bus = bus
-        self._stopping = False
         self.log.info("actor.starting")
         try:
             self._declared.append(bus.declare_token(self.keys.alive(self.role, self.actor_id)))

@@ -164,6 +164,7 @@ class Bus:
         self._session = session
         self._loop = loop
         self._declared: set[Declared] = set()
+        self._queries: set[asyncio.Future[None]] = set()  # gets and liveliness gets in flight
         self._closed = False
         self.zid = str(session.zid())
         # hand-over from Zenoh threads: items queue here; one loop wake-up drains a burst
@@ -196,6 +197,8 @@ class Bus:
         self._closed = True
         for declared in list(self._declared):
             declared.close()
+        for waiting in list(self._queries):  # gets in flight end now, with what they have
+            _finish(waiting)
         await asyncio.to_thread(self._session.close)
 
     # publishing
@@ -318,10 +321,12 @@ class Bus:
                 done.set_result(None)
 
         guard = self._loop.call_later(limit, give_up)
+        self._queries.add(done)
         try:
             await done
         finally:
             guard.cancel()
+            self._queries.discard(done)
 
     def _hand_over(self, handler: Callable[[Any], Any], item: Any) -> bool:
         """From a Zenoh thread: schedule `handler(item)` on the loop. False if impossible.

@@ -143,3 +143,15 @@ def test_option_chain_builds_settings_in_order() -> None:
     assert config.get_json("mode") == '"client"'
     with pytest.raises(ValueError, match="KEY:VALUE"):
         settings_from_args(parser.parse_args(["--cfg", "novalue"]))
+
+
+async def test_close_ends_gets_in_flight() -> None:
+    """A get waiting on a slow queryable returns at once when its bus closes."""
+    first, second = await _pair()
+    second.queryable("test/slow", lambda q: None)  # never answers
+    await asyncio.sleep(0.2)
+    pending = asyncio.ensure_future(first.get("test/slow", timeout=30.0))
+    await asyncio.sleep(0.2)
+    await first.close()
+    assert await asyncio.wait_for(pending, 3.0) == []
+    await second.close()
