@@ -144,6 +144,10 @@ class EmbeddingRetriever:
         except OSError as exc:  # a read-only cache only costs time
             _log.warning("embedding_cache_not_written", path=str(path), error=str(exc))
 
+    def warm_up(self) -> None:
+        """Load the model and build the index now (an actor's setup, off its loop)."""
+        self._index()
+
     def _encode(self, texts: list[str]) -> Any:
         model = load_model(self.model_name)
         return model.encode(texts, normalize_embeddings=True, convert_to_numpy=True,

@@ -279,3 +279,18 @@ async def test_openai_server_without_json_schema_is_asked_with_json_object():
         assert await chat.chat([], {"type": "object"}) == '{"ok": 2}'
     formats = [r.payload["response_format"]["type"] for r in server.requests]
     assert formats == ["json_schema", "json_object", "json_object"]
+
+
+async def test_make_generator_from_settings(domain, alpha):
+    """make_generator wires domain, retriever and the configured backend."""
+    from planners.subtasks.backends import LlmSettings, make_generator
+
+    offline = make_generator(domain, LlmSettings(), retriever="keyword")
+    assert offline.generate(TASK, alpha, CONTEXT).schemes
+    async with FakeLlmServer(by_stage("a", "g", [FakeReply(content=VALID)])) as server:
+        online = make_generator(domain, LlmSettings(endpoint=server.url, model="m"),
+                                retriever="keyword", max_repairs=0)
+        result = await online.generate_async(TASK, alpha, CONTEXT)
+    assert result.used_llm and online.max_repairs == 0
+    with pytest.raises(ValueError, match="retriever must be"):
+        make_generator(domain, LlmSettings(), retriever="magic")
