@@ -1,0 +1,65 @@
+"""`ltlswarm ltl` subcommands: translate --hoa/--dot, poset --json, accepts, check, errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from planners.ltl.examples import S1, S1_TASKS
+from tools.cli import main
+from tools.ltl_cmd import parse_word
+
+
+def test_translate_hoa_prints_one_automaton_per_conjunct(capsys: pytest.CaptureFixture[str]
+                                                         ) -> None:
+    """S1 --hoa prints eight HOA automata one after another."""
+    assert main(["ltl", "translate", S1, "--hoa"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("HOA: v1") == 8 and out.count("--END--") == 8
+
+
+def test_translate_whole_and_dot(capsys: pytest.CaptureFixture[str]) -> None:
+    """--whole gives one automaton; --dot gives a digraph."""
+    assert main(["ltl", "translate", "G(a -> F b) & G F c", "--whole", "--hoa"]) == 0
+    assert capsys.readouterr().out.count("HOA: v1") == 1
+    assert main(["ltl", "translate", "a U b", "--dot"]) == 0
+    assert capsys.readouterr().out.startswith("digraph")
+
+
+def test_poset_json_matches_fig_s2(capsys: pytest.CaptureFixture[str]) -> None:
+    """poset --json prints tasks, precedence and exclusion pairs."""
+    assert main(["ltl", "poset", S1, "--tasks", ",".join(sorted(S1_TASKS)), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["precedence"]) == 11 and len(data["exclusion"]) == 10
+    assert ["af", "htlf"] in data["precedence"]
+
+
+def test_accepts_lasso_words(capsys: pytest.CaptureFixture[str]) -> None:
+    """accepts answers for prefix;cycle words and sets the exit status."""
+    assert main(["ltl", "accepts", "G F a", "--prefix", "b;", "--cycle", "a,b;"]) == 0
+    assert capsys.readouterr().out.strip() == "accepted"
+    assert main(["ltl", "accepts", "F G a", "--cycle", "a;"]) == 1
+    assert capsys.readouterr().out.strip() == "rejected"
+
+
+def test_word_syntax() -> None:
+    """'a,b;;c' is three letters with an empty one in the middle."""
+    assert parse_word("a,b;;c", False) == [{"a", "b"}, set(), {"c"}]
+    assert parse_word("", False) == []
+    assert parse_word("", True) == [set()]
+
+
+def test_syntax_error_shows_the_column(capsys: pytest.CaptureFixture[str]) -> None:
+    """A bad formula exits 2 and points at the column."""
+    assert main(["ltl", "translate", "a U (b"]) == 2
+    err = capsys.readouterr().err
+    assert "column 7" in err and "^" in err
+
+
+def test_product_limit_and_check(capsys: pytest.CaptureFixture[str]) -> None:
+    """--product past --state-limit exits 3; check names undefined propositions."""
+    assert main(["ltl", "translate", S1, "--product", "--state-limit", "50"]) == 3
+    assert "50" in capsys.readouterr().err
+    assert main(["ltl", "check", "G(a -> F b)", "--known", "a"]) == 1
+    assert "b" in capsys.readouterr().out
