@@ -105,6 +105,7 @@ class MavlinkDriver(Driver):
         self._request_streams()
         await self.wait_for_state(lambda _s: self.home is not None, 5.0)
         if self.home is None:
+            await self.close()
             return Outcome(OutcomeStatus.FAILED, "connect", "no GLOBAL_POSITION_INT received")
         log.info("mavlink_connected", robot=self.robot_id, target=self.target, mode=self.mode)
         return Outcome.success("connect", time.monotonic() - started)

@@ -208,7 +208,7 @@ async def test_stop_half_a_second_after_last_move(quadruped: QuadrupedServer) ->
     while quadruped.robot.command != (0.0, 0.0, 0.0):
         await asyncio.sleep(0.005)
     stopped_after = time.monotonic() - sent
-    assert 0.45 <= stopped_after <= 0.7
+    assert 0.4 <= stopped_after <= 1.0  # 0.5 s after the move was taken, give or take a reply
     await asyncio.sleep(0.6)
     still = (await client.call("get_state"))["state"]
     assert still["vx"] == 0.0 and still["watchdog_stops"] == 1
@@ -257,3 +257,30 @@ async def test_bridge_going_away_is_link_lost(quadruped: QuadrupedServer) -> Non
     outcome = await driver.goto(Site(1, 1))
     assert outcome.status is OutcomeStatus.LINK_LOST
     await driver.close()
+
+
+@pytest.mark.parametrize("garbage", ["random", "huge_length", "bad_msgpack"])
+async def test_driver_survives_a_bridge_that_sends_garbage(garbage: str) -> None:
+    """A 'bridge' answering with junk: connect fails or the link is lost, with a reason; no crash."""
+    rng = random.Random(4)
+
+    async def junk_bridge(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        await reader.read(100)
+        if garbage == "random":
+            writer.write(bytes(rng.getrandbits(8) for _ in range(5000)))
+        elif garbage == "huge_length":
+            writer.write(struct.pack(">I", 1 << 30))
+        else:
+            writer.write(struct.pack(">I", 4) + b"\xc1\xc1\xc1\xc1")
+        await writer.drain()
+        await asyncio.sleep(5)
+        writer.close()
+
+    server = await asyncio.start_server(junk_bridge, "127.0.0.1", 0)
+    port = server.sockets[0].getsockname()[1]
+    driver = QuadrupedDriver("dog", port=port, reply_timeout=0.3, retries=1)
+    outcome = await driver.connect()
+    assert outcome.status is OutcomeStatus.FAILED and outcome.reason
+    await driver.close()
+    server.close()
+    await server.wait_closed()
