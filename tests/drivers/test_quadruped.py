@@ -261,7 +261,7 @@ async def test_bridge_going_away_is_link_lost(quadruped: QuadrupedServer) -> Non
 
 @pytest.mark.parametrize("garbage", ["random", "huge_length", "bad_msgpack"])
 async def test_driver_survives_a_bridge_that_sends_garbage(garbage: str) -> None:
-    """A 'bridge' answering with junk: connect fails or the link is lost, with a reason; no crash."""
+    """A 'bridge' answering junk: connect FAILED with a reason, nothing raises."""
     rng = random.Random(4)
 
     async def junk_bridge(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
