@@ -25,8 +25,9 @@ algorithmically parsed" into the poset but omits the algorithm, and reads S1 wit
    that leads to a state of distance 0 — b may instead start exactly when A's pending
    obligations are discharged by the helpers' responses — the relaxed reading is
    "b after a, not during a", and (a, b) ∈ ≠ too. When b does occur in A, the rule is
-   A's own rule for b (b starts while a is active): precedence only. Finally (a, b) ∈ ≠ when {a} and {b}
-   each have a transition from q but {a, b} has none (never true together).
+   A's own rule for b (b starts while a is active): precedence only. Finally
+   (a, b) ∈ ≠ when {a} and {b} each have a transition from q but {a, b} has none
+   (never true together).
    The union over automata and states is the relaxed relation (the paper's "family" of
    R-posets collapsed into one, as Fig. S2 shows it).
 

@@ -113,5 +113,14 @@ def renumber(transitions: Transitions, initial: Hashable, accepting: set,
     )
 
 
+def clear_caches() -> None:
+    """Forget memoized rewriting and implication results (for cold-start timings)."""
+    from planners.ltl.implication import has_eventuality, implies
+    from planners.ltl.rewrite import simplify, to_nnf
+
+    for cached in (to_nnf, simplify, implies, has_eventuality):
+        cached.cache_clear()
+
+
 def _empty(variables: tuple[str, ...]) -> Buchi:
     return Buchi((0,), frozenset([0]), frozenset(), (), variables)

@@ -24,10 +24,13 @@ DAC_PATTERNS: tuple[str, ...] = (
     "G ((q & !r) -> (!r U (p & !r)))",
     # bounded existence
     "!p W (p W (!p W (p W G !p)))",
-    "F r -> ((!p & !r) U (r | ((p & !r) U (r | ((!p & !r) U (r | ((p & !r) U (r | (!p U r)))))))))",
+    "F r -> ((!p & !r) U (r | ((p & !r) U (r | ((!p & !r) U (r | ((p & !r)"
+    " U (r | (!p U r)))))))))",
     "F q -> (!q U (q & (!p W (p W (!p W (p W G !p))))))",
-    "G ((q & F r) -> ((!p & !r) U (r | ((p & !r) U (r | ((!p & !r) U (r | ((p & !r) U (r | (!p U r))))))))))",
-    "G (q -> ((!p & !r) U (r | ((p & !r) U (r | ((!p & !r) U (r | ((p & !r) U (r | (!p W r) | G p)))))))))",
+    "G ((q & F r) -> ((!p & !r) U (r | ((p & !r) U (r | ((!p & !r) U (r | ((p & !r)"
+    " U (r | (!p U r))))))))))",
+    "G (q -> ((!p & !r) U (r | ((p & !r) U (r | ((!p & !r) U (r | ((p & !r)"
+    " U (r | (!p W r) | G p)))))))))",
     # universality
     "G p",
     "F r -> (p U r)",
@@ -69,7 +72,8 @@ DAC_PATTERNS: tuple[str, ...] = (
     "F r -> ((s & X (!r U t) -> X (!r U (t & F p))) U r)",
     "G (q -> G (s & X F t -> X (!t U (t & F p))))",
     "G ((q & F r) -> ((s & X (!r U t) -> X (!r U (t & F p))) U r))",
-    "G (q -> ((s & X (!r U t) -> X (!r U (t & F p))) U (r | G (s & X (!r U t) -> X (!r U (t & F p))))))",
+    "G (q -> ((s & X (!r U t) -> X (!r U (t & F p)))"
+    " U (r | G (s & X (!r U t) -> X (!r U (t & F p))))))",
     # constrained chain (z must not hold in between)
     "G (p -> F (s & !z & X (!z U t)))",
     "F r -> ((p -> (!r U (s & !r & !z & X ((!r & !z) U t)))) U r)",

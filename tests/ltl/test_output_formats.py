@@ -58,11 +58,12 @@ def test_hoa_read_back_accepts_what_the_semantics_accepts() -> None:
             prefix, cycle = random_lasso(rng, ["a", "b", "c", "d"])
             letters = prefix + cycle
 
-            def successors(state: int, position: int, letters=letters) -> list[int]:
+            def successors(state: int, position: int, letters=letters, edges=edges,
+                           aps=aps) -> list[int]:
                 return [t for label, t in edges[state]
                         if _label_holds(label, aps, letters[position])]
 
-            got = lasso_accepts([start], successors, lambda s: s in accepting,
+            got = lasso_accepts([start], successors, accepting.__contains__,
                                 len(prefix), len(cycle))
             assert got == holds_on_lasso(formula, prefix, cycle), formula
 
