@@ -75,5 +75,9 @@ def test_readme_table_matches_catalogue() -> None:
     """The README's keyspace section lists every key family of the catalogue."""
     readme = (pathlib.Path(__file__).resolve().parent.parent / "README.md").read_text()
     section = readme.split("<!-- BEGIN keyspace -->")[1].split("<!-- END keyspace -->")[0]
-    assert catalogue_markdown() in section
+    assert catalogue_markdown() in section, (
+        "README keyspace table is out of date: replace it (between the keyspace markers) with "
+        "the output of: .venv/bin/python -c 'from protocols import catalogue_markdown as c; "
+        "print(c())'"
+    )
     assert len(CATALOGUE) >= 15
