@@ -45,6 +45,10 @@ CATALOGUE: tuple[KeyDoc, ...] = (
     KeyDoc("group/<group>/status", "GroupStatus (1 Hz)", "edge", "cloud, operator"),
     KeyDoc("group/<group>/schemes", "SubtaskScheme", "edge", "cloud, operator"),
     KeyDoc("group/<group>/dispatch/<robot>", "Dispatch", "edge", "robot"),
+    KeyDoc("group/<group>/task_status", "TaskStatus", "edge", "cloud, other edges, operator"),
+    KeyDoc("group/<group>/resources", "ResourceReport", "edge", "cloud, other edges"),
+    KeyDoc("cloud/mission_status", "MissionStatus", "cloud", "operator, recorder"),
+    KeyDoc("metrics/<actor>", "ModuleTiming", "any actor", "recorder"),
     KeyDoc("robot/<robot>/state", "RobotState (10 Hz)", "robot", "edge, world"),
     KeyDoc("robot/<robot>/observation", "Observation", "robot", "edge"),
     KeyDoc("robot/<robot>/progress", "Progress", "robot", "edge, cloud"),
@@ -126,6 +130,22 @@ class KeySpace:
     def dispatch_to(self, robot: str) -> str:
         """Key expression a robot subscribes to: its dispatch from any group."""
         return self._key("group", "*", "dispatch", check_chunk(robot, "robot"))
+
+    def task_status(self, group: str = "*") -> str:
+        """An edge puts TaskStatus; `task_status()` matches every group."""
+        return self._key("group", _chunk_or_star(group, "group"), "task_status")
+
+    def resources(self, group: str = "*") -> str:
+        """An edge puts ResourceReport; `resources()` matches every group."""
+        return self._key("group", _chunk_or_star(group, "group"), "resources")
+
+    def mission_status(self) -> str:
+        """The cloud puts MissionStatus after each monitor step."""
+        return self._key("cloud", "mission_status")
+
+    def metrics(self, actor: str = "*") -> str:
+        """An actor puts ModuleTiming per module invocation; `metrics()` matches all."""
+        return self._key("metrics", _chunk_or_star(actor, "actor"))
 
     # robots
     def robot_state(self, robot: str = "*") -> str:

@@ -33,7 +33,7 @@ RobotCount = Annotated[int, Range(1, 64)]
 TaskCategory = Literal[
     "fire_suppression",
     "casualty_rescue",
-    "equipment_maintenance",
+    "equipment_protection",
     "leak_containment",
     "exploration",
     "other",
@@ -54,6 +54,13 @@ AdaptationKind = Literal[
     "operator_edit",  # the operator changed a detection, scheme or assignment
 ]
 OperatorRequestKind = Literal[
+    # the trigger points of the running system (protocols.operator_flow.RequestKind)
+    "low_confidence_detection",
+    "new_task_type",
+    "scheme_confirmation",
+    "infeasible_assignment",
+    "exploration_failure",
+    # further interaction modalities of the paper's interface
     "confirm_detection",
     "review_scheme",
     "review_assignment",

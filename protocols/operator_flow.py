@@ -344,17 +344,11 @@ def _check_time(now: float) -> None:
 
 
 # ---------------------------------------------------------------- bridge to protocols.messages
-# OperatorRequest / OperatorResponse messages carry a coarser `kind` and an accept / edit /
-# reject `decision`. Every kind's options are ordered (accept-like, edit-like, reject-like),
-# so a decision maps to an option and back.
+# OperatorRequest / OperatorResponse messages carry the same `kind` names (their Literal
+# includes every RequestKind) and an accept / edit / reject `decision`. Every kind's options
+# are ordered (accept-like, edit-like, reject-like), so a decision maps to an option and back.
 MESSAGE_KINDS: Mapping[RequestKind, str] = MappingProxyType(
-    {
-        RequestKind.LOW_CONFIDENCE_DETECTION: "confirm_detection",
-        RequestKind.NEW_TASK_TYPE: "acknowledge",
-        RequestKind.SCHEME_CONFIRMATION: "review_scheme",
-        RequestKind.INFEASIBLE_ASSIGNMENT: "review_assignment",
-        RequestKind.EXPLORATION_FAILURE: "draw_exploration_area",
-    }
+    {kind: kind.value for kind in RequestKind}
 )
 DECISIONS = ("accept", "edit", "reject")
 
