@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import random
 import statistics
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,15 +37,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--oracle", type=int, default=0,
                         help="also run N random small instances against exhaustive search")
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="measure wall time (default) or this process's CPU time (for "
+                             "figures that do not depend on other load on the machine)")
     parser.add_argument("--log-level", default="warning",
                         help="structlog level on stderr (default warning)")
 
 
-def _paper_case(seed: int, budget: float) -> dict[str, Any]:
+def _paper_case(seed: int, budget: float, clock: Callable[[], float]) -> dict[str, Any]:
     instance = paper_instance(seed)
-    started = time.perf_counter()
-    allocator = Allocator(instance)
-    built = time.perf_counter() - started
+    started = clock()
+    allocator = Allocator(instance, clock=clock)
+    built = clock() - started
     result = allocator.solve(budget=budget)
     stats = result.stats
     greedy = greedy_allocation(instance, allocator.sync)
@@ -105,8 +110,10 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the cases and print the table."""
     configure_logging(args.log_level)
-    rows = [_paper_case(seed, args.budget) for seed in range(args.seeds)]
-    print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s")
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
+    rows = [_paper_case(seed, args.budget, clock) for seed in range(args.seeds)]
+    print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s "
+          f"({args.clock} clock; load average {os.getloadavg()[0]:.1f})")
     print(f"{'seed':>4} {'status':>9} {'build s':>8} {'first s':>8} {'final s':>8} "
           f"{'exp':>6} {'nodes':>7} {'makespan':>9} {'greedy':>8} {'ratio':>6} "
           f"{'greedy(w)':>9} {'monitor':>7}")
@@ -120,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
     ratios = [r["ratio_vs_greedy"] for r in rows if r["ratio_vs_greedy"]]
     if ratios:
         print(f"mean makespan ratio search/greedy: {statistics.fmean(ratios):.3f}")
-    report: dict[str, Any] = {"paper_cases": rows}
+    report: dict[str, Any] = {"clock": args.clock, "load_average": os.getloadavg()[0],
+                              "paper_cases": rows}
     if args.oracle:
         summary = _oracle(args.oracle, max(args.budget, 5.0))
         report["oracle"] = summary
