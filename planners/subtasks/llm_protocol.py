@@ -32,6 +32,7 @@ class ChatModel(Protocol):
         ...
 
 
+MAX_ANSWER_CHARS = 200_000
 _THINK = re.compile(r"<think>.*?</think>", re.S | re.I)
 _FENCE = re.compile(r"^```(?:json)?\s*(.*?)\s*```$", re.S | re.I)
 
@@ -44,6 +45,9 @@ def parse_json_answer(content: str) -> tuple[dict[str, Any], list[str]]:
     rejected with the parser's message.
     """
     notes: list[str] = []
+    if len(content) > MAX_ANSWER_CHARS:
+        raise MalformedAnswer(f"answer is {len(content)} characters long; at most "
+                              f"{MAX_ANSWER_CHARS} are read")
     text = content.strip()
     if _THINK.search(text):
         text = _THINK.sub("", text).strip()
@@ -54,6 +58,8 @@ def parse_json_answer(content: str) -> tuple[dict[str, Any], list[str]]:
         notes.append("removed a Markdown code fence around the JSON")
     try:
         value = json.loads(text)
+    except RecursionError as exc:
+        raise MalformedAnswer("answer is nested too deeply to be a scheme list") from exc
     except json.JSONDecodeError as exc:
         preview = text[:80].replace("\n", " ")
         raise MalformedAnswer(f"answer is not valid JSON ({exc.msg} at line {exc.lineno} "

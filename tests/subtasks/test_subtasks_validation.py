@@ -193,3 +193,19 @@ def test_unavailable_resource_rejected(domain, alpha):
     answer = {"schemes": [{"steps": [_step(1, "laying", "metal_net")]}]}
     check = _check(answer, domain, alpha, context)
     assert "'metal_net' was searched for and not found" in check.errors[0]
+
+
+def test_hostile_answers_are_malformed_not_crashes():
+    """Huge or absurdly nested answers are refused with a reason."""
+    import pytest
+
+    from planners.subtasks.llm_protocol import MalformedAnswer, parse_json_answer
+
+    with pytest.raises(MalformedAnswer, match="nested too deeply"):
+        parse_json_answer("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(MalformedAnswer, match="characters long"):
+        parse_json_answer('{"x": "' + "a" * 300_000 + '"}')
+    with pytest.raises(MalformedAnswer, match="must be a JSON object"):
+        parse_json_answer("[1, 2]")
+    with pytest.raises(MalformedAnswer, match="not valid JSON"):
+        parse_json_answer("Sure! Here are the schemes: ...")
