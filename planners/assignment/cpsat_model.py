@@ -43,16 +43,18 @@ def earliest_possible_start(data: Discretised, i: int) -> int:
 class _Model:
     """The CP-SAT variables of one solve, kept together for hints and read-out."""
 
-    def __init__(self, data: Discretised, min_value: int) -> None:
+    def __init__(self, data: Discretised, min_value: int, bound: int | None = None) -> None:
+        """`bound`: the makespan of a known plan; no better plan ends later."""
         self.data = data
         model = self.model = cp_model.CpModel()
-        horizon = data.horizon
+        horizon = data.horizon if bound is None else min(data.horizon, bound)
         self.present, value = add_dispatch_variables(model, data)
         model.Add(value >= min_value)
         n = len(data.subtasks)
         self.earliest = [earliest_possible_start(data, i) for i in range(n)]
         self.start = [
-            model.NewIntVar(self.earliest[i], horizon, f"start_{data.subtasks[i].id}")
+            model.NewIntVar(self.earliest[i], max(self.earliest[i], horizon),
+                            f"start_{data.subtasks[i].id}")
             for i in range(n)
         ]
         self.makespan = model.NewIntVar(0, horizon, "makespan")
@@ -165,7 +167,7 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         other = earliest_first_schedule(data, dispatched)
         if makespan_ticks(data, *other) < makespan_ticks(data, assignment, start):
             assignment, start = other
-    built = _Model(data, choice.value)
+    built = _Model(data, choice.value, bound=makespan_ticks(data, assignment, start))
     built.hint(assignment, start)
     solver = cp_model.CpSolver()
     remaining = seconds - (wallclock.monotonic() - began)
