@@ -45,7 +45,7 @@ from planners.subtasks.models import (
     TaskRequest,
 )
 from planners.subtasks.offline import OfflineReasoner
-from planners.subtasks.retrieval import KeywordRetriever, Retriever
+from planners.subtasks.retrieval import EmbeddingModelError, KeywordRetriever, Retriever
 from planners.subtasks.validation import AnswerCheck, Origin, validate_answer
 
 Offload = Callable[..., Awaitable[Any]]
@@ -144,7 +144,12 @@ class SchemeGenerator:
     async def _retrieve(self, run: _Run, offload: Offload) -> None:
         query = run.task.description or (run.task.task_type or "").replace("_", " ")
         with run.timed("retrieval"):
-            run.hits = list(await offload(self.retriever.search, query, self.top_k))
+            try:
+                run.hits = list(await offload(self.retriever.search, query, self.top_k))
+            except EmbeddingModelError as exc:
+                run.event("retrieval_fallback", f"{exc}; using word-overlap retrieval")
+                self.retriever = KeywordRetriever(self.domain.plans)
+                run.hits = self.retriever.search(query, self.top_k)
         if run.hits:
             top = run.hits[0]
             run.event("retrieval", f"{self.retriever.name}: top plan {top.plan_id!r} "

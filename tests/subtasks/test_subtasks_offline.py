@@ -224,3 +224,13 @@ def test_scheme_estimates(domain, alpha):
     assert scheme.critical_path_s() == 40.0
     assert abs(scheme.success_estimate() - 0.9 * 0.8 * 0.5) < 1e-12
     assert scheme.to_dict()["critical_path_s"] == 40.0
+
+
+def test_missing_embedding_model_falls_back_to_keywords(domain, alpha, tmp_path):
+    """An embedding model that is not on disk degrades retrieval, with an event."""
+    from planners.subtasks.retrieval import EmbeddingRetriever
+
+    retriever = EmbeddingRetriever(domain.plans, "no-such/model", cache_dir=tmp_path)
+    task = TaskRequest("t", "gas flame", "alkane_gas_flame", (0.0, 0.0))
+    result = SchemeGenerator(domain, retriever).generate(task, alpha, ALL_RESOURCES)
+    assert result.schemes and any(e.kind == "retrieval_fallback" for e in result.events)
