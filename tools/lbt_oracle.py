@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from planners.ltl.buchi import lasso_accepts
 from planners.ltl.syntax import (
     And,
+    Binary,
     Constant,
     Equiv,
     Finally,
@@ -31,6 +32,7 @@ from planners.ltl.syntax import (
     Prop,
     Release,
     StrongRelease,
+    Unary,
     Until,
     WeakUntil,
 )
@@ -49,14 +51,13 @@ def to_lbt(formula: Formula, names: dict[str, str]) -> str:
         return "t" if f.value else "f"
     if isinstance(f, Prop):
         return names[f.name]
-    unary = {Not: "!", Next: "X", Finally: "F", Globally: "G"}
-    for kind, symbol in unary.items():
-        if isinstance(f, kind):
-            return f"{symbol} {to_lbt(f.operand, names)}"
-    binary = {And: "&", Or: "|", Implies: "i", Equiv: "e", Until: "U", Release: "V"}
-    for kind, symbol in binary.items():
-        if isinstance(f, kind):
-            return f"{symbol} {to_lbt(f.left, names)} {to_lbt(f.right, names)}"
+    unary: dict[type, str] = {Not: "!", Next: "X", Finally: "F", Globally: "G"}
+    if type(f) in unary and isinstance(f, Unary):
+        return f"{unary[type(f)]} {to_lbt(f.operand, names)}"
+    binary: dict[type, str] = {And: "&", Or: "|", Implies: "i", Equiv: "e", Until: "U",
+                               Release: "V"}
+    if type(f) in binary and isinstance(f, Binary):
+        return f"{binary[type(f)]} {to_lbt(f.left, names)} {to_lbt(f.right, names)}"
     if isinstance(f, WeakUntil):  # a W b = b V (a | b)
         return to_lbt(Release(f.right, Or(f.left, f.right)), names)
     if isinstance(f, StrongRelease):  # a M b = b U (a & b)

@@ -25,6 +25,7 @@ from planners.ltl import (
     parse,
     translate,
 )
+from planners.ltl.buchi import Buchi
 from planners.ltl.dot import to_dot
 from planners.ltl.hoa import to_hoa
 from planners.ltl.rposet import rposet
@@ -71,7 +72,7 @@ def _split(text: str | None) -> list[str] | None:
     return [name.strip() for name in text.split(",") if name.strip()]
 
 
-def _automata(args: argparse.Namespace) -> list[tuple[str, object]]:
+def _automata(args: argparse.Namespace) -> list[tuple[str, Buchi]]:
     if args.whole:
         return [(args.formula, translate(parse(args.formula), args.state_limit))]
     mission = MissionAutomata.from_formula(args.formula, args.state_limit)

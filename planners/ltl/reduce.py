@@ -15,10 +15,11 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Hashable
+from typing import Any
 
 from planners.ltl.buchi import strongly_connected
 
-Transitions = dict[Hashable, list[tuple[int, Hashable, Hashable]]]
+Transitions = dict[Any, list[tuple[int, Any, Any]]]  # state -> [(mask, target, tag)]
 
 
 def merge_parallel(transitions: Transitions) -> Transitions:
@@ -202,7 +203,7 @@ def degeneralize(transitions: Transitions, initial: Hashable, set_count: int
     while queue:
         node = queue.popleft()
         state, level = node
-        items = []
+        items: list[tuple[int, Any, Any]] = []
         for mask, target, tag in transitions[state]:
             if component_of[target] != component_of[state]:
                 full = set(relevant[component_of[target]]) <= tag

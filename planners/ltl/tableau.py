@@ -92,14 +92,14 @@ class _Expander:
         if isinstance(f, Next):
             return [Term(self.everything, frozenset([f.operand]), empty)]
         if isinstance(f, Finally):
-            wait = Term(self.everything, frozenset([f]), frozenset([f]))
-            return [*self.terms(f.operand), wait]
+            postpone = Term(self.everything, frozenset([f]), frozenset([f]))
+            return [*self.terms(f.operand), postpone]
         if isinstance(f, Globally):
             again = [Term(self.everything, frozenset([f]), empty)]
             return self.product(self.terms(f.operand), again)
         if isinstance(f, Until):
-            wait = [Term(self.everything, frozenset([f]), frozenset([f]))]
-            return self.terms(f.right) + self.product(self.terms(f.left), wait)
+            waiting = [Term(self.everything, frozenset([f]), frozenset([f]))]
+            return self.terms(f.right) + self.product(self.terms(f.left), waiting)
         if isinstance(f, Release):
             again = [Term(self.everything, frozenset([f]), empty)]
             both = self.product(self.terms(f.left), self.terms(f.right))
