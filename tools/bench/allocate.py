@@ -19,12 +19,14 @@ import random
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from actors.logs import configure_logging
 from planners.allocation.exhaustive import exhaustive_optimum
 from planners.allocation.greedy import greedy_allocation
+from planners.allocation.instance import Mission
 from planners.allocation.scenarios import paper_instance, random_small_instance
 from planners.allocation.search import Allocator
 from planners.allocation.verify import plan_problems
@@ -69,6 +71,28 @@ def _paper_case(seed: int, budget: float, clock: Callable[[], float]) -> dict[st
         else result.makespan / greedy.makespan,
         "monitor_ok": not problems,
     }
+
+
+def _incremental(seed: int, budget: float, clock: Callable[[], float]) -> dict[str, Any]:
+    """Time to a new feasible plan after each online change, on the paper-sized case."""
+    full = paper_instance(seed)
+    allocator = Allocator(replace(full, tasks=full.tasks[:-1]), clock=clock)
+    allocator.solve(budget=budget)
+    figures: dict[str, Any] = {"seed": seed}
+    changes = [
+        ("add_task", lambda: allocator.add_task(full.tasks[-1])),
+        ("add_mission", lambda: allocator.add_mission(Mission("tank_after_fire",
+                                                              "G(hvf -> F tank)"))),
+        ("remove_group", lambda: allocator.remove_group("charlie")),
+    ]
+    for name, change in changes:
+        started = clock()
+        change()
+        result = allocator.solve(max_expansions=0)
+        figures[f"{name}_s"] = clock() - started
+        figures[f"{name}_feasible"] = result.feasible
+        allocator.solve(budget=budget)
+    return figures
 
 
 def _oracle(count: int, budget: float) -> dict[str, Any]:
@@ -124,11 +148,15 @@ def run(args: argparse.Namespace) -> int:
               f"{_fmt(row['greedy_makespan'], 1):>8} {_fmt(row['ratio_vs_greedy']):>6} "
               f"{_fmt(row['greedy_witness_makespan'], 1):>9} "
               f"{'ok' if row['monitor_ok'] else 'FAIL':>7}")
+    changes = _incremental(0, min(args.budget, 1.0), clock)
+    print("online changes (seed 0; change + first feasible plan, s): " + ", ".join(
+        f"{name} {changes[name + '_s']:.3f}{'' if changes[name + '_feasible'] else ' (none)'}"
+        for name in ("add_task", "add_mission", "remove_group")))
     ratios = [r["ratio_vs_greedy"] for r in rows if r["ratio_vs_greedy"]]
     if ratios:
         print(f"mean makespan ratio search/greedy: {statistics.fmean(ratios):.3f}")
     report: dict[str, Any] = {"clock": args.clock, "load_average": os.getloadavg()[0],
-                              "paper_cases": rows}
+                              "paper_cases": rows, "incremental": changes}
     if args.oracle:
         summary = _oracle(args.oracle, max(args.budget, 5.0))
         report["oracle"] = summary
