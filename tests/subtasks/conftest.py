@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import networkx as nx
 import pytest
+import structlog
 
 from planners.subtasks import Domain, load_domain
 from planners.subtasks.models import (
@@ -14,6 +15,13 @@ from planners.subtasks.models import (
     ResourceSighting,
     Scheme,
 )
+
+
+@pytest.fixture(autouse=True)
+def _restore_structlog():
+    """The commands configure structlog process-wide; later tests get the defaults back."""
+    yield
+    structlog.reset_defaults()
 
 
 @pytest.fixture(scope="session")
