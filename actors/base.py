@@ -59,7 +59,10 @@ class Actor:
         self.clock = clock or SimClock(wall_start=time.time())
         self.metrics = ActorMetrics()
         self.log = structlog.get_logger("ltlswarm.actor").bind(actor_id=actor_id, role=self.role)
-        self._inbox: asyncio.Queue[Any] = asyncio.Queue(maxsize=inbox_size)
+        # messages count against `inbox_size`; control items (liveliness changes, crash and
+        # stop notices) are never refused, so a flood cannot hide a robot's loss
+        self._inbox: asyncio.Queue[Any] = asyncio.Queue()
+        self._inbox_size = inbox_size
         self._declared: list[Declared] = []
         self._timers: set[asyncio.Task[Any]] = set()
         self._pending: set[asyncio.Future[Any]] = set()
@@ -142,7 +145,8 @@ class Actor:
         """Run `await handler(key, alive)` in the actor's order for each token change."""
 
         def on_change(key: str, alive: bool) -> None:
-            self._enqueue(lambda: handler(key, alive), key)
+            if not self._stopping:
+                self._inbox.put_nowait(lambda: handler(key, alive))
 
         self._declared.append(self.bus.subscribe_liveliness(key_expr, on_change, history=True))
 
@@ -235,8 +239,7 @@ class Actor:
     async def stop(self) -> None:
         """Ask the actor to stop after the message in hand."""
         self._stopping = True
-        if not self._inbox.full():  # a full inbox is checked again after each message
-            self._inbox.put_nowait(None)
+        self._inbox.put_nowait(None)
 
     # the run loop
     async def run(self, bus: Bus) -> None:
@@ -334,11 +337,10 @@ class Actor:
     def _enqueue(self, item: Any, key: str) -> bool:
         if self._stopping:
             return False
-        try:
-            self._inbox.put_nowait(item)
-        except asyncio.QueueFull:
+        if self._inbox.qsize() >= self._inbox_size:
             self._reject(key, MessageError("inbox", "inbox full, message dropped", "inbox_full"))
             return False
+        self._inbox.put_nowait(item)
         return True
 
     def _reject(self, key: str, error: MessageError) -> None:

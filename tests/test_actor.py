@@ -25,9 +25,14 @@ class Recorder(Actor):
     role = "tool"
 
     def __init__(
-        self, actor_id: str, journal: list[str], delay: float = 0.0, crash_on: int | None = None
+        self,
+        actor_id: str,
+        journal: list[str],
+        delay: float = 0.0,
+        crash_on: int | None = None,
+        inbox_size: int = 1024,
     ) -> None:
-        super().__init__(actor_id, keys=KEYS)
+        super().__init__(actor_id, keys=KEYS, inbox_size=inbox_size)
         self.journal, self.delay, self.crash_on = journal, delay, crash_on
 
     async def on_start(self) -> None:
@@ -211,3 +216,34 @@ async def test_malformed_payloads_are_rejected_counted_and_logged_once(buses) ->
     assert all(entry["actor_id"] == "rec" and entry["reason"] for entry in rejections)
     assert journal == ["start", "receive heartbeat"]
     await supervisor.stop_all()
+
+
+async def test_full_inbox_drops_messages_but_never_liveliness(buses) -> None:
+    """Past inbox_size, messages are rejected as inbox_full; token changes still arrive."""
+    first, second = buses
+    journal: list[str] = []
+    changes: list[tuple[str, bool]] = []
+
+    class Watcher(Recorder):
+        async def on_start(self) -> None:
+            await super().on_start()
+
+            async def note(key: str, alive: bool) -> None:
+                changes.append((key, alive))
+
+            self.watch_liveliness("test-actor-tokens/**", note)
+
+    supervisor = Supervisor(first, KEYS)
+    supervisor.start("busy", lambda: Watcher("busy", journal, delay=0.3, inbox_size=3))
+    await _until(lambda: "busy" in supervisor.actors)
+    await asyncio.sleep(0.3)
+    beat = encode(Heartbeat(actor_id="x", role="tool", time=0))
+    for _ in range(20):
+        second.put(KEYS.heartbeat("tool", "x"), beat)
+    second.declare_token("test-actor-tokens/robot/r9")
+    actor = supervisor.actors["busy"]
+    await _until(lambda: actor.metrics.rejected["inbox_full"] >= 10)
+    await _until(lambda: ("test-actor-tokens/robot/r9", True) in changes, timeout=15)
+    accepted = journal.count("receive heartbeat")
+    await supervisor.stop_all(timeout=1.0)
+    assert accepted + actor.metrics.rejected["inbox_full"] <= 20
