@@ -183,7 +183,7 @@ class QuadrupedDriver(Driver):
                 state = self.raw
                 dx, dy = site.x - float(state["x"]), site.y - float(state["y"])
                 distance = math.hypot(dx, dy)
-                if distance <= tolerance * 0.5:
+                if distance <= tolerance * 0.3:
                     await self.halt()
                     if self.state.distance_to(site) <= tolerance:
                         break
@@ -210,7 +210,7 @@ class QuadrupedDriver(Driver):
         tick = self.control_period * self.time_scale  # simulated seconds per control tick
         vyaw = max(-self.limits.vyaw, min(self.limits.vyaw, 0.5 * error / tick))
         forward = 0.0 if abs(error) > math.radians(45) else math.cos(error)
-        vx = max(0.0, min(top, 0.5 * distance / tick)) * forward
+        vx = max(0.0, min(top, 0.3 * distance / tick)) * forward
         return {"vx": vx, "vy": 0.0, "vyaw": vyaw}
 
     async def hold(self) -> Outcome:
