@@ -130,3 +130,35 @@ async def test_ltlswarm_watch_prints_one_json_line_per_message() -> None:
         assert line == json.loads(to_json(msg))
         assert decode(encode(msg)) == msg
     assert lines[-1]["type"] == "invalid"
+
+
+async def test_ltlswarm_watch_liveliness_lists_tokens() -> None:
+    """`ltlswarm watch --liveliness` prints present tokens as {"key", "alive": true} lines."""
+    port = free_port()
+    bus = await Bus.open(loopback_peer(listen_port=port))
+    bus.declare_token("ltlswarm/livetest/alive/robot/uav-1")
+    process = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "tools.cli",
+        "watch",
+        "ltlswarm/livetest/alive/**",
+        "--liveliness",
+        "--mode",
+        "peer",
+        "--connect",
+        f"tcp/127.0.0.1:{port}",
+        "--count",
+        "1",
+        stdout=asyncio.subprocess.PIPE,
+        cwd=ROOT,
+    )
+    try:
+        line = await asyncio.wait_for(process.stdout.readline(), 30)
+        code = await asyncio.wait_for(process.wait(), 10)
+    finally:
+        if process.returncode is None:
+            process.kill()
+        await bus.close()
+    assert json.loads(line) == {"key": "ltlswarm/livetest/alive/robot/uav-1", "alive": True}
+    assert code == 0
