@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 import random
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import structlog
 
@@ -55,7 +55,13 @@ from planners.allocation import explain, report
 from planners.allocation.feasibility import CompletionOracle
 from planners.allocation.frontier import Frontier, Node
 from planners.allocation.improve import improve_incumbent
-from planners.allocation.instance import Group, Instance, Mission, Task
+from planners.allocation.incremental import IncrementalMixin
+from planners.allocation.instance import (
+    Group,
+    Instance,
+    Mission,
+    Task,
+)
 from planners.allocation.missions import (
     MissionAutomatonSet,
     MissionBank,
@@ -76,11 +82,8 @@ DIVE_NOISE = 0.15
 IMPROVE_SHARE = 0.3
 """Largest share of the remaining time budget one local-improvement call may take."""
 
-SEEDS_KEPT = 64
-"""Open nodes (besides the incumbent) carried over by an incremental change."""
 
-
-class Allocator:
+class Allocator(IncrementalMixin):
     """The incremental, anytime allocation search over one instance."""
 
     def __init__(
@@ -104,53 +107,6 @@ class Allocator:
         self.stats = SearchStats()
         self._rng = random.Random(self.options.seed)
         self._rebuild([])
-
-    # ----------------------------------------------------------------- incremental API
-    def add_mission(self, mission: Mission) -> None:
-        """Activate a mission (its reachable-state set joins every node)."""
-        if any(m.id == mission.id for m in self.missions):
-            raise ValueError(f"mission {mission.id!r} already exists")
-        seeds = self._seeds()
-        self.missions.append(mission)
-        self._posets.pop(mission.id, None)
-        self._errors.pop(mission.id, None)
-        self._compile(mission)
-        self._rebuild(seeds)
-
-    def remove_mission(self, mission_id: str) -> None:
-        """Deactivate a mission."""
-        self.missions = [m for m in self.missions if m.id != mission_id]
-        self._rebuild(self._seeds())
-
-    def add_task(self, task: Task) -> None:
-        """A new task instance (the current plans are kept; it is appended somewhere)."""
-        if any(t.id == task.id for t in self.tasks):
-            raise ValueError(f"task {task.id!r} already exists")
-        seeds = self._seeds()
-        self.tasks.append(task)
-        self._rebuild(seeds)
-
-    def remove_task(self, task_id: str) -> None:
-        """Drop a task instance (done elsewhere or cancelled)."""
-        self._index_of(self.tasks, task_id, "task")
-        seeds = [[s for s in seed if s[0] != task_id] for seed in self._seeds()]
-        self.tasks = [t for t in self.tasks if t.id != task_id]
-        self._rebuild(seeds)
-
-    def add_group(self, group: Group) -> None:
-        """A new robot group becomes available."""
-        if any(g.id == group.id for g in self.groups):
-            raise ValueError(f"group {group.id!r} already exists")
-        seeds = self._seeds()
-        self.groups.append(group)
-        self._rebuild(seeds)
-
-    def remove_group(self, group_id: str) -> None:
-        """A group is lost: its tasks return to the pool, the other plans are kept."""
-        self._index_of(self.groups, group_id, "group")
-        seeds = [[s for s in seed if s[1] != group_id] for seed in self._seeds()]
-        self.groups = [g for g in self.groups if g.id != group_id]
-        self._rebuild(seeds)
 
     def best(self) -> AllocationResult:
         """The current answer (incumbent plan, or the explanation of infeasibility)."""
@@ -218,13 +174,6 @@ class Allocator:
         except MissionError as error:
             self._errors[mission.id] = error
 
-    @staticmethod
-    def _index_of(items: Sequence[Task] | Sequence[Group], item_id: str, kind: str) -> int:
-        for index, item in enumerate(items):
-            if item.id == item_id:
-                return index
-        raise KeyError(f"unknown {kind} {item_id!r}")
-
     def _sync(self) -> SyncConstraints:
         if not self.options.poset_sync:
             return SyncConstraints()
@@ -287,32 +236,6 @@ class Allocator:
             twins.append(seen.get(signature, -1))
             seen[signature] = index
         return twins
-
-    def _seeds(self) -> list[list[tuple[str, str]]]:
-        nodes = ([self.incumbent] if self.incumbent is not None else []) + self.frontier.best(
-            SEEDS_KEPT)
-        return [[(self.tasks[t].id, self.groups[g].id) for t, g in node.steps()]
-                for node in nodes]
-
-    def _replay(self, seed: list[tuple[str, str]]) -> None:
-        task_index = {t.id: i for i, t in enumerate(self.tasks)}
-        group_index = {g.id: i for i, g in enumerate(self.groups)}
-        node = self.root
-        for task_id, group_id in seed:
-            t, g = task_index.get(task_id), group_index.get(group_id)
-            if t is None or g is None or node.mask >> t & 1 or g not in self._capable[t]:
-                continue
-            child = self.child(node, t, g)
-            if child is None:
-                break
-            node = child
-        if node is not self.root:
-            self._seed_nodes.append(node)
-            self._admit(node)
-
-    def _deepest_seed(self) -> Node:
-        live = [n for n in self._seed_nodes if n.alive and n.mask != self._full]
-        return max(live, key=lambda n: n.depth, default=self.root)
 
     def _admit(self, node: Node) -> bool:
         """Offer a node: incumbent if complete, else the frontier unless bounded."""

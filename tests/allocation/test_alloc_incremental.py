@@ -100,3 +100,27 @@ def test_paper_case_new_task_keeps_the_plan_anytime() -> None:
     allocator.add_task(base.tasks[-1])
     result = allocator.solve(max_expansions=0)
     assert result.feasible and plan_problems(base, result) == []
+
+
+def test_changes_accept_json_dicts_and_reject_unknown_ids() -> None:
+    """The cloud may pass JSON dicts; unknown or duplicate ids are errors, not silent."""
+    allocator = Allocator(_base())
+    allocator.solve(budget=1.0)
+    allocator.add_task({"id": "c1", "proposition": "c", "site": [1, 1], "duration": 1})
+    allocator.add_group({"id": "g3", "skills": [], "position": [5, 5], "speed": 1})
+    allocator.add_mission({"id": "m2", "formula": "F c"})
+    result = allocator.solve(budget=1.0)
+    assert result.feasible and "c1" in result.trace
+    for bad in (lambda: allocator.remove_mission("nope"), lambda: allocator.remove_task("nope")):
+        try:
+            bad()
+        except KeyError:
+            pass
+        else:
+            raise AssertionError("expected KeyError")
+    try:
+        allocator.add_task({"id": "c1", "proposition": "c", "site": [1, 1], "duration": 1})
+    except ValueError as error:
+        assert "c1" in str(error)
+    else:
+        raise AssertionError("expected ValueError")
