@@ -52,6 +52,7 @@ async def test_rover_goto_reaches_within_one_metre(rover: SitlServer) -> None:
     assert outcome.ok, outcome
     assert true_distance(rover, driver, site) <= 1.0
     assert rover.vehicle.altitude == 0.0
+    assert (await driver.hold()).ok and rover.vehicle.mode == "HOLD"
     await driver.close()
 
 

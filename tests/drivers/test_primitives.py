@@ -128,6 +128,26 @@ async def test_every_planned_skill_executes_on_a_matching_body() -> None:
             assert outcome.ok, (robot_type, skill, outcome)
 
 
+async def test_state_stream_follows_the_body() -> None:
+    """states() yields successive snapshots while moving, ending at the site."""
+    body = KinematicDriver("k", time_scale=20.0)
+    await body.connect()
+    seen = []
+
+    async def watch() -> None:
+        async for state in body.states():
+            seen.append(state)
+            if state.distance_to(Site(10, 0)) < 1e-6:
+                return
+
+    watcher = asyncio.create_task(watch())
+    assert (await body.goto(Site(10, 0))).ok
+    await asyncio.wait_for(watcher, 2.0)
+    xs = [s.x for s in seen]
+    assert len(xs) >= 5 and xs == sorted(xs) and xs[-1] == 10.0
+    assert all(s.speed <= 2.0 + 1e-9 for s in seen)
+
+
 async def test_kinematic_failure_injection_fails_running_command() -> None:
     """inject_failure mid-goto: FAILED outcome, failure signal, later commands fail at once."""
     body = KinematicDriver("k", time_scale=1.0)
