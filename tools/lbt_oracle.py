@@ -171,17 +171,19 @@ def parse_lbt_output(text: str, names: dict[str, str], state_cap: int,
                         membership, transitions, names, seconds)
 
 
-def run_lbt(formula: Formula, timeout: float = 10.0, state_cap: int = 5000) -> LbtAutomaton:
+def run_lbt(formula: Formula, timeout: float = 10.0, state_cap: int = 5000,
+            binary: str = LBT) -> LbtAutomaton:
     """Translate `formula` with lbt; raise LbtFailure on crash, timeout or blow-up."""
     names = {p: f"p{i}" for i, p in enumerate(sorted(formula.propositions()))}
     text = to_lbt(formula, names) + "\n"
     started = time.perf_counter()
     try:
-        completed = subprocess.run([LBT], input=text, capture_output=True, text=True,
+        completed = subprocess.run([binary], input=text, capture_output=True, text=True,
                                    timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
         raise LbtFailure(f"lbt timed out after {timeout} s") from None
     seconds = time.perf_counter() - started
     if completed.returncode != 0:
-        raise LbtFailure(f"lbt exited with status {completed.returncode}")
+        kind = "crashed with signal" if completed.returncode < 0 else "exited with status"
+        raise LbtFailure(f"lbt {kind} {abs(completed.returncode)}")
     return parse_lbt_output(completed.stdout, names, state_cap, seconds)

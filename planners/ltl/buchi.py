@@ -198,11 +198,11 @@ def _distances(automaton: Buchi) -> dict[int, float]:
     distance: dict[int, float] = {s: math.inf for s in automaton.states}
     queue = deque(goals)
     for goal in goals:
-        distance[goal] = 0
+        distance[goal] = 0.0
     while queue:
         node = queue.popleft()
         for source in reverse[node]:
             if distance[source] == math.inf:
-                distance[source] = distance[node] + 1
+                distance[source] = distance[node] + 1.0
                 queue.append(source)
     return distance

@@ -119,3 +119,22 @@ def test_lbt_failures_are_reported_and_rare(capsys: pytest.CaptureFixture[str]) 
         for failure in LBT_FAILURES:
             print("  ", failure)
     assert len(LBT_FAILURES) <= 0.05 * len(_formulas())
+
+
+def test_lbt_crash_and_hang_are_failures_not_passes(tmp_path) -> None:
+    """A segfaulting or hanging lbt raises LbtFailure (one oracle fewer), never an automaton."""
+    crashing = tmp_path / "lbt-crash"
+    crashing.write_text("#!/bin/sh\nkill -SEGV $$\n")
+    crashing.chmod(0o755)
+    with pytest.raises(LbtFailure, match="signal 11"):
+        run_lbt(parse("G a"), binary=str(crashing))
+    hanging = tmp_path / "lbt-hang"
+    hanging.write_text("#!/bin/sh\nexec sleep 30\n")
+    hanging.chmod(0o755)
+    with pytest.raises(LbtFailure, match="timed out"):
+        run_lbt(parse("G a"), timeout=0.5, binary=str(hanging))
+    garbage = tmp_path / "lbt-garbage"
+    garbage.write_text("#!/bin/sh\necho 'not an automaton'\n")
+    garbage.chmod(0o755)
+    with pytest.raises(LbtFailure, match="unreadable"):
+        run_lbt(parse("G a"), binary=str(garbage))

@@ -1,0 +1,78 @@
+"""Property tests (hypothesis): translation, negation and rewriting against the semantics."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.ltl import holds_on_lasso, parse, translate
+from planners.ltl.rewrite import normalize, to_nnf
+from planners.ltl.syntax import (
+    FALSE,
+    TRUE,
+    And,
+    Equiv,
+    Finally,
+    Formula,
+    Globally,
+    Implies,
+    Next,
+    Not,
+    Or,
+    Prop,
+    Release,
+    StrongRelease,
+    Until,
+    WeakUntil,
+)
+
+PROPS = ["a", "b", "c"]
+
+leaves = st.one_of(st.sampled_from([Prop(p) for p in PROPS]), st.sampled_from([TRUE, FALSE]))
+formulas: st.SearchStrategy[Formula] = st.recursive(
+    leaves,
+    lambda inner: st.one_of(
+        st.builds(lambda k, f: k(f), st.sampled_from([Not, Next, Finally, Globally]), inner),
+        st.builds(lambda k, f, g: k(f, g),
+                  st.sampled_from([And, Or, Implies, Equiv, Until, Release, WeakUntil,
+                                   StrongRelease]), inner, inner),
+    ),
+    max_leaves=10,
+)
+letters = st.frozensets(st.sampled_from(PROPS))
+lassos = st.tuples(st.lists(letters, max_size=4), st.lists(letters, min_size=1, max_size=4))
+
+
+@settings(max_examples=150, deadline=None)
+@given(formulas, st.lists(lassos, min_size=5, max_size=5))
+def test_translation_matches_semantics(formula: Formula, words: list) -> None:
+    """translate(f) accepts exactly the lassos on which f holds."""
+    automaton = translate(formula)
+    for prefix, cycle in words:
+        assert automaton.accepts_lasso(prefix, cycle) == holds_on_lasso(formula, prefix, cycle)
+
+
+@settings(max_examples=100, deadline=None)
+@given(formulas, lassos)
+def test_formula_and_negation_split_every_word(formula: Formula, word: tuple) -> None:
+    """Exactly one of translate(f), translate(!f) accepts each lasso."""
+    prefix, cycle = word
+    assert translate(formula).accepts_lasso(prefix, cycle) != translate(
+        Not(formula)).accepts_lasso(prefix, cycle)
+
+
+@settings(max_examples=200, deadline=None)
+@given(formulas, st.lists(lassos, min_size=5, max_size=5))
+def test_rewriting_preserves_semantics(formula: Formula, words: list) -> None:
+    """NNF and simplification are equivalences (checked by the direct semantics)."""
+    for rewritten in (to_nnf(formula), normalize(formula)):
+        for prefix, cycle in words:
+            assert holds_on_lasso(rewritten, prefix, cycle) == holds_on_lasso(
+                formula, prefix, cycle)
+
+
+@settings(max_examples=200, deadline=None)
+@given(formulas)
+def test_printing_round_trips(formula: Formula) -> None:
+    """parse(str(f)) == f for generated formulas."""
+    assert parse(str(formula)) == formula
