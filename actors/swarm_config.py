@@ -11,6 +11,7 @@ deployment file (see configs/deploy/local.toml).
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -146,20 +147,29 @@ def load_deploy_config(path: str | Path) -> DeployConfig:
     return DeployConfig(swarm_path=swarm_path, router=router, start_router=start_router)
 
 
-def build_actor(config: SwarmConfig, actor_id: str, clock: SimClock):
-    """The actor for `actor_id` (cloud, edge or robot), built from the config."""
+def build_actor(
+    config: SwarmConfig, actor_id: str, clock: SimClock, classes: Mapping[str, type] | None = None
+):
+    """The actor for `actor_id` (cloud, edge or robot), built from the config.
+
+    `classes` maps a role to the class to build (default: CloudActor, EdgeActor,
+    RobotActor); a later capability passes its subclasses here instead of editing this.
+    Constructors: cloud `(actor_id, *, config, clock)`, edge `(EdgeSpec, *, config,
+    clock)`, robot `(RobotSpec, *, config, clock)`.
+    """
     from actors.cloud import CloudActor
     from actors.edge import EdgeActor
     from actors.robot import RobotActor
 
+    chosen = {"cloud": CloudActor, "edge": EdgeActor, "robot": RobotActor, **(classes or {})}
     role = config.role_of(actor_id)
     if role == "cloud":
-        return CloudActor(actor_id, config=config, clock=clock)
+        return chosen["cloud"](actor_id, config=config, clock=clock)
     if role == "edge":
         edge = next(e for e in config.edges if e.edge_id == actor_id)
-        return EdgeActor(edge, config=config, clock=clock)
+        return chosen["edge"](edge, config=config, clock=clock)
     robot = next(r for r in config.robots if r.robot_id == actor_id)
-    return RobotActor(robot, config=config, clock=clock)
+    return chosen["robot"](robot, config=config, clock=clock)
 
 
 # field checks

@@ -260,3 +260,23 @@ def test_shipped_configs_load() -> None:
     swarm = load_swarm_config(deploy.swarm_path)
     assert len(swarm.edges) == 2 and len(swarm.robots) == 8
     assert deploy.router == "tcp/127.0.0.1:7447"
+
+
+def test_build_actor_takes_replacement_classes() -> None:
+    """A later capability plugs its own actor classes into build_actor by role."""
+    import time
+
+    from actors.robot import RobotActor
+    from actors.swarm_config import build_actor, load_swarm_config
+    from protocols.clock import SimClock
+
+    class FancyRobot(RobotActor):
+        pass
+
+    swarm = load_swarm_config(ROOT / "configs" / "swarm.toml")
+    clock = SimClock(wall_start=time.time())
+    robot = build_actor(swarm, "uav-1", clock, classes={"robot": FancyRobot})
+    assert type(robot) is FancyRobot and robot.spec.group == "alpha"
+    assert type(build_actor(swarm, "ugv-1", clock)) is RobotActor
+    with pytest.raises(ConfigError, match="nobody"):
+        build_actor(swarm, "nobody", clock)
