@@ -119,7 +119,7 @@ class RollingDispatcher:
     """Event-driven re-planning over one robot group (see the module docstring)."""
 
     def __init__(self, robots: Iterable[dict[str, Any]], *, uncertainty_budget: float,
-                 seconds: float = 0.1, horizon: int = 16, workers: int = 2, seed: int = 0,
+                 seconds: float = 0.5, horizon: int = 16, workers: int = 2, seed: int = 0,
                  solver: Solver | None = None) -> None:
         from planners.assignment.cpsat_model import solve
 
@@ -301,12 +301,15 @@ class RollingDispatcher:
         return decision
 
     def blocked(self) -> dict[str, str]:
-        """Pending subtasks that can never run now, and why (abandoned predecessors)."""
+        """Pending subtasks that cannot run, and why (abandoned or unknown predecessors)."""
         reasons: dict[str, str] = {}
         for s in self.subtasks.values():
             if self.state[s.id] != "pending":
                 continue
+            unknown = [a for a in s.after if a not in self.state]
             dead = [a for a in s.after if self.state.get(a) == "abandoned" or a in reasons]
-            if dead:
+            if unknown:
+                reasons[s.id] = f"waits for unknown subtask(s) {', '.join(unknown)}"
+            elif dead:
                 reasons[s.id] = f"depends on {dead[0]}, which was abandoned"
         return reasons

@@ -195,3 +195,17 @@ def test_bad_events_are_rejected_with_the_name() -> None:
     dispatcher.update(SubtaskCompleted(1.0, "s"))
     with pytest.raises(RollingError, match="not dispatched"):
         dispatcher.update(SubtaskCompleted(2.0, "s"))
+
+
+def test_blocked_names_abandoned_and_unknown_predecessors() -> None:
+    """Subtasks behind an abandoned or a never-seen predecessor are listed with the reason."""
+    from planners.assignment.rolling import SubtaskFailed
+
+    dispatcher = _dispatcher([robot("a", ["x"])])
+    (first,) = dispatcher.update(TaskAdded(0.0, (
+        subtask("p", "x", 1.0), subtask("q", "x", 1.0, after=["p"]),
+        subtask("w", "x", 1.0, after=["later"]))))
+    assert first.subtask == "p"
+    assert dispatcher.update(SubtaskFailed(1.0, "p", retry=False)) == []
+    assert dispatcher.blocked() == {"q": "depends on p, which was abandoned",
+                                    "w": "waits for unknown subtask(s) later"}
