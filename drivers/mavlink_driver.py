@@ -157,6 +157,8 @@ class MavlinkDriver(Driver):
             degraded = battery is not None and battery < 0.1
             self._update(battery=battery, health=Health.DEGRADED if degraded else Health.OK)
         elif kind == "COMMAND_ACK":
+            if getattr(msg, "target_system", 0) not in (0, self.link.source_system):
+                return  # an answer to another ground station
             future = self._acks.get(msg.command)
             if future is not None and not future.done():
                 future.set_result(msg.result)

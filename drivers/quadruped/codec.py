@@ -146,6 +146,15 @@ COMMANDS = {
 }
 
 
+ARGUMENTS: dict[str, frozenset[str]] = {
+    "move": frozenset({"vx", "vy", "vyaw"}),
+    "operate": frozenset({"target", "seconds"}),
+    "rescue": frozenset({"seconds"}),
+    "fix": frozenset({"seconds"}),
+    "tool": frozenset({"name", "seconds"}),
+}
+
+
 def parse_request(obj: Any, limits: Limits = DEFAULT_LIMITS) -> Request:
     """A Request from a decoded frame; ProtocolError naming what is wrong."""
     if not isinstance(obj, dict):
@@ -161,9 +170,9 @@ def parse_request(obj: Any, limits: Limits = DEFAULT_LIMITS) -> Request:
     args = obj.get("args", {})
     if not isinstance(args, dict):
         raise ProtocolError("'args' must be a map")
-    unknown = set(args) - {"vx", "vy", "vyaw", "seconds", "target", "name"}
+    unknown = set(args) - ARGUMENTS.get(cmd, frozenset())
     if unknown:
-        raise ProtocolError(f"unknown arguments {sorted(map(str, unknown))}")
+        raise ProtocolError(f"unknown arguments {sorted(map(str, unknown))} for {cmd}")
     return Request(request_id, cmd, COMMANDS[cmd](args, limits))
 
 

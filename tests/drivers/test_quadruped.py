@@ -84,6 +84,7 @@ def test_oversized_frame_length_is_fatal() -> None:
     ({"id": 1, "cmd": "move", "args": {"vx": True}}, "must be a number"),
     ({"id": 1, "cmd": "move", "args": {"speed": 1}}, "unknown arguments"),
     ({"id": 1, "cmd": "move", "args": [1]}, "'args' must be a map"),
+    ({"id": 1, "cmd": "stop", "args": {"vx": 1}}, "unknown arguments"),
     ({"id": 1, "cmd": "operate", "args": {"target": "door"}}, "valve"),
     ({"id": 1, "cmd": "fix", "args": {"seconds": -1}}, "out of range"),
     ({"id": 1, "cmd": "tool", "args": {"seconds": 1}}, "needs a name"),
