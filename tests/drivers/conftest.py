@@ -65,7 +65,10 @@ def start_sitl_process(vehicle_type: str, instance: int, speedup: float = 1.0,
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         wait_for_port(instance_port(instance))
-    except TimeoutError:
+        time.sleep(0.2)
+        if process.poll() is not None:  # it could not bind: someone else took the port
+            raise RuntimeError(f"sitl instance {instance} exited with {process.returncode}")
+    except (TimeoutError, RuntimeError):
         process.kill()
         raise
     return process
