@@ -7,6 +7,8 @@
   QuadrupedDriver` (TCP bridge), `drivers.kinematic.KinematicDriver` (in process).
 - `drivers.sitl.server.SitlServer` (ArduPilot-like copter/rover), `drivers.quadruped.
   server.QuadrupedServer`: simulators, usable in process (`await server.start()`).
+- `drivers.fleet.start_fleet(robots, origin=, speedup=)`: one simulator per robot in
+  process, with `make_driver` configs.
 - `drivers.primitives`: table-S2 skills as per-platform action sequences with durations.
 
 See docs/drivers.md. Submodules are imported on demand (pymavlink is not loaded by

@@ -205,3 +205,29 @@ def test_make_driver_from_config_dicts() -> None:
         make_driver({"driver": "ros"})
     with pytest.raises(ValueError, match="time_scale"):
         make_driver({"driver": "kinematic", "time_scale": 0})
+
+
+async def test_simulated_fleet_of_every_robot_type() -> None:
+    """start_fleet: one simulator per robot type, drivers from its configs, all reach sites."""
+    from drivers.fleet import start_fleet
+
+    robots = [{"id": f"{kind}1", "type": kind, "x": 5.0 * i, "y": -3.0 * i}
+              for i, kind in enumerate(TABLE_S2)]
+    fleet = await start_fleet(robots, speedup=10.0)
+    try:
+        drivers = {rid: make_driver(config) for rid, config in fleet.configs.items()}
+        assert {type(d).__name__ for d in drivers.values()} == {"MavlinkDriver", "QuadrupedDriver"}
+        connects = await asyncio.gather(*(d.connect() for d in drivers.values()))
+        assert all(o.ok for o in connects), connects
+        for robot in robots:  # each starts where the fleet put it, in the shared world frame
+            state = drivers[robot["id"]].state
+            assert math.hypot(state.x - robot["x"], state.y - robot["y"]) < 0.05
+        sites = {rid: Site(12.0, 7.0 + i, 9.0) for i, rid in enumerate(drivers)}
+        outcomes = await asyncio.gather(*(d.goto(sites[rid]) for rid, d in drivers.items()))
+        assert all(o.ok for o in outcomes), outcomes
+        for d in drivers.values():
+            await d.close()
+    finally:
+        await fleet.close()
+    with pytest.raises(ValueError, match="unknown type"):
+        await start_fleet([{"id": "x", "type": "submarine"}])
