@@ -29,7 +29,7 @@ class Node:
     """One node of the search tree."""
 
     __slots__ = ("alive", "counts", "depth", "distance", "expanded", "group", "key", "lower",
-                 "mask", "parent", "states", "task", "timing")
+                 "mask", "parent", "states", "task", "timing", "work_left")
 
     def __init__(
         self,
@@ -58,6 +58,8 @@ class Node:
         """Admissible lower bound on the final objective of any completion."""
         self.alive = True
         self.expanded = False
+        self.work_left = 0.0
+        """Summed duration of the tasks not yet allocated (set by the allocator)."""
 
     def steps(self) -> list[tuple[int, int]]:
         """The trace from the root: (task index, group index) in completion order."""

@@ -214,6 +214,7 @@ class Allocator(IncrementalMixin):
         self.root = Node(None, -1, -1, 0, states, counts,
                          initial_timing(self.groups, self._sync_index),
                          self.bank.distance(states))
+        self.root.work_left = sum(t.duration for t in self.tasks)
         self._evaluate(self.root)
         if self.explanations:
             return
@@ -297,13 +298,13 @@ class Allocator(IncrementalMixin):
         timing, _, _, _ = append_step(node.timing, task, g, self.groups[g], self._sync_index)
         child = Node(node, t, g, node.mask | 1 << t, states, counts, timing,
                      self.bank.distance(states))
+        child.work_left = max(0.0, node.work_left - task.duration)
         self._evaluate(child)
         return child
 
     def _evaluate(self, node: Node) -> None:
         timing, mask = node.timing, node.mask
-        work_left = sum(self.tasks[t].duration for t in range(len(self.tasks))
-                        if not mask >> t & 1) if mask != self._full else 0.0
+        work_left = node.work_left
         lower = max(timing.makespan, timing.last_end,
                     (sum(timing.ready) + work_left) / max(1, len(self.groups)))
         for t in self._by_duration:
