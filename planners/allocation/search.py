@@ -27,16 +27,22 @@ Stages, as the Supplementary Methods describe them:
   least chi (S17).
 
 Anytime: before the first round a greedy dive (earliest completion first, guided by the
-completion oracle so it never dead-ends) gives a feasible plan; after each round a dive
-from the round's best child may improve it.
+completion oracle so it never dead-ends) gives a feasible plan; after each round a
+randomised dive from the round's best child and one from a random node on the incumbent's
+path may improve it, and every new incumbent is polished by `improve` (re-allocating or
+shifting steps of the latest-finishing group, at most IMPROVE_SHARE of the remaining time).
+Memory: the frontier keeps at most `Frontier.max_open` nodes; trimming it voids the
+optimality claim (status stays "feasible"). The paper expands the H nodes in parallel;
+here they are expanded one after another (planners stay pure; the cloud may run several
+allocators in processes if it needs to).
 
 Semantics the paper leaves open (tested in tests/allocation): a completed task is one letter
 `{proposition}` (see `missions`); several instances of one task type are separate tasks,
 each completion is its own letter and each must be allocated; a task whose proposition no
 mission mentions is allocated too (it costs time and reads as the empty letter).
 
-Incremental use: `add_mission`, `remove_mission`, `add_task`, `remove_task`, `add_group`,
-`remove_group` rebuild the tree around the current incumbent and the best open nodes
+Incremental use (`incremental`): `add_mission`, `remove_mission`, `add_task`, `remove_task`,
+`add_group`, `remove_group` rebuild the tree around the current incumbent and the best open nodes
 (re-seeded by replaying their traces minus whatever was removed), so the next `solve`
 continues from them. Not thread-safe: call from one thread (the cloud calls it off its
 event loop).
