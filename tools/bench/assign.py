@@ -38,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--milp-growth-seconds", type=float, default=30.0, help="MILP, (c)")
     parser.add_argument("--sizes", default="15x5,30x10,45x15,60x20",
                         help="case (c) sizes as SUBTASKSxROBOTS")
+    parser.add_argument("--cases", default="abc", help="which cases to run (a, b, c)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, help="also write all measurements here")
 
@@ -111,7 +112,8 @@ def case_rolling(args: argparse.Namespace) -> dict[str, Any]:
         milp = _milp(raw, args.milp_rolling_seconds)
         milp_times.append(milp.solve_seconds)
         milp_proven += milp.proven
-        milp_gap.append(_ticks(milp, instance) / max(1, optimum) - 1)
+        if milp.schedule:
+            milp_gap.append(_ticks(milp, instance) / max(1, optimum) - 1)
     return {"within5_s": cold, "proof_s": proof, "warm_within5_s": warm,
             "warm_proof_s": warm_proof, "milp_s": milp_times, "milp_proven": milp_proven,
             "milp_gap": milp_gap}
@@ -176,7 +178,19 @@ def _stats(values: list[float]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     configure_logging("warning")
-    hard = case_hard(args)
+    measured: dict[str, Any] = {}
+    if "a" in args.cases:
+        measured["hard"] = _report_hard(case_hard(args))
+    if "b" in args.cases:
+        measured["rolling"] = _report_rolling(case_rolling(args), args)
+    if "c" in args.cases:
+        measured["growth"] = _report_growth(case_growth(args), args)
+    if args.json:
+        args.json.write_text(json.dumps(measured, indent=1))
+    return 0
+
+
+def _report_hard(hard: dict[str, Any]) -> dict[str, Any]:
     print("(a) 3 tasks x 5 subtasks, 5 robots (paper: Gurobi > 600 s)")
     print("    inst  cp-sat s  proven  makespan | milp s  proven  makespan")
     for k, row in enumerate(hard["rows"]):
@@ -185,18 +199,26 @@ def run(args: argparse.Namespace) -> int:
               f"{row['milp_makespan']:8.1f}")
     times = [r["cpsat_s"] for r in hard["rows"]]
     print(f"    cp-sat proof: median {statistics.median(times):.3f} s, max {max(times):.3f} s")
-    rolling = case_rolling(args)
+    return hard
+
+
+def _report_rolling(rolling: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     n = args.instances
     print(f"\n(b) rolling horizon, 16 subtasks per cycle, 8 robots, {n} instances")
     print(f"    cp-sat cold, within 5%:  {_stats(rolling['within5_s'])}")
     print(f"    cp-sat cold, proven:     {_stats(rolling['proof_s'])}")
     print(f"    cp-sat warm, within 5%:  {_stats(rolling['warm_within5_s'])}")
     print(f"    cp-sat warm, proven:     {_stats(rolling['warm_proof_s'])}")
+    gaps = rolling["milp_gap"]
     print(f"    milp: proven {rolling['milp_proven']}/{n} within {args.milp_rolling_seconds} s, "
-          f"time {_stats(rolling['milp_s'])}, gap at bound p50 "
-          f"{100 * _percentile(rolling['milp_gap'], 0.5):.1f}%, "
-          f"max {100 * max(rolling['milp_gap']):.1f}%")
-    growth = case_growth(args)
+          f"time {_stats(rolling['milp_s'])}; {n - len(gaps)} without any plan")
+    if gaps:
+        print(f"    milp makespan over the optimum at the bound: p50 "
+              f"{100 * _percentile(gaps, 0.5):.1f}%, max {100 * max(gaps):.1f}%")
+    return rolling
+
+
+def _report_growth(growth: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     print(f"\n(c) growth (cp-sat bound {args.seconds} s, milp bound {args.milp_growth_seconds} s)")
     print("    size      first s  within5 s  cp-sat s  proven  makespan | milp s  proven  "
           "makespan")
@@ -205,7 +227,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"    {row['size']:8}  {row['first_s']:7.3f}  {row['within5_s']:9.3f}  "
               f"{row['cpsat_s']:8.3f}  {row['proven']!s:6}  {row['makespan']:8.1f} | "
               f"{row['milp_s']:6.1f}  {row['milp_proven']!s:6}  {milp_span}")
-    if args.json:
-        args.json.write_text(json.dumps({"hard": hard, "rolling": rolling, "growth": growth},
-                                        indent=1))
-    return 0
+    return growth
