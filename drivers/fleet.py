@@ -67,20 +67,20 @@ async def start_fleet(robots: list[dict[str, Any]], *, origin: GeoPoint = DEFAUL
                     "max_speed": speed, "time_scale": speedup,
                     "aerial": simulator == "copter", "legged": simulator == "quadruped"}
             elif simulator == "quadruped":
-                server = QuadrupedServer(port=0, speedup=speedup, x=x, y=y)
-                await server.start()
-                fleet.servers[robot_id] = server
+                bridge = QuadrupedServer(port=0, speedup=speedup, x=x, y=y)
+                await bridge.start()
+                fleet.servers[robot_id] = bridge
                 fleet.configs[robot_id] = {"id": robot_id, "driver": "quadruped",
-                                           "port": server.port, "time_scale": speedup}
+                                           "port": bridge.port, "time_scale": speedup}
             else:
                 sysid = len(fleet.servers) % 254 + 1
-                server = SitlServer(simulator, port=0, sysid=sysid, speed=speed,
-                                    speedup=speedup, home=offset(origin, y, x))
-                await server.start()
-                fleet.servers[robot_id] = server
+                vehicle = SitlServer(simulator, port=0, sysid=sysid, speed=speed,
+                                     speedup=speedup, home=offset(origin, y, x))
+                await vehicle.start()
+                fleet.servers[robot_id] = vehicle
                 fleet.configs[robot_id] = {
                     "id": robot_id, "driver": "mavlink", "vehicle_type": simulator,
-                    "connection": f"tcp:127.0.0.1:{server.port}", "max_speed": speed,
+                    "connection": f"tcp:127.0.0.1:{vehicle.port}", "max_speed": speed,
                     "origin": {"lat": origin.lat, "lon": origin.lon, "alt": origin.alt},
                     "time_scale": speedup}
     except BaseException:
