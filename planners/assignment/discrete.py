@@ -165,9 +165,14 @@ def _solver_reasons(data: Discretised, dispatched: set[int]) -> dict[str, str]:
             left_out = [m for m in members if data.index(m) not in dispatched]
             if not left_out:
                 continue
+            outside = [data.subtasks[p].id for m in members
+                       for p in data.predecessors[data.index(m)]
+                       if p not in dispatched and data.subtasks[p].id not in members]
             if unit.name in chosen:
                 text = (f"task '{unit.name[5:]}' is dispatched with scheme "
                         f"'{chosen[unit.name]}' instead of '{scheme}'")
+            elif outside:
+                text = f"depends on {outside[0]}, which is not dispatched in this plan"
             else:
                 need = sum(data.risk[data.index(m)] for m in members)
                 text = (f"uncertainty budget: dispatching it needs failure probability "

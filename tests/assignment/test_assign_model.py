@@ -177,3 +177,17 @@ def test_realistic_instances_are_valid_even_with_a_tiny_time_bound(seed: int) ->
     result = solve_checked(raw, seconds=0.05)
     assert result["status"] in ("optimal", "feasible")
     assert result["schedule"]
+
+
+def test_left_out_dependant_of_an_unchosen_scheme_says_so() -> None:
+    """A lone subtask after a subtask of the scheme not chosen names that predecessor."""
+    raw = instance(
+        [robot("a", ["x"])],
+        [subtask("fast", "x", 1.0, task="t", scheme="A"),
+         subtask("slow", "x", 9.0, task="t", scheme="B", success=0.9),
+         subtask("follow", "x", 1.0, after=["slow"], success=0.9)],
+        budget=0.15,
+    )
+    result = solve_checked(raw)
+    assert set(by_subtask(result)) == {"fast"}
+    assert reasons(result)["follow"] == "depends on slow, which is not dispatched in this plan"
