@@ -37,7 +37,7 @@ def to_hoa(automaton: Buchi, name: str = "") -> str:
     aps = " ".join(json.dumps(p) for p in automaton.propositions)
     lines.append(f"AP: {len(automaton.propositions)}" + (f" {aps}" if aps else ""))
     lines += ["acc-name: Buchi", "Acceptance: 1 Inf(0)",
-              "properties: explicit-labels state-acc", "--BODY--"]
+              "properties: trans-labels explicit-labels state-acc", "--BODY--"]
     for state in automaton.states:
         mark = " {0}" if state in automaton.accepting else ""
         lines.append(f"State: {state}{mark}")

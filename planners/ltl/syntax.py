@@ -8,14 +8,15 @@ re-parseable text in the syntax `planners.ltl.parser` reads (Spot/ltl2ba style):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from functools import lru_cache
 from typing import ClassVar
 
 
 class Formula:
     """Base class of all LTL formula nodes."""
 
-    __slots__ = ()
+    __slots__ = ("_hash",)
 
     def children(self) -> tuple[Formula, ...]:
         """The direct subformulas, left to right."""
@@ -34,7 +35,7 @@ class Formula:
 
     def size(self) -> int:
         """Number of nodes in the syntax tree."""
-        return 1 + sum(child.size() for child in self.children())
+        return _size(self)
 
     def __and__(self, other: Formula) -> Formula:
         return And(self, other)
@@ -81,6 +82,9 @@ class Unary(Formula):
         return (self.operand,)
 
     def __str__(self) -> str:
+        return _text(self)
+
+    def _render(self) -> str:
         inner = str(self.operand)
         if isinstance(self.operand, Binary):
             inner = f"({inner})"
@@ -100,6 +104,9 @@ class Binary(Formula):
         return (self.left, self.right)
 
     def __str__(self) -> str:
+        return _text(self)
+
+    def _render(self) -> str:
         def wrap(part: Formula) -> str:
             return f"({part})" if isinstance(part, Binary) else str(part)
 
@@ -208,3 +215,38 @@ def disjunction(parts: list[Formula] | tuple[Formula, ...]) -> Formula:
     for part in parts[1:]:
         result = Or(result, part)
     return result
+
+
+@lru_cache(maxsize=262144)
+def _text(formula: Unary | Binary) -> str:
+    return formula._render()
+
+
+@lru_cache(maxsize=262144)
+def _size(formula: Formula) -> int:
+    return 1 + sum(_size(child) for child in formula.children())
+
+
+def _cached_hash(self: Formula) -> int:
+    """Structural hash computed once per node (the translator hashes formulas a lot)."""
+    try:
+        return self._hash  # type: ignore[attr-defined]
+    except AttributeError:
+        value = hash((type(self).__name__, *(getattr(self, f.name) for f in fields(self))))  # type: ignore[arg-type]
+        object.__setattr__(self, "_hash", value)
+        return value
+
+
+def _structural_eq(self: Formula, other: object) -> bool:
+    """Equality with the cheap checks first: identity, type, cached hash."""
+    if self is other:
+        return True
+    if type(self) is not type(other) or hash(self) != hash(other):
+        return False
+    return all(getattr(self, f.name) == getattr(other, f.name) for f in fields(self))  # type: ignore[arg-type]
+
+
+for _node in (Constant, Prop, Not, Next, Finally, Globally, And, Or, Implies, Equiv, Until,
+              Release, WeakUntil, StrongRelease):
+    _node.__hash__ = _cached_hash  # type: ignore[method-assign,assignment]
+    _node.__eq__ = _structural_eq  # type: ignore[method-assign,assignment]

@@ -73,7 +73,7 @@ def test_hoa_header_for_a_known_automaton() -> None:
     text = to_hoa(translate("a U b"), "a U b")
     assert 'AP: 2 "a" "b"' in text and "States: 2" in text
     assert "State: 1 {0}" in text and "[t] 1" in text
-    assert "properties: explicit-labels state-acc" in text
+    assert "properties: trans-labels explicit-labels state-acc" in text
     assert text.rstrip().endswith("--END--")
 
 
