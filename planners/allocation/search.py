@@ -85,6 +85,9 @@ log = structlog.get_logger(__name__)
 DIVE_NOISE = 0.15
 """Relative random perturbation of completion times in the improvement dives."""
 
+TRAVEL_PENALTY = 0.5
+"""Dive score: completion time plus this times the travel time (travel is lost capacity)."""
+
 IMPROVE_SHARE = 0.3
 """Largest share of the remaining time budget one local-improvement call may take."""
 
@@ -372,9 +375,9 @@ class Allocator(IncrementalMixin):
                     continue
                 distance = self.bank.distance(following)
                 for g in self._capable[t]:
-                    start, _ = earliest_start(node.timing, self.tasks[t], g, self.groups[g],
-                                              self._sync_index)
-                    end = start + self.tasks[t].duration
+                    start, travel = earliest_start(node.timing, self.tasks[t], g,
+                                                   self.groups[g], self._sync_index)
+                    end = start + self.tasks[t].duration + TRAVEL_PENALTY * travel
                     if noise:
                         end *= 1.0 + noise * rng.random()
                     candidates.append((end, distance, t, g))
