@@ -49,35 +49,35 @@ class _Model:
         model = self.model = cp_model.CpModel()
         horizon = data.horizon if bound is None else min(data.horizon, bound)
         self.present, value = add_dispatch_variables(model, data)
-        model.Add(value >= min_value)
+        model.add(value >= min_value)
         n = len(data.subtasks)
         self.earliest = [earliest_possible_start(data, i) for i in range(n)]
         self.start = [
-            model.NewIntVar(self.earliest[i], max(self.earliest[i], horizon),
+            model.new_int_var(self.earliest[i], max(self.earliest[i], horizon),
                             f"start_{data.subtasks[i].id}")
             for i in range(n)
         ]
-        self.makespan = model.NewIntVar(0, horizon, "makespan")
+        self.makespan = model.new_int_var(0, horizon, "makespan")
         for i in range(n):
             end = self.start[i] + data.duration[i]
-            model.Add(self.makespan >= end).OnlyEnforceIf(self.present[i])
-            model.Add(self.start[i] == self.earliest[i]).OnlyEnforceIf(self.present[i].Not())
+            model.add(self.makespan >= end).only_enforce_if(self.present[i])
+            model.add(self.start[i] == self.earliest[i]).only_enforce_if(self.present[i].negated())
             for p in data.predecessors[i]:
-                model.Add(self.start[i] >= self.start[p] + data.duration[p]).OnlyEnforceIf(
+                model.add(self.start[i] >= self.start[p] + data.duration[p]).only_enforce_if(
                     self.present[i]
                 )
         self.assigned: dict[tuple[int, int], cp_model.IntVar] = {}
         for i in range(n):
             literals = []
             for k in data.capable[i]:
-                literal = model.NewBoolVar(f"x_{data.robots[k]}_{data.subtasks[i].id}")
+                literal = model.new_bool_var(f"x_{data.robots[k]}_{data.subtasks[i].id}")
                 self.assigned[(k, i)] = literal
                 literals.append(literal)
-            model.Add(sum(literals) == data.subtasks[i].robots * self.present[i])
+            model.add(sum(literals) == data.subtasks[i].robots * self.present[i])
         self.order: dict[tuple[int, int], cp_model.IntVar] = {}
         for k in range(len(data.robots)):
             self._robot_pairs(k)
-        model.Minimize(self.makespan)
+        model.minimize(self.makespan)
 
     def _robot_pairs(self, k: int) -> None:
         """Disjunctive form: one order literal per pair of subtasks, shared by all robots."""
@@ -86,34 +86,34 @@ class _Model:
         intervals = []
         for i in mine:
             x = self.assigned[(k, i)]
-            model.Add(self.start[i] >= data.available[k] + data.travel_from_start[k][i]
-                      ).OnlyEnforceIf(x)
-            intervals.append(model.NewOptionalFixedSizeIntervalVar(
+            model.add(self.start[i] >= data.available[k] + data.travel_from_start[k][i]
+                      ).only_enforce_if(x)
+            intervals.append(model.new_optional_fixed_size_interval_var(
                 self.start[i], data.duration[i], x, f"on_{data.robots[k]}_{i}"))
         for a in mine:
             for b in mine:
                 if a < b:
                     before = self.order.get((a, b))
                     if before is None:
-                        before = self.order[(a, b)] = model.NewBoolVar(f"order_{a}_{b}")
+                        before = self.order[(a, b)] = model.new_bool_var(f"order_{a}_{b}")
                     xa, xb = self.assigned[(k, a)], self.assigned[(k, b)]
-                    model.Add(self.start[b] >= self.start[a] + data.duration[a]
-                              + data.travel[k][(a, b)]).OnlyEnforceIf([xa, xb, before])
-                    model.Add(self.start[a] >= self.start[b] + data.duration[b]
-                              + data.travel[k][(b, a)]).OnlyEnforceIf([xa, xb, before.Not()])
-        model.AddNoOverlap(intervals)
+                    model.add(self.start[b] >= self.start[a] + data.duration[a]
+                              + data.travel[k][(a, b)]).only_enforce_if([xa, xb, before])
+                    model.add(self.start[a] >= self.start[b] + data.duration[b]
+                              + data.travel[k][(b, a)]).only_enforce_if([xa, xb, before.negated()])
+        model.add_no_overlap(intervals)
 
     def hint(self, assignment: dict[int, tuple[int, ...]], start: dict[int, int]) -> None:
         """A complete hint from a feasible plan (pair orders from its start order)."""
         data, model = self.data, self.model
         for i in range(len(data.subtasks)):
-            model.AddHint(self.present[i], i in assignment)
-            model.AddHint(self.start[i], start.get(i, self.earliest[i]))
+            model.add_hint(self.present[i], i in assignment)
+            model.add_hint(self.start[i], start.get(i, self.earliest[i]))
             for k in data.capable[i]:
-                model.AddHint(self.assigned[(k, i)], i in assignment and k in assignment[i])
+                model.add_hint(self.assigned[(k, i)], i in assignment and k in assignment[i])
         for (a, b), literal in self.order.items():
-            model.AddHint(literal, (start.get(a, 0), a) <= (start.get(b, 0), b))
-        model.AddHint(self.makespan,
+            model.add_hint(literal, (start.get(a, 0), a) <= (start.get(b, 0), b))
+        model.add_hint(self.makespan,
                       max((start[i] + data.duration[i] for i in assignment), default=0))
 
 
@@ -140,7 +140,7 @@ class _Progress(cp_model.CpSolverSolutionCallback):
         self.began, self.report = began, report
 
     def on_solution_callback(self) -> None:
-        self.report(wallclock.monotonic() - self.began, round(self.ObjectiveValue()))
+        self.report(wallclock.monotonic() - self.began, round(self.objective_value))
 
 
 def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: int = 0,
@@ -153,8 +153,8 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     began = wallclock.monotonic()
     data = discretise(instance)
     if not data.subtasks:
-        status = "infeasible" if instance.subtasks else "optimal"
-        return build_result(data, {}, {}, status=status, proven=True,
+        empty = "infeasible" if instance.subtasks else "optimal"
+        return build_result(data, {}, {}, status=empty, proven=True,
                             seconds=wallclock.monotonic() - began, solver="cp-sat")
     choice = best_dispatch(data, seconds=seconds / 2, workers=workers, seed=seed)
     preferred, key = _previous_plan(data, previous)
@@ -175,17 +175,17 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
     callback = _Progress(began, progress) if progress is not None else None
-    status = solver.Solve(built.model, callback)
+    status = solver.solve(built.model, callback)
     proven = status == cp_model.OPTIMAL and choice.proven
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         assignment = {
-            i: tuple(k for k in data.capable[i] if solver.BooleanValue(built.assigned[(k, i)]))
-            for i in range(len(data.subtasks)) if solver.BooleanValue(built.present[i])
+            i: tuple(k for k in data.capable[i] if solver.boolean_value(built.assigned[(k, i)]))
+            for i in range(len(data.subtasks)) if solver.boolean_value(built.present[i])
         }
-        order = {i: solver.Value(built.start[i]) for i in assignment}
+        order = {i: solver.value(built.start[i]) for i in assignment}
         start = earliest_starts(data, assignment, order)
     else:
-        log.warning("assignment.cpsat.no_solution", status=solver.StatusName(status),
+        log.warning("assignment.cpsat.no_solution", status=solver.status_name(status),
                     seconds=seconds, fallback="greedy")
     label = "infeasible" if not assignment else ("optimal" if proven else "feasible")
     result = build_result(data, assignment, start, status=label, proven=proven,

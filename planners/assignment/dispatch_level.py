@@ -35,25 +35,25 @@ class DispatchChoice:
 
 
 def add_dispatch_variables(model: cp_model.CpModel, data: Discretised
-                           ) -> tuple[list[cp_model.IntVar], cp_model.LinearExpr]:
+                           ) -> tuple[list[cp_model.IntVar], cp_model.LinearExprT]:
     """Presence literal per candidate plus unit choice, closure and budget constraints.
 
     Returns the presence literals (by candidate index) and the integer value expression."""
-    present = [model.NewBoolVar(f"present_{s.id}") for s in data.subtasks]
-    terms = []
+    present = [model.new_bool_var(f"present_{s.id}") for s in data.subtasks]
+    terms: list[cp_model.LinearExprT] = []
     for unit in data.screened.units:
         option_literals = []
         for scheme, members in unit.options:
-            chosen = model.NewBoolVar(f"choose_{unit.name}_{scheme}")
+            chosen = model.new_bool_var(f"choose_{unit.name}_{scheme}")
             option_literals.append(chosen)
             for member in members:
-                model.Add(present[data.index(member)] == chosen)
-        model.AddAtMostOne(option_literals)
+                model.add(present[data.index(member)] == chosen)
+        model.add_at_most_one(option_literals)
         terms.extend(unit_weight(unit.weight) * literal for literal in option_literals)
     for j, before in enumerate(data.predecessors):
         for i in before:
-            model.AddImplication(present[j], present[i])
-    model.Add(sum(data.risk[i] * present[i] for i in range(len(present))) <= data.budget)
+            model.add_implication(present[j], present[i])
+    model.add(sum(data.risk[i] * present[i] for i in range(len(present))) <= data.budget)
     return present, sum(terms)
 
 
@@ -78,13 +78,13 @@ def best_dispatch(data: Discretised, *, seconds: float, workers: int, seed: int
         return DispatchChoice(frozenset(chosen), full_value, True)
     model = cp_model.CpModel()
     present, value = add_dispatch_variables(model, data)
-    model.Maximize(value)
+    model.maximize(value)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.01, seconds)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
-    status = solver.Solve(model)
+    status = solver.solve(model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return DispatchChoice(frozenset(), 0, False)
-    dispatched = frozenset(i for i, p in enumerate(present) if solver.BooleanValue(p))
-    return DispatchChoice(dispatched, int(solver.ObjectiveValue()), status == cp_model.OPTIMAL)
+    dispatched = frozenset(i for i, p in enumerate(present) if solver.boolean_value(p))
+    return DispatchChoice(dispatched, int(solver.objective_value), status == cp_model.OPTIMAL)

@@ -109,7 +109,8 @@ def _forward_pass(instance: Mapping[str, Any], now: float, jobs: list[Mapping[st
         for a in job.get("after", []):
             begin = max(begin, end[a])
         for r in crew[j]:
-            origin = where[r] if where[r] is not None else robots[r]["position"]
+            previous = where[r]
+            origin = previous if previous is not None else robots[r]["position"]
             gap = math.dist(origin[:2], job["location"][:2]) / float(robots[r]["speed"])
             begin = max(begin, free[r] + _ticks(gap))
         finish = begin + _ticks(float(job["duration"]))

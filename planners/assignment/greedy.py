@@ -73,8 +73,8 @@ def earliest_first_schedule(data: Discretised, dispatched: set[int]
         for i in remaining:
             if not all(p in start for p in data.predecessors[i]):
                 continue
-            chosen = sorted(data.capable[i], key=lambda k, i=i: arrival(k, i))
-            chosen = chosen[: data.subtasks[i].robots]
+            by_arrival = sorted(data.capable[i], key=lambda k, i=i: arrival(k, i))  # type: ignore[misc]
+            chosen = by_arrival[: data.subtasks[i].robots]
             begin = max([data.release[i], *(arrival(k, i) for k in chosen)]
                         + [start[p] + data.duration[p] for p in data.predecessors[i]])
             candidate = (begin, -data.duration[i], i, chosen)

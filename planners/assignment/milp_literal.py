@@ -22,11 +22,12 @@ default 1e-4 relative gap then ignores the makespan.)
 from __future__ import annotations
 
 import time as wallclock
+from typing import Any
 
 import structlog
 from ortools.linear_solver import pywraplp
 
-from planners.assignment.discrete import build_result, discretise, earliest_starts
+from planners.assignment.discrete import Discretised, build_result, discretise, earliest_starts
 from planners.assignment.dispatch_level import unit_weight
 from planners.assignment.instance import Instance, Result
 
@@ -96,7 +97,8 @@ def solve_literal(instance: Instance, *, seconds: float = 60.0, backend: str = "
     return result
 
 
-def _sequencing(solver: pywraplp.Solver, data, r: int, x, start, big_m: float) -> None:
+def _sequencing(solver: pywraplp.Solver, data: Discretised, r: int, x: dict, start: list,
+                big_m: float) -> None:
     """S22, S24, S25 for robot r, with its start/end dummy nodes (added)."""
     mine = [i for i in range(len(data.subtasks)) if r in data.capable[i]]
     first = {i: solver.BoolVar(f"y_{r}_start_{i}") for i in mine}
@@ -118,7 +120,7 @@ def _sequencing(solver: pywraplp.Solver, data, r: int, x, start, big_m: float) -
                            - big_m * (1 - y[(i, j)]))
 
 
-def _best_value(data, backend: str, seconds: float) -> float:
+def _best_value(data: Discretised, backend: str, seconds: float) -> float:
     """The first level alone: the largest dispatched value (no time variables needed)."""
     solver = pywraplp.Solver.CreateSolver(backend)
     n = len(data.subtasks)
@@ -135,9 +137,9 @@ def _best_value(data, backend: str, seconds: float) -> float:
     return solver.Objective().Value()
 
 
-def _dispatch_value(solver: pywraplp.Solver, data, present):
+def _dispatch_value(solver: pywraplp.Solver, data: Discretised, present: list) -> Any:
     """Unit choice (at most one scheme per task, all of it) and the weighted value."""
-    terms = []
+    terms: list[Any] = []
     for unit in data.screened.units:
         chosen = []
         for scheme, members in unit.options:

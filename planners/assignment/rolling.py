@@ -142,7 +142,7 @@ class RollingDispatcher:
     def update(self, event: Event) -> list[Dispatch]:
         """Apply `event`, re-plan, and return what to dispatch now."""
         self.now = max(self.now, event.time)
-        handler = {
+        handler: Callable[[Any], None] = {  # type: ignore[assignment]
             TaskAdded: self._task_added, SubtaskCompleted: self._completed,
             SubtaskFailed: self._failed, RobotFailed: self._robot_failed,
             RobotJoined: lambda e: self._add_robot(e.robot), ResourceMoved: self._moved,

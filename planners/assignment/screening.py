@@ -147,8 +147,9 @@ def screen(instance: Instance) -> Screened:
     for s in instance.subtasks:
         if s.task is not None and s.scheme is not None:
             schemes[(s.task, s.scheme)].append(s.id)
-    scheme_of = {
-        s.id: (s.task, s.scheme) for s in instance.subtasks if s.scheme is not None
+    scheme_of: dict[str, tuple[str, str]] = {
+        s.id: (s.task, s.scheme) for s in instance.subtasks
+        if s.task is not None and s.scheme is not None
     }
     changed = True
     while changed:  # propagate to dependants and scheme mates until nothing changes
