@@ -4,7 +4,7 @@ The tree search's dives complete partial plans greedily; on large instances the 
 tasks of the latest-finishing group decide the makespan. This neighbourhood search takes
 the incumbent's trace and tries, for the steps of the group that ends last (latest
 first): allocating the step to another capable group, and moving it a few places earlier
-or later in the trace. Each candidate is replayed from the incumbent's own path node
+or later in the trace (on any capable group). Each candidate is replayed from the incumbent's own path node
 before the change through the allocator's `child` (so every letter is checked against
 the missions and the completion oracle, exactly as in expansion) and offered as a complete
 node; the first improvement is kept and the pass restarts. It is an addition to the
@@ -57,9 +57,11 @@ def _candidates(allocator: Allocator, steps: list[tuple[int, int]], critical: in
             if other != g:
                 yield i, [*steps[:i], (t, other), *steps[i + 1 :]]
         for j in range(max(0, i - SHIFT), min(len(steps), i + SHIFT + 1)):
-            if j != i:
+            if j == i:
+                continue
+            for other in allocator.capable(t):
                 moved = steps[:i] + steps[i + 1 :]
-                moved.insert(j, (t, g))
+                moved.insert(j, (t, other))
                 yield min(i, j), moved
 
 
