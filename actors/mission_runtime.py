@@ -1,0 +1,235 @@
+"""Build and run every actor of one mission in one process (the demo; tests use it too).
+
+`MissionSetup.load(scenario_path, swarm_path=None, speedup=None, ...)` reads the scenario,
+its swarm and the domain and builds: the `World`, the first-run `SwarmConfig` the actors
+share (robot speeds from the domain's table S2), one `SchemeGenerator`, and factories for
+the world actor, the cloud, five edges (`MissionEdge`), forty robots (`MissionRobot`,
+kinematic bodies), the operator and the recorder. `MissionRun(setup, bus)` starts them
+under one `Supervisor` on one peer session (loopback, multicast scouting off), runs the
+fault schedule of the scenario's `[faults]` table, and stops everything at the end.
+
+The cloud, operator and recorder classes are looked up at run time (`actors.mission_cloud`
+/ `actors.cloud`, `actors.operator`, `actors.recorder`); a caller may pass its own
+factories instead (the tests' scripted cloud).
+
+`[faults]` (all optional, simulated seconds):
+    kill_busy_robot_at_s = 200.0     # stop a robot that is executing a subtask
+    kill_robot = [{ id = "g2_uav1", at_s = 300.0 }]
+    malformed_observation_at_s = 60.0   # garbage + a schema-invalid observation
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import structlog
+
+from actors.base import Actor
+from actors.bus import Bus
+from actors.supervisor import RestartPolicy, Supervisor
+from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from actors.world import ScenarioConfig, World, load_scenario, load_swarm
+from actors.world import SwarmConfig as WorldSwarm
+from protocols.clock import SimClock
+
+log = structlog.get_logger("ltlswarm.mission")
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "configs" / "scenarios"
+Factory = Callable[[], Actor]
+
+
+@dataclass
+class MissionSetup:
+    """Everything a run needs before any actor starts."""
+
+    scenario: ScenarioConfig
+    swarm: WorldSwarm
+    domain: Any
+    config: SwarmConfig
+    clock: SimClock
+    world: World
+    generator: Any
+    deployment: str
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def load(
+        cls,
+        scenario_path: str | Path,
+        *,
+        swarm_path: str | Path | None = None,
+        speedup: float | None = None,
+        seed: int | None = None,
+        deployment: str = "demo",
+        generator: Any = None,
+        llm_endpoint: str | None = None,
+        llm_model: str | None = None,
+        retriever: str = "keyword",
+        state_hz: float = 4.0,
+        wall_start: float | None = None,
+        **options: Any,
+    ) -> MissionSetup:
+        """Read scenario, swarm and domain; build the world and the shared config."""
+        from planners.subtasks import load_domain
+
+        domain = load_domain()
+        scenario = load_scenario(scenario_path, domain)
+        swarm_file = swarm_path or scenario.swarm_path
+        if swarm_file is None:
+            raise ValueError(f"{scenario_path}: the scenario names no swarm and none was given")
+        swarm = load_swarm(swarm_file, domain)
+        world = World.from_config(scenario, domain, seed=seed, swarm=swarm)
+        speed = speedup or scenario.speedup
+        config = shared_config(swarm, domain, deployment, speed, state_hz)
+        clock = SimClock(wall_start=wall_start or time.time(), speedup=speed)
+        if generator is None:
+            generator = make_generator(domain, llm_endpoint, llm_model, retriever)
+        return cls(
+            scenario, swarm, domain, config, clock, world, generator, deployment, dict(options)
+        )
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.options.get("duration_s") or self.scenario.duration_s)
+
+    @property
+    def faults(self) -> Mapping[str, Any]:
+        table = self.scenario.extra.get("faults", {})
+        return table if isinstance(table, Mapping) else {}
+
+    def restart_clock(self, wall_start: float) -> None:
+        """Start mission time 0 at `wall_start` (after the slow setup)."""
+        self.clock = SimClock(wall_start=wall_start, speedup=self.clock.speedup)
+
+    # ------------------------------------------------------------------ factories
+    def world_actor(self) -> Actor:
+        from actors.world.actor import WorldActor
+
+        return WorldActor(self.world, keys=self.config.keys, clock=self.clock)
+
+    def edge(self, spec: EdgeSpec) -> Actor:
+        from actors.mission_edge import MissionEdge
+
+        operator = self.scenario.operator
+        return MissionEdge(
+            spec,
+            config=self.config,
+            clock=self.clock,
+            domain=self.domain,
+            generator=self.generator,
+            robot_types={r.id: r.type for r in self.swarm.robots},
+            operator_timeouts=operator.get("timeouts", {}),
+            confidence_threshold=float(operator.get("low_confidence_threshold", 0.7)),
+            control_radius_m=self.scenario.control_radius_m,
+            solver_seconds=float(self.options.get("solver_seconds", 0.2)),
+        )
+
+    def robot(self, spec: RobotSpec) -> Actor:
+        from actors.mission_robot import MissionRobot
+
+        radius = {
+            name: (math.inf if res.portable else self.scenario.control_radius_m)
+            for name, res in self.domain.resources.items()
+        }
+        return MissionRobot(spec, config=self.config, clock=self.clock, accept_radius_m=radius)
+
+    def factories(self, extra: Mapping[str, Factory] | None = None) -> dict[str, Factory]:
+        """Actor id -> factory: world, edges, robots, plus `extra` (cloud, operator, ...)."""
+        result: dict[str, Factory] = {"world": self.world_actor}
+        result.update(extra or {})
+        for edge in self.config.edges:
+            result[edge.edge_id] = _bind(self.edge, edge)
+        for robot in self.config.robots:
+            result[robot.robot_id] = _bind(self.robot, robot)
+        return result
+
+
+def _bind(method: Callable[[Any], Actor], argument: Any) -> Factory:
+    return lambda: method(argument)
+
+
+def shared_config(
+    swarm: WorldSwarm, domain: Any, deployment: str, speedup: float, state_hz: float = 4.0
+) -> SwarmConfig:
+    """The first-run `SwarmConfig` of a world swarm: edge `edge_<g>` per group."""
+    groups = list(swarm.groups)
+    robots = tuple(
+        RobotSpec(
+            robot_id=r.id,
+            robot_type=r.type,
+            group=r.group,
+            position=(r.start[0], r.start[1], 0.0),
+            speed=float(domain.robot_types[r.type].max_speed_mps),
+        )
+        for r in swarm.robots
+    )
+    return SwarmConfig(
+        deployment=deployment,
+        cloud_id="cloud",
+        edges=tuple(EdgeSpec(edge_id=f"edge_{g}", group=g) for g in groups),
+        robots=robots,
+        state_hz=state_hz,
+        status_hz=1.0,
+        speedup=speedup,
+    )
+
+
+def make_generator(domain: Any, endpoint: str | None, model: str | None, retriever: str) -> Any:
+    """The scheme generator: offline reasoner unless an LLM endpoint is given."""
+    from planners.subtasks.backends import LlmSettings
+    from planners.subtasks.backends import make_generator as build
+
+    settings = None
+    if endpoint:
+        settings = LlmSettings.from_mapping({"endpoint": endpoint, "model": model})
+    else:
+        settings = LlmSettings.from_mapping({"backend": "offline"})
+    return build(domain=domain, settings=settings, retriever=retriever, llm_budget_s=20.0)
+
+
+class MissionRun:
+    """Start the actors of a setup on a bus, run the faults, stop at the end."""
+
+    def __init__(self, setup: MissionSetup, bus: Bus, extra: Mapping[str, Factory]) -> None:
+        self.setup = setup
+        self.bus = bus
+        self.supervisor = Supervisor(bus, setup.config.keys, RestartPolicy(max_restarts=3))
+        self.factories = setup.factories(extra)
+        self.faults_done: list[str] = []
+
+    def start(self) -> None:
+        """Start every actor (world first, robots last)."""
+        for actor_id, factory in self.factories.items():
+            self.supervisor.start(actor_id, factory)
+
+    def actor(self, actor_id: str) -> Actor | None:
+        """The running instance of an actor."""
+        return self.supervisor.actors.get(actor_id)
+
+    async def run_faults(self, stop: asyncio.Event) -> None:
+        """Apply the scenario's `[faults]` at their simulated times."""
+        from actors.mission_faults import fault_schedule
+
+        for at, name, action in fault_schedule(self.setup.faults, self):
+            delay = self.setup.clock.wall_at(at) - time.time()
+            try:
+                await asyncio.wait_for(stop.wait(), max(0.0, delay))
+                return
+            except TimeoutError:
+                pass
+            try:
+                detail = await action()
+            except Exception as error:  # a fault that cannot be applied is reported
+                detail = f"could not apply: {error!r}"
+            self.faults_done.append(f"{name} at {at:g} s: {detail}")
+            log.info("mission.fault", fault=name, at=at, detail=detail)
+
+    async def stop(self) -> None:
+        """Stop every actor."""
+        await self.supervisor.stop_all()

@@ -1,0 +1,130 @@
+"""Validated schemes -> assignment subtasks and Subtask messages (pure).
+
+- `generation_context(resources, task_xy, domain, control_radius_m, unavailable)`: the
+  `PerceptionContext` for subtask generation: portable resources the group knows anywhere,
+  fixed ones (valves, switches) only within `control_radius_m` of the task (farther ones
+  act on nothing there); every other resource gets the `search_pattern` around the task
+  as candidate locations, so the validator inserts an exploration step for it.
+- `rank_schemes(schemes)`: the order offered to the operator: schemes without exploration
+  first, then by critical path (the "top scheme" is the first).
+- `scheme_subtasks(scheme, task_id, task_xy)`: the scheme's steps as `planners/assignment`
+  subtask JSON objects with ids `<task>.<scheme>.<step>` (valid key chunks); action steps
+  happen at the task, exploration steps start at the task (the robot searches the
+  `search_pattern` around it).
+- `subtask_message(spec)`: the `Subtask` message of one such object (sent in `Dispatch`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+from protocols.messages import Position, Subtask
+
+Point = tuple[float, float]
+SEARCH_RADIUS_M = 70.0
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.:\-]")
+
+
+def search_pattern(center: Sequence[float], radius: float = SEARCH_RADIUS_M) -> tuple[Point, ...]:
+    """Where an exploration around `center` looks: the centre, then four points on a ring."""
+    x, y = float(center[0]), float(center[1])
+    ring = tuple(
+        (round(x + radius * math.cos(a), 2), round(y + radius * math.sin(a), 2))
+        for a in (0.0, math.pi / 2, math.pi, 3 * math.pi / 2)
+    )
+    return ((x, y), *ring)
+
+
+def generation_context(
+    resources: Mapping[str, Mapping[str, Point]],
+    task_xy: Point,
+    domain: Any,
+    control_radius_m: float,
+    unavailable: Iterable[str] = (),
+):
+    """The perception context for generating the schemes of a task at `task_xy`."""
+    from planners.subtasks import PerceptionContext, ResourceSighting
+
+    sightings = []
+    for resource_type, instances in sorted(resources.items()):
+        spec = domain.resources.get(resource_type)
+        if spec is None or not instances:
+            continue
+        best = min(instances.values(), key=lambda p: math.dist(p, task_xy))
+        if not spec.portable and math.dist(best, task_xy) > control_radius_m:
+            continue
+        sightings.append(ResourceSighting(resource_type, (float(best[0]), float(best[1]))))
+    pattern = search_pattern(task_xy)
+    return PerceptionContext(
+        resources=tuple(sightings),
+        candidate_locations={"*": pattern},
+        unavailable=frozenset(unavailable),
+    )
+
+
+def rank_schemes(schemes: Sequence[Any]) -> list[Any]:
+    """Schemes without exploration first, then shorter critical path, then given order."""
+    indexed = list(enumerate(schemes))
+    indexed.sort(
+        key=lambda item: (
+            sum(step.kind == "exploration" for step in item[1].steps),
+            item[1].critical_path_s(),
+            item[0],
+        )
+    )
+    return [scheme for _, scheme in indexed]
+
+
+def safe_chunk(text: str) -> str:
+    """`text` with every character that cannot be in an Id replaced by `_`."""
+    return _UNSAFE.sub("_", text)[:60] or "x"
+
+
+def scheme_subtasks(scheme: Any, task_id: str, task_xy: Point) -> list[dict[str, Any]]:
+    """Assignment subtask JSON objects of one scheme (see module docstring)."""
+    prefix = f"{safe_chunk(task_id)}.{safe_chunk(scheme.scheme_id)}."
+    location = [float(task_xy[0]), float(task_xy[1])]
+    out = []
+    for step in scheme.steps:
+        out.append(
+            {
+                "id": prefix + safe_chunk(step.id),
+                "skill": step.skill,
+                "robots": int(step.robots),
+                "duration": float(step.duration),
+                "success": float(step.success),
+                "location": list(location),
+                "after": [prefix + safe_chunk(d) for d in step.depends_on],
+                "task": task_id,
+                "scheme": scheme.scheme_id,
+                "resource": step.resource,
+                "kind": step.kind,
+                "layer": int(step.layer),
+            }
+        )
+    return out
+
+
+def subtask_message(spec: Mapping[str, Any]) -> Subtask:
+    """The `Subtask` message for one assignment subtask object."""
+    x, y = spec["location"]
+    return Subtask(
+        subtask_id=spec["id"],
+        task_id=spec["task"],
+        skill=spec["skill"],
+        resource=spec.get("resource"),
+        robot_count=int(spec["robots"]),
+        duration=float(spec["duration"]),
+        success_probability=float(spec["success"]),
+        depends_on=tuple(spec.get("after", ())),
+        layer=int(spec.get("layer", 0)),
+        location=Position(x=float(x), y=float(y)),
+    )
+
+
+def is_exploration(spec: Mapping[str, Any]) -> bool:
+    """True for an exploration step (the robot searches instead of acting on the task)."""
+    return spec.get("kind") == "exploration" or str(spec.get("skill", "")).endswith("exploration")
