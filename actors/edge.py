@@ -1,10 +1,13 @@
 """The edge actor of one robot group: aggregates the group's state, watches who is alive.
 
 It subscribes to every robot's state (keeping its own members'), watches the robots'
-liveliness tokens, publishes `GroupStatus` and a `Heartbeat` at `status_hz`, answers
-`query/robot/<id>/state` with the member's latest `RobotState`, and raises
-`AdaptationEvent(robot_failure)` when a member's token vanishes and `robot_recovered`
-when it comes back.
+liveliness tokens, publishes `GroupStatus` and a `Heartbeat` at `status_hz`, and answers
+`query/robot/<id>/state` with the member's latest `RobotState`.
+
+A member is healthy while its liveliness token is present AND its state samples are fresh
+(the last one less than `stale_after` wall seconds old, 2 s at 10 Hz). Losing health raises
+`AdaptationEvent(robot_failure)` — at once when the process dies (its token vanishes), within
+`stale_after` when it hangs or its samples stop — and regaining it raises `robot_recovered`.
 
 Extension points for later capabilities (subtask generation, assignment):
 `on_member_lost(robot_id)`, `on_member_back(robot_id)`, `on_state(state)`, and
@@ -13,6 +16,7 @@ Extension points for later capabilities (subtask generation, assignment):
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 
 from actors.base import Actor, Envelope
@@ -38,7 +42,10 @@ class EdgeActor(Actor):
         self.latest: dict[str, RobotState] = {}  # robot id -> latest state sample
         self.samples: Counter[str] = Counter()  # robot id -> state samples received
         self.alive: set[str] = set()  # members whose liveliness token is present
-        self.lost: set[str] = set()  # members seen alive, then gone
+        self.healthy: set[str] = set()  # token present and state fresh
+        self.lost: set[str] = set()  # members seen healthy, then not
+        self.stale_after = max(2.0, 20.0 / config.state_hz)  # wall seconds without a sample
+        self._last_sample: dict[str, float] = {}  # robot id -> wall monotonic time
         self._event_seq = 0
 
     async def on_start(self) -> None:
@@ -48,6 +55,7 @@ class EdgeActor(Actor):
         self.watch_liveliness(self.keys.alive("robot", "*"), self._on_liveliness)
         period = 1.0 / self.config.status_hz
         self.every(period, self.publish_status)
+        self.every(0.25, self._check_staleness)
         self.start_heartbeat(period)
 
     async def on_receive(self, envelope: Envelope) -> Message | None:
@@ -56,6 +64,9 @@ class EdgeActor(Actor):
             if msg.robot_id in self.member_ids:
                 self.latest[msg.robot_id] = msg
                 self.samples[msg.robot_id] += 1
+                self._last_sample[msg.robot_id] = time.monotonic()
+                if msg.robot_id not in self.healthy:
+                    await self._evaluate(msg.robot_id)
                 await self.on_state(msg)
             return None
         if envelope.is_request and envelope.key.startswith(self.keys.prefix + "/query/robot/"):
@@ -68,10 +79,10 @@ class EdgeActor(Actor):
         """A member's state sample arrived (hook)."""
 
     async def on_member_lost(self, robot_id: str) -> None:
-        """A member's liveliness vanished (hook; the event is already published)."""
+        """A member lost its health (hook; the robot_failure event is already published)."""
 
     async def on_member_back(self, robot_id: str) -> None:
-        """A lost member is alive again (hook; the event is already published)."""
+        """A lost member is healthy again (hook; robot_recovered is already published)."""
 
     async def _on_liveliness(self, key: str, alive: bool) -> None:
         try:
@@ -80,20 +91,40 @@ class EdgeActor(Actor):
             return
         if robot_id not in self.member_ids:
             return
-        if alive and robot_id not in self.alive:
+        if alive:
             self.alive.add(robot_id)
+        else:
+            self.alive.discard(robot_id)
+        await self._evaluate(robot_id)
+
+    async def _check_staleness(self) -> None:
+        for robot_id in sorted(self.healthy):
+            await self._evaluate(robot_id)
+
+    def _sample_age(self, robot_id: str) -> float:
+        last = self._last_sample.get(robot_id)
+        return float("inf") if last is None else time.monotonic() - last
+
+    async def _evaluate(self, robot_id: str) -> None:
+        """Re-derive one member's health and report a change."""
+        token = robot_id in self.alive
+        age = self._sample_age(robot_id)
+        healthy = token and age <= self.stale_after
+        if healthy and robot_id not in self.healthy:
+            self.healthy.add(robot_id)
             if robot_id in self.lost:
                 self.lost.discard(robot_id)
                 self.log.info("edge.member_back", robot_id=robot_id, group=self.group)
-                self._event("robot_recovered", robot_id, "liveliness token back")
+                self._event("robot_recovered", robot_id, "token present and state fresh again")
                 await self.on_member_back(robot_id)
             else:
                 self.log.info("edge.member_joined", robot_id=robot_id, group=self.group)
-        elif not alive and robot_id in self.alive:
-            self.alive.discard(robot_id)
+        elif not healthy and robot_id in self.healthy:
+            self.healthy.discard(robot_id)
             self.lost.add(robot_id)
-            self.log.warning("edge.member_lost", robot_id=robot_id, group=self.group)
-            self._event("robot_failure", robot_id, "liveliness token vanished")
+            why = "liveliness token vanished" if not token else f"no state for {age:.1f} s"
+            self.log.warning("edge.member_lost", robot_id=robot_id, group=self.group, why=why)
+            self._event("robot_failure", robot_id, why)
             await self.on_member_lost(robot_id)
 
     def group_status(self) -> GroupStatus:
@@ -104,9 +135,9 @@ class EdgeActor(Actor):
             members.append(
                 MemberStatus(
                     robot_id=robot_id,
-                    alive=robot_id in self.alive,
+                    alive=robot_id in self.healthy,
                     last_seen=state.time if state else 0.0,
-                    mode=state.mode if state and robot_id in self.alive else "offline",
+                    mode=state.mode if state and robot_id in self.healthy else "offline",
                     position=state.position if state else None,
                     samples=self.samples[robot_id],
                 )
@@ -123,13 +154,13 @@ class EdgeActor(Actor):
         self.publish(self.keys.group_status(self.group), self.group_status())
 
     def alive_view(self) -> tuple[str, ...]:
-        return tuple(sorted(self.alive))
+        return tuple(sorted(self.healthy))
 
     def status_detail(self) -> dict[str, str]:
         return {
             "group": self.group,
             "members": str(len(self.member_ids)),
-            "alive": str(len(self.alive)),
+            "alive": str(len(self.healthy)),
             "samples": str(sum(self.samples.values())),
         }
 
