@@ -4,12 +4,12 @@ The tree search's dives complete partial plans greedily; on large instances the 
 tasks of the latest-finishing group decide the makespan. This neighbourhood search takes
 the incumbent's trace and tries, for the steps of the group that ends last (latest
 first): allocating the step to another capable group, and moving it a few places earlier
-or later in the trace (on any capable group). Each candidate is replayed from the incumbent's own path node
-before the change through the allocator's `child` (so every letter is checked against
-the missions and the completion oracle, exactly as in expansion) and offered as a complete
-node; the first improvement is kept and the pass restarts. It is an addition to the
-paper's four stages, used only once an incumbent exists; it never changes what counts as
-feasible or optimal.
+or later in the trace (on any capable group). Each candidate is replayed from the
+incumbent's own path node before the change through the allocator's `child` (so every
+letter is checked against the missions and the completion oracle, exactly as in
+expansion) and offered as a complete node; the first improvement is kept and the pass
+restarts. It is an addition to the paper's four stages, used only once an incumbent
+exists; it never changes what counts as feasible or optimal.
 """
 
 from __future__ import annotations
