@@ -1,0 +1,448 @@
+"""What the mission cloud does with each message and timer tick (see actors.mission_cloud).
+
+Functions take the `MissionCloud` as first argument and run in its actor order (one at a
+time); CPU work (comprehension, allocation, monitor steps, store writes) goes through
+`cloud.timed`, i.e. a worker thread, with its `ModuleTiming` published.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import structlog
+
+from actors.cloud_allocation import (
+    allocate_batch,
+    best_group_for,
+    missing_skills,
+    nearest_placements,
+)
+from actors.cloud_state import CloudTask, MissionRun
+from actors.missions_builder import TaskFacts, batch_formula, instance_after, type_precedence
+from actors.store import ResourceRecord
+from planners.ltl import MissionAutomata, rposet
+from protocols.messages import MissionSpec, OperatorResponse, TaskInstance
+from protocols.mission import MissionStatus, ResourceReport, TaskStatus
+from protocols.operator_flow import (
+    KIND_SPECS,
+    OperatorFlowError,
+    RequestKind,
+    Resolution,
+    choice_for_decision,
+)
+
+if TYPE_CHECKING:
+    from actors.mission_cloud import MissionCloud
+
+log = structlog.get_logger("ltlswarm.cloud")
+APPROVING = frozenset({"approve", "edit"})
+
+
+def _facts(task: CloudTask) -> TaskFacts:
+    return TaskFacts(task.task_id, task.proposition, task.abbreviation, task.category)
+
+
+async def _persist(cloud: MissionCloud, trigger: str, tasks: Sequence[CloudTask],
+                   runs: Sequence[MissionRun] = ()) -> None:
+    store = cloud.store
+    if store is None:
+        return
+    records = [t.to_record() for t in tasks]
+    missions = [(r.to_record(), r.meta()) for r in runs]
+
+    def write() -> None:
+        with store.transaction():
+            for record in records:
+                store.upsert_task(record)
+            for record, meta in missions:
+                store.save_mission(record)
+                store.put_meta(f"mission:{record.mission_id}", meta)
+
+    await cloud.timed("data_management", trigger, write)
+
+
+# ---------------------------------------------------------------- new tasks and types
+async def on_task_instance(cloud: MissionCloud, msg: TaskInstance) -> None:
+    """A confirmed task from an edge: name it, then queue it or ask about its new type."""
+    if msg.task_id in cloud.tasks:
+        return  # a repeat of a report already known
+    now = max(0.0, cloud.now())
+    task_type, category, abbreviation, skills, duration = cloud.facts_of(msg)
+    group = cloud.group_of_robot(msg.detected_by) or msg.attributes.get("group", "")
+    task = CloudTask(
+        task_id=msg.task_id,
+        task_type=task_type,
+        category=category,
+        abbreviation=abbreviation,
+        proposition=cloud._namer.name(abbreviation, msg.proposition),
+        site=(msg.position.x, msg.position.y),
+        skills=skills,
+        duration=duration,
+        detected_at=msg.detected_at,
+        source_group=group,
+        feature_id=msg.attributes.get("feature_id"),
+        updated_at=now,
+    )
+    cloud.tasks[task.task_id] = task
+    if abbreviation in cloud.known_types:
+        cloud.raise_event("new_task_instance", task.task_id, f"{task_type} as {task.proposition}",
+                          group)
+    elif abbreviation in cloud.requests.values():
+        task.held = True  # the operator is already asked about this type
+    else:
+        cloud.raise_event("new_task_type", task.task_id,
+                          f"first {task_type} ({abbreviation}) of the run", group)
+        if cloud.settings.ask_operator_new_types:
+            task.held = True
+            cloud.ask_operator(
+                group or cloud.default_group(), task.task_id, abbreviation,
+                f"New task type {task_type} ({task.proposition}) at "
+                f"({task.site[0]:.0f}, {task.site[1]:.0f}): add it to the missions?",
+            )
+        else:
+            await approve_type(cloud, abbreviation, category)
+    await _persist(cloud, "task_instance", [task])
+
+
+async def approve_type(cloud: MissionCloud, abbreviation: str, category: str) -> None:
+    """A type joins the mission template: re-derive the type-level R-poset."""
+    types = {**cloud.known_types, abbreviation: category}
+    cloud.precedence = await cloud.timed("task_comprehension", "new_task_type",
+                                         type_precedence, types)
+    cloud.known_types = types
+    cloud._fresh_types.add(abbreviation)
+    if cloud.store is not None:
+        cloud.store.put_meta("known_types", types)
+    released = [t for t in cloud.tasks.values() if t.held and t.abbreviation == abbreviation]
+    for task in released:
+        task.held = False
+    if released:
+        await _persist(cloud, "new_task_type", released)
+
+
+async def apply_resolution(cloud: MissionCloud, resolution: Resolution) -> None:
+    """An answered or defaulted new_task_type request takes effect."""
+    abbreviation = cloud.requests.pop(resolution.request_id, None)
+    if abbreviation is None:
+        return
+    log.info("cloud.operator_resolution", type=abbreviation, choice=resolution.choice,
+             by=resolution.by)
+    held = [t for t in cloud.tasks.values() if t.held and t.abbreviation == abbreviation]
+    if resolution.choice in APPROVING:
+        await approve_type(cloud, abbreviation, held[0].category if held else "other")
+        return
+    for task in held:
+        task.held, task.state = False, "cancelled"
+        task.cause = f"operator rejected the new task type {task.task_type}"
+        cloud.publish_status(task, "cancelled", task.cause)
+    await _persist(cloud, "operator_reject", held)
+
+
+async def on_operator_response(cloud: MissionCloud, msg: OperatorResponse) -> None:
+    """An answer to one of the cloud's requests (others belong to the edges)."""
+    if msg.request_id not in cloud.requests:
+        return
+    options = KIND_SPECS[RequestKind.NEW_TASK_TYPE].options
+    choice = msg.choice if msg.choice in options else choice_for_decision(
+        "new_task_type", msg.decision)
+    try:
+        outcome = cloud.flow.answer(msg.request_id, choice, max(0.0, cloud.now()))
+    except OperatorFlowError as error:
+        log.warning("cloud.bad_operator_answer", request=msg.request_id, error=str(error))
+        return
+    if outcome.applied_default is not None:
+        await apply_resolution(cloud, outcome.applied_default)
+    elif outcome.accepted and outcome.resolution is not None:
+        await apply_resolution(cloud, outcome.resolution)
+
+
+# ---------------------------------------------------------------- batches and allocation
+async def form_batches(cloud: MissionCloud, now: float) -> None:
+    """Turn waiting tasks into batch missions when the batch is full or has waited enough."""
+    pending = sorted(
+        (t for t in cloud.tasks.values() if t.state == "found" and not t.held),
+        key=lambda t: (t.detected_at, t.task_id),
+    )
+    if not pending:
+        cloud.pending_since = None
+        return
+    if cloud.pending_since is None:
+        cloud.pending_since = now
+    size = max(1, cloud.settings.batch_size)
+    if len(pending) < size and now - cloud.pending_since < cloud.settings.batch_window_s:
+        return
+    trigger = "new_task_type" if any(t.abbreviation in cloud._fresh_types for t in pending) \
+        else "new_task_instance"
+    for first in range(0, len(pending), size):
+        await allocate_tasks(cloud, pending[first:first + size], now, trigger)
+    cloud.pending_since = None
+    cloud._fresh_types.clear()
+
+
+async def allocate_tasks(cloud: MissionCloud, batch: list[CloudTask], now: float,
+                         trigger: str) -> None:
+    """One batch: mission formula, `after` lists, tree search, plans, mission status."""
+    views = cloud.group_views(now)
+    mission_id = cloud.next_mission_id()
+    precedence = cloud.precedence
+    budget, seed = cloud.settings.allocation_budget_s, cloud.settings.seed
+
+    def reason():
+        gaps = {t.task_id: missing_skills(cloud.to_allocate(t), views) for t in batch}
+        placeable = [t for t in batch if not gaps[t.task_id]]
+        facts = [_facts(t) for t in placeable]
+        formula = batch_formula(facts)
+        after = instance_after(facts, precedence)
+        allocs = [cloud.to_allocate(t) for t in placeable]
+        result = allocate_batch(mission_id, formula, allocs, views, budget_s=budget, seed=seed)
+        placements = result.placements or nearest_placements(allocs, views)
+        return gaps, formula, after, placements, result, MissionAutomata.from_formula(formula)
+
+    gaps, formula, after, placements, result, automata = await cloud.timed(
+        "task_reasoning", trigger, reason)
+    changed: set[str] = set()
+    for task in batch:
+        if gaps[task.task_id]:
+            task.state = "failed"
+            task.cause = f"no live group has the skills {', '.join(gaps[task.task_id])}"
+            cloud.publish_status(task, "failed", task.cause)
+    for placement in placements:
+        task = cloud.tasks[placement.task_id]
+        task.state, task.group, task.mission = "allocated", placement.group_id, mission_id
+        task.start, task.end, task.after = placement.start, placement.end, after[task.task_id]
+        task.updated_at = now
+        changed.add(placement.group_id)
+    run = MissionRun(mission_id, formula, automata, automata.initial(),
+                     task_ids=tuple(p.task_id for p in placements), updated_at=now)
+    cloud.missions[mission_id] = run
+    log.info("cloud.batch_allocated", mission=mission_id, tasks=len(placements),
+             status=result.status, groups=sorted(changed))
+    await _persist(cloud, trigger, batch, [run])
+    cloud.publish_plans(changed)
+    cloud.publish_mission(run, f"batch of {len(placements)} tasks; allocation {result.status}")
+
+
+# ---------------------------------------------------------------- task lifecycle
+async def on_task_status(cloud: MissionCloud, msg: TaskStatus) -> None:
+    """An edge's report on one task (see the mission_cloud docstring)."""
+    task = cloud.tasks.get(msg.task_id)
+    if task is None:
+        log.info("cloud.status_of_unknown_task", task=msg.task_id, group=msg.group_id)
+        return
+    if task.final and not (msg.state == "completed" and task.state != "completed"):
+        return  # duplicates, and the echo of our own withdrawals
+    if msg.state != "completed" and task.group and msg.group_id != task.group:
+        return  # stale: from a group that no longer holds it
+    now = max(0.0, cloud.now())
+    task.updated_at = now
+    if msg.state == "completed":
+        await complete_task(cloud, task)
+    elif msg.state in ("failed", "cancelled"):
+        await drop_task(cloud, task, msg.state, msg.detail or f"{msg.state} by {msg.group_id}")
+    elif msg.state == "escalated":
+        await escalate(cloud, task, msg.group_id, msg.missing_skills, msg.detail)
+    elif msg.state == "running":
+        if await _would_violate(cloud, task):
+            return
+        task.state = "executing"
+        await _persist(cloud, "task_status", [task])
+    elif task.state != "executing":
+        task.state = "scheduled"
+        await _persist(cloud, "task_status", [task])
+
+
+def _runs_of(cloud: MissionCloud, task: CloudTask) -> list[MissionRun]:
+    runs = [cloud.missions[task.mission]] if task.mission in cloud.missions else []
+    runs += [r for r in cloud.missions.values()
+             if r.kind == "operator" and task.proposition in r.propositions]
+    return runs
+
+
+async def _would_violate(cloud: MissionCloud, task: CloudTask) -> bool:
+    """Withdraw a task that started while its completion would violate a mission."""
+    runs = _runs_of(cloud, task)
+
+    def check() -> list[str]:
+        return [r.mission_id for r in runs
+                if r.automata.is_violated(r.automata.advance(r.state, task.proposition))]
+
+    bad = await cloud.timed("monitoring", "task_running", check)
+    if not bad:
+        return False
+    detail = f"{task.proposition} started before its predecessors; completing it would " \
+             f"violate {', '.join(bad)}: withdrawn"
+    cloud.raise_event("ltl_violation", task.task_id, detail, task.group or "")
+    await withdraw(cloud, task, f"ltl_violation prevented: {detail}")
+    return True
+
+
+async def withdraw(cloud: MissionCloud, task: CloudTask, cause: str) -> None:
+    """Cancel a task: TaskStatus cancelled and a plan revision without it."""
+    group = task.group
+    task.state, task.cause = "cancelled", cause
+    cloud.publish_status(task, "cancelled", cause)
+    await _persist(cloud, "withdraw", [task])
+    if group:
+        cloud.publish_plans({group})
+
+
+async def complete_task(cloud: MissionCloud, task: CloudTask) -> None:
+    """A completion letter: advance every mission that reads it, report, handle violation."""
+    task.state, task.cause = "completed", ""
+    runs = _runs_of(cloud, task)
+    now = max(0.0, cloud.now())
+
+    def monitor() -> list[tuple[MissionRun, bool]]:
+        stepped = []
+        for run in runs:
+            was_violated = run.automata.is_violated(run.state)
+            run.state = run.automata.advance(run.state, task.proposition)
+            run.trace.append(task.proposition)
+            run.updated_at = now
+            stepped.append((run, not was_violated and run.automata.is_violated(run.state)))
+        return stepped
+
+    stepped = await cloud.timed("monitoring", "task_completed", monitor)
+    await _persist(cloud, "task_completed", [task], runs)
+    for run, newly_violated in stepped:
+        if newly_violated:
+            detail = f"completion of {task.task_id} ({task.proposition}) violates {run.formula}"
+            cloud.publish_mission(run, detail)
+            cloud.raise_event("ltl_violation", run.mission_id, detail, task.group or "")
+            await withdraw(cloud, task, f"ltl_violation: {detail}")
+        else:
+            cloud.publish_mission(run, f"{task.proposition} completed")
+
+
+async def drop_task(cloud: MissionCloud, task: CloudTask, state: str, cause: str) -> None:
+    """A task that will not complete: revise its batch mission and free its dependents."""
+    task.state, task.cause = state, cause
+    changed = {task.group} if task.group else set()
+    for other in cloud.tasks.values():
+        if task.task_id in other.after:
+            other.after = tuple(a for a in other.after if a != task.task_id)
+            if other.open and other.group:
+                changed.add(other.group)
+    runs: list[MissionRun] = []
+    run = cloud.missions.get(task.mission or "")
+    if run is not None and run.kind == "batch":
+        remaining = [cloud.tasks[t] for t in run.task_ids
+                     if t in cloud.tasks and cloud.tasks[t].state not in ("failed", "cancelled")]
+
+        def revise() -> tuple[str, MissionAutomata]:
+            formula = batch_formula([_facts(t) for t in remaining])
+            return formula, MissionAutomata.from_formula(formula)
+
+        formula, automata = await cloud.timed("task_reasoning", "task_dropped", revise)
+        run.formula, run.automata = formula, automata
+        run.task_ids = tuple(t.task_id for t in remaining)
+        run.state = automata.run([p for p in run.trace if p in automata.propositions])
+        runs.append(run)
+    await _persist(cloud, "task_dropped", [task], runs)
+    cloud.publish_plans({g for g in changed if g})
+    for revised in runs:
+        cloud.publish_mission(revised, f"{task.task_id} {state} ({cause}); mission revised")
+
+
+async def escalate(cloud: MissionCloud, task: CloudTask, from_group: str,
+                   missing: tuple[str, ...], detail: str) -> None:
+    """Re-allocate a task its group cannot do to another capable group, else fail it."""
+    now = max(0.0, cloud.now())
+    tried = tuple(dict.fromkeys((*task.tried, from_group)))
+    skills = task.skills | frozenset(missing)
+    views = cloud.group_views(now, exclude=set(tried))
+    wanted = replace(cloud.to_allocate(task), skills=skills)
+    search = functools.partial(best_group_for, budget_s=cloud.settings.escalation_budget_s)
+    placement = await cloud.timed("task_reasoning", "escalated", search, wanted, views)
+    task.tried, task.skills = tried, skills
+    if placement is None:
+        cause = (f"escalated by {from_group} ({detail or 'missing ' + ', '.join(missing)}); "
+                 f"no other live group has {', '.join(sorted(skills))}")
+        cloud.publish_status(task, "failed", cause)
+        await drop_task(cloud, task, "failed", cause)
+        return
+    task.group, task.state = placement.group_id, "allocated"
+    task.start, task.end = placement.start, placement.end
+    log.info("cloud.escalated", task=task.task_id, source=from_group, target=task.group)
+    if cloud.store is not None:
+        cloud.store.append_event(now, "escalation", cloud.actor_id,
+                                 {"task": task.task_id, "from": from_group, "to": task.group})
+    await _persist(cloud, "escalated", [task])
+    cloud.publish_plans({from_group, placement.group_id})
+
+
+async def evacuate_group(cloud: MissionCloud, group: str) -> None:
+    """A group's edge is gone: every open task of it is escalated to the others."""
+    for task in [t for t in cloud.tasks.values() if t.open and t.group == group]:
+        await escalate(cloud, task, group, (), f"edge of {group} lost")
+
+
+# ---------------------------------------------------------------- resources and missions
+async def on_resource(cloud: MissionCloud, msg: ResourceReport) -> None:
+    """Store a resource report (the repository other groups and restarts read)."""
+    store = cloud.store
+    if store is None:
+        return
+    record = ResourceRecord(
+        resource_id=msg.resource_id,
+        type=msg.resource_type,
+        state="available" if msg.available else "used_up",
+        position=(msg.position.x, msg.position.y),
+        found_at=msg.time,
+        group=msg.group_id,
+        data={"reported_by": msg.reported_by, "quantity": msg.quantity,
+              "confidence": msg.confidence},
+    )
+    await cloud.timed("data_management", "resource_report", store.upsert_resource, record)
+
+
+async def on_mission_spec(cloud: MissionCloud, msg: MissionSpec) -> None:
+    """An operator's mission over known tasks: monitor it and add its precedence."""
+    if msg.mission_id in cloud.missions:
+        return
+
+    def comprehend():
+        automata = MissionAutomata.from_formula(msg.formula)
+        return automata, rposet(automata)
+
+    try:
+        automata, poset = await cloud.timed("task_comprehension", "mission_spec", comprehend)
+    except (ValueError, RecursionError) as error:
+        _reject(cloud, msg, f"rejected: {type(error).__name__}: {error}")
+        return
+    by_proposition = {t.proposition: t for t in cloud.tasks.values()}
+    undefined = automata.undefined_propositions(by_proposition)
+    if undefined:
+        _reject(cloud, msg, f"rejected: undefined propositions {', '.join(sorted(undefined))}")
+        return
+    done = sorted((t for t in by_proposition.values() if t.state == "completed"),
+                  key=lambda t: t.updated_at)
+    trace = [t.proposition for t in done if t.proposition in automata.propositions]
+    now = max(0.0, cloud.now())
+    run = MissionRun(msg.mission_id, msg.formula, automata, automata.run(trace), trace=trace,
+                     kind="operator", updated_at=now)
+    cloud.missions[run.mission_id] = run
+    changed: set[str] = set()
+    touched = []
+    for before, after in poset.precedence:
+        first, second = by_proposition[before], by_proposition[after]
+        if second.open and not first.final and first.task_id not in second.after:
+            second.after = (*second.after, first.task_id)
+            touched.append(second)
+            changed.add(second.group or "")
+    await _persist(cloud, "mission_spec", touched, [run])
+    cloud.publish_plans({g for g in changed if g})
+    cloud.publish_mission(run, f"accepted from {msg.operator_id}")
+
+
+def _reject(cloud: MissionCloud, msg: MissionSpec, detail: str) -> None:
+    log.warning("cloud.mission_rejected", mission=msg.mission_id, detail=detail)
+    cloud.publish(
+        cloud.keys.mission_status(),
+        MissionStatus(mission_id=msg.mission_id, status="pending",
+                      time=max(0.0, cloud.now()), distance=None,
+                      detail=detail[:2000]),
+    )
