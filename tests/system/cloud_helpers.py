@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Callable
-from contextlib import asynccontextmanager
+from contextlib import asynccontextmanager, suppress
 from typing import Any
 
-from actors.base import Actor, Envelope
+from actors.base import Actor
 from actors.bus import Bus, loopback_peer
 from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
 from protocols.clock import SimClock
@@ -61,10 +61,8 @@ class Probe(Actor):
 
     async def on_start(self) -> None:
         def on_sample(sample: Any) -> None:
-            try:
+            with suppress(MessageError):
                 self.seen.append((sample.key, decode(sample.payload)))
-            except MessageError:
-                pass
 
         self._declared.append(self.bus.subscribe(self.keys.everything, on_sample))
 
