@@ -1,8 +1,11 @@
 """The cloud actor: tracks who is alive across the deployment and what each group reports.
 
-It watches every liveliness token (`alive/*/*`), keeps the latest `GroupStatus` of each
-group, publishes a `Heartbeat` at `status_hz`, and raises `AdaptationEvent(edge_failure)`
-/ `edge_recovered` for edges (robot events come from their edge; the cloud logs them).
+It watches every liveliness token (`alive/*/*`) and the edges' heartbeats, keeps the latest
+`GroupStatus` of each group, and publishes a `Heartbeat` at `status_hz`. An actor counts as
+alive while its token is present — and, for an edge, while its heartbeat is fresh (under
+`stale_after`, 3 s at 1 Hz), so a hung edge is noticed too. Edges losing or regaining that
+raise `AdaptationEvent(edge_failure)` / `edge_recovered` (robot events come from their edge;
+the cloud logs them).
 `StatusQuery` on `rpc/<cloud>` answers with the alive set and per-group counts.
 
 Extension points for later capabilities (missions, LTL, allocation, store):
@@ -12,13 +15,15 @@ Extension points for later capabilities (missions, LTL, allocation, store):
 
 from __future__ import annotations
 
+import time
+
 from actors.base import Actor, Envelope
 from actors.swarm_config import SwarmConfig
 from protocols.clock import SimClock
 from protocols.keys import KeySpaceError
 from protocols.messages import AdaptationEvent
 from protocols.schema import Message
-from protocols.telemetry import GroupStatus
+from protocols.telemetry import GroupStatus, Heartbeat
 
 
 class CloudActor(Actor):
@@ -29,14 +34,20 @@ class CloudActor(Actor):
     def __init__(self, actor_id: str, *, config: SwarmConfig, clock: SimClock) -> None:
         super().__init__(actor_id, keys=config.keys, clock=clock)
         self.config = config
-        self.alive: dict[str, str] = {}  # actor id -> role, tokens present now
-        self.lost: dict[str, str] = {}  # actor id -> role, seen alive then gone
+        self.alive: dict[str, str] = {}  # actor id -> role, alive now
+        self.lost: dict[str, str] = {}  # actor id -> role, seen alive then not
         self.groups: dict[str, GroupStatus] = {}  # group -> latest status
+        self.stale_after = max(3.0, 3.0 / config.status_hz)  # wall s without an edge heartbeat
+        self._tokens: set[str] = set()  # ids whose liveliness token is present
+        self._roles: dict[str, str] = {}  # id -> role, from its token key
+        self._last_beat: dict[str, float] = {}  # edge id -> wall monotonic time
         self._event_seq = 0
 
     async def on_start(self) -> None:
         self.listen(self.keys.group_status(), GroupStatus)
+        self.listen(self.keys.heartbeat("edge", "*"), Heartbeat)
         self.watch_liveliness(self.keys.alive(), self._on_liveliness)
+        self.every(0.5, self._check_staleness)
         self.start_heartbeat(1.0 / self.config.status_hz)
 
     async def on_receive(self, envelope: Envelope) -> Message | None:
@@ -44,13 +55,17 @@ class CloudActor(Actor):
         if isinstance(msg, GroupStatus):
             self.groups[msg.group_id] = msg
             await self.on_group_status(msg)
+        elif isinstance(msg, Heartbeat) and msg.role == "edge":
+            self._last_beat[msg.actor_id] = time.monotonic()
+            if msg.actor_id not in self.alive:
+                await self._evaluate(msg.actor_id)
         return None
 
     async def on_group_status(self, status: GroupStatus) -> None:
         """A group's aggregate arrived (hook)."""
 
     async def on_member_lost(self, role: str, actor_id: str) -> None:
-        """An actor's liveliness vanished (hook)."""
+        """An actor is no longer alive (hook; an edge's edge_failure is already published)."""
 
     async def on_member_back(self, role: str, actor_id: str) -> None:
         """A lost actor is alive again (hook)."""
@@ -60,21 +75,43 @@ class CloudActor(Actor):
             role, actor_id = self.keys.parse_alive(key)
         except KeySpaceError:
             return
+        self._roles[actor_id] = role
+        if alive:
+            self._tokens.add(actor_id)
+        else:
+            self._tokens.discard(actor_id)
+        await self._evaluate(actor_id)
+
+    async def _check_staleness(self) -> None:
+        for actor_id, role in sorted(self.alive.items()):
+            if role == "edge":
+                await self._evaluate(actor_id)
+
+    async def _evaluate(self, actor_id: str) -> None:
+        """Re-derive whether one actor is alive and report a change."""
+        role = self._roles.get(actor_id)
+        if role is None:
+            return
+        token = actor_id in self._tokens
+        last = self._last_beat.get(actor_id)
+        age = float("inf") if last is None else time.monotonic() - last
+        alive = token and (role != "edge" or age <= self.stale_after)
         if alive and actor_id not in self.alive:
             self.alive[actor_id] = role
             if self.lost.pop(actor_id, None) is not None:
                 self.log.info("cloud.member_back", member=actor_id, member_role=role)
                 if role == "edge":
-                    self._event("edge_recovered", actor_id, "liveliness token back")
+                    self._event("edge_recovered", actor_id, "token present and heartbeat fresh")
                 await self.on_member_back(role, actor_id)
             else:
                 self.log.info("cloud.member_joined", member=actor_id, member_role=role)
         elif not alive and actor_id in self.alive:
             del self.alive[actor_id]
             self.lost[actor_id] = role
-            self.log.warning("cloud.member_lost", member=actor_id, member_role=role)
+            why = "liveliness token vanished" if not token else f"no heartbeat for {age:.1f} s"
+            self.log.warning("cloud.member_lost", member=actor_id, member_role=role, why=why)
             if role == "edge":
-                self._event("edge_failure", actor_id, "liveliness token vanished")
+                self._event("edge_failure", actor_id, why)
             await self.on_member_lost(role, actor_id)
 
     def alive_view(self) -> tuple[str, ...]:

@@ -98,7 +98,7 @@ async def _until(predicate, timeout: float) -> float:
 @pytest.mark.slow
 @pytest.mark.timeout(120)
 async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
-    """Killed robot/edge processes are reported within 2 s, a hung one too; all rejoin."""
+    """Killed robot/edge processes are reported within 2 s, hung ones too; all rejoin."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     swarm = tmp_path / "swarm.toml"
@@ -159,6 +159,12 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
         await _until(lambda: reported("robot_failure", "uav-1", "edge-a"), 10)
         os.kill(pids["uav-1"], signal.SIGCONT)
         await _until(lambda: reported("robot_recovered", "uav-1", "edge-a"), 10)
+
+        # a hung edge: the cloud notices its heartbeat stopped
+        os.kill(pids["edge-a"], signal.SIGSTOP)
+        await _until(lambda: reported("edge_failure", "edge-a", "cloud"), 10)
+        os.kill(pids["edge-a"], signal.SIGCONT)
+        await _until(lambda: reported("edge_recovered", "edge-a", "cloud"), 10)
 
         restarted.append(_actor_process(swarm, "ugv-1", endpoint))
         restarted.append(_actor_process(swarm, "edge-b", endpoint))

@@ -97,6 +97,7 @@ def _concrete(key_expr: str) -> str:
 ACCEPTS = {  # key expression -> the tag its actor accepts there
     KEYS.robot_state(): "robot_state",
     KEYS.group_status(): "group_status",
+    KEYS.heartbeat("edge", "*"): "heartbeat",
     KEYS.dispatch_to("uav-1"): "dispatch",
     KEYS.dispatch_to("ugv-1"): "dispatch",
 }
