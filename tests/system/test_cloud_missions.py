@@ -1,0 +1,172 @@
+"""Batch missions and cloud allocation helpers, checked against independent oracles."""
+
+from __future__ import annotations
+
+import itertools
+import random
+
+import pytest
+
+from actors.cloud_allocation import (
+    GroupView,
+    TaskToAllocate,
+    allocate_batch,
+    best_group_for,
+    nearest_placements,
+    queue_end,
+)
+from actors.missions_builder import (
+    MissionBuildError,
+    PropositionNamer,
+    TaskFacts,
+    abbreviation_of,
+    batch_formula,
+    instance_after,
+    template_formula,
+    type_precedence,
+)
+from planners.ltl import MissionAutomata, Monitor, rposet
+from planners.subtasks.domain import load_domain
+
+DOMAIN = load_domain()
+CATEGORIES = {
+    DOMAIN.feature_types[n].proposition: DOMAIN.feature_types[n].category
+    for n in DOMAIN.task_types()
+}
+RESCUES = {a for a, c in CATEGORIES.items() if c == "casualty_rescue"}
+HAZARDS = set(CATEGORIES) - RESCUES
+
+
+def _batch(rng: random.Random, size: int) -> list[TaskFacts]:
+    namer = PropositionNamer()
+    facts = []
+    for index in range(size):
+        abbreviation = rng.choice(sorted(CATEGORIES))
+        facts.append(TaskFacts(f"t{index}", namer.name(abbreviation), abbreviation,
+                               CATEGORIES[abbreviation]))
+    return facts
+
+
+def _oracle_pairs(facts: list[TaskFacts]) -> set[tuple[str, str]]:
+    """The S1 rules written out directly: rescue before hazard, af before htlf."""
+    pairs = set()
+    for a in facts:
+        for b in facts:
+            if a.abbreviation in RESCUES and b.abbreviation in HAZARDS:
+                pairs.add((a.task_id, b.task_id))
+            if a.abbreviation == "af" and b.abbreviation == "htlf":
+                pairs.add((a.task_id, b.task_id))
+    return pairs
+
+
+def test_domain_abbreviations_and_template_precedence():
+    """The template's R-poset is exactly rescue < hazard and af < htlf over the seven types."""
+    assert set(CATEGORIES) == {"tp", "poi", "af", "htlf", "hvf", "h2s", "tank"}
+    assert abbreviation_of("trapped_person", "casualty_rescue", DOMAIN) == "tp"
+    assert abbreviation_of("search_area", "exploration", DOMAIN) == "exp"
+    assert abbreviation_of("Odd Thing-42", "other", DOMAIN) == "oddthing42"
+    expected = {(r, h) for r in RESCUES for h in HAZARDS} | {("af", "htlf")}
+    assert type_precedence(CATEGORIES) == expected
+    assert template_formula({}) == "true"
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_instance_after_equals_the_rposet_of_the_batch_mission(seed):
+    """`after` from the template equals the R-poset of the instance formula and the S1 rules."""
+    rng = random.Random(seed)
+    facts = _batch(rng, rng.randint(1, 7))
+    after = instance_after(facts, type_precedence(CATEGORIES))
+    pairs = {(a, b) for b, befores in after.items() for a in befores}
+    assert pairs == _oracle_pairs(facts)
+    by_prop = {f.proposition: f.task_id for f in facts}
+    mission = MissionAutomata.from_formula(batch_formula(facts))
+    poset = rposet(mission, tasks=list(by_prop))
+    assert {(by_prop[a], by_prop[b]) for a, b in poset.precedence} == pairs
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_monitor_accepts_exactly_the_orders_that_respect_precedence(seed):
+    """Every completion order of a small batch: satisfied iff no precedence pair is inverted."""
+    rng = random.Random(100 + seed)
+    facts = _batch(rng, rng.randint(2, 5))
+    pairs = _oracle_pairs(facts)
+    mission = MissionAutomata.from_formula(batch_formula(facts))
+    prop = {f.task_id: f.proposition for f in facts}
+    for order in itertools.permutations([f.task_id for f in facts]):
+        monitor = Monitor(mission)
+        statuses = [monitor.record(prop[t]).status for t in order]
+        position = {t: i for i, t in enumerate(order)}
+        respects = all(position[a] < position[b] for a, b in pairs)
+        assert (statuses[-1] == "satisfied") == respects, order
+        if respects:
+            assert "violated" not in statuses
+        else:
+            first_bad = min(position[b] for a, b in pairs if position[a] > position[b])
+            assert statuses[first_bad] == "violated"
+            assert "violated" not in statuses[:first_bad]
+
+
+def test_batch_formula_refuses_a_repeated_proposition():
+    """Two tasks with one proposition cannot share a mission (the letter is ambiguous)."""
+    twice = [TaskFacts("a", "tp_1", "tp", "casualty_rescue"),
+             TaskFacts("b", "tp_1", "tp", "casualty_rescue")]
+    with pytest.raises(MissionBuildError, match="tp_1"):
+        batch_formula(twice)
+
+
+def test_proposition_namer_is_unique_and_resumes():
+    """Proposals are kept when fresh, renumbered when taken or malformed; restarts continue."""
+    namer = PropositionNamer()
+    assert [namer.name("tp") for _ in range(3)] == ["tp_1", "tp_2", "tp_3"]
+    assert namer.name("af", "af_7") == "af_7"
+    assert namer.name("af", "af_7") == "af_8"
+    assert namer.name("af", "tp_9") == "af_9"
+    assert namer.name("poi", "poi") == "poi_1"
+    resumed = PropositionNamer(namer.used)
+    assert resumed.name("tp") == "tp_4" and resumed.name("af") == "af_10"
+    assert len(namer.used) == len(set(namer.used))
+
+
+def _groups() -> list[GroupView]:
+    every = frozenset(DOMAIN.skills)
+    return [
+        GroupView("g1", every, (0.0, 0.0), 2.0, 0.0),
+        GroupView("g2", every - {"rescue"}, (500.0, 0.0), 2.0, 10.0),
+    ]
+
+
+def _task(task_id: str, prop: str, x: float, skills: set[str]) -> TaskToAllocate:
+    return TaskToAllocate(task_id, prop, (x, 0.0), 60.0, frozenset(skills))
+
+
+def test_allocation_respects_skills_and_completion_precedence():
+    """Each task goes to a capable group; predecessors end no later than their successors."""
+    facts = [TaskFacts("r", "tp_1", "tp", "casualty_rescue"),
+             TaskFacts("h", "af_1", "af", "fire_suppression"),
+             TaskFacts("l", "htlf_1", "htlf", "fire_suppression")]
+    tasks = [_task("r", "tp_1", 450.0, {"rescue"}), _task("h", "af_1", 500.0, {"operation"}),
+             _task("l", "htlf_1", 20.0, {"laying"}),
+             _task("x", "odd_1", 10.0, {"teleportation"})]
+    result = allocate_batch("m1", batch_formula(facts), tasks, _groups(), budget_s=0.2)
+    assert result.unassignable == {"x": ("teleportation",)}
+    placed = {p.task_id: p for p in result.placements}
+    assert set(placed) == {"r", "h", "l"} and placed["r"].group_id == "g1"
+    after = instance_after(facts, type_precedence(CATEGORIES))
+    for task_id, befores in after.items():
+        for before in befores:
+            assert placed[before].end <= placed[task_id].end + 1e-6
+    for p in placed.values():
+        assert p.end - p.start == pytest.approx(60.0)
+        assert p.start >= (10.0 if p.group_id == "g2" else 0.0) - 1e-6
+
+
+def test_escalation_and_fallback_helpers():
+    """best_group_for picks a capable group or None; the fallback places on capable groups."""
+    rescue = _task("r", "tp_1", 450.0, {"rescue"})
+    assert best_group_for(rescue, _groups()).group_id == "g1"
+    assert best_group_for(rescue, _groups()[1:]) is None
+    near = nearest_placements([rescue, _task("s", "af_1", 480.0, {"operation"})], _groups())
+    assert [(p.task_id, p.group_id) for p in near] == [("r", "g1"), ("s", "g2")]
+    assert queue_end([], 5.0, (1.0, 2.0)) == (5.0, (1.0, 2.0))
+    assert queue_end([(50.0, (9.0, 9.0)), (20.0, (3.0, 3.0))], 5.0, (1.0, 2.0)) == (
+        50.0, (9.0, 9.0))
