@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import sys
 import time
 
 from actors.bus import Bus, ZenohSettings
@@ -41,7 +42,15 @@ async def main(settings: ZenohSettings, config: SwarmConfig, actor_id: str, cloc
     config.role_of(actor_id)
     stop = asyncio.Event()
     install_stop_signals(stop)
-    bus = await Bus.open(settings)
+    try:
+        bus = await Bus.open(settings)
+    except Exception as error:  # zenoh raises its own ZError
+        print(
+            f"actor {actor_id}: cannot open the Zenoh session ({error}); is a router "
+            f"listening on {', '.join(settings.connect)}?",
+            file=sys.stderr,
+        )
+        return 2
     supervisor = Supervisor(bus, config.keys)
     try:
         task = supervisor.start(actor_id, lambda: build_actor(config, actor_id, clock))
