@@ -29,6 +29,7 @@ import asyncio
 import math
 import time
 from collections.abc import Coroutine, Mapping
+from dataclasses import replace
 from typing import Any
 
 from actors.base import Envelope
@@ -396,6 +397,7 @@ class MissionEdge(EdgeActor):
     async def assign(self, event: Any, trigger: str) -> None:
         """One dispatcher update (CP-SAT off the loop), then send what it decided."""
         async with self._lock:
+            self._refresh_positions()
             started = time.perf_counter()
             try:
                 decisions = await asyncio.to_thread(self.dispatcher.update, event)
@@ -407,6 +409,15 @@ class MissionEdge(EdgeActor):
             self.modules.record("subtask_assignment", time.perf_counter() - started, trigger)
         for decision in decisions:
             self._send(decision)
+
+    def _refresh_positions(self) -> None:
+        """Idle robots are where their last state says (they may patrol meanwhile)."""
+        busy = {r for run in self.dispatcher.running.values() for r in run.robots}
+        for robot_id, robot in list(self.dispatcher.robots.items()):
+            state = self.latest.get(robot_id)
+            if state is not None and robot_id not in busy:
+                where = (float(state.position.x), float(state.position.y))
+                self.dispatcher.robots[robot_id] = replace(robot, position=where)
 
     def _send(self, decision: Any) -> None:
         spec = self.dispatcher.subtasks[decision.subtask]

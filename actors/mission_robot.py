@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import time
 from collections.abc import Mapping
 
 from actors.base import RequestError
@@ -52,8 +53,12 @@ class MissionRobot(RobotActor):
         accept_radius_m: Mapping[str, float] | None = None,
         exploration_budget_s: float = 150.0,
         request_timeout_s: float = 3.0,
+        patrol: tuple[tuple[float, float], ...] = (),
     ) -> None:
         super().__init__(spec, config=config, clock=clock)
+        self.patrol = tuple(patrol)  # waypoints flown in a loop while idle
+        self._waypoint = 0
+        self._patrol_wall: float | None = None
         self.world_key = config.keys.rpc(world_id)
         self.sense_period_s = sense_period_s
         self.accept_radius_m = dict(accept_radius_m or {})
@@ -67,6 +72,37 @@ class MissionRobot(RobotActor):
     async def on_start(self) -> None:
         await super().on_start()
         self.every(self.clock.wall_delay(self.sense_period_s), self.sense_tick)
+
+    def publish_state(self) -> None:
+        """Publish the state; an idle robot with a patrol route moves one step along it."""
+        self._patrol_step()
+        super().publish_state()
+
+    def _patrol_step(self) -> None:
+        wall = time.monotonic()
+        last, self._patrol_wall = self._patrol_wall, wall
+        if not self.patrol or self.current is not None or last is None:
+            return
+        step = self.spec.speed * self.clock.sim_duration(wall - last)
+        while step > 0.0:
+            tx, ty = self.patrol[self._waypoint % len(self.patrol)]
+            dx, dy = tx - self.position.x, ty - self.position.y
+            gap = math.hypot(dx, dy)
+            if gap <= step:
+                self.position = Position(x=tx, y=ty, z=self.position.z)
+                self._waypoint += 1
+                step -= gap
+                if gap == 0.0:
+                    break
+                continue
+            self.heading = math.atan2(dy, dx)
+            self.position = Position(
+                x=self.position.x + dx * step / gap,
+                y=self.position.y + dy * step / gap,
+                z=self.position.z,
+            )
+            step = 0.0
+        self.mode, self.speed = "moving", self.spec.speed
 
     # ------------------------------------------------------------------ sensing
     async def sense_tick(self) -> None:

@@ -42,6 +42,10 @@ log = structlog.get_logger("ltlswarm.mission")
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "configs" / "scenarios"
 Factory = Callable[[], Actor]
+# cruise speeds of the simulated bodies (m/s; not from the paper, whose table S2 gives
+# none): aircraft fly, ground robots drive; override with [run] speeds_mps in a scenario
+DEFAULT_SPEEDS = {"uheli": 12.0, "uav": 8.0, "ugv": 5.0, "tugv": 4.0, "dog": 3.0}
+PATROL_RINGS = {"uheli": (230.0,), "uav": (110.0, 330.0)}  # half-sizes of square loops, m
 
 
 @dataclass
@@ -86,7 +90,9 @@ class MissionSetup:
         swarm = load_swarm(swarm_file, domain)
         world = World.from_config(scenario, domain, seed=seed, swarm=swarm)
         speed = speedup or scenario.speedup
-        config = shared_config(swarm, domain, deployment, speed, state_hz)
+        run_table = scenario.extra.get("run", {})
+        speeds = {**DEFAULT_SPEEDS, **dict(run_table.get("speeds_mps", {}))}
+        config = shared_config(swarm, domain, deployment, speed, state_hz, speeds)
         clock = SimClock(wall_start=wall_start or time.time(), speedup=speed)
         if generator is None:
             generator = make_generator(domain, llm_endpoint, llm_model, retriever)
@@ -137,7 +143,34 @@ class MissionSetup:
             name: (math.inf if res.portable else self.scenario.control_radius_m)
             for name, res in self.domain.resources.items()
         }
-        return MissionRobot(spec, config=self.config, clock=self.clock, accept_radius_m=radius)
+        return MissionRobot(
+            spec,
+            config=self.config,
+            clock=self.clock,
+            accept_radius_m=radius,
+            patrol=self.patrol_route(spec),
+        )
+
+    def patrol_route(self, spec: RobotSpec) -> tuple[tuple[float, float], ...]:
+        """Aircraft patrol a square loop around their group's base while idle (the k-th
+        robot of a type takes the k-th ring); ground robots wait at the base."""
+        rings = PATROL_RINGS.get(spec.robot_type, ())
+        if not rings:
+            return ()
+        mates = [
+            r.robot_id for r in self.config.members(spec.group) if r.robot_type == spec.robot_type
+        ]
+        half = rings[mates.index(spec.robot_id) % len(rings)]
+        base = self.swarm.groups[spec.group][0].start
+        width, height = self.scenario.size_m
+        margin = 20.0
+
+        def clip(value: float, top: float) -> float:
+            return min(max(value, margin), top - margin)
+
+        x0, x1 = clip(base[0] - half, width), clip(base[0] + half, width)
+        y0, y1 = clip(base[1] - half, height), clip(base[1] + half, height)
+        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
     def factories(self, extra: Mapping[str, Factory] | None = None) -> dict[str, Factory]:
         """Actor id -> factory: world, edges, robots, plus `extra` (cloud, operator, ...)."""
@@ -155,9 +188,16 @@ def _bind(method: Callable[[Any], Actor], argument: Any) -> Factory:
 
 
 def shared_config(
-    swarm: WorldSwarm, domain: Any, deployment: str, speedup: float, state_hz: float = 4.0
+    swarm: WorldSwarm,
+    domain: Any,
+    deployment: str,
+    speedup: float,
+    state_hz: float = 4.0,
+    speeds: Mapping[str, float] | None = None,
 ) -> SwarmConfig:
-    """The first-run `SwarmConfig` of a world swarm: edge `edge_<g>` per group."""
+    """The first-run `SwarmConfig` of a world swarm: edge `edge_<g>` per group; robot
+    speeds from `speeds` (per type), else the domain's table S2 figure."""
+    speeds = speeds or {}
     groups = list(swarm.groups)
     robots = tuple(
         RobotSpec(
@@ -165,7 +205,7 @@ def shared_config(
             robot_type=r.type,
             group=r.group,
             position=(r.start[0], r.start[1], 0.0),
-            speed=float(domain.robot_types[r.type].max_speed_mps),
+            speed=float(speeds.get(r.type, domain.robot_types[r.type].max_speed_mps)),
         )
         for r in swarm.robots
     )

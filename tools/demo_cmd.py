@@ -1,0 +1,141 @@
+"""`ltlswarm demo`: the chemical-plant mission of the 40-robot swarm in one process.
+
+Builds every actor from scenario + swarm + domain (`actors.mission_runtime`): world,
+cloud, 5 edges, 40 robots, operator, recorder, on one loopback peer session (multicast
+scouting off), runs the scenario's mission (660 s simulated) at `--speedup`, applies the
+scenario's `[faults]`, shows a progress bar on stderr and writes report.json, the PNGs and
+report.html into `--report`. Exit 0 when the run reached its end and the report was
+written; 1 when actors crashed for good or no report could be written; 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
+
+DIFFICULTIES = ("easy", "medium", "hard")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--difficulty", choices=DIFFICULTIES, default="hard")
+    parser.add_argument("--scenario", help="scenario TOML (default: plant_<difficulty>.toml)")
+    parser.add_argument("--swarm", help="swarm TOML (default: the scenario's)")
+    parser.add_argument("--report", default="out", help="directory for report.json, PNGs, HTML")
+    parser.add_argument("--speedup", type=float, help="simulated s per wall s (default: 12)")
+    parser.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
+    parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario)")
+    parser.add_argument(
+        "--bodies",
+        choices=("kinematic", "config"),
+        default="kinematic",
+        help="robot bodies: kinematic (in process) or as the swarm config says",
+    )
+    parser.add_argument("--llm-endpoint", help="LLM endpoint for subtask generation")
+    parser.add_argument("--llm-model", help="LLM model name")
+    parser.add_argument(
+        "--faults", choices=("on", "off"), default="on", help="apply the scenario's [faults]"
+    )
+    parser.add_argument(
+        "--operator",
+        choices=("scripted", "absent"),
+        default="scripted",
+        help="scripted operator of the scenario, or nobody answers",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--log-level", default="error", help="JSON log level on stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    from actors.logs import configure_logging
+
+    configure_logging(args.log_level)
+    scenario = Path(args.scenario) if args.scenario else SCENARIOS / f"plant_{args.difficulty}.toml"
+    if args.speedup is not None and not args.speedup > 0:
+        print("demo: --speedup must be > 0", file=sys.stderr)
+        return 2
+    try:
+        setup = MissionSetup.load(
+            scenario,
+            swarm_path=args.swarm,
+            speedup=args.speedup or 12.0,
+            seed=args.seed,
+            llm_endpoint=args.llm_endpoint,
+            llm_model=args.llm_model,
+            duration_s=args.duration,
+            bodies=args.bodies,
+            operator_policy=args.operator,
+        )
+    except (ValueError, OSError) as error:
+        print(f"demo: {error}", file=sys.stderr)
+        return 2
+    out = Path(args.report)
+    out.mkdir(parents=True, exist_ok=True)
+    return asyncio.run(main(setup, out, faults=args.faults == "on", quiet=args.quiet))
+
+
+async def main(
+    setup: MissionSetup, out: Path, *, faults: bool = True, quiet: bool = False, stream: Any = None
+) -> int:
+    """Run the mission; write the report into `out`; return the exit status."""
+    from actors.bus import Bus, loopback_peer
+    from actors.mission_parts import DemoObserver, mission_extras
+
+    stream = stream or sys.stderr
+    bus = await Bus.open(loopback_peer())
+    wall_started = time.monotonic()
+    extras, recorder = mission_extras(setup, out)
+    observer = DemoObserver(bus, setup)
+    setup.restart_clock(time.time() + 0.5)
+    run = MissionRun(setup, bus, extras)
+    stop = asyncio.Event()
+    status = 0
+    try:
+        run.start()
+        fault_task = asyncio.ensure_future(run.run_faults(stop)) if faults else None
+        while setup.clock.now(time.time()) < setup.duration_s:
+            if not quiet:
+                print(
+                    "\r" + observer.line(setup.clock.now(time.time())),
+                    end="",
+                    file=stream,
+                    flush=True,
+                )
+            await asyncio.sleep(0.5)
+        stop.set()
+        if fault_task is not None:
+            await fault_task
+        report = await recorder.finish(run, observer)
+    finally:
+        await run.stop()
+        await bus.close()
+    if not quiet:
+        print("\r" + observer.line(setup.duration_s), file=stream, flush=True)
+    wall = time.monotonic() - wall_started
+    summary = report.get("summary", {})
+    summary["wall_s"] = round(wall, 1)
+    (out / "run_summary.json").write_text(json.dumps(summary, indent=2))
+    print(_summary_text(summary, run, out), file=stream, flush=True)
+    if any(f.gave_up for f in run.supervisor.failures) or not (out / "report.json").exists():
+        status = 1
+    return status
+
+
+def _summary_text(summary: dict[str, Any], run: MissionRun, out: Path) -> str:
+    lines = [
+        f"demo: {summary.get('scenario')}: tasks found {summary.get('found')}, completed "
+        f"{summary.get('completed')} ({100 * summary.get('success_rate', 0.0):.1f}%), failed "
+        f"{summary.get('failed')}, LTL violations {summary.get('violations')}, "
+        f"wall {summary.get('wall_s')} s",
+        f"demo: events {summary.get('events')}",
+    ]
+    lines += [f"demo: fault {line}" for line in run.faults_done]
+    lines += [f"demo: actor failure {f.actor_id}: {f.error}" for f in run.supervisor.failures]
+    lines.append(f"demo: report in {out}/report.json and {out}/report.html")
+    return "\n".join(lines)
