@@ -5,8 +5,9 @@ Written independently of the search (no tree, no dominance, no completion oracle
 checks the letter sequence with the LTL engine's `Monitor` (one per mission, fed the raw
 letter {proposition}), and for every accepted order evaluates ALL assignments of tasks to
 capable groups at once with a vectorised (numpy) earliest-start pass of the same
-scheduling model (see `timing` for the constraints). Returns the least makespan and the
-least objective chi = makespan + eta1 * sum of group costs.
+scheduling model (see `timing` for the constraints). Returns the least makespan (eq. S2)
+and, among the plans that reach it, the least objective chi = makespan + eta1 * sum of
+group costs - the same lexicographic order the search uses.
 
 Cost grows as n! * prod_t |capable(t)|; meant for n <= 8 tasks and a handful of groups.
 """
@@ -23,13 +24,17 @@ import numpy as np
 from planners.allocation.instance import Instance
 from planners.allocation.missions import NO_SYNC, SyncConstraints
 
+TIE = 1e-9
+"""Makespans closer than this are equal (as in the search)."""
+
 CHUNK = 1 << 17
 """(order, assignment) pairs evaluated per numpy batch."""
 
 
 @dataclass(frozen=True)
 class OracleAnswer:
-    """The optimum over every order and assignment (None fields: infeasible)."""
+    """The optimum over every order and assignment (None fields: infeasible): the least
+    makespan, and the least chi among the plans with that makespan."""
 
     makespan: float | None
     objective: float | None
@@ -104,11 +109,14 @@ def exhaustive_optimum(
         result = _evaluate(chunk, assignments, groups, site, duration, speed, task_slot,
                            after_start, after_end, len(props))
         makespan, cost = result
-        objective = makespan + eta1 * cost
-        best_makespan = min(best_makespan, float(makespan.min()))
+        low = float(makespan.min())
+        objective = np.where(makespan <= low + TIE, makespan + eta1 * cost, math.inf)
         flat = int(np.argmin(objective))
-        if float(objective.flat[flat]) < best_objective:
-            best_objective = float(objective.flat[flat])
+        chunk_objective = float(objective.flat[flat])
+        if low < best_makespan - TIE or (low <= best_makespan + TIE
+                                         and chunk_objective < best_objective):
+            best_makespan = min(best_makespan, low)
+            best_objective = chunk_objective
             o, a = divmod(flat, len(assignments))
             order = chunk[o]
             best_plan = (tuple(tasks[t].id for t in order),

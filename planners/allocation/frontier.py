@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 from planners.allocation.instance import Group
 from planners.allocation.timing import TimingState
@@ -29,7 +29,7 @@ class Node:
     """One node of the search tree."""
 
     __slots__ = ("alive", "counts", "depth", "distance", "expanded", "group", "key", "lower",
-                 "mask", "parent", "states", "task", "timing", "work_left")
+                 "lower_makespan", "mask", "parent", "states", "task", "timing", "work_left")
 
     def __init__(
         self,
@@ -55,7 +55,9 @@ class Node:
         """Sum over missions of min psi (the eta2 term of chi)."""
         self.key = 0.0
         self.lower = 0.0
-        """Admissible lower bound on the final objective of any completion."""
+        """Admissible lower bound on the final objective (chi) of any completion."""
+        self.lower_makespan = 0.0
+        """Admissible lower bound on the final makespan of any completion."""
         self.alive = True
         self.expanded = False
         self.work_left = 0.0
@@ -136,11 +138,11 @@ class Frontier:
             self._buckets.setdefault((node.mask, node.states), []).append(node)
         self.trimmed = True
 
-    def pop(self, bound: float) -> Node | None:
-        """The live unexpanded node of lowest key whose lower bound is below `bound`."""
+    def pop(self, hopeless: Callable[[Node], bool]) -> Node | None:
+        """The live unexpanded node of lowest key that is not `hopeless` (bounded)."""
         while self._heap:
             _, _, node = heapq.heappop(self._heap)
-            if node.alive and not node.expanded and node.lower < bound - 1e-9:
+            if node.alive and not node.expanded and not hopeless(node):
                 return node
         return None
 

@@ -80,7 +80,7 @@ def improve_incumbent(allocator: Allocator, expired: Callable[[], bool]) -> int:
             if expired():
                 return improvements
             node = _replay(allocator, path[position], candidate[position:])
-            if node is None or allocator.objective(node) >= best - 1e-9:
+            if node is None or not allocator.better_than_incumbent(node):
                 continue
             allocator.offer_complete(node)
             improvements += 1

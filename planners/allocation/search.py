@@ -24,7 +24,9 @@ Stages, as the Supplementary Methods describe them:
 - **Termination (IV).** On the time budget, the expansion budget, or when no open
   non-dominated node is left (then the incumbent is optimal under the model). The
   incumbent is the complete node (every task allocated, every mission satisfied, S16) of
-  least chi (S17).
+  least makespan (the objective of eq. S2), ties broken by least chi (S17); the bound
+  prunes a node when its makespan bound exceeds the incumbent's, or equals it and its chi
+  bound does not beat the incumbent's chi.
 
 Anytime: before the first round a greedy dive (earliest completion first, guided by the
 completion oracle so it never dead-ends) gives a feasible plan; after each round a
@@ -88,6 +90,9 @@ DIVE_NOISE = 0.15
 TRAVEL_PENALTY = 0.5
 """Dive score: completion time plus this times the travel time (travel is lost capacity)."""
 
+TIE = 1e-9
+"""Makespans (and objectives) closer than this are equal."""
+
 IMPROVE_SHARE = 0.3
 """Largest share of the remaining time budget one local-improvement call may take."""
 
@@ -143,10 +148,9 @@ class Allocator(IncrementalMixin):
                 stop = now + IMPROVE_SHARE * (deadline - now) if budget is not None else math.inf
                 improve_incumbent(self, lambda: self._clock() > stop)  # noqa: B023
                 polished = self.incumbent
-            bound = self.incumbent_objective
             batch = []
             for _ in range(self.options.H):
-                node = self.frontier.pop(bound)
+                node = self.frontier.pop(self.hopeless)
                 if node is None:
                     break
                 batch.append(node)
@@ -254,17 +258,36 @@ class Allocator(IncrementalMixin):
             if self.bank.satisfied(node.states):
                 self._offer_incumbent(node)
             return False
-        if node.lower >= self.incumbent_objective - 1e-9:
+        if self.hopeless(node):
             self.stats.bounded += 1
             return False
         return self.frontier.offer(node)
+
+    def better_than_incumbent(self, node: Node) -> bool:
+        """A shorter makespan (eq. S2) than the incumbent's, or an equal one (within TIE)
+        and a lower chi (eq. S17 among the makespan-optimal plans)."""
+        if self.incumbent is None:
+            return True
+        makespan, best = node.timing.makespan, self.incumbent.timing.makespan
+        if makespan < best - TIE:
+            return True
+        return makespan <= best + TIE and self.objective(node) < self.incumbent_objective - TIE
+
+    def hopeless(self, node: Node) -> bool:
+        """No completion of `node` can be better than the incumbent (the bound of stage III)."""
+        if self.incumbent is None:
+            return False
+        best = self.incumbent.timing.makespan
+        if node.lower_makespan > best + TIE:
+            return True
+        return node.lower_makespan > best - TIE and node.lower >= self.incumbent_objective - TIE
 
     def objective(self, node: Node) -> float:
         """chi of a complete node: makespan + eta1 * summed cost."""
         return node.timing.makespan + self.options.eta1 * sum(node.timing.cost)
 
     def _offer_incumbent(self, node: Node) -> None:
-        if self.objective(node) < self.incumbent_objective - 1e-9:
+        if self.better_than_incumbent(node):
             self.incumbent = node
             elapsed = self._clock() - self._started
             self.stats.improvements += 1
@@ -324,6 +347,7 @@ class Allocator(IncrementalMixin):
                      for g in self._capable[t]), default=0.0) + task.duration)
                 break
         eta1, eta2 = self.options.eta1, self.options.eta2
+        node.lower_makespan = lower
         node.lower = lower + eta1 * (sum(timing.cost) + work_left)
         if self.options.selection == "paper":
             node.key = timing.makespan + eta1 * sum(timing.cost) + eta2 * node.distance
@@ -361,7 +385,7 @@ class Allocator(IncrementalMixin):
         self.stats.dives += 1
         rng = self._rng
         while node.mask != self._full:
-            if self._clock() > deadline or node.lower >= self.incumbent_objective - 1e-9:
+            if self._clock() > deadline or self.hopeless(node):
                 return
             candidates: list[tuple[float, float, int, int]] = []
             for t in range(len(self.tasks)):
