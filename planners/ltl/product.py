@@ -3,7 +3,8 @@
 The product runs all automata in lock step over the union of their propositions. Its
 acceptance is generalized (automaton i's accepting states form set i); it is then
 degeneralized and reduced like a translated formula. Exceeding `state_limit` (product
-states, or product edges beyond 64 per allowed state) raises `ProductTooLarge` at once.
+states, or product edges beyond 64 per allowed state or beyond a memory budget for
+their truth tables) raises `ProductTooLarge` at once.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from collections.abc import Sequence
 from planners.ltl.buchi import Buchi
 from planners.ltl.guard import MAX_VARIABLES, Guard, full_mask, variable_mask
 from planners.ltl.reduce import Transitions, degeneralize, merge_parallel, prune_useless
+from planners.ltl.tableau import EDGES_PER_STATE, MASK_BIT_BUDGET
 from planners.ltl.translate import reduce_state_based
 
 
@@ -46,7 +48,7 @@ def product_of(automata: Sequence[Buchi], state_limit: int) -> Buchi:
         {s: [(lift(e.guard, variables), e.target) for e in a.outgoing(s)] for s in a.states}
         for a in automata
     ]
-    edge_budget = 64 * state_limit
+    edge_budget = min(EDGES_PER_STATE * state_limit, MASK_BIT_BUDGET >> len(variables))
     starts = _initial_tuples(automata)
     seen = set(starts)
     if len(seen) > state_limit:

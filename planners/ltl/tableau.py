@@ -54,12 +54,19 @@ class Tgba:
     labels: dict[int, Obligations]
 
 
+WORK_PER_STATE = 200  # term combinations allowed per permitted state (bounds the time)
+EDGES_PER_STATE = 64  # transitions allowed per permitted state
+MASK_BIT_BUDGET = 1 << 31  # total truth-table bits of all transitions (bounds the memory)
+
+
 class TableauLimit(RuntimeError):
     """The tableau grew beyond its state limit."""
 
 
 class _Expander:
-    def __init__(self, variables: tuple[str, ...]) -> None:
+    def __init__(self, variables: tuple[str, ...], work_limit: int) -> None:
+        self.work = 0
+        self.work_limit = work_limit
         self.variables = variables
         self.count = len(variables)
         self.everything = full_mask(self.count)
@@ -107,6 +114,9 @@ class _Expander:
         raise TypeError(f"tableau needs negation normal form, got {type(f).__name__}")
 
     def product(self, left: list[Term], right: list[Term]) -> list[Term]:
+        self.work += len(left) * len(right)
+        if self.work > self.work_limit:
+            raise TableauLimit(f"tableau work exceeds {self.work_limit} term combinations")
         result = []
         for a in left:
             for b in right:
@@ -152,7 +162,11 @@ def _subsumes(strong: Term, weak: Term, by_implication: bool = False) -> bool:
 
 def build_tgba(formula: Formula, variables: tuple[str, ...], state_limit: int) -> Tgba:
     """The TGBA of an NNF `formula` over `variables`; raise TableauLimit past the limit."""
-    expander = _Expander(variables)
+    table_bits = 1 << len(variables)
+    expander = _Expander(variables, work_limit=min(WORK_PER_STATE * state_limit,
+                                                   4 * MASK_BIT_BUDGET // table_bits))
+    edge_limit = min(EDGES_PER_STATE * state_limit, MASK_BIT_BUDGET // table_bits)
+    edge_count = 0
     ids: dict[Obligations, int] = {}
     labels: dict[int, Obligations] = {}
     eventualities: dict[Formula, int] = {}
@@ -165,7 +179,11 @@ def build_tgba(formula: Formula, variables: tuple[str, ...], state_limit: int) -
         state = frontier.pop()
         source = ids[state]
         raw[source] = []
-        for term in expander.state_terms(state):
+        terms = expander.state_terms(state)
+        edge_count += len(terms)
+        if edge_count > edge_limit:
+            raise TableauLimit(f"tableau exceeds {edge_limit} transitions")
+        for term in terms:
             if term.next not in ids:
                 if len(ids) >= state_limit:
                     raise TableauLimit(f"tableau exceeds {state_limit} states")

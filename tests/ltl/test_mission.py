@@ -76,6 +76,10 @@ def test_translation_limits_raise_instead_of_hanging() -> None:
     with pytest.raises(TranslationTooLarge, match="3 states"):
         translate("G(a -> F(b & F(c & F d)))", state_limit=3)
     assert len(MissionAutomata.from_formula(wide).automata) == 20
+    eight = " & ".join(f"G(a{i} -> F b{i})" for i in range(8))
+    with pytest.raises(TranslationTooLarge, match="tableau"):
+        translate(eight)  # as one formula it explodes; bounded work, clear error
+    assert len(MissionAutomata.from_formula(eight).automata) == 8
 
 
 def test_advance_is_eq_s28_and_distance_tracks_progress() -> None:
