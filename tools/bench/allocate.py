@@ -4,7 +4,8 @@ The paper-sized case (`planners.allocation.scenarios.paper_instance`): 41 task i
 (rescue tp/poi, fires af/htlf/hvf, leak h2s, tank, exploration), 5 groups built from the
 paper's 20 robots, 6 missions. For each seed: time to build (compile missions, explain
 checks), time to the first feasible plan and to the final (best) plan, both measured from
-the start of construction, expansions and nodes, and the makespan beside the greedy
+the start of construction (module imports excluded: a process pays them once),
+expansions and nodes, and the makespan beside the greedy
 baseline's (fewest-tasks rule; with earliest-completion interleaving, and with the plain
 witness order) as ratios. `--oracle N` adds the oracle harness: N random small instances
 against exhaustive enumeration.
@@ -13,6 +14,7 @@ against exhaustive enumeration.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import random
@@ -135,9 +137,13 @@ def run(args: argparse.Namespace) -> int:
     """Run the cases and print the table."""
     configure_logging(args.log_level)
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
+    started = clock()
+    importlib.import_module("planners.ltl")  # paid once per process, not per allocation
+    imported = clock() - started
     rows = [_paper_case(seed, args.budget, clock) for seed in range(args.seeds)]
     print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s "
-          f"({args.clock} clock; load average {os.getloadavg()[0]:.1f})")
+          f"({args.clock} clock; load average {os.getloadavg()[0]:.1f}; importing "
+          f"planners.ltl once: {imported:.3f} s, not counted below)")
     print(f"{'seed':>4} {'status':>9} {'build s':>8} {'first s':>8} {'final s':>8} "
           f"{'exp':>6} {'nodes':>7} {'makespan':>9} {'greedy':>8} {'ratio':>6} "
           f"{'greedy(w)':>9} {'monitor':>7}")
@@ -156,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
     if ratios:
         print(f"mean makespan ratio search/greedy: {statistics.fmean(ratios):.3f}")
     report: dict[str, Any] = {"clock": args.clock, "load_average": os.getloadavg()[0],
+                              "import_s": imported,
                               "paper_cases": rows, "incremental": changes}
     if args.oracle:
         summary = _oracle(args.oracle, max(args.budget, 5.0))
