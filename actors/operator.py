@@ -126,11 +126,11 @@ class OperatorActor(Actor):
     ) -> None:
         async def answer_later() -> None:
             await asyncio.sleep(self.clock.wall_delay(max(0.0, at - self.now())))
-            self._answer(msg, choice, value)
+            self._respond(msg, choice, value)
 
         self.spawn(answer_later())
 
-    def _answer(self, msg: OperatorRequest, choice: str | None, value: object) -> None:
+    def _respond(self, msg: OperatorRequest, choice: str | None, value: object) -> None:
         try:
             decision = decision_for_choice(msg.kind, choice) if choice else "accept"
         except OperatorFlowError:
