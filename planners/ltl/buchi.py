@@ -40,6 +40,10 @@ class Buchi:
     edges: tuple[Edge, ...]
     propositions: tuple[str, ...]
     _out: dict[int, tuple[Edge, ...]] = field(init=False, repr=False, compare=False)
+    _moves: dict[int, tuple[tuple[int, int], ...]] = field(init=False, repr=False,
+                                                           compare=False)
+    _successor_cache: dict[tuple[int, int], frozenset[int]] = field(
+        init=False, repr=False, compare=False)
     _distance: dict[int, float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -47,6 +51,9 @@ class Buchi:
         for edge in self.edges:
             out[edge.source].append(edge)
         object.__setattr__(self, "_out", {s: tuple(e) for s, e in out.items()})
+        object.__setattr__(self, "_successor_cache", {})
+        object.__setattr__(self, "_moves", {
+            s: tuple((e.guard.mask, e.target) for e in edges) for s, edges in out.items()})
         object.__setattr__(self, "_distance", _distances(self))
 
     def outgoing(self, state: int) -> tuple[Edge, ...]:
@@ -55,15 +62,23 @@ class Buchi:
 
     def successors(self, state: int, letter: Iterable[str]) -> frozenset[int]:
         """States reached from `state` in one step on `letter` (the true propositions)."""
-        index = letter_index(self.propositions, letter)
-        return frozenset(e.target for e in self._out[state] if (e.guard.mask >> index) & 1)
+        return self._successors_at(state, letter_index(self.propositions, letter))
+
+    def _successors_at(self, state: int, index: int) -> frozenset[int]:
+        key = (state, index)
+        cached = self._successor_cache.get(key)
+        if cached is None:
+            cached = frozenset(t for mask, t in self._moves[state] if (mask >> index) & 1)
+            self._successor_cache[key] = cached
+        return cached
 
     def step(self, states: Iterable[int], letter: Iterable[str]) -> frozenset[int]:
         """Eq. S28: all states reached from any of `states` on `letter`."""
         index = letter_index(self.propositions, letter)
-        return frozenset(
-            e.target for s in states for e in self._out[s] if (e.guard.mask >> index) & 1
-        )
+        result: frozenset[int] = frozenset()
+        for state in states:
+            result = result | self._successors_at(state, index)
+        return result
 
     def distance(self, state: int) -> float:
         """ψ: fewest transitions to an accepting state lying on a cycle (inf if none)."""

@@ -39,8 +39,14 @@ def variable_mask(index: int, count: int) -> int:
 
 def letter_index(variables: tuple[str, ...], letter: Iterable[str]) -> int:
     """The minterm number of `letter` (a set of true propositions) over `variables`."""
-    true_names = set(letter)
-    return sum(1 << i for i, name in enumerate(variables) if name in true_names)
+    true_names = letter if isinstance(letter, (set, frozenset)) else set(letter)
+    index = 0
+    bit = 1
+    for name in variables:
+        if name in true_names:
+            index |= bit
+        bit <<= 1
+    return index
 
 
 @dataclass(frozen=True, slots=True)
