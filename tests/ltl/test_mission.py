@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import random
 
 import pytest
@@ -122,3 +123,23 @@ def test_lasso_needs_a_cycle() -> None:
     """An empty cycle is not a lasso word: ValueError, not a wrong answer."""
     with pytest.raises(ValueError, match="cycle"):
         translate("a").accepts_lasso([{"a"}], [])
+
+
+PAPER = "/work/shared/seed/000_f041c44712e17247.txt"
+
+
+@pytest.mark.skipif(not os.path.exists(PAPER), reason="paper text not present")
+def test_s1_constant_is_the_papers_formula() -> None:
+    """examples.S1 parses to the same tree as eq. (S1) converted from the paper's LaTeX."""
+    import re
+    from pathlib import Path
+
+    text = Path(PAPER).read_text(encoding="utf-8")
+    latex = text[text.index("\\phi = {}"):text.index("\\tag{S1}")]
+    for old, new in [("\\phi = {}", ""), ("\\begin{aligned}", ""), ("\\end{aligned}", ""),
+                     ("&", ""), ("\\square", "G "), ("\\Diamond", "F "), ("\\wedge", "&"),
+                     ("\\vee", "|"), ("\\rightarrow", "->"), ("\\mathcal{U}", " U "),
+                     ("\\Big(", "("), ("\\Big)", ")"), ("\\\\", " "), ("\\,", " ")]:
+        latex = latex.replace(old, new)
+    latex = re.sub(r"\\text\{([^}]*)\}", r"\1", latex)
+    assert parse(latex) == parse(S1)
