@@ -10,7 +10,7 @@ import pytest
 from actors.bus import loopback_peer
 from protocols.keys import KeySpace
 from protocols.messages import OperatorRequest, OperatorResponse
-from tests.system.cloud_helpers import Probe, Running, fast_clock, two_sessions
+from tests.system.cloud_helpers import Probe, Running, fast_clock
 from tests.zenoh_ports import free_port
 from tools import operator_cmd
 
