@@ -76,3 +76,30 @@ def test_rewriting_preserves_semantics(formula: Formula, words: list) -> None:
 def test_printing_round_trips(formula: Formula) -> None:
     """parse(str(f)) == f for generated formulas."""
     assert parse(str(formula)) == formula
+
+
+@settings(max_examples=150, deadline=None)
+@given(formulas, st.lists(letters, max_size=4), st.lists(lassos, min_size=8, max_size=8))
+def test_violated_means_no_continuation_satisfies(formula: Formula, prefix: list,
+                                                  continuations: list) -> None:
+    """If the monitor says violated after a prefix, no continuation of it satisfies f."""
+    from planners.ltl import MissionAutomata
+
+    mission = MissionAutomata.from_formula(formula)
+    if not mission.is_violated(mission.run(prefix)):
+        return
+    for more, cycle in continuations:
+        assert not holds_on_lasso(formula, list(prefix) + list(more), cycle)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(formulas, min_size=1, max_size=3))
+def test_rposet_relations_stay_within_the_tasks(parts: list) -> None:
+    """rposet never fails and relates only tasks, never a task to itself."""
+    from planners.ltl import MissionAutomata, rposet
+    from planners.ltl.syntax import conjunction
+
+    mission = MissionAutomata.from_formula(conjunction(parts))
+    poset = rposet(mission)
+    for a, b in poset.precedence | poset.exclusion:
+        assert a in poset.tasks and b in poset.tasks and a != b
