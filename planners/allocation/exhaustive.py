@@ -124,7 +124,7 @@ def exhaustive_optimum(
     return OracleAnswer(best_makespan, best_objective, best_plan[0], best_plan[1], len(orders))
 
 
-def _evaluate(orders, assignments, groups, site, duration, speed, task_slot,  # type: ignore[no-untyped-def]
+def _evaluate(orders, assignments, groups, site, duration, speed, task_slot,
               after_start, after_end, n_props):
     """Makespan and summed cost for every (order, assignment) pair: shape (O, A)."""
     n_orders, n_tasks = orders.shape

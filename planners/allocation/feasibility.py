@@ -16,7 +16,7 @@ oracle answers "maybe" (True) and the tree search decides instead.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from planners.allocation.missions import MissionBank
 
@@ -108,7 +108,9 @@ class CompletionOracle:
                 return None
         return order if self.bank.satisfied(states) else None
 
-    def _indexed_children(self, states: int, counts: Counts):  # type: ignore[no-untyped-def]
+    def _indexed_children(
+        self, states: int, counts: Counts
+    ) -> Iterator[tuple[int, tuple[int, Counts]]]:
         """(proposition index, (next state, next counts)), closest to acceptance first;
         the counts tuples are built lazily, only for the children actually tried."""
         options = []

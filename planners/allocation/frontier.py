@@ -45,7 +45,7 @@ class Node:
         self.parent = parent
         self.task = task
         self.group = group
-        self.depth = 0 if parent is None else parent.depth + 1
+        self.depth: int = 0 if parent is None else parent.depth + 1
         self.mask = mask
         self.states = states
         """Interned reachable-state tuple (MissionBank id)."""

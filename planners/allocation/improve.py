@@ -15,7 +15,7 @@ exists; it never changes what counts as feasible or optimal.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
 
 from planners.allocation.frontier import Node
@@ -47,7 +47,9 @@ def _replay(allocator: Allocator, start: Node, steps: list[tuple[int, int]]) -> 
     return node
 
 
-def _candidates(allocator: Allocator, steps: list[tuple[int, int]], critical: int):  # type: ignore[no-untyped-def]
+def _candidates(
+    allocator: Allocator, steps: list[tuple[int, int]], critical: int
+) -> Iterator[tuple[int, list[tuple[int, int]]]]:
     """(first changed position, new step list) for moves of the critical group's steps."""
     for i in range(len(steps) - 1, -1, -1):
         t, g = steps[i]

@@ -45,6 +45,15 @@ class IncrementalMixin:
     _compiled: dict[str, MissionAutomatonSet]
     frontier: Frontier
 
+    if TYPE_CHECKING:  # provided by Allocator
+        def _rebuild(self, seeds: list[list[tuple[str, str]]]) -> None: ...
+
+        def _compile(self, mission: Mission) -> None: ...
+
+        def child(self, node: Node, t: int, g: int, ok: Any = None) -> Node | None: ...
+
+        def _admit(self, node: Node) -> bool: ...
+
     def add_mission(self, mission: Mission | Mapping[str, Any]) -> None:
         """Activate a mission (its reachable-state set joins every node)."""
         if isinstance(mission, Mapping):
@@ -100,7 +109,7 @@ class IncrementalMixin:
         self._rebuild(seeds)
 
     @staticmethod
-    def _index_of(items: Sequence[Task] | Sequence[Group], item_id: str, kind: str) -> int:
+    def _index_of(items: Sequence[Task | Group], item_id: str, kind: str) -> int:
         for index, item in enumerate(items):
             if item.id == item_id:
                 return index

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 import structlog
 
@@ -29,20 +29,22 @@ log = structlog.get_logger(__name__)
 
 @runtime_checkable
 class MissionAutomatonSet(Protocol):
-    """One mission as a set of automata explored on the fly (contract of planners.ltl)."""
+    """One mission as a set of automata explored on the fly (contract of planners.ltl).
+
+    States are opaque hashable values (for MissionAutomata: a tuple of frozensets)."""
 
     @property
     def propositions(self) -> frozenset[str]: ...
 
-    def initial(self) -> Hashable: ...
+    def initial(self) -> Any: ...
 
-    def advance(self, state: Hashable, letter: frozenset[str]) -> Hashable: ...
+    def advance(self, state: Any, letter: frozenset[str]) -> Any: ...
 
-    def distance(self, state: Hashable) -> float: ...
+    def distance(self, state: Any) -> float: ...
 
-    def is_violated(self, state: Hashable) -> bool: ...
+    def is_violated(self, state: Any) -> bool: ...
 
-    def is_satisfied(self, state: Hashable) -> bool: ...
+    def is_satisfied(self, state: Any) -> bool: ...
 
 
 MissionFactory = Callable[[str], MissionAutomatonSet]
@@ -210,7 +212,7 @@ def poset_constraints(missions: Iterable[MissionAutomatonSet]) -> SyncConstraint
     exclusion: set[tuple[str, str]] = set()
     for automata in missions:
         try:
-            poset = rposet(automata)
+            poset = rposet(cast(Any, automata))
         except Exception as error:  # a poset failure must not stop allocation
             log.warning("allocation.poset_failed", mission=repr(automata)[:80], error=str(error))
             continue

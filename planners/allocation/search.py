@@ -221,7 +221,7 @@ class Allocator(IncrementalMixin):
         self._seed_nodes: list[Node] = []
         self._started = self._clock()
         self.stats = SearchStats()
-        self.explanations = self._explain(live)
+        self.explanations: list[Explanation] = self._explain(live)
         counts = tuple(sum(1 for t in self.tasks if t.proposition == p) for p in self.propositions)
         states = self.bank.initial()
         self.root = Node(None, -1, -1, 0, states, counts,

@@ -117,12 +117,10 @@ def append_step(
     cost[group_index] += travel + task.duration
     sync_start, sync_end = state.sync_start, state.sync_end
     if slot is not None:
-        sync_start = list(sync_start)
-        sync_start[slot] = max(sync_start[slot], start)
-        sync_start = tuple(sync_start)
-        sync_end = list(sync_end)
-        sync_end[slot] = max(sync_end[slot], end)
-        sync_end = tuple(sync_end)
+        starts, ends = list(sync_start), list(sync_end)
+        starts[slot] = max(starts[slot], start)
+        ends[slot] = max(ends[slot], end)
+        sync_start, sync_end = tuple(starts), tuple(ends)
     new_state = TimingState(tuple(ready), tuple(where), tuple(cost), end, sync_start, sync_end)
     return new_state, start, end, travel
 

@@ -115,6 +115,7 @@ def _oracle(count: int, budget: float) -> dict[str, Any]:
             disagree += 1
             continue
         monitor_bad += bool(plan_problems(instance, result))
+        assert result.makespan is not None
         gap = result.makespan / oracle.makespan - 1 if oracle.makespan else 0.0
         gaps.append(gap)
         optimal += gap <= 1e-9
