@@ -196,8 +196,8 @@ def compile_missions(
     for mission_id, formula in missions:
         try:
             compiled.append((mission_id, make(formula)))
-        except ValueError as error:
-            raise MissionError(mission_id, formula, str(error)) from error
+        except (ValueError, RuntimeError) as error:  # syntax, or an automaton too large
+            raise MissionError(mission_id, formula, str(error) or type(error).__name__) from error
     return compiled
 
 

@@ -69,3 +69,28 @@ def test_only_an_order_problem_with_counts() -> None:
                                [task("a1", "a"), task("a2", "a"), task("b1", "b"),
                                 task("b2", "b")], [group("g1")]))
     assert why.kind == "no_order" and why.subject == "m"
+
+
+def test_formula_too_large_to_translate_is_named() -> None:
+    """An automaton that exceeds the translator's limit is a bad_formula, not a crash."""
+    from planners.allocation.missions import ltl_mission
+    from planners.allocation.search import Allocator as _Allocator
+
+    def limited(formula: str):  # type: ignore[no-untyped-def]
+        if "huge" in formula:
+            raise RuntimeError("translation exceeds 10000 states")
+        return ltl_mission(formula)
+
+    inst = instance([("ok", "F a"), ("big", "F huge")], [task("a1", "a")], [group("g1")])
+    result = _Allocator(inst, mission_factory=limited).solve(budget=1.0)
+    assert result.status == "infeasible"
+    (why,) = result.explanations
+    assert why.kind == "bad_formula" and why.subject == "big" and "10000" in why.message
+
+
+def test_deeply_nested_formula_does_not_crash() -> None:
+    """A pathologically nested formula is either allocated or explained, never a crash."""
+    formula = "F(" * 300 + "a" + ")" * 300
+    result = Allocator(instance([("deep", formula)], [task("a1", "a")], [group("g1")])).solve(
+        budget=2.0)
+    assert result.status in {"optimal", "infeasible"}
