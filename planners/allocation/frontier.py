@@ -148,8 +148,8 @@ class Frontier:
 
     def best(self, count: int) -> list[Node]:
         """Up to `count` live open nodes of lowest key (for re-seeding), heap untouched."""
-        live = (entry for entry in sorted(self._heap) if entry[2].alive)
-        return [node for _, _, node in itertools.islice(live, count)]
+        live = [entry for entry in self._heap if entry[2].alive and not entry[2].expanded]
+        return [node for _, _, node in heapq.nsmallest(count, live)]
 
     def nodes(self) -> Iterator[Node]:
         """Every live open node."""
