@@ -21,6 +21,8 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import structlog
+
 from planners.ltl.buchi import Buchi
 from planners.ltl.parser import parse
 from planners.ltl.product import product_of
@@ -28,6 +30,8 @@ from planners.ltl.syntax import TRUE, And, Formula, Globally
 from planners.ltl.translate import DEFAULT_STATE_LIMIT, translate
 
 MissionState = tuple[frozenset[int], ...]
+
+log = structlog.get_logger(__name__)
 
 
 def _conjuncts(formula: Formula) -> list[Formula]:
@@ -68,14 +72,24 @@ class MissionAutomata:
     automata: tuple[Buchi, ...]
 
     @classmethod
-    def from_formula(cls, formula: Formula | str,
-                     state_limit: int = DEFAULT_STATE_LIMIT) -> MissionAutomata:
-        """Parse (if text), decompose and translate every conjunct."""
+    def from_formula(cls, formula: Formula | str, state_limit: int = DEFAULT_STATE_LIMIT,
+                     known: Iterable[str] | None = None) -> MissionAutomata:
+        """Parse (if text), decompose and translate every conjunct.
+
+        With `known` (the task vocabulary), propositions it does not define are reported
+        at once as a warning `ltl.undefined_propositions` (see `undefined_propositions`).
+        """
         if isinstance(formula, str):
             formula = parse(formula)
         conjuncts = tuple(decompose(formula))
         automata = tuple(translate(c, state_limit) for c in conjuncts)
-        return cls(formula, conjuncts, automata)
+        mission = cls(formula, conjuncts, automata)
+        if known is not None:
+            undefined = mission.undefined_propositions(known)
+            if undefined:
+                log.warning("ltl.undefined_propositions", propositions=sorted(undefined),
+                            formula=str(formula))
+        return mission
 
     @property
     def propositions(self) -> frozenset[str]:

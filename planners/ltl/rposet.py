@@ -44,12 +44,14 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 from dataclasses import dataclass
-
-import networkx as nx
+from typing import TYPE_CHECKING
 
 from planners.ltl.buchi import Buchi
 from planners.ltl.guard import Guard, full_mask, letter_index, variable_mask
 from planners.ltl.mission import MissionAutomata
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 Pair = tuple[str, str]
 
@@ -64,6 +66,8 @@ class RPoset:
 
     def to_networkx(self) -> nx.DiGraph:
         """Nodes are tasks; edges are precedence pairs; exclusion is kept as attributes."""
+        import networkx as nx  # imported here: it costs 0.2 s and most callers never draw
+
         graph = nx.DiGraph(exclusion=sorted(self.exclusion))
         graph.add_nodes_from(self.tasks)
         for a, b in sorted(self.precedence):
@@ -73,6 +77,8 @@ class RPoset:
 
     def is_acyclic(self) -> bool:
         """Whether the precedence relation is a DAG (it is for S1)."""
+        import networkx as nx
+
         return nx.is_directed_acyclic_graph(self.to_networkx())
 
     def to_dict(self) -> dict:

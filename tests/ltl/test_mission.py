@@ -119,6 +119,17 @@ def test_undefined_propositions_are_reported() -> None:
     assert mission.undefined_propositions(mission.propositions) == set()
 
 
+def test_undefined_propositions_are_logged_on_load() -> None:
+    """from_formula(..., known=...) warns naming the undefined propositions."""
+    from structlog.testing import capture_logs
+
+    with capture_logs() as logs:
+        MissionAutomata.from_formula("G(tp -> F rescue)", known={"tp"})
+        MissionAutomata.from_formula("G(tp -> F tp)", known={"tp"})
+    warnings = [e for e in logs if e["event"] == "ltl.undefined_propositions"]
+    assert len(warnings) == 1 and warnings[0]["propositions"] == ["rescue"]
+
+
 def test_lasso_needs_a_cycle() -> None:
     """An empty cycle is not a lasso word: ValueError, not a wrong answer."""
     with pytest.raises(ValueError, match="cycle"):
