@@ -8,13 +8,26 @@ from __future__ import annotations
 
 import logging
 import sys
-from typing import TextIO
+from typing import TextIO, cast
 
 import structlog
 
 
+class CurrentStderr:
+    """Writes to whatever `sys.stderr` is at the time of each line (pytest swaps it per test)."""
+
+    def write(self, text: str) -> int:
+        return sys.stderr.write(text)
+
+    def flush(self) -> None:
+        sys.stderr.flush()
+
+
 def configure_logging(level: str = "info", stream: TextIO | None = None) -> None:
-    """JSON-lines logs at `level` (debug, info, warning, error) to `stream` (stderr)."""
+    """JSON-lines logs at `level` (debug, info, warning, error) to `stream`.
+
+    Without a stream, each line goes to the `sys.stderr` of the moment it is written.
+    """
     numeric = logging.getLevelNamesMapping().get(level.upper())
     if numeric is None:
         raise ValueError(f"unknown log level {level!r}")
@@ -27,6 +40,6 @@ def configure_logging(level: str = "info", stream: TextIO | None = None) -> None
             structlog.processors.JSONRenderer(),
         ],
         wrapper_class=structlog.make_filtering_bound_logger(numeric),
-        logger_factory=structlog.PrintLoggerFactory(file=stream or sys.stderr),
+        logger_factory=structlog.PrintLoggerFactory(file=stream or cast(TextIO, CurrentStderr())),
         cache_logger_on_first_use=False,
     )

@@ -16,7 +16,6 @@ import asyncio
 import json
 import sys
 from pathlib import Path
-from typing import TextIO, cast
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -177,17 +176,7 @@ def _import(args: argparse.Namespace, domain) -> int:
     return 0
 
 
-class _CurrentStderr:
-    """Writes to whatever sys.stderr is at the time (pytest swaps it per test)."""
-
-    def write(self, text: str) -> int:
-        return sys.stderr.write(text)
-
-    def flush(self) -> None:
-        sys.stderr.flush()
-
-
 def _configure_logs() -> None:
     from actors.logs import configure_logging
 
-    configure_logging("warning", stream=cast(TextIO, _CurrentStderr()))
+    configure_logging("warning")

@@ -25,7 +25,7 @@ import statistics
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, TextIO, cast
+from typing import Any
 
 FAULTS = ('{"schemes": [{"steps": [{"id": "step_1", "required_skill": "teleport", '
           '"resource": "", "dependency": []}]}]}',
@@ -232,17 +232,7 @@ def _print(report: dict[str, Any]) -> None:
           "PQ: similarity to expert schemes x10")
 
 
-class _CurrentStderr:
-    """Writes to whatever sys.stderr is at the time (pytest swaps it per test)."""
-
-    def write(self, text: str) -> int:
-        return sys.stderr.write(text)
-
-    def flush(self) -> None:
-        sys.stderr.flush()
-
-
 def _configure_logs() -> None:
     from actors.logs import configure_logging
 
-    configure_logging("warning", stream=cast(TextIO, _CurrentStderr()))
+    configure_logging("warning")
