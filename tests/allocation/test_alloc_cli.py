@@ -64,3 +64,12 @@ def test_bench_allocate_runs(tmp_path: Path, capsys) -> None:  # type: ignore[no
     assert row["tasks"] == 41 and row["groups"] == 5 and row["monitor_ok"]
     assert row["makespan"] <= row["greedy_makespan"]
     assert "ratio" in capsys.readouterr().out
+
+
+def test_allocate_reads_standard_input(monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    """'-' reads the instance from standard input."""
+    import io
+
+    monkeypatch.setattr("sys.stdin", io.StringIO(json.dumps(INSTANCE)))
+    assert main(["allocate", "-", "--json", "--max-expansions", "50"]) == 0
+    assert json.loads(capsys.readouterr().out)["trace"] == ["a1", "b1"]
