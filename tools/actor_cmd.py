@@ -20,7 +20,8 @@ from actors.logs import configure_logging
 from actors.supervisor import Supervisor
 from actors.swarm_config import SwarmConfig, build_actor, load_swarm_config
 from protocols.clock import SimClock
-from tools.swarm_cmd import DEFAULT_CONFIG, install_stop_signals
+from tools.stop_signals import install_stop_signals
+from tools.swarm_cmd import DEFAULT_CONFIG
 from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
-import signal
 import sys
 
 from actors.logs import configure_logging
 from drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
+from tools.stop_signals import install_stop_signals
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,10 +31,7 @@ async def serve(args: argparse.Namespace) -> None:
     print(f"quadruped-sim listening on {args.host}:{server.port} (speedup {args.speedup})",
           flush=True)
     stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        with contextlib.suppress(NotImplementedError):
-            loop.add_signal_handler(sig, stop.set)
+    install_stop_signals(stop)
     await stop.wait()
     await server.close()
 

@@ -14,7 +14,7 @@ import sys
 
 from actors.bus import Bus, ZenohSettings
 from actors.logs import configure_logging
-from tools.swarm_cmd import install_stop_signals
+from tools.stop_signals import install_stop_signals
 from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 

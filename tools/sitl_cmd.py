@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
-import signal
 import sys
 
 from actors.logs import configure_logging
 from drivers.geo import parse_geo
 from drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
+from tools.stop_signals import install_stop_signals
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,10 +51,7 @@ async def serve(args: argparse.Namespace) -> None:
     print(f"sitl {args.type} instance {args.instance} sysid {server.sysid} listening on "
           f"tcp:{args.host}:{server.port} (speedup {args.speedup})", flush=True)
     stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        with contextlib.suppress(NotImplementedError):
-            loop.add_signal_handler(sig, stop.set)
+    install_stop_signals(stop)
     await stop.wait()
     await server.close()
 

@@ -15,10 +15,8 @@ import argparse
 import asyncio
 import contextlib
 import functools
-import signal
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -33,6 +31,7 @@ from protocols.keys import KeySpace
 from protocols.messages import AdaptationEvent
 from protocols.schema import Message, MessageError
 from protocols.telemetry import ActorFailure, GroupStatus
+from tools.stop_signals import install_stop_signals
 from tools.zenoh_args import add_zenoh_arguments, settings_from_args
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "swarm.toml"
@@ -132,20 +131,6 @@ class SwarmObserver:
     def print_summary(self) -> None:
         """Print the summary line."""
         self._print(self.summary())
-
-
-def install_stop_signals(stop: asyncio.Event) -> Callable[[], None]:
-    """SIGINT and SIGTERM set `stop` (orderly shutdown); returns the function that undoes it."""
-    loop = asyncio.get_running_loop()
-    signals = (signal.SIGINT, signal.SIGTERM)
-    for signum in signals:
-        loop.add_signal_handler(signum, stop.set)
-
-    def remove() -> None:
-        for signum in signals:
-            loop.remove_signal_handler(signum)
-
-    return remove
 
 
 async def main(

@@ -22,7 +22,7 @@ from typing import TextIO
 from actors.bus import Bus, BusSample, ZenohSettings
 from actors.logs import configure_logging
 from protocols.codec import describe_payload
-from tools.swarm_cmd import install_stop_signals
+from tools.stop_signals import install_stop_signals
 from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 
