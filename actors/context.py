@@ -6,7 +6,9 @@
 
 - `duplicate`: the feature is already known (as a task, a resource, rejected or asked about);
 - `ask`: the confidence is below `threshold`; the operator must confirm, reclassify or
-  reject it (`resolve(...)` later turns the answer into a task / resource finding);
+  reject it (`resolve(...)` later turns the answer into a task / resource finding); a
+  confident sighting of the same feature meanwhile settles it without the operator (its
+  later answer is then moot: `resolve` raises KeyError);
 - `task`: a newly confirmed task feature;
 - `new_resource_type`: the first resource of its type this group knows;
 - `new_resource_instance`: another instance of a known resource type;
@@ -72,8 +74,18 @@ class ContextAnalyzer:
         position = (float(observation.position.x), float(observation.position.y))
         finding = _finding_maker(observation, feature_id, position)
         canonical = self.domain.canonical_feature(observation.feature_type)
-        if feature_id in self.known:
-            return finding("duplicate", observation.feature_type, self.known[feature_id].state)
+        entry = self.known.get(feature_id)
+        if (
+            entry is not None
+            and entry.state == "asked"
+            and canonical is not None
+            and (observation.confidence >= self.threshold)
+        ):  # a confident sighting by another robot settles a pending question
+            del self.known[feature_id]
+            kind = self.domain.feature_types[canonical].kind
+            return self._accept(feature_id, canonical, kind, observation, position)
+        if entry is not None:
+            return finding("duplicate", observation.feature_type, entry.state)
         if canonical is None:
             self._remember(feature_id, "ignored", observation, position)
             return finding("ignored", observation.feature_type, "unknown feature type")

@@ -97,6 +97,7 @@ class MissionEdge(EdgeActor):
         self.sent: dict[str, tuple[str, str]] = {}  # dispatch id -> (subtask, robot)
         self.round: dict[str, set[str]] = {}  # running subtask -> robots not yet done
         self.published: set[str] = set()  # task ids sent to the cloud
+        self.world_done: set[str] = set()  # tasks a robot's action completed in the world
         self._lock = asyncio.Lock()
         self._dispatch_seq = 0
         self._last_replan = -math.inf
@@ -191,14 +192,17 @@ class MissionEdge(EdgeActor):
             "robot_id": finding.robot_id,
         }
         prompt = (
-            f"low confidence detection feature_id={finding.feature_id} "
-            f"type_guess={finding.feature_type} confidence={finding.confidence:.2f} "
+            f"low confidence detection of feature {finding.feature_id}: "
+            f"type={finding.feature_type} confidence={finding.confidence:.2f} "
             f"by {finding.robot_id} at ({finding.position[0]:.0f}, {finding.position[1]:.0f})"
         )
         resolution = await self.ask("low_confidence_detection", finding.feature_id, prompt, payload)
         started = time.perf_counter()
         value = resolution.value if isinstance(resolution.value, str) else None
-        resolved = self.analyzer.resolve(finding.feature_id, resolution.choice, value)
+        try:
+            resolved = self.analyzer.resolve(finding.feature_id, resolution.choice, value)
+        except KeyError:
+            return  # settled meanwhile by a confident sighting
         self.modules.record("context_analysis", time.perf_counter() - started, "operator")
         await self.on_finding(resolved)
 
@@ -272,8 +276,9 @@ class MissionEdge(EdgeActor):
             if not task.released:
                 task.after = tuple(planned.after)
         for task in self.tasks.values():
-            if task.open and task.task_id not in listed and task.scheme_index < 0:
-                task.state = "cancelled"  # re-allocated elsewhere before we started
+            if task.open and task.task_id not in listed:
+                task.state = "cancelled"  # withdrawn by the cloud (re-allocated, violation)
+                self._withdraw(task)
         self._release_ready()
 
     def _new_task(self, task_id: str, proposition: str) -> EdgeTask | None:
@@ -293,8 +298,12 @@ class MissionEdge(EdgeActor):
         )
 
     def on_task_status(self, status: TaskStatus) -> None:
-        """Any group's task status: precedence bookkeeping."""
+        """Any group's task status: precedence bookkeeping; the cloud may cancel ours."""
         self.task_states[status.task_id] = status.state
+        task = self.tasks.get(status.task_id)
+        if status.state == "cancelled" and task is not None and task.open:
+            task.state = "cancelled"
+            self._withdraw(task)
         if status.state == "completed":
             self._release_ready()
 
@@ -471,6 +480,8 @@ class MissionEdge(EdgeActor):
         now = max(0.0, self.now())
         if progress.state == "succeeded":
             waiting.discard(robot)
+            if progress.detail == "completed":
+                self.world_done.add(self.dispatcher.subtasks[subtask_id].task or "")
             if not waiting:
                 del self.round[subtask_id]
                 await self.assign(rolling.SubtaskCompleted(now, subtask_id), "progress")
@@ -494,6 +505,12 @@ class MissionEdge(EdgeActor):
             )
             self._event("exploration_timeout", task.task_id, detail)
             self.job(self._exploration_failed(task, subtask_id), "exploration_failure")
+            return
+        if "has no use on" in detail:  # the world says the target is a resource
+            task.state = "failed"
+            self.status(task, "failed", f"false detection: {detail}")
+            await self.assign(rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
+            self._withdraw(task)
             return
         task.failures[subtask_id] += 1
         retry = task.failures[subtask_id] < MAX_ATTEMPTS
@@ -520,6 +537,13 @@ class MissionEdge(EdgeActor):
         task.scheme_index -= 1 if answer.choice == "extend" else 0
         await self.next_scheme(task, "exploration_timeout")
 
+    def _withdraw(self, task: EdgeTask) -> None:
+        """Drop the task's pending subtasks from the dispatcher (nothing more is sent)."""
+        for spec in self.dispatcher.subtasks.values():
+            if spec.task == task.task_id and self.dispatcher.state[spec.id] == "pending":
+                self.dispatcher.state[spec.id] = "abandoned"
+                self.dispatcher.dropped.add((task.task_id, spec.scheme or ""))
+
     def _check_completed(self, subtask_id: str) -> None:
         spec = self.dispatcher.subtasks[subtask_id]
         task = self.tasks.get(spec.task or "")
@@ -530,6 +554,16 @@ class MissionEdge(EdgeActor):
             for s in self.dispatcher.subtasks.values()
             if s.task == spec.task and s.scheme == spec.scheme
         ]
+        if task.task_id in self.world_done:  # the world confirms it: the rest is follow-up
+            task.state = "completed"
+            self.status(
+                task,
+                "completed",
+                f"done by {spec.id} (scheme {spec.scheme})",
+                scheme_id=spec.scheme or "",
+            )
+            self._withdraw(task)
+            return
         if all(self.dispatcher.state[s.id] == "done" for s in mates):
             task.state = "completed"
             self.status(

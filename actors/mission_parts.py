@@ -58,6 +58,8 @@ class DemoObserver:
         self.events: dict[str, int] = {}
         self.violations = 0
         self.requests: dict[str, OperatorRequest] = {}
+        self.last_state: dict[str, str] = {}
+        self.types: dict[str, str] = {}
         self._dispatch: dict[str, Dispatch] = {}
         self._last_position: dict[str, float] = {}
         for robot in setup.swarm.robots:
@@ -90,6 +92,7 @@ class DemoObserver:
     def _on_task_instance(self, msg: TaskInstance) -> None:
         if msg.task_id not in self.found:
             self.found.add(msg.task_id)
+            self.types[msg.task_id] = msg.task_type
             self.recorder.task_found(
                 msg.task_id,
                 msg.task_type,
@@ -100,6 +103,7 @@ class DemoObserver:
 
     def _on_task_status(self, msg: TaskStatus) -> None:
         rec = self.recorder
+        self.last_state[msg.task_id] = f"{msg.group_id}:{msg.state}:{msg.detail[:80]}"
         if msg.state == "assigned":
             rec.task_assigned(msg.task_id, msg.group_id, msg.time)
         elif msg.state == "running":
@@ -195,9 +199,17 @@ class ReportSink:
         snapshot = world.snapshot() if world is not None else self.setup.world.snapshot()
         recorder = observer.recorder
         actor = run.actor(self.recorder_actor_id) if self.recorder_actor_id else None
+        meta = {
+            "scenario": self.setup.scenario.name,
+            "difficulty": self.setup.scenario.difficulty,
+            "seed": self.setup.world.seed,
+            "duration_s": self.setup.duration_s,
+            "speedup": self.setup.clock.speedup,
+            "faults": list(run.faults_done),
+        }
         if actor is not None and hasattr(actor, "finish"):
             try:
-                await actor.finish(snapshot=snapshot, out_dir=self.out_dir)
+                await actor.finish(self.out_dir, world=snapshot, **meta)
                 return {"summary": self._summary(observer, snapshot)}
             except Exception:
                 log.exception("demo.recorder_failed; using the fallback recorder")
@@ -232,6 +244,7 @@ class ReportSink:
         return {"summary": self._summary(observer, snapshot)}
 
     def _summary(self, observer: DemoObserver, snapshot: dict[str, Any]) -> dict[str, Any]:
+        truth = {f["id"]: (f["type"], f["state"]) for f in snapshot.get("features", [])}
         found = len(observer.found)
         completed = len(observer.completed & observer.found)
         return {
@@ -245,6 +258,15 @@ class ReportSink:
             "world_tasks_total": snapshot.get("tasks_total"),
             "world_tasks_completed": snapshot.get("tasks_completed"),
             "failed_tasks": dict(sorted(observer.failed.items())),
+            "tasks": {
+                task_id: {
+                    "type": observer.types.get(task_id),
+                    "true_type": truth.get(task_id, ("?", "?"))[0],
+                    "world_state": truth.get(task_id, ("?", "?"))[1],
+                    "last_status": observer.last_state.get(task_id, ""),
+                }
+                for task_id in sorted(observer.found)
+            },
         }
 
 
@@ -281,13 +303,25 @@ def mission_extras(setup: Any, out_dir: Path) -> tuple[dict[str, Any], ReportSin
             )
 
         extras["cloud"] = cloud
-    operator_module = _optional("actors.operator")
-    policy = setup.options.get("operator_policy", "scripted")
-    if operator_module is not None and hasattr(operator_module, "build_operator"):
-        extras["operator"] = lambda: operator_module.build_operator(setup, policy)
     recorder_id = None
     recorder_module = _optional("actors.recorder")
-    if recorder_module is not None and hasattr(recorder_module, "build_recorder"):
+    if recorder_module is not None and not setup.options.get("fallback_recorder"):
         recorder_id = "recorder"
-        extras["recorder"] = lambda: recorder_module.build_recorder(setup, out_dir)
+        robots = {r.id: (r.type, r.group) for r in setup.swarm.robots}
+        extras["recorder"] = lambda: recorder_module.RecorderActor(
+            "recorder", keys=setup.config.keys, clock=setup.clock, robots=robots
+        )
+    operator_module = _optional("actors.operator")
+    policy = setup.options.get("operator_policy", "scripted")
+    if operator_module is not None:
+        from actors.world import make_operator
+
+        script = make_operator(setup.scenario)[1] if policy == "scripted" else None
+        extras["operator"] = lambda: operator_module.OperatorActor(
+            "operator",
+            keys=setup.config.keys,
+            clock=setup.clock,
+            script=script,
+            truth=setup.world.truth,
+        )
     return extras, ReportSink(setup, out_dir, recorder_id)
