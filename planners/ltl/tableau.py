@@ -57,6 +57,7 @@ class Tgba:
 WORK_PER_STATE = 200  # term combinations allowed per permitted state (bounds the time)
 EDGES_PER_STATE = 64  # transitions allowed per permitted state
 MASK_BIT_BUDGET = 1 << 31  # total truth-table bits of all transitions (bounds the memory)
+PRUNE_LIMIT = 1000  # term lists longer than this skip the (quadratic) subsumption pass
 
 
 class TableauLimit(RuntimeError):
@@ -142,6 +143,8 @@ def _prune(terms: list[Term], by_implication: bool = False) -> list[Term]:
         key = (term.next, term.postponed)
         merged[key] = merged.get(key, 0) | term.mask
     items = [Term(mask, nxt, post) for (nxt, post), mask in merged.items()]
+    if len(items) > PRUNE_LIMIT:  # subsumption is an optimisation; skip it when quadratic
+        return items
     items.sort(key=lambda t: (len(t.next), len(t.postponed)))
     kept: list[Term] = []
     for term in items:
@@ -151,20 +154,21 @@ def _prune(terms: list[Term], by_implication: bool = False) -> list[Term]:
 
 
 def _subsumes(strong: Term, weak: Term, by_implication: bool = False) -> bool:
-    if strong.mask & weak.mask != weak.mask or not strong.postponed <= weak.postponed:
+    # cheap set tests before the truth-table test (tables can be 2^20 bits)
+    if not strong.postponed <= weak.postponed:
         return False
     if strong.next <= weak.next:
-        return True
-    return by_implication and all(
-        any(implies(w, s) for w in weak.next) for s in strong.next
-    )
+        return strong.mask & weak.mask == weak.mask
+    if not by_implication or strong.mask & weak.mask != weak.mask:
+        return False
+    return all(any(implies(w, s) for w in weak.next) for s in strong.next)
 
 
 def build_tgba(formula: Formula, variables: tuple[str, ...], state_limit: int) -> Tgba:
     """The TGBA of an NNF `formula` over `variables`; raise TableauLimit past the limit."""
     table_bits = 1 << len(variables)
     expander = _Expander(variables, work_limit=min(WORK_PER_STATE * state_limit,
-                                                   4 * MASK_BIT_BUDGET // table_bits))
+                                                   MASK_BIT_BUDGET // table_bits))
     edge_limit = min(EDGES_PER_STATE * state_limit, MASK_BIT_BUDGET // table_bits)
     edge_count = 0
     ids: dict[Obligations, int] = {}
