@@ -117,7 +117,7 @@ async def test_spray_completes_the_task_in_the_world(rig) -> None:
 
 async def test_preparatory_skills_succeed_and_refusals_fail(rig) -> None:
     """Inspection has no effect rule but is done; a skill the robot lacks is refused."""
-    world, robot, listener, config, clock = rig
+    _world, robot, listener, config, clock = rig
     look = Subtask(
         subtask_id="f003.s.step_1",
         task_id="f003",
@@ -142,7 +142,7 @@ async def test_preparatory_skills_succeed_and_refusals_fail(rig) -> None:
 
 async def test_exploration_finds_a_present_resource(rig) -> None:
     """Searching for water around the flame finds f002 and names it."""
-    world, robot, listener, config, clock = rig
+    _world, robot, listener, config, clock = rig
     search = Subtask(
         subtask_id="f001.s.explore_water",
         task_id="f001",
@@ -158,7 +158,7 @@ async def test_exploration_finds_a_present_resource(rig) -> None:
 
 async def test_exploration_for_an_absent_resource_times_out(rig) -> None:
     """No valve in the plant: the search ends with exploration_timeout."""
-    world, robot, listener, config, clock = rig
+    _world, robot, listener, config, clock = rig
     search = Subtask(
         subtask_id="f001.s.explore_valve",
         task_id="f001",
@@ -174,7 +174,7 @@ async def test_exploration_for_an_absent_resource_times_out(rig) -> None:
 
 async def test_periodic_sensing_reports_each_feature_once(rig) -> None:
     """Parked next to the flame, the robot reports the flame and the water once each."""
-    world, robot, listener, config, clock = rig
+    _world, robot, listener, _config, _clock = rig
     robot.position = Position(x=150, y=100)
     await asyncio.sleep(0.4)
     ids = [o.attributes["feature_id"] for o in listener.observations]

@@ -44,7 +44,7 @@ async def running(tmp_path):
 
 async def test_sense_returns_what_is_in_range(running) -> None:
     """A multirotor next to the flame sees the flame and the water; far away nothing."""
-    actor, asker, clock = running
+    _actor, asker, _clock = running
     near = SenseRequest(
         robot_id="g1_uav1", robot_type="uav", position=Position(x=95, y=100), time=1.0
     )
@@ -59,7 +59,7 @@ async def test_sense_returns_what_is_in_range(running) -> None:
 
 async def test_apply_completes_the_flame_with_water(running) -> None:
     """Spraying water on the gas flame from close by completes it; from far away it fails."""
-    actor, asker, clock = running
+    actor, asker, _clock = running
     far = ApplyRequest(
         request_id="a1",
         robot_id="g1_uav1",
@@ -87,7 +87,7 @@ async def test_apply_completes_the_flame_with_water(running) -> None:
 
 async def test_bad_requests_get_an_error_and_the_world_carries_on(running) -> None:
     """An unknown platform is refused with a reason; the next request is served."""
-    actor, asker, clock = running
+    actor, asker, _clock = running
     bad = SenseRequest(robot_id="x", robot_type="submarine", position=Position(x=0, y=0), time=1.0)
     with pytest.raises(RequestError) as error:
         await asker.request(KEYS.rpc("world"), bad, expect=SenseReply)
@@ -107,5 +107,5 @@ async def test_bad_requests_get_an_error_and_the_world_carries_on(running) -> No
 
 async def test_the_world_steps_its_discovery_schedule(running) -> None:
     """Appearances are recorded as mission time passes."""
-    actor, asker, clock = running
+    actor, _asker, _clock = running
     assert {a.feature_id for a in actor.appearances} == {"f001", "f002"}
