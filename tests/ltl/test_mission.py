@@ -83,6 +83,12 @@ def test_translation_limits_raise_instead_of_hanging() -> None:
     assert len(MissionAutomata.from_formula(eight).automata) == 8
 
 
+def test_s1_as_one_formula_hits_the_budget_with_a_clear_error() -> None:
+    """Untranslatable in one piece (as for ltl2ba and lbt): TranslationTooLarge, not a hang."""
+    with pytest.raises(TranslationTooLarge, match="tableau"):
+        translate(S1)
+
+
 def test_advance_is_eq_s28_and_distance_tracks_progress() -> None:
     """(a U b) & G F c: distances fall as b and c arrive; a letter with !a & !b violates."""
     mission = MissionAutomata.from_formula("(a U b) & G F c")
