@@ -103,3 +103,25 @@ def test_rposet_relations_stay_within_the_tasks(parts: list) -> None:
     poset = rposet(mission)
     for a, b in poset.precedence | poset.exclusion:
         assert a in poset.tasks and b in poset.tasks and a != b
+
+
+co_safe: st.SearchStrategy[Formula] = st.recursive(
+    st.one_of(st.sampled_from([Prop(p) for p in PROPS]),
+              st.sampled_from([Not(Prop(p)) for p in PROPS])),
+    lambda inner: st.one_of(
+        st.builds(lambda k, f: k(f), st.sampled_from([Next, Finally]), inner),
+        st.builds(lambda k, f, g: k(f, g), st.sampled_from([And, Or, Until]), inner, inner),
+    ),
+    max_leaves=8,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(co_safe, st.lists(letters, max_size=5), st.lists(lassos, min_size=6, max_size=6))
+def test_finite_acceptance_of_co_safe_formulas_is_a_good_prefix(
+        formula: Formula, word: list, continuations: list) -> None:
+    """For co-safe f, accepts_finite(w) means every continuation of w satisfies f."""
+    if not translate(formula).accepts_finite(word):
+        return
+    for more, cycle in continuations:
+        assert holds_on_lasso(formula, list(word) + list(more), cycle)
