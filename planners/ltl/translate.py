@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Hashable
 
-from planners.ltl.buchi import Buchi, Edge
+from planners.ltl.buchi import Buchi, Edge, strongly_connected
 from planners.ltl.guard import MAX_VARIABLES, Guard
 from planners.ltl.parser import parse
 from planners.ltl.reduce import (
@@ -76,6 +76,9 @@ def reduce_state_based(transitions: Transitions, initial: Hashable, accepting: s
     transitions = prune_useless(transitions, initial, 1, lambda s: s in accepting)
     if initial not in transitions:
         return _empty(variables)
+    # A state on no cycle is visited at most once: its acceptance is irrelevant, and
+    # clearing it lets it merge with its non-accepting twins.
+    accepting = accepting & on_some_cycle(transitions)
     representative = merge_bisimilar(transitions, lambda s: s in accepting)
     transitions = quotient(transitions, representative)
     initial = representative[initial]
@@ -85,6 +88,17 @@ def reduce_state_based(transitions: Transitions, initial: Hashable, accepting: s
             transitions, initial, lambda q, r: q not in accepting or r in accepting)
         transitions = prune_useless(transitions, initial, 1, lambda s: s in accepting)
     return renumber(transitions, initial, accepting, variables)
+
+
+def on_some_cycle(transitions: Transitions) -> set:
+    """States that lie on a cycle (a non-trivial SCC or a self-loop)."""
+    graph = {s: [t for _, t, _ in items] for s, items in transitions.items()}
+    result: set = set()
+    for component in strongly_connected(graph):
+        node = next(iter(component))
+        if len(component) > 1 or node in graph[node]:
+            result |= component
+    return result
 
 
 def renumber(transitions: Transitions, initial: Hashable, accepting: set,
