@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+from typing import Any
 
 import pytest
 
@@ -16,19 +17,8 @@ from drivers.quadruped.driver import QuadrupedDriver
 from drivers.quadruped.server import QuadrupedServer
 from drivers.sitl.server import SitlServer
 from planners.subtasks.domain import load_domain
+from tests.paper_tables import TABLE_S2
 
-# Table S2 of the paper, typed in from the text (independent of configs/domain/).
-TABLE_S2 = {
-    "uheli": {"global_exploration"},
-    "uav": {"local_exploration", "inspection", "monitoring", "detection", "throwing",
-            "liquid_spray", "gas_spray", "ignition"},
-    "ugv": {"local_exploration", "inspection", "monitoring", "transportation", "ignition",
-            "solid_spray", "liquid_spray", "gas_spray"},
-    "tugv": {"local_exploration", "inspection", "monitoring", "transportation", "ignition",
-             "building", "solid_spray", "laying", "cleanup", "liquid_spray", "gas_spray"},
-    "dog": {"local_exploration", "inspection", "monitoring", "operation", "building", "rescue",
-            "cleanup", "ignition", "fixing"},
-}
 ALL_SKILLS = set().union(*TABLE_S2.values())
 
 
@@ -211,8 +201,8 @@ async def test_simulated_fleet_of_every_robot_type() -> None:
     """start_fleet: one simulator per robot type, drivers from its configs, all reach sites."""
     from drivers.fleet import start_fleet
 
-    robots = [{"id": f"{kind}1", "type": kind, "x": 5.0 * i, "y": -3.0 * i}
-              for i, kind in enumerate(TABLE_S2)]
+    robots: list[dict[str, Any]] = [{"id": f"{kind}1", "type": kind, "x": 5.0 * i,
+                                     "y": -3.0 * i} for i, kind in enumerate(TABLE_S2)]
     fleet = await start_fleet(robots, speedup=10.0)
     try:
         drivers = {rid: make_driver(config) for rid, config in fleet.configs.items()}

@@ -9,19 +9,8 @@ from pathlib import Path
 import pytest
 
 from planners.subtasks import DEFAULT_DOMAIN_DIR, DomainError, load_domain
+from tests.paper_tables import TABLE_S2
 
-# Table S2 of the paper, verbatim (type -> skill set).
-TABLE_S2 = {
-    "uheli": {"global_exploration"},
-    "uav": {"local_exploration", "inspection", "monitoring", "detection", "throwing",
-            "liquid_spray", "gas_spray", "ignition"},
-    "ugv": {"local_exploration", "inspection", "monitoring", "transportation", "ignition",
-            "solid_spray", "liquid_spray", "gas_spray"},
-    "tugv": {"local_exploration", "inspection", "monitoring", "transportation", "ignition",
-             "building", "solid_spray", "laying", "cleanup", "liquid_spray", "gas_spray"},
-    "dog": {"local_exploration", "inspection", "monitoring", "operation", "building", "rescue",
-            "cleanup", "ignition", "fixing"},
-}
 # Table S3 of the paper, verbatim (its skill names; counts in its order).
 TABLE_S3 = {
     "alkane_gas_flame": ("inspect, operate, liquid_spray, monitor", (2, 1, 1, 2)),
@@ -60,7 +49,9 @@ def test_resources_and_feature_kinds() -> None:
     assert set(domain.resources) == RESOURCES
     assert {n for n, f in domain.feature_types.items() if f.kind == "resource"} == RESOURCES
     props = [domain.task(t).proposition for t in domain.task_types()]
-    assert sorted(props) == sorted(["af", "htlf", "hvf", "tp", "poi", "h2s", "tank"])
+    assert None not in props
+    assert sorted(p for p in props if p is not None) == sorted(
+        ["af", "htlf", "hvf", "tp", "poi", "h2s", "tank"])
 
 
 def test_every_task_has_a_plan() -> None:
