@@ -73,6 +73,17 @@ def _actor_process(swarm: Path, actor_id: str, endpoint: str) -> subprocess.Pope
     )
 
 
+def _start_deploy(tmp_path: Path, endpoint: str) -> tuple[Path, subprocess.Popen[str]]:
+    """Write the test swarm and a deployment on `endpoint`; start `ltlswarm deploy` on it."""
+    swarm = tmp_path / "swarm.toml"
+    swarm.write_text(SWARM)
+    deploy_file = tmp_path / "deploy.toml"
+    deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "{endpoint}"\n')
+    command = [sys.executable, "-m", "tools.cli", "deploy", str(deploy_file),
+               "--log-dir", str(tmp_path / "logs")]
+    return swarm, subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+
+
 async def _cloud_view(bus: Bus) -> tuple[str, ...]:
     replies = await bus.get(KEYS.rpc("cloud"), encode(StatusQuery(asker="test")), timeout=1.0)
     for reply in replies:
@@ -99,26 +110,8 @@ async def _until(predicate, timeout: float) -> float:
 @pytest.mark.timeout(120)
 async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
     """Killed robot/edge processes are reported within 2 s, hung ones too; all rejoin."""
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    swarm = tmp_path / "swarm.toml"
-    swarm.write_text(SWARM)
-    deploy_file = tmp_path / "deploy.toml"
-    deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "{endpoint}"\n')
-    deploy = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "tools.cli",
-            "deploy",
-            str(deploy_file),
-            "--log-dir",
-            str(tmp_path / "logs"),
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    swarm, deploy = _start_deploy(tmp_path, endpoint)
     pids: dict[str, int] = {}
     restarted: list[subprocess.Popen[bytes]] = []
     bus = None
@@ -190,25 +183,7 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
 @pytest.mark.timeout(60)
 def test_ctrl_c_stops_every_child(tmp_path: Path) -> None:
     """SIGINT (Ctrl-C) to deploy stops the router and all actor processes, leaving none."""
-    port = free_port()
-    swarm = tmp_path / "swarm.toml"
-    swarm.write_text(SWARM)
-    deploy_file = tmp_path / "deploy.toml"
-    deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "tcp/127.0.0.1:{port}"\n')
-    deploy = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "tools.cli",
-            "deploy",
-            str(deploy_file),
-            "--log-dir",
-            str(tmp_path / "logs"),
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+    _, deploy = _start_deploy(tmp_path, f"tcp/127.0.0.1:{free_port()}")
     pids = []
     for line in deploy.stdout:  # type: ignore[union-attr]
         if line.startswith("deploy: started"):
