@@ -2,8 +2,9 @@
 
 (a) the paper's hard case, 3 tasks x 5 subtasks on 5 robots: time to proven optimality;
 (b) the rolling-horizon case, about 16 subtasks per cycle on 8 robots (4 tasks x 4), over
-    many instances: time to a plan within 5% of the optimum and to the proof, p50 and p95,
-    cold and warm-started (the previous cycle's plan as hint after the first subtask ends);
+    many instances (every other one with 2 schemes per task, so 32 candidates): time to a
+    plan within 5% of the optimum and to the proof, p50 and p95, cold and warm-started (the
+    next cycle, after the first subtask ends, with the previous plan as hint);
 (c) growth up to 60 subtasks x 20 robots: time to first plan, to within 5% of the best
     known, to proof, within a bound.
 Instances are drawn from the shipped domain (tables S2 and S3) by planners.assignment.
@@ -114,7 +115,8 @@ def case_rolling(args: argparse.Namespace) -> dict[str, Any]:
         milp_proven += milp.proven
         if milp.schedule:
             milp_gap.append(_ticks(milp, instance) / max(1, optimum) - 1)
-    return {"within5_s": cold, "proof_s": proof, "warm_within5_s": warm,
+    return {"schemes": [1 + k % 2 for k in range(args.instances)],
+            "within5_s": cold, "proof_s": proof, "warm_within5_s": warm,
             "warm_proof_s": warm_proof, "milp_s": milp_times, "milp_proven": milp_proven,
             "milp_gap": milp_gap}
 
@@ -205,10 +207,14 @@ def _report_hard(hard: dict[str, Any]) -> dict[str, Any]:
 def _report_rolling(rolling: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     n = args.instances
     print(f"\n(b) rolling horizon, 16 subtasks per cycle, 8 robots, {n} instances")
-    print(f"    cp-sat cold, within 5%:  {_stats(rolling['within5_s'])}")
-    print(f"    cp-sat cold, proven:     {_stats(rolling['proof_s'])}")
-    print(f"    cp-sat warm, within 5%:  {_stats(rolling['warm_within5_s'])}")
-    print(f"    cp-sat warm, proven:     {_stats(rolling['warm_proof_s'])}")
+    for label, key in (("cold, within 5%", "within5_s"), ("cold, proven", "proof_s"),
+                       ("warm, within 5%", "warm_within5_s"), ("warm, proven", "warm_proof_s")):
+        values = rolling[key]
+        one = [v for v, s in zip(values, rolling["schemes"], strict=False) if s == 1]
+        two = [v for v, s in zip(values, rolling["schemes"], strict=False) if s == 2]
+        print(f"    cp-sat {label:16} all: {_stats(values)}")
+        print(f"    {'':23} 1 scheme/task (16 candidates): {_stats(one)}")
+        print(f"    {'':23} 2 schemes/task (32 candidates): {_stats(two)}")
     gaps = rolling["milp_gap"]
     print(f"    milp: proven {rolling['milp_proven']}/{n} within {args.milp_rolling_seconds} s, "
           f"time {_stats(rolling['milp_s'])}; {n - len(gaps)} without any plan")
