@@ -30,9 +30,10 @@ Stages, as the Supplementary Methods describe them:
 
 Anytime: before the first round a greedy dive (earliest completion first, guided by the
 completion oracle so it never dead-ends) gives a feasible plan; after each round a
-randomised dive from the round's best child and one from a random node on the incumbent's
-path may improve it, and every new incumbent is polished by `improve` (re-allocating or
-shifting steps of the latest-finishing group, at most IMPROVE_SHARE of the remaining time).
+randomised dive from the round's best child and depth/2 from random nodes on the
+incumbent's path (large-neighbourhood probes) may improve it, and every new incumbent is
+polished by `improve` (re-allocating or shifting steps of the latest-finishing group, at
+most IMPROVE_SHARE of the remaining time).
 Memory: the frontier keeps at most `Frontier.max_open` nodes; trimming it voids the
 optimality claim (status stays "feasible"). The paper expands the H nodes in parallel;
 here they are expanded one after another (planners stay pure; the cloud may run several
@@ -89,6 +90,10 @@ DIVE_NOISE = 0.15
 
 TRAVEL_PENALTY = 0.5
 """Dive score: completion time plus this times the travel time (travel is lost capacity)."""
+
+ANCESTOR_DIVES_PER_STEP = 0.5
+"""Dives per round from random nodes on the incumbent's path (large-neighbourhood probes),
+per step of the incumbent's trace (at least one)."""
 
 TIE = 1e-9
 """Makespans (and objectives) closer than this are equal."""
@@ -164,8 +169,11 @@ class Allocator(IncrementalMixin):
                         best_child = child
             if best_child is not None:
                 self._dive(best_child, deadline, noise=DIVE_NOISE)
-            if self.incumbent is not None and self.incumbent.depth > 2:
-                self._dive(self._incumbent_ancestor(), deadline, noise=DIVE_NOISE)
+            probes = 0 if self.incumbent is None else max(
+                1, int(self.incumbent.depth * ANCESTOR_DIVES_PER_STEP))
+            for _ in range(probes):
+                if self.incumbent is not None and self.incumbent.depth > 2:
+                    self._dive(self._incumbent_ancestor(), deadline, noise=DIVE_NOISE)
         stats.exhausted = self._exhausted
         stats.open_nodes = len(self.frontier)
         stats.dominated = self.frontier.dominated
