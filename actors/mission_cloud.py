@@ -45,7 +45,7 @@ from typing import Any, TypeVar
 
 from actors.base import Envelope
 from actors.cloud import CloudActor
-from actors.cloud_allocation import GroupView, TaskToAllocate, queue_end
+from actors.cloud_allocation import GroupView, TaskToAllocate
 from actors.cloud_state import CloudTask, MissionRun, plan_tasks
 from actors.missions_builder import abbreviation_of
 from actors.store import Store
@@ -79,6 +79,7 @@ class CloudSettings:
     group_bases: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     operator_timeouts: Mapping[str, float] = field(default_factory=dict)  # OperatorFlow
     ask_operator_new_types: bool = True  # False: new types are approved at once
+    group_parallelism: int = 0  # tasks a group works on at once; 0: a third of its members
     tick_s: float = 0.1  # wall period of batch and deadline checks
     seed: int = 0  # seed of the allocation search
 
@@ -312,7 +313,12 @@ class MissionCloud(CloudActor):
         return self._group_of_robot.get(robot_id, "")
 
     def group_views(self, now: float, exclude: set[str] | None = None) -> list[GroupView]:
-        """Live groups: edge alive, skills of members not lost, free after their queue."""
+        """Live groups: edge alive, skills of members not lost.
+
+        A group starts from its base; it is free once its backlog (tasks allocated but not
+        started) is worked off with `group_parallelism` tasks at a time; its speed is its
+        slowest member's (the ground robots most tasks need).
+        """
         views = []
         for edge in self.config.edges:
             if edge.edge_id in self.lost or edge.group in (exclude or set()):
@@ -331,11 +337,14 @@ class MissionCloud(CloudActor):
                     sum(r.position[0] for r in members) / len(members),
                     sum(r.position[1] for r in members) / len(members),
                 )
-            windows = [
-                (t.end, t.site) for t in self.tasks.values() if t.open and t.group == edge.group
-            ]
-            free_at, where = queue_end(windows, max(0.0, now), (float(base[0]), float(base[1])))
-            speed = sum(r.speed for r in members) / len(members)
+            backlog = sum(
+                t.duration for t in self.tasks.values()
+                if t.group == edge.group and t.state in ("allocated", "scheduled")
+            )
+            parallel = self.settings.group_parallelism or max(1, len(members) // 3)
+            free_at = max(0.0, now) + backlog / parallel
+            where = (float(base[0]), float(base[1]))
+            speed = min(r.speed for r in members)
             views.append(GroupView(edge.group, frozenset(skills), where, speed, free_at))
         return views
 
