@@ -359,7 +359,7 @@ class MissionEdge(EdgeActor):
         if not result.schemes:
             await self.infeasible(task, "no feasible scheme: " + _event_text(result))
             return
-        ranked = rank_schemes(result.schemes)
+        ranked = rank_schemes(result.schemes, self.group_profile())
         options = [s.scheme_id for s in ranked]
         answer = await self.ask(
             "scheme_confirmation",
@@ -372,35 +372,43 @@ class MissionEdge(EdgeActor):
             task.state = "failed"
             return
         if answer.choice == "choose" and answer.value in options:
-            ranked.insert(0, ranked.pop(options.index(answer.value)))
+            ranked = [ranked[options.index(answer.value)]]  # the operator's pick only
         if current != task.generation_round or not task.open:
             return
         task.schemes, task.scheme_index = ranked, -1
         await self.next_scheme(task, trigger)
 
     async def next_scheme(self, task: EdgeTask, trigger: str) -> None:
-        """Put the task's next scheme into the dispatcher (or give up)."""
-        task.scheme_index += 1
-        while task.scheme_index < len(task.schemes):
-            scheme = task.schemes[task.scheme_index]
-            if not any(step.resource in task.unavailable for step in scheme.steps):
-                break
-            task.scheme_index += 1
-        else:
+        """Offer the task's usable schemes to the dispatcher as alternatives (it picks one,
+        and falls back to another when one is abandoned); regenerate or give up if none."""
+        usable = [
+            scheme
+            for scheme in task.schemes
+            if not any(step.resource in task.unavailable for step in scheme.steps)
+        ]
+        if not usable:
             if task.unavailable and task.generation_round < 4:
-                task.scheme_index = -1
                 await self.generate(task, trigger)
                 return
             self.status(task, "failed", f"no scheme left ({sorted(task.unavailable)} missing)")
             task.state = "failed"
             return
-        scheme = task.schemes[task.scheme_index]
-        scheme_id = f"{scheme.scheme_id}r{task.generation_round}"
-        task.scheme_ids.append(scheme_id)
-        renamed = _renamed(scheme, scheme_id)
-        subtasks = scheme_subtasks(renamed, task.task_id, task.position)
-        self.status(task, "scheduled", f"scheme {scheme_id}", scheme_id=scheme_id)
+        subtasks: list[dict[str, Any]] = []
+        for scheme in usable:
+            scheme_id = f"{scheme.scheme_id}r{task.generation_round}"
+            if scheme_id in task.scheme_ids:
+                scheme_id = f"{scheme_id}x{len(task.scheme_ids)}"
+            task.scheme_ids.append(scheme_id)
+            subtasks += scheme_subtasks(_renamed(scheme, scheme_id), task.task_id, task.position)
+        task.scheme_index = 0
+        self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")
         await self.assign(rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks)), trigger)
+
+    def open_schemes(self, task: EdgeTask) -> list[str]:
+        """Scheme ids of the task still open in the dispatcher."""
+        return [
+            sid for sid in task.scheme_ids if (task.task_id, sid) not in self.dispatcher.dropped
+        ]
 
     # ------------------------------------------------------------------ assignment
     async def assign(self, event: Any, trigger: str) -> None:
@@ -518,7 +526,8 @@ class MissionEdge(EdgeActor):
         if not retry:
             if resource := self._resource_of(subtask_id):
                 task.unavailable.add(resource)
-            await self.next_scheme(task, "subtask_failed")
+            if not self.open_schemes(task):
+                await self.next_scheme(task, "subtask_failed")
 
     async def _exploration_failed(self, task: EdgeTask, subtask_id: str) -> None:
         resource = self._resource_of(subtask_id) or ""
@@ -532,10 +541,14 @@ class MissionEdge(EdgeActor):
             self.status(task, "failed", f"exploration for {resource} failed; abandoned")
             task.state = "failed"
             return
-        if answer.choice == "backup_scheme":
-            task.unavailable.add(resource)
-        task.scheme_index -= 1 if answer.choice == "extend" else 0
-        await self.next_scheme(task, "exploration_timeout")
+        if answer.choice == "extend":
+            failed = self.dispatcher.subtasks[subtask_id].scheme
+            task.schemes = [s for s in task.schemes if failed and failed.startswith(s.scheme_id)]
+            await self.next_scheme(task, "exploration_timeout")
+            return
+        task.unavailable.add(resource)
+        if not self.open_schemes(task):  # no backup left in the dispatcher: regenerate
+            await self.next_scheme(task, "exploration_timeout")
 
     def _withdraw(self, task: EdgeTask) -> None:
         """Drop the task's pending subtasks from the dispatcher (nothing more is sent)."""
@@ -612,9 +625,16 @@ class MissionEdge(EdgeActor):
         )
 
     def _missing_skills(self, task: EdgeTask) -> tuple[str, ...]:
-        scheme = task.schemes[task.scheme_index]
+        """Skills no open scheme of the task can staff with the alive robots (() if one can)."""
         profile = self.group_profile()
-        return tuple(sorted({s.skill for s in scheme.steps if profile.capable(s.skill) < s.robots}))
+        gaps = []
+        for scheme in task.schemes:
+            if any(sid.startswith(scheme.scheme_id) for sid in self.open_schemes(task)):
+                need = {s.skill for s in scheme.steps if profile.capable(s.skill) < s.robots}
+                if not need:
+                    return ()
+                gaps.append(tuple(sorted(need)))
+        return min(gaps, key=len) if gaps else ()
 
     async def infeasible(self, task: EdgeTask, why: str, missing: tuple[str, ...] = ()) -> None:
         """The group cannot do `task`: ask the operator, then escalate, wait or drop."""
@@ -700,11 +720,14 @@ class MissionEdge(EdgeActor):
         return self.dispatcher.commitment.get(task.task_id) is not None
 
     def _waiting_on(self, task: EdgeTask, resource: str) -> bool:
-        """Scheduled, nothing dispatched yet, and its scheme explores for `resource`."""
+        """Scheduled, nothing dispatched yet, and a scheme of it explores for `resource`."""
         if task.scheme_index < 0 or self._committed(task):
             return False
-        scheme = task.schemes[task.scheme_index]
-        return any(s.kind == "exploration" and s.resource == resource for s in scheme.steps)
+        return any(
+            s.kind == "exploration" and s.resource == resource
+            for scheme in task.schemes
+            for s in scheme.steps
+        )
 
     def _step_of(self, subtask_id: str) -> Any:
         spec = self.dispatcher.subtasks[subtask_id]
@@ -733,8 +756,6 @@ class MissionEdge(EdgeActor):
 
 
 def _renamed(scheme: Any, scheme_id: str) -> Any:
-    from dataclasses import replace
-
     return replace(scheme, scheme_id=scheme_id)
 
 

@@ -65,17 +65,44 @@ def generation_context(
     )
 
 
-def rank_schemes(schemes: Sequence[Any]) -> list[Any]:
-    """Schemes without exploration first, then shorter critical path, then given order."""
+def rank_schemes(schemes: Sequence[Any], group: Any = None) -> list[Any]:
+    """Schemes without exploration first, then the lightest load on scarce robots (robots
+    per step over the group's capable robots, when `group` is given), then shorter critical
+    path, then the given order."""
+
+    def scarcity(scheme: Any) -> float:
+        if group is None:
+            return 0.0
+        return sum(step.robots / max(1, group.capable(step.skill)) for step in scheme.steps)
+
     indexed = list(enumerate(schemes))
     indexed.sort(
         key=lambda item: (
             sum(step.kind == "exploration" for step in item[1].steps),
+            round(scarcity(item[1]), 6),
             item[1].critical_path_s(),
             item[0],
         )
     )
     return [scheme for _, scheme in indexed]
+
+
+def offered_skills(
+    own: Sequence[str],
+    holders: Mapping[str, int],
+    required: Iterable[str],
+    scarce: int = 3,
+    common: int = 5,
+) -> list[str]:
+    """The skills a robot is offered for in the dispatcher. A specialist (it has a skill
+    some task requires that fewer than `scarce` members hold) is not offered for skills
+    `common` or more members hold, so rescues and valve operations do not wait while the
+    group's only dog inspects or monitors."""
+    needed = set(required)
+    specialist = any(holders.get(skill, 0) < scarce for skill in own if skill in needed)
+    if not specialist:
+        return sorted(own)
+    return sorted(skill for skill in own if holders.get(skill, 0) < common)
 
 
 def safe_chunk(text: str) -> str:
