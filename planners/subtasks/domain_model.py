@@ -7,10 +7,8 @@ the aliases that other sources use (`inspect` -> `inspection`) through its looku
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -162,11 +160,6 @@ class Domain:
         """Plan-library entries of one task type."""
         return tuple(p for p in self.plans if p.task_type == task_type)
 
-    def content_hash(self) -> str:
-        """A stable hash of the whole domain (changes whenever any data changes)."""
-        payload = json.dumps(_jsonable(asdict(self) | {"source": ""}), sort_keys=True)
-        return hashlib.sha256(payload.encode()).hexdigest()
-
 
 def _resolve(name: str, table: Mapping, aliases_of) -> str | None:
     key = name.strip()
@@ -179,12 +172,3 @@ def _resolve(name: str, table: Mapping, aliases_of) -> str | None:
             return canonical
     return None
 
-
-def _jsonable(value):
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (set, frozenset)):
-        return sorted(_jsonable(v) for v in value)
-    return value

@@ -157,10 +157,6 @@ class Scheme:
             product *= step.success
         return product
 
-    def action_steps(self) -> tuple[Step, ...]:
-        """Steps that act on the task (not exploration)."""
-        return tuple(s for s in self.steps if s.kind == "action")
-
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able form."""
         return {
