@@ -57,10 +57,18 @@ def decompose(formula: Formula | str) -> list[Formula]:
     return result or [TRUE]
 
 
-def _letter(letter_or_proposition: str | Iterable[str]) -> frozenset[str]:
+def as_letter(letter_or_proposition: str | Iterable[str]) -> frozenset[str]:
+    """A proposition name means {name}; otherwise an iterable of names (checked)."""
     if isinstance(letter_or_proposition, str):
         return frozenset([letter_or_proposition])
-    return frozenset(letter_or_proposition)
+    try:
+        letter = frozenset(letter_or_proposition)
+    except TypeError:
+        raise TypeError("a letter is a proposition name or an iterable of names, "
+                        f"not {type(letter_or_proposition).__name__}") from None
+    if not all(isinstance(name, str) for name in letter):
+        raise TypeError(f"a letter holds proposition names (str), got {sorted(map(repr, letter))}")
+    return letter
 
 
 @dataclass(frozen=True)
@@ -106,7 +114,7 @@ class MissionAutomata:
 
     def advance(self, state: MissionState, letter: str | Iterable[str]) -> MissionState:
         """Eq. S28 for every automaton: a proposition name means the letter {name}."""
-        chosen = _letter(letter)
+        chosen = as_letter(letter)
         return tuple(a.step(s, chosen) for a, s in zip(self.automata, state, strict=True))
 
     def run(self, letters: Sequence[str | Iterable[str]]) -> MissionState:
@@ -136,8 +144,8 @@ class MissionAutomata:
     def accepts_lasso(self, prefix: Sequence[str | Iterable[str]],
                       cycle: Sequence[str | Iterable[str]]) -> bool:
         """Whether the infinite word prefix · cycle^ω satisfies the whole mission."""
-        pre = [_letter(x) for x in prefix]
-        loop = [_letter(x) for x in cycle]
+        pre = [as_letter(x) for x in prefix]
+        loop = [as_letter(x) for x in cycle]
         return all(a.accepts_lasso(pre, loop) for a in self.automata)
 
     def product(self, state_limit: int = DEFAULT_STATE_LIMIT) -> Buchi:

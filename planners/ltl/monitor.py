@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal
 
-from planners.ltl.mission import MissionAutomata, MissionState
+from planners.ltl.mission import MissionAutomata, MissionState, as_letter
 
 Status = Literal["satisfied", "pending", "violated"]
 
@@ -44,10 +44,7 @@ class Monitor:
 
     def record(self, letter_or_proposition: str | Iterable[str]) -> MonitorStatus:
         """Feed one letter (or the letter {proposition}) and report the new status."""
-        if isinstance(letter_or_proposition, str):
-            letter = frozenset([letter_or_proposition])
-        else:
-            letter = frozenset(letter_or_proposition)
+        letter = as_letter(letter_or_proposition)
         self.history.append(letter)
         self.state = self.mission.advance(self.state, letter)
         return self.status()

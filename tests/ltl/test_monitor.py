@@ -78,3 +78,13 @@ def test_monitor_history_and_initial_status(s1: MissionAutomata) -> None:
     monitor.record("tp")
     monitor.record({"tp", "insp"})
     assert monitor.history == [frozenset({"tp"}), frozenset({"tp", "insp"})]
+
+
+def test_malformed_letters_are_rejected_clearly(s1: MissionAutomata) -> None:
+    """None, a number or a set with non-names is a TypeError naming the problem."""
+    monitor = Monitor(s1)
+    with pytest.raises(TypeError, match="proposition name"):
+        monitor.record(None)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="proposition names"):
+        monitor.record({"tp", 3})  # type: ignore[arg-type]
+    assert monitor.history == []
