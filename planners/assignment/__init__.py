@@ -22,6 +22,7 @@ from planners.assignment.instance import (
 )
 from planners.assignment.rolling import (
     Dispatch,
+    Recall,
     ResourceMoved,
     RobotFailed,
     RobotJoined,
@@ -49,8 +50,26 @@ def solve_literal(instance: Instance, **options: Any) -> Result:
 
 
 __all__ = [
-    "Dispatch", "Instance", "InstanceError", "ResourceMoved", "Result", "Robot", "RobotFailed",
-    "RobotJoined", "RollingDispatcher", "RollingError", "ScheduledSubtask", "Subtask",
-    "SubtaskCompleted", "SubtaskFailed", "TaskAdded", "Tick", "Unassigned", "check",
-    "parse_instance", "solve", "solve_literal",
+    "Dispatch",
+    "Instance",
+    "InstanceError",
+    "Recall",
+    "ResourceMoved",
+    "Result",
+    "Robot",
+    "RobotFailed",
+    "RobotJoined",
+    "RollingDispatcher",
+    "RollingError",
+    "ScheduledSubtask",
+    "Subtask",
+    "SubtaskCompleted",
+    "SubtaskFailed",
+    "TaskAdded",
+    "Tick",
+    "Unassigned",
+    "check",
+    "parse_instance",
+    "solve",
+    "solve_literal",
 ]

@@ -1,6 +1,6 @@
 """Rolling-horizon dispatch: a pure state machine the edge actor drives with events.
 
-`RollingDispatcher.update(event) -> list[Dispatch]` applies one event (a task arrived, a
+`RollingDispatcher.update(event) -> list[Dispatch | Recall]` applies one event (a task arrived, a
 subtask completed or failed, a robot failed, joined or moved, a resource changed a
 subtask's location, or a plain tick), re-solves the assignment for the current eligibility
 set and returns the subtasks to send to robots now. It does no I/O and keeps no clock: every
@@ -19,7 +19,9 @@ warm start (CP-SAT hints). The solve is bounded by `seconds`; the best plan foun
 
 A planned subtask is dispatched when all its robots are idle, it is the first subtask of
 each of them in the new plan, and its predecessors are done or dispatched (a robot may then
-travel ahead and wait at the site for its partners and its predecessors).
+travel ahead and wait at the site for its partners and its predecessors). When a subtask
+must run again (failure with retry, or one of its robots failed) or never (failure without
+retry), its dispatched successors are withdrawn first (`Recall`) and planned anew.
 """
 
 from __future__ import annotations
@@ -104,6 +106,14 @@ class Dispatch:
     end: float
 
 
+@dataclass(frozen=True)
+class Recall:
+    """Withdraw `subtask` from `robots`: a predecessor must run again, so its plan is void."""
+
+    subtask: str
+    robots: tuple[str, ...]
+
+
 class RollingError(ValueError):
     """An event names an unknown subtask or robot, or is out of place."""
 
@@ -135,12 +145,13 @@ class RollingDispatcher:
         self.dropped: set[tuple[str, str]] = set()  # (task, scheme) abandoned
         self.plan: Result | None = None
         self.history: list[Dispatch] = []
+        self._recalls: list[Recall] = []
         for raw in robots:
             self._add_robot(raw)
 
     # ------------------------------------------------------------------ events
-    def update(self, event: Event) -> list[Dispatch]:
-        """Apply `event`, re-plan, and return what to dispatch now."""
+    def update(self, event: Event) -> list[Dispatch | Recall]:
+        """Apply `event`, re-plan, and return what to withdraw and what to dispatch now."""
         self.now = max(self.now, event.time)
         handler: Callable[[Any], None] = {  # type: ignore[assignment]
             TaskAdded: self._task_added, SubtaskCompleted: self._completed,
@@ -149,7 +160,8 @@ class RollingDispatcher:
             Tick: lambda e: None,
         }[type(event)]
         handler(event)
-        return self._replan()
+        recalls, self._recalls = self._recalls, []
+        return [*recalls, *self._replan()]
 
     def _task_added(self, event: TaskAdded) -> None:
         parsed = parse_instance({"time": self.now, "robots": [], "subtasks": list(event.subtasks)})
@@ -174,6 +186,7 @@ class RollingDispatcher:
         for robot_id in running.robots:
             if robot_id in self.robots:
                 self.robots[robot_id] = replace(self.robots[robot_id], position=subtask.location)
+        self._recall_dependants(event.subtask)
         if event.retry:
             self.state[event.subtask] = "pending"
             return
@@ -191,9 +204,23 @@ class RollingDispatcher:
             raise RollingError(f"unknown robot {event.robot!r}")
         del self.robots[event.robot]
         for subtask_id, running in list(self.running.items()):
-            if event.robot in running.robots:  # partners are released, the work re-planned
-                del self.running[subtask_id]
+            if event.robot in running.robots and subtask_id in self.running:
+                del self.running[subtask_id]  # partners are released, the work re-planned
                 self.state[subtask_id] = "pending"
+                self._recall_dependants(subtask_id)
+
+    def _recall_dependants(self, subtask_id: str) -> None:
+        """Dispatched successors (transitively) of a subtask that must run again, or never,
+        were planned after its old end: withdraw them and plan them anew."""
+        todo = [subtask_id]
+        while todo:
+            current = todo.pop()
+            for other_id, running in list(self.running.items()):
+                if current in self.subtasks[other_id].after:
+                    del self.running[other_id]
+                    self.state[other_id] = "pending"
+                    self._recalls.append(Recall(other_id, running.robots))
+                    todo.append(other_id)
 
     def _moved(self, event: ResourceMoved) -> None:
         for subtask_id in event.subtasks:
@@ -264,13 +291,13 @@ class RollingDispatcher:
             ))
         return Instance(self.now, tuple(robots), tuple(subtasks), self.budget)
 
-    def _replan(self) -> list[Dispatch]:
+    def _replan(self) -> list[Dispatch | Recall]:
         instance = self.instance()
         if not instance.subtasks:
             return []
         self.plan = self._solve(instance, seconds=self.seconds, workers=self.workers,
                                 seed=self.seed, previous=self.plan)
-        decisions = self._decisions(self.plan)
+        decisions: list[Dispatch | Recall] = list(self._decisions(self.plan))
         log.info("assignment.rolling.replanned", time=self.now, eligible=len(instance.subtasks),
                  status=self.plan.status, dispatched=[d.subtask for d in decisions],
                  seconds=round(self.plan.solve_seconds, 4))

@@ -58,6 +58,8 @@ def run(dispatcher: RollingDispatcher, arrivals: list[tuple[float, list[dict[str
             plan = last_plan = dispatcher.plan
             trace.solves.append((event.time, plan.status, plan.solve_seconds, len(plan.schedule)))
         for decision in decisions:
+            if not isinstance(decision, Dispatch):
+                continue  # a Recall: the withdrawn dispatch's completion is skipped above
             counter += 1
             if fails(decision) and decision.subtask not in trace.failed:
                 trace.failed.append(decision.subtask)

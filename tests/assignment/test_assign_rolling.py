@@ -12,6 +12,8 @@ from planners.assignment.checker import check
 from planners.assignment.cpsat_model import solve
 from planners.assignment.generate import realistic_instance
 from planners.assignment.rolling import (
+    Dispatch,
+    Recall,
     ResourceMoved,
     RobotFailed,
     RobotJoined,
@@ -89,6 +91,25 @@ def test_robot_failure_reassigns_its_subtask_and_the_robot_gets_nothing_more() -
     later = dispatcher.update(SubtaskCompleted(other.end, "s2"))
     assert [(d.subtask, d.robots) for d in later] == [("s1", other.robots)]
     assert all(victim not in d.robots for d in dispatcher.history[2:])
+
+
+def test_robot_failure_recalls_dispatched_successors_and_the_trace_stays_valid() -> None:
+    """A successor dispatched behind a subtask whose robot fails is recalled and re-planned."""
+    robots = [robot("a", ["x"], 0, 0), robot("b", ["y"], 0, 0), robot("c", ["x"], 9, 0)]
+    jobs = [subtask("first", "x", 10.0, at=(1, 0)),
+            subtask("then", "y", 2.0, at=(1, 0), after=["first"])]
+    dispatcher = _dispatcher(robots)
+    decisions = dispatcher.update(TaskAdded(0.0, tuple(jobs)))
+    assert {d.subtask for d in decisions} == {"first", "then"}
+    doer = next(d for d in decisions if d.subtask == "first").robots[0]
+    after_failure = dispatcher.update(RobotFailed(5.0, doer))
+    assert Recall("then", ("b",)) in after_failure
+    redo = next(d for d in after_failure if isinstance(d, Dispatch) and d.subtask == "first")
+    assert doer not in redo.robots and redo.start >= 5.0
+    arrivals = [(0.0, jobs)]
+    trace = run(_dispatcher(robots), arrivals, interrupts=[(5.0, RobotFailed(5.0, "a"))])
+    _trace_is_valid(robots, arrivals, trace)
+    assert trace.executed["then"].start >= trace.executed["first"].end
 
 
 def test_busy_robots_keep_their_subtask_and_become_available_at_its_end() -> None:
