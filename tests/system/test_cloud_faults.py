@@ -1,0 +1,143 @@
+"""The mission cloud under faults: a lost edge, lost robots, a crash under the supervisor."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+
+from actors.base import Actor
+from actors.mission_cloud import CloudSettings, MissionCloud
+from actors.supervisor import RestartPolicy, Supervisor
+from protocols.messages import GroupPlan
+from protocols.mission import MissionStatus, TaskStatus
+from tests.system.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+
+pytestmark = pytest.mark.timeout(90)
+
+
+class FakeEdge(Actor):
+    """Alive with a heartbeat, like an edge; does nothing else."""
+
+    role = "edge"
+
+    async def on_start(self) -> None:
+        self.start_heartbeat(0.2)
+
+
+class FakeRobot(Actor):
+    """Alive, like a robot."""
+
+    role = "robot"
+
+
+def _settings(tmp_path) -> CloudSettings:
+    return CloudSettings(store_path=tmp_path / "cloud.sqlite", batch_window_s=1.0,
+                         allocation_budget_s=0.1, escalation_budget_s=0.05,
+                         ask_operator_new_types=False)
+
+
+def _latest(probe: Probe) -> dict[str, tuple[str, object]]:
+    latest: dict[str, GroupPlan] = {}
+    for plan in probe.of(GroupPlan):
+        if plan.revision >= latest.get(plan.group_id, plan).revision:
+            latest[plan.group_id] = plan
+    return {t.task_id: (g, t) for g, p in latest.items() for t in p.tasks}
+
+
+async def test_lost_edge_moves_its_tasks_to_the_other_group(tmp_path):
+    """Edge of g1 vanishes: every open task of g1 is re-planned on g2."""
+    config = small_swarm("faults-edge")
+    keys, clock = config.keys, fast_clock(10.0)
+    async with two_sessions() as (first, second):
+        running = Running()
+        probe = running.start(Probe(keys, clock), second)
+        edges = {e.group: running.start(FakeEdge(e.edge_id, keys=keys, clock=clock), second)
+                 for e in config.edges}
+        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
+                                           settings=_settings(tmp_path)), first)
+        await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(cloud.alive))
+        for k in range(3):  # near g1's base: the search puts them on g1
+            probe.task(f"T{k}", "damaged_tank", 1.0 + k, 1.0, "g1_uav0")
+        await probe.until(lambda: len(_latest(probe)) == 3)
+        on_g1 = [t for t, (g, _) in _latest(probe).items() if g == "g1"]
+        assert on_g1
+        await running.stop(edges["g1"])
+        await probe.until(lambda: all(g == "g2" for g, _ in _latest(probe).values())
+                          and len(_latest(probe)) == 3)
+        assert all(cloud.tasks[t].tried == ("g1",) for t in on_g1)
+        await running.stop_all()
+
+
+async def test_no_live_group_with_the_skill_fails_the_task_with_the_cause(tmp_path):
+    """All dogs (the only rescuers) lost: a rescue fails naming the missing skill."""
+    config = small_swarm("faults-dogs")
+    keys, clock = config.keys, fast_clock(10.0)
+    dogs = [r.robot_id for r in config.robots if r.robot_type == "dog"]
+    async with two_sessions() as (first, second):
+        running = Running()
+        probe = running.start(Probe(keys, clock), second)
+        bodies = [running.start(FakeRobot(d, keys=keys, clock=clock), second) for d in dogs]
+        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
+                                           settings=_settings(tmp_path)), first)
+        await probe.until(lambda: set(dogs) <= set(cloud.alive))
+        for body in bodies:
+            await running.stop(body)
+        await probe.until(lambda: set(dogs) <= set(cloud.lost))
+        probe.task("T-tp", "trapped_person", 1.0, 1.0, "g1_uav0")
+        probe.task("T-tank", "damaged_tank", 2.0, 1.0, "g1_uav0")  # needs fixing: dogs too
+        probe.task("T-h2s", "hydrogen_sulfide_leakage", 3.0, 1.0, "g1_uav0")
+        failed = await probe.until(lambda: len(probe.of(TaskStatus)) >= 2 and
+                                   probe.of(TaskStatus, lambda s: s.state == "failed"))
+        assert {s.task_id for s in failed} == {"T-tp", "T-tank"}
+        assert any("rescue" in s.detail for s in failed)
+        await probe.until(lambda: "T-h2s" in _latest(probe))
+        assert _latest(probe)["T-h2s"][1].after == ()  # its rescue never joined the mission
+        status = await probe.until(lambda: probe.of(MissionStatus))
+        assert status[0].status == "pending"
+        await running.stop_all()
+
+
+class CrashingCloud(MissionCloud):
+    """Crashes on a TaskStatus whose detail is 'boom' (once per instance)."""
+
+    async def on_receive(self, envelope):
+        msg = envelope.message
+        if isinstance(msg, TaskStatus) and msg.detail == "boom":
+            raise RuntimeError("injected crash")
+        return await super().on_receive(envelope)
+
+
+async def test_supervisor_restart_resumes_from_the_store(tmp_path):
+    """A crashed cloud is restarted by the supervisor and carries on from SQLite."""
+    config = small_swarm("faults-crash")
+    keys, clock = config.keys, fast_clock(10.0)
+    settings = _settings(tmp_path)
+    async with two_sessions() as (first, second):
+        running = Running()
+        probe = running.start(Probe(keys, clock), second)
+        supervisor = Supervisor(first, keys, RestartPolicy(max_restarts=2, backoff=0.1))
+        supervisor.start("cloud", lambda: CrashingCloud("cloud", config=config, clock=clock,
+                                                        settings=settings))
+        await probe.until(lambda: supervisor.actors.get("cloud") is not None
+                          and supervisor.actors["cloud"].subscribed)
+        await asyncio.sleep(0.3)
+        probe.task("T-tp", "trapped_person", 1.0, 1.0, "g1_uav0")
+        probe.task("T-af", "alkane_gas_flame", 2.0, 1.0, "g1_uav0")
+        await probe.until(lambda: len(_latest(probe)) == 2)
+        group = _latest(probe)["T-tp"][0]
+        probe.status("T-tp", group, "completed")
+        await probe.until(lambda: probe.of(MissionStatus, lambda m: m.trace == ("tp_1",)))
+        first_instance = supervisor.actors["cloud"]
+        probe.status("T-af", _latest(probe)["T-af"][0], "running", detail="boom")
+        await probe.until(lambda: supervisor.failures and supervisor.actors.get("cloud")
+                          not in (None, first_instance) and supervisor.actors["cloud"].subscribed)
+        again = supervisor.actors["cloud"]
+        await asyncio.sleep(0.3)  # its subscriptions reach the probe's session
+        assert again.missions["m1"].trace == ["tp_1"]
+        assert again.tasks["T-tp"].state == "completed"
+        probe.status("T-af", _latest(probe)["T-af"][0], "completed")
+        done = await probe.until(lambda: probe.of(MissionStatus, lambda m: m.status == "satisfied"))
+        assert done[0].trace == ("tp_1", "af_1")
+        await supervisor.stop_all()
+        await running.stop_all()
