@@ -71,8 +71,8 @@ def missing_skills(task: TaskToAllocate, groups: Sequence[GroupView]) -> tuple[s
     """Skills the closest group lacks (empty when some group can do the task)."""
     if not groups:
         return tuple(sorted(task.skills))
-    gaps = [task.skills - g.skills for g in groups]
-    return tuple(sorted(min(gaps, key=len)))
+    gaps = sorted((sorted(task.skills - g.skills) for g in groups), key=len)
+    return tuple(gaps[0])
 
 
 def allocate_batch(

@@ -55,11 +55,11 @@ async def _persist(cloud: MissionCloud, trigger: str, tasks: Sequence[CloudTask]
 
     def write() -> None:
         with store.transaction():
-            for record in records:
-                store.upsert_task(record)
-            for record, meta in missions:
-                store.save_mission(record)
-                store.put_meta(f"mission:{record.mission_id}", meta)
+            for task_record in records:
+                store.upsert_task(task_record)
+            for mission_record, meta in missions:
+                store.save_mission(mission_record)
+                store.put_meta(f"mission:{mission_record.mission_id}", meta)
 
     await cloud.timed("data_management", trigger, write)
 
