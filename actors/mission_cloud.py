@@ -79,6 +79,7 @@ class CloudSettings:
     group_bases: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     operator_timeouts: Mapping[str, float] = field(default_factory=dict)  # OperatorFlow
     ask_operator_new_types: bool = True  # False: new types are approved at once
+    edge_grace_s: float = 10.0  # mission seconds a lost edge may take to come back
     group_parallelism: int = 0  # tasks a group works on at once; 0: a third of its members
     tick_s: float = 0.1  # wall period of batch and deadline checks
     seed: int = 0  # seed of the allocation search
@@ -171,12 +172,23 @@ class MissionCloud(CloudActor):
         return await super().on_receive(envelope)
 
     async def on_member_lost(self, role: str, actor_id: str) -> None:
-        if role == "edge":
+        if role != "edge":
+            return
+        group = next((e.group for e in self.config.edges if e.edge_id == actor_id), None)
+        if group is None:
+            return
+
+        async def after_grace() -> None:
+            await asyncio.sleep(self.clock.wall_delay(self.settings.edge_grace_s))
+            self._inbox.put_nowait(lambda: self._evacuate_if_still_lost(actor_id, group))
+
+        self.spawn(after_grace())
+
+    async def _evacuate_if_still_lost(self, edge_id: str, group: str) -> None:
+        if edge_id in self.lost:
             from actors.cloud_flow import evacuate_group
 
-            group = next((e.group for e in self.config.edges if e.edge_id == actor_id), None)
-            if group is not None:
-                await evacuate_group(self, group)
+            await evacuate_group(self, group)
 
     def status_detail(self) -> dict[str, str]:
         detail = super().status_detail()

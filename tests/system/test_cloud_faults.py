@@ -31,10 +31,10 @@ class FakeRobot(Actor):
     role = "robot"
 
 
-def _settings(tmp_path) -> CloudSettings:
+def _settings(tmp_path, grace: float = 3.0) -> CloudSettings:
     return CloudSettings(store_path=tmp_path / "cloud.sqlite", batch_window_s=1.0,
                          allocation_budget_s=0.1, escalation_budget_s=0.05,
-                         ask_operator_new_types=False)
+                         ask_operator_new_types=False, edge_grace_s=grace)
 
 
 def _latest(probe: Probe) -> dict[str, tuple[str, object]]:
@@ -45,17 +45,19 @@ def _latest(probe: Probe) -> dict[str, tuple[str, object]]:
     return {t.task_id: (g, t) for g, p in latest.items() for t in p.tasks}
 
 
-async def test_lost_edge_moves_its_tasks_to_the_other_group(tmp_path):
-    """Edge of g1 vanishes: every open task of g1 is re-planned on g2."""
-    config = small_swarm("faults-edge")
+@pytest.mark.parametrize("comes_back", [False, True], ids=["gone", "back_in_grace"])
+async def test_lost_edge_moves_its_tasks_to_the_other_group(tmp_path, comes_back):
+    """Edge of g1 gone past the grace period: its open tasks move to g2; back in time: not."""
+    config = small_swarm(f"faults-edge-{comes_back}")
     keys, clock = config.keys, fast_clock(10.0)
     async with two_sessions() as (first, second):
         running = Running()
         probe = running.start(Probe(keys, clock), second)
         edges = {e.group: running.start(FakeEdge(e.edge_id, keys=keys, clock=clock), second)
                  for e in config.edges}
+        settings = _settings(tmp_path, grace=30.0 if comes_back else 3.0)
         cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
-                                           settings=_settings(tmp_path)), first)
+                                           settings=settings), first)
         await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(cloud.alive))
         for k in range(3):  # near g1's base: the search puts them on g1
             probe.task(f"T{k}", "damaged_tank", 1.0 + k, 1.0, "g1_uav0")
@@ -63,9 +65,17 @@ async def test_lost_edge_moves_its_tasks_to_the_other_group(tmp_path):
         on_g1 = [t for t, (g, _) in _latest(probe).items() if g == "g1"]
         assert on_g1
         await running.stop(edges["g1"])
-        await probe.until(lambda: all(g == "g2" for g, _ in _latest(probe).values())
-                          and len(_latest(probe)) == 3)
-        assert all(cloud.tasks[t].tried == ("g1",) for t in on_g1)
+        await probe.until(lambda: "edge-g1" in cloud.lost)
+        if comes_back:
+            running.start(FakeEdge("edge-g1", keys=keys, clock=clock), second)
+            await probe.until(lambda: "edge-g1" in cloud.alive)
+            await asyncio.sleep(3.5)  # past the 30 s (3 s wall) grace
+            assert [t for t, (g, _) in _latest(probe).items() if g == "g1"] == on_g1
+            assert all(cloud.tasks[t].tried == () for t in on_g1)
+        else:
+            await probe.until(lambda: all(g == "g2" for g, _ in _latest(probe).values())
+                              and len(_latest(probe)) == 3)
+            assert all(cloud.tasks[t].tried == ("g1",) for t in on_g1)
         await running.stop_all()
 
 
