@@ -65,6 +65,12 @@ class SchemeGenerator:
                  use_rag: bool = True, single_stage: bool = False,
                  fallback: OfflineReasoner | None = None,
                  llm_budget_s: float | None = None) -> None:
+        if top_k < 1:
+            raise ValueError(f"top_k must be at least 1, got {top_k}")
+        if max_repairs < 0:
+            raise ValueError(f"max_repairs must be at least 0, got {max_repairs}")
+        if llm_budget_s is not None and not llm_budget_s > 0:
+            raise ValueError(f"llm_budget_s must be positive, got {llm_budget_s}")
         self.domain = domain
         self.retriever = retriever or KeywordRetriever(domain.plans)
         self.reasoner: Any = reasoner or OfflineReasoner()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from tools.cli import main
 
 
@@ -36,6 +38,33 @@ def test_subtasks_bad_arguments(capsys):
     assert main(["subtasks", "fire", "--seen", "lava", "--retriever", "keyword"]) == 2
     assert "unknown resource" in capsys.readouterr().err
     assert main(["subtasks"]) == 2
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--candidates", "lava=1,2"], "--candidates 'lava=1,2': unknown resource"),
+    (["--candidates", "water=1"], "expected x,y"),
+    (["--top-k", "0"], "top_k must be at least 1"),
+    (["--max-repairs", "-1"], "max_repairs must be at least 0"),
+    (["--endpoint", "http://127.0.0.1:9", "--llm-model", "m", "--timeout", "0"],
+     "timeout must be positive"),
+])
+def test_subtasks_out_of_range_options(extra, message, capsys):
+    """Unknown candidate resources and out-of-range numbers exit 2 naming the problem."""
+    assert main(["subtasks", "fire", "--retriever", "keyword", *extra]) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--repeats", "0"], "--repeats must be at least 1"),
+    (["--max-repairs", "-2"], "--max-repairs must be at least 0"),
+    (["--endpoint", "http://127.0.0.1:9", "--timeout", "-1"], "timeout must be positive"),
+    (["--group", "robocop:2"], "not a robot type"),
+])
+def test_bench_llm_bad_options(extra, message, capsys, monkeypatch):
+    """bench llm refuses bad options with exit code 2 before measuring anything."""
+    monkeypatch.delenv("LTLSWARM_LLM_ENDPOINT", raising=False)
+    assert main(["bench", "llm", "--retriever", "keyword", *extra]) == 2
+    assert message in capsys.readouterr().err
 
 
 def test_subtasks_group_that_cannot_do_it_exits_1(capsys):
@@ -95,8 +124,6 @@ def test_import_dexter_command(tmp_path, capsys):
 
     reference = Path("/work/shared/reference/dexter-llm-plus")
     if not (reference / "config.json").is_file():
-        import pytest
-
         pytest.skip("authors' reference data not on this machine")
     domain_file = tmp_path / "dexter.json"
     assert main(["subtasks", "--import-dexter", str(reference), "--write-domain",

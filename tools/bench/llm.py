@@ -44,12 +44,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=float, default=120.0, help="seconds per request")
     parser.add_argument("--no-rag", action="store_true", help="ablation: no retrieval")
     parser.add_argument("--single-stage", action="store_true", help="ablation: one prompt")
-    parser.add_argument("--max-repairs", type=int, default=2)
-    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--max-repairs", type=int, default=2,
+                        help="times an invalid answer goes back to the model (default 2)")
+    parser.add_argument("--repeats", type=int, default=1, help="runs per task type (default 1)")
     parser.add_argument("--tasks", help="comma-separated task types (default: all)")
-    parser.add_argument("--group", default="alpha")
+    parser.add_argument("--group", default="alpha",
+                        help="group of the domain, group file or counts like uav:2,dog:1")
     parser.add_argument("--domain", help="domain folder or file (default: chemical plant)")
-    parser.add_argument("--retriever", choices=("embedding", "keyword"), default="embedding")
+    parser.add_argument("--retriever", choices=("embedding", "keyword"), default="embedding",
+                        help="plan-library search (default embedding)")
     parser.add_argument("--retrieval", action="store_true",
                         help="also measure retrieval accuracy on the domain's paraphrases")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
@@ -105,6 +108,16 @@ async def _main(args: argparse.Namespace) -> int:
     try:
         domain = load_domain(args.domain)
         group = resolve_group(args.group, domain)
+        if args.repeats < 1:
+            raise ValueError(f"--repeats must be at least 1, got {args.repeats}")
+        if args.max_repairs < 0:
+            raise ValueError(f"--max-repairs must be at least 0, got {args.max_repairs}")
+        settings = LlmSettings.from_env().merged(endpoint=args.endpoint, model=args.model,
+                                                 backend=args.backend, timeout_s=args.timeout)
+        chat = (make_chat_model(settings.merged(model=settings.model or "unknown"))
+                if settings.endpoint else None)
+        if settings.endpoint and chat is None:
+            raise ValueError("an endpoint is set but the LLM backend is 'offline'")
     except ValueError as exc:  # DomainError is a ValueError
         print(f"bench llm: {exc}", file=sys.stderr)
         return 2
@@ -115,13 +128,9 @@ async def _main(args: argparse.Namespace) -> int:
         return 2
     retriever = _retriever(args, domain)
     retriever.search("warm-up query", 1)  # load the model before anything is timed
-    settings = LlmSettings.from_env().merged(endpoint=args.endpoint, model=args.model,
-                                             backend=args.backend, timeout_s=args.timeout)
     rows = [await _measure("offline (no LLM)", None, args, domain, group, task_types,
                            retriever)]
-    if settings.endpoint:
-        chat = make_chat_model(settings.merged(model=settings.model or "unknown"))
-        assert chat is not None  # an endpoint is set
+    if chat is not None:
         rows.append(await _measure(_label(chat.name, args), chat, args, domain, group,
                                    task_types, retriever))
     else:

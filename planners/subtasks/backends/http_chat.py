@@ -39,6 +39,8 @@ class _HttpChat:
                  temperature: float = 0.0) -> None:
         if not endpoint or not model:
             raise ValueError(f"{type(self).__name__} needs an endpoint and a model")
+        if not timeout_s > 0:
+            raise ValueError(f"{type(self).__name__}: timeout must be positive, got {timeout_s}")
         self.endpoint = endpoint.rstrip("/")
         self.model, self.api_key = model, api_key
         self.timeout_s, self.retries, self.backoff_s = timeout_s, max(0, retries), backoff_s
