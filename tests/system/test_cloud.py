@@ -308,3 +308,35 @@ async def test_resource_reports_are_stored(rig):
     await rig.probe.until(lambda: cloud.store.resource("f042") is not None)
     assert cloud.store.resource("f042").type == "water"
     assert rig.timings("data_management")[-1].trigger == "resource_report"
+
+
+async def test_each_trigger_wakes_only_its_modules(rig):
+    """ModuleTiming counts per trigger: instance -> reasoning; completion -> monitoring; ..."""
+    await rig.start()
+    planned = await _three_tasks(rig)
+
+    def counts() -> dict[str, int]:
+        seen: dict[str, int] = {}
+        for timing in rig.probe.of(ModuleTiming):
+            seen[timing.module] = seen.get(timing.module, 0) + 1
+        return seen
+
+    async def delta(action, ready) -> dict[str, int]:
+        before = counts()
+        action()
+        await rig.probe.until(ready)
+        await asyncio.sleep(0.4)  # anything else it woke has reported by now
+        after = counts()
+        return {m: after.get(m, 0) - before.get(m, 0) for m in after if after[m] != before.get(m)}
+
+    woken = await delta(lambda: rig.probe.task("T-af2", "alkane_gas_flame", 5.0, 5.0, "g1_uav0"),
+                        lambda: "T-af2" in rig.planned())
+    assert set(woken) == {"task_reasoning", "data_management"} and woken["task_reasoning"] == 1
+    woken = await delta(lambda: rig.probe.status("T-tp", planned["T-tp"][0], "completed"),
+                        lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1",)))
+    assert set(woken) == {"monitoring", "data_management"} and woken["monitoring"] == 1
+    woken = await delta(
+        lambda: rig.probe.task("T-poi", "poisoned_person", 5.0, 9.0, "g1_uav0"),
+        lambda: "T-poi" in rig.planned())
+    assert woken["task_comprehension"] == 1 and woken["task_reasoning"] == 1
+    assert "monitoring" not in woken
