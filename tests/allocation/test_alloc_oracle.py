@@ -75,3 +75,28 @@ def test_greedy_never_beats_the_optimum(runs) -> None:  # type: ignore[no-untype
         assert (greedy.makespan is None) == (oracle.makespan is None), seed
         if greedy.makespan is not None:
             assert greedy.makespan >= oracle.makespan - 1e-6, seed
+
+
+@pytest.mark.parametrize(
+    ("overrides", "seeds"),
+    [({"selection": "paper"}, range(200, 240)), ({"poset_sync": False, "H": 1}, range(300, 330))],
+    ids=["paper-chi-selection", "no-poset-sync-H1"],
+)
+def test_other_options_reach_the_optimum(overrides: dict, seeds: range) -> None:
+    """The paper's own chi selection, and the search without R-poset sync, stay exact."""
+    from dataclasses import replace
+
+    checked = 0
+    for seed in seeds:
+        instance = random_small_instance(random.Random(seed))
+        instance = replace(instance, options=replace(instance.options, **overrides))
+        allocator = Allocator(instance)
+        result = allocator.solve(budget=10.0)
+        oracle = exhaustive_optimum(instance, allocator.sync)
+        assert result.feasible == (oracle.makespan is not None), seed
+        if result.feasible:
+            assert result.status == "optimal", seed
+            assert result.makespan == pytest.approx(oracle.makespan, abs=1e-6), seed
+            assert plan_problems(instance, result) == [], seed
+            checked += 1
+    assert checked >= len(seeds) // 2
