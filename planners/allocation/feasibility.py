@@ -38,8 +38,8 @@ class CompletionOracle:
         self._memo: dict[tuple[int, Counts], bool] = {}
         self._relaxed: dict[tuple[int, frozenset[str]], bool] = {}
 
-    def can_finish(self, states: int, counts: Counts) -> bool:
-        """True if some order of the remaining letters satisfies every mission (or unsure)."""
+    def _settled(self, states: int, counts: Counts) -> bool | None:
+        """The answer when no search is needed (violated, memoised, done, relaxation)."""
         if self.bank.violated(states):
             return False
         key = (states, counts)
@@ -54,17 +54,37 @@ class CompletionOracle:
         if not self.reachable_with(states, present):
             self._memo[key] = False
             return False
-        if self.explored >= self.node_limit:
-            self.exhausted = True
-            return True
-        self.explored += 1
-        answer = False
-        for _, (next_states, next_counts) in self._indexed_children(states, counts):
-            if self.can_finish(next_states, next_counts):
-                answer = True
-                break
-        self._memo[key] = answer
-        return answer
+        return None
+
+    def can_finish(self, states: int, counts: Counts) -> bool:
+        """True if some order of the remaining letters satisfies every mission (or unsure).
+
+        Iterative depth-first search (no recursion limit on long task lists)."""
+        settled = self._settled(states, counts)
+        if settled is not None:
+            return settled
+        stack = [((states, counts), self._indexed_children(states, counts))]
+        while stack:
+            key, children = stack[-1]
+            for _, (next_states, next_counts) in children:
+                settled = self._settled(next_states, next_counts)
+                if settled is False:
+                    continue
+                if settled is None and self.explored < self.node_limit:
+                    self.explored += 1
+                    stack.append(((next_states, next_counts),
+                                  self._indexed_children(next_states, next_counts)))
+                    break
+                if settled is None:  # node limit: answer 'maybe', remember nothing
+                    self.exhausted = True
+                    return True
+                for entry_key, _ in stack:  # a satisfying order exists below every entry
+                    self._memo[entry_key] = True
+                return True
+            else:
+                self._memo[key] = False
+                stack.pop()
+        return False
 
     def reachable_with(self, states: int, letters: frozenset[str]) -> bool:
         """Relaxation of the counts: some sequence that uses every letter of `letters` at

@@ -102,3 +102,15 @@ def test_deterministic_for_a_seed() -> None:
     first = Allocator(inst).solve(max_expansions=30)
     second = Allocator(inst).solve(max_expansions=30)
     assert first.trace == second.trace and first.makespan == second.makespan
+
+
+def test_completion_oracle_handles_thousands_of_tasks() -> None:
+    """The completion oracle is iterative: 3000 remaining letters hit no recursion limit."""
+    from planners.allocation.feasibility import CompletionOracle
+    from planners.allocation.missions import MissionBank, ltl_mission
+
+    bank = MissionBank([("m", ltl_mission("G(a -> F b) & F a"))])
+    oracle = CompletionOracle(bank, ["a", "b"])
+    assert oracle.can_finish(bank.initial(), (2000, 1000))
+    assert not oracle.can_finish(bank.initial(), (2000, 0))
+    assert oracle.witness(bank.initial(), (3, 1))[-1] == "b"
