@@ -10,7 +10,7 @@ import pytest
 from actors.bus import Bus, BusQuery, BusSample, loopback_peer
 from protocols import Ping, Pong, decode, encode
 from tests.zenoh_ports import free_port
-from tools.zenoh_args import add_zenoh_arguments, settings_from_args
+from tools.zenoh_args import add_zenoh_arguments, parse_cfg, settings_from_args
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -125,7 +125,7 @@ async def test_closed_bus_refuses_puts_and_drops_late_samples() -> None:
         first.put("test/late", b"")
 
 
-def test_option_chain_builds_settings_in_order() -> None:
+def test_option_chain_builds_settings_in_order(capsys: pytest.CaptureFixture[str]) -> None:
     """--mode/--connect/--listen/--config/--cfg parse into settings; --cfg is applied last."""
     parser = argparse.ArgumentParser()
     add_zenoh_arguments(parser, default_mode="client", default_connect=("tcp/127.0.0.1:7447",))
@@ -142,7 +142,11 @@ def test_option_chain_builds_settings_in_order() -> None:
     assert config.get_json("scouting/multicast/enabled") == "false"
     assert config.get_json("mode") == '"client"'
     with pytest.raises(ValueError, match="KEY:VALUE"):
-        settings_from_args(parser.parse_args(["--cfg", "novalue"]))
+        parse_cfg(["novalue"])
+    with pytest.raises(SystemExit) as refused:  # argparse refuses it too: exit 2, reason
+        parser.parse_args(["--cfg", "novalue"])
+    assert refused.value.code == 2
+    assert "KEY:VALUE" in capsys.readouterr().err
 
 
 async def test_close_ends_gets_in_flight() -> None:

@@ -10,6 +10,14 @@ All children live in one process group of their own, and each asks the kernel to
 SIGTERM if deploy dies (PR_SET_PDEATHSIG), so nothing is orphaned even if deploy is killed.
 On Ctrl-C or SIGTERM, deploy sends SIGTERM to the actors, then to the router, waits up to
 `--grace` seconds, kills what is left, and exits.
+
+A config with a `[mission]` table (configs/deploy/plant.toml) deploys the chemical-plant
+mission instead (`actors.mission_process`): one process each for the world, the cloud, the
+operator, every edge and the recorder, and one per group for that group's robots
+(`robots-<g>`). Simulated time 0 is `startup_s` after launch (every child gets the same
+`--clock-start`); when the recorder has written the report into the run directory at the
+mission's end, deploy stops everything and prints the summary; exit 0 when report.json
+was written.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from actors.swarm_config import ConfigError, load_deploy_config, load_swarm_config
+from tools.arg_types import non_negative_seconds
 
 _PR_SET_PDEATHSIG = 1
 
@@ -43,11 +52,14 @@ class Child:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("config", help="deployment config (TOML), e.g. configs/deploy/local.toml")
     parser.add_argument(
-        "--duration", type=float, default=0.0, help="seconds to run (default: until Ctrl-C)"
+        "--duration",
+        type=non_negative_seconds,
+        default=0.0,
+        help="seconds to run (default: until Ctrl-C)",
     )
     parser.add_argument(
         "--grace",
-        type=float,
+        type=non_negative_seconds,
         default=5.0,
         help="seconds children get to stop before they are killed",
     )
@@ -57,6 +69,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="write each child's stderr to DIR/<id>.log (default: inherit)",
     )
     parser.add_argument("--log-level", default="warning", help="children's JSON log level")
+    mission = parser.add_argument_group("mission deployment (configs with a [mission] table)")
+    mission.add_argument("--report", help="run directory for report.json (default: config's)")
+    mission.add_argument("--mission-duration", type=float, help="simulated seconds of the mission")
+    mission.add_argument("--speedup", type=float, help="simulated seconds per wall second")
+    mission.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
+    mission.add_argument("--startup", type=float, help="wall seconds from launch to sim time 0")
 
 
 def _die_with_parent() -> None:
@@ -146,6 +164,12 @@ class Deployment:
 
 
 def run(args: argparse.Namespace) -> int:
+    from actors.mission_process import is_mission_config
+
+    if is_mission_config(args.config):
+        from tools.deploy_mission import run_mission
+
+        return run_mission(args, Deployment, _wait_for_port)
     try:
         deploy = load_deploy_config(args.config)
         swarm = load_swarm_config(deploy.swarm_path)

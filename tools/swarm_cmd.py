@@ -24,13 +24,14 @@ from typing import TextIO
 from actors.bus import Bus, BusSample, ZenohSettings
 from actors.logs import configure_logging
 from actors.supervisor import Supervisor
-from actors.swarm_config import SwarmConfig, build_actor, load_swarm_config
+from actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
 from protocols.clock import SimClock
 from protocols.codec import decode
 from protocols.keys import KeySpace
 from protocols.messages import AdaptationEvent
 from protocols.schema import Message, MessageError
 from protocols.telemetry import ActorFailure, GroupStatus
+from tools.arg_types import non_negative_seconds
 from tools.stop_signals import install_stop_signals
 from tools.zenoh_args import add_zenoh_arguments, settings_from_args
 
@@ -64,7 +65,10 @@ def parse_kill(text: str) -> Kill:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--swarm", default=str(DEFAULT_CONFIG), help="swarm config (TOML)")
     parser.add_argument(
-        "--duration", type=float, default=0.0, help="seconds to run (default: until Ctrl-C)"
+        "--duration",
+        type=non_negative_seconds,
+        default=0.0,
+        help="seconds to run (default: until Ctrl-C)",
     )
     parser.add_argument(
         "--kill",
@@ -239,5 +243,11 @@ def _verdict(
 
 def run(args: argparse.Namespace) -> int:
     configure_logging(args.log_level)
-    config = load_swarm_config(args.swarm)
+    try:
+        config = load_swarm_config(args.swarm)
+        for kill in args.kill:
+            config.role_of(kill.actor_id)
+    except ConfigError as error:
+        print(f"swarm: {error}", file=sys.stderr)
+        return 2
     return asyncio.run(main(settings_from_args(args), config, args.duration, args.kill))

@@ -22,6 +22,7 @@ from typing import TextIO
 from actors.bus import Bus, BusSample, ZenohSettings
 from actors.logs import configure_logging
 from protocols.codec import describe_payload
+from tools.arg_types import count_at_least, non_negative_seconds
 from tools.stop_signals import install_stop_signals
 from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
@@ -31,8 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--liveliness", action="store_true", help="watch liveliness tokens instead of samples"
     )
-    parser.add_argument("--count", type=int, default=0, help="stop after N lines")
-    parser.add_argument("--duration", type=float, default=0.0, help="stop after S seconds")
+    parser.add_argument("--count", type=count_at_least(0), default=0, help="stop after N lines")
+    parser.add_argument(
+        "--duration", type=non_negative_seconds, default=0.0, help="stop after S seconds"
+    )
     parser.add_argument("--log-level", default="warning", help="JSON log level on stderr")
     add_zenoh_arguments(parser, default_mode="client", default_connect=(DEFAULT_ROUTER,))
 
@@ -67,7 +70,13 @@ async def main(
         if count and printed >= count:
             stop.set()
 
-    bus = await Bus.open(settings)
+    try:
+        bus = await Bus.open(settings)
+    except Exception as error:  # zenoh raises its own ZError
+        where = ", ".join(settings.connect or settings.listen)
+        print(f"watch: cannot open the Zenoh session ({error}); is anything on {where}?",
+              file=sys.stderr)
+        return 2
     try:
         if liveliness:
             bus.subscribe_liveliness(

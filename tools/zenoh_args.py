@@ -58,6 +58,7 @@ def add_zenoh_arguments(
     )
     group.add_argument(
         "--cfg",
+        type=_cfg_item,
         action="append",
         default=[],
         metavar="KEY:VALUE",
@@ -71,6 +72,15 @@ def add_zenoh_arguments(
     parser.set_defaults(
         _zenoh_default_connect=default_connect, _zenoh_default_listen=default_listen
     )
+
+
+def _cfg_item(text: str) -> str:
+    """argparse type of --cfg: refuses an item without KEY: at parse time (exit 2)."""
+    try:
+        parse_cfg([text])
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
 
 
 def parse_cfg(items: list[str]) -> tuple[tuple[str, str], ...]:

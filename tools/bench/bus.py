@@ -28,9 +28,11 @@ import zenoh
 
 from actors.base import Actor, Envelope
 from actors.bus import MSGPACK, Bus, loopback_peer
+from actors.logs import configure_logging
 from actors.supervisor import Supervisor
 from protocols import KeySpace, Ping, Pong, Position, RobotState, encode
 from protocols.schema import Message
+from tools.arg_types import count_at_least
 
 KEYS = KeySpace("bench")
 PLAIN_ECHO, PLAIN_SINK, PLAIN_COUNT = "bench/plain/echo", "bench/plain/sink", "bench/plain/count"
@@ -48,8 +50,12 @@ STATE = RobotState(
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--rounds", type=int, default=2000, help="request/reply round trips")
-    parser.add_argument("--messages", type=int, default=20000, help="messages per publish run")
+    parser.add_argument(
+        "--rounds", type=count_at_least(1), default=2000, help="request/reply round trips"
+    )
+    parser.add_argument(
+        "--messages", type=count_at_least(1), default=20000, help="messages per publish run"
+    )
     parser.add_argument("--json", default=None, metavar="FILE", help="also write results here")
     parser.add_argument(
         "--serve", type=int, default=None, metavar="PORT", help=argparse.SUPPRESS
@@ -275,6 +281,7 @@ def _table(results: list[dict]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    configure_logging("warning")
     if args.serve is not None:
         asyncio.run(_serve(args.serve))
         return 0
