@@ -26,12 +26,15 @@ from __future__ import annotations
 
 import asyncio
 import math
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from actors.base import Actor, Envelope, RequestError
+from actors.bus import BusSample
 from protocols.clock import SimClock
+from protocols.codec import decode
 from protocols.keys import KeySpace, KeySpaceError
 from protocols.messages import (
     AdaptationEvent,
@@ -44,7 +47,7 @@ from protocols.messages import (
 )
 from protocols.mission import MissionStatus, ModuleTiming, TaskStatus
 from protocols.operator_flow import KIND_SPECS, OperatorFlowError, parse_kind
-from protocols.schema import Message
+from protocols.schema import Message, MessageError
 from protocols.telemetry import ActorFailure, ActorStatus, RobotState, StatusQuery
 from tools.report import ReportData, RunRecorder, write_report
 
@@ -97,8 +100,28 @@ class RecorderActor(Actor):
         self.listen(keys.operator_responses(), OperatorResponse)
         self.listen(keys.mission_status(), MissionStatus)
         self.listen(keys.metrics(), ModuleTiming)
-        self.listen(keys.robot_state(), RobotState)
+        self._listen_states()
         self.watch_liveliness(keys.alive(), self._on_liveliness)
+
+    def _listen_states(self) -> None:
+        """RobotState at 4-10 Hz per robot: thinned per key BEFORE decoding (most are skipped)."""
+        wall_gap = 0.5 * self.clock.wall_delay(self.position_interval_s)  # then by sim time
+        last: dict[str, float] = {}
+
+        def on_state(sample: BusSample) -> None:
+            now = time.monotonic()
+            if now - last.get(sample.key, -math.inf) < wall_gap:
+                return
+            last[sample.key] = now
+            try:
+                msg = decode(sample.payload, RobotState)
+            except MessageError as error:
+                self._reject(sample.key, error)
+                return
+            self._enqueue(Envelope(sample.key, msg), sample.key)
+
+        self._declared.append(self.bus.subscribe(self.keys.robot_state(), on_state))
+        self.subscribed.append(self.keys.robot_state())
 
     async def _on_liveliness(self, key: str, alive: bool) -> None:
         try:
@@ -248,15 +271,26 @@ class RecorderActor(Actor):
             for reason, n in status.rejected.items():
                 self.recorder.message_rejected(reason, n)
 
+    async def drain(self, timeout_s: float = 10.0) -> int:
+        """Wait until every message already received is recorded; returns what is left."""
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout_s
+        while self._inbox.qsize() and loop.time() < deadline and self._bus is not None:
+            await asyncio.sleep(0.02)
+        return self._inbox.qsize()
+
     def data(self) -> ReportData:
         """A frozen copy of what was recorded so far."""
         return self.recorder.data()
 
     async def finish(
         self, out_dir: str | Path | None, *, world: Mapping[str, Any] | None = None,
-        **meta: Any,
+        drain_timeout_s: float = 10.0, **meta: Any,
     ) -> ReportData:
         """Close the books: operator outcomes, actor statuses, meta; write the report files."""
+        backlog = self._inbox.qsize()
+        left = await self.drain(drain_timeout_s)
+        self.log.info("recorder.finish", backlog=backlog, left=left)
         now = max(0.0, self.now())
         self.resolve_operator(now)
         await self.collect_statuses()
@@ -266,6 +300,7 @@ class RecorderActor(Actor):
             actors_alive_at_end=len(self.alive_now),
             status_unanswered=sorted(self.unanswered),
             recorded_until_s=now,
+            unrecorded_backlog=left,
         )
         if world is not None:
             self.recorder.world_snapshot(world)

@@ -104,6 +104,7 @@ async def test_report_from_scripted_traffic(tmp_path):
             send(keys.robot_state("r1"), RobotState(
                 robot_id="r1", group_id="g1", robot_type="uav", time=10.0 + step * 0.1,
                 position=Position(x=10.0 * step, y=0.0)))
+            await asyncio.sleep(clock.wall_delay(0.1))
         probe.bus.put_raw(keys.robot_progress("r1"), b"\xc1not msgpack", block=True)
         await _until(lambda: len(recorder.recorder._paths.get("r1", ())) >= 3
                      and sum(recorder.metrics.rejected.values()) >= 1)
