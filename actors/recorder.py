@@ -84,6 +84,7 @@ class RecorderActor(Actor):
         self._requests: dict[str, OperatorRequest] = {}
         self._responses: dict[str, OperatorResponse] = {}
         self._violated: set[str] = set()
+        self._last_state: dict[str, str] = {}
         self.found: set[str] = set()
         self.completed: set[str] = set()
         self.failed: set[str] = set()
@@ -161,6 +162,7 @@ class RecorderActor(Actor):
                 self.recorder.task_assigned(task.task_id, msg.group_id, msg.issued_at)
 
     def _on_task_status(self, msg: TaskStatus) -> None:
+        self._last_state[msg.task_id] = msg.state
         if msg.state == "running":
             self.recorder.task_started(msg.task_id, msg.time)
         elif msg.state == "completed":
@@ -293,6 +295,9 @@ class RecorderActor(Actor):
         self.log.info("recorder.finish", backlog=backlog, left=left)
         now = max(0.0, self.now())
         self.resolve_operator(now)
+        for task_id in sorted(self.found - self.completed - self.failed):
+            last = self._last_state.get(task_id, "not allocated")
+            self.recorder.task_failed(task_id, now, f"open at the end of the mission ({last})")
         await self.collect_statuses()
         self.recorder.set_meta(
             **meta,

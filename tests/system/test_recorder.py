@@ -61,6 +61,7 @@ async def test_report_from_scripted_traffic(tmp_path):
         send = probe.publish
         probe.task("T1", "trapped_person", 1.0, 2.0, "r1")
         probe.task("T2", "alkane_gas_flame", 3.0, 2.0, "r1")
+        probe.task("T3", "damaged_tank", 5.0, 2.0, "r1")  # never planned nor done
         await asyncio.sleep(0.1)
         plan = GroupPlan(plan_id="g1.r1", group_id="g1", mission_id="m1", issued_at=1.0,
                          tasks=(PlannedTask(task_id="T1", proposition="tp_1", earliest_start=0,
@@ -111,12 +112,13 @@ async def test_report_from_scripted_traffic(tmp_path):
         await asyncio.sleep(0.3)
         data = await recorder.finish(tmp_path / "report", scenario="unit", seed=1)
         await running.stop_all()
-    assert recorder.counts() == (2, 1, 1)
+    assert recorder.counts() == (3, 1, 1)
     report = json.loads((tmp_path / "report" / "report.json").read_text())
     assert (tmp_path / "report" / "report.html").exists()
     tasks = {t["task_id"]: t for t in report["tasks"]["list"]}
     assert tasks["T1"]["status"] == "completed" and tasks["T1"]["group"] == "g1"
     assert tasks["T2"]["status"] == "failed" and tasks["T2"]["cause"] == "no water anywhere"
+    assert tasks["T3"]["cause"] == "open at the end of the mission (not allocated)"
     assert report["subtasks"]["by_skill"] == {"rescue": 1}
     assert report["subtasks"]["completed"] == 1
     assert report["events"]["by_kind"] == {"robot_failure": 1}
