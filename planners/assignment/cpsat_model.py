@@ -167,6 +167,11 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         other = earliest_first_schedule(data, dispatched)
         if makespan_ticks(data, *other) < makespan_ticks(data, assignment, start):
             assignment, start = other
+    if _pair_count(data) > MAX_ROBOT_PAIRS:
+        log.warning("assignment.cpsat.too_large", pairs=_pair_count(data), fallback="greedy",
+                    subtasks=len(data.subtasks), robots=len(data.robots))
+        return build_result(data, assignment, start, status="feasible", proven=False,
+                            seconds=wallclock.monotonic() - began, solver="greedy")
     built = _Model(data, choice.value, bound=makespan_ticks(data, assignment, start))
     built.hint(assignment, start)
     solver = cp_model.CpSolver()
@@ -194,6 +199,20 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
               subtasks=len(data.subtasks), robots=len(data.robots),
               seconds=round(result.solve_seconds, 4))
     return result
+
+
+MAX_ROBOT_PAIRS = 300_000
+"""Above this many (robot, subtask pair) sequencing constraints, building the CP-SAT model
+alone would exceed any sensible time bound (about 250 subtasks on 20 robots): the list
+schedule is returned instead. The rolling dispatcher's horizon keeps instances far below."""
+
+
+def _pair_count(data: Discretised) -> int:
+    per_robot = [0] * len(data.robots)
+    for robots in data.capable:
+        for k in robots:
+            per_robot[k] += 1
+    return sum(n * (n - 1) // 2 for n in per_robot)
 
 
 def _closed_choice(data: Discretised, earlier: set[int]) -> set[int] | None:

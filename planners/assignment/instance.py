@@ -35,7 +35,11 @@ BUDGET_SCALE = 10_000
 """Failure probabilities and the budget are scaled to integers with this factor (costs
 rounded up, the budget rounded down: the integer budget never admits more risk)."""
 
-_EPS = 1e-9
+MAX_SECONDS = 1e8
+"""Largest duration or time accepted (about 3 years): keeps every tick count far from the
+64-bit limits of the solvers."""
+MAX_COORDINATE = 1e7
+MIN_SPEED = 1e-3
 
 
 class InstanceError(ValueError):
@@ -187,7 +191,8 @@ def _text(value: Any, path: str) -> str:
 def _point(value: Any, path: str) -> tuple[float, float]:
     if not isinstance(value, list | tuple) or len(value) < 2:
         raise InstanceError(f"{path}: expected [x, y], got {value!r}")
-    return (_number(value[0], f"{path}[0]"), _number(value[1], f"{path}[1]"))
+    return (_number(value[0], f"{path}[0]", low=-MAX_COORDINATE, high=MAX_COORDINATE),
+            _number(value[1], f"{path}[1]", low=-MAX_COORDINATE, high=MAX_COORDINATE))
 
 
 def _mapping(value: Any, path: str) -> Mapping[str, Any]:
@@ -209,8 +214,9 @@ def _robot(raw: Any, path: str, now: float) -> Robot:
         id=_text(data.get("id"), f"{path}.id"),
         skills=frozenset(_text(s, f"{path}.skills[{i}]") for i, s in enumerate(skills)),
         position=_point(data.get("position"), f"{path}.position"),
-        speed=_number(data.get("speed"), f"{path}.speed", low=0.0, strict_low=True),
-        available=max(now, _number(data.get("available", now), f"{path}.available")),
+        speed=_number(data.get("speed"), f"{path}.speed", low=MIN_SPEED),
+        available=max(now, _number(data.get("available", now), f"{path}.available",
+                                   high=MAX_SECONDS)),
     )
 
 
@@ -227,14 +233,15 @@ def _subtask(raw: Any, path: str, now: float) -> Subtask:
         id=_text(data.get("id"), f"{path}.id"),
         skill=_text(data.get("skill"), f"{path}.skill"),
         robots=count,
-        duration=_number(data.get("duration"), f"{path}.duration", low=0.0),
+        duration=_number(data.get("duration"), f"{path}.duration", low=0.0, high=MAX_SECONDS),
         success=_number(data.get("success", 1.0), f"{path}.success", low=0.0, high=1.0),
         location=_point(data.get("location"), f"{path}.location"),
         after=tuple(_text(a, f"{path}.after[{i}]") for i, a in enumerate(after)),
         task=None if task is None else _text(task, f"{path}.task"),
         scheme=None if scheme is None else _text(scheme, f"{path}.scheme"),
         priority=_number(data.get("priority", 1.0), f"{path}.priority", low=0.0),
-        release=max(now, _number(data.get("release", now), f"{path}.release")),
+        release=max(now, _number(data.get("release", now), f"{path}.release",
+                                 high=MAX_SECONDS)),
     )
 
 
@@ -249,7 +256,7 @@ def _unique(ids: list[str], what: str) -> None:
 def parse_instance(raw: Any) -> Instance:
     """Validate a JSON-like object and build an `Instance` (raises `InstanceError`)."""
     data = _mapping(raw, "instance")
-    now = _number(data.get("time", 0.0), "time")
+    now = _number(data.get("time", 0.0), "time", high=MAX_SECONDS)
     robots = tuple(
         _robot(r, f"robots[{i}]", now) for i, r in enumerate(_list(data.get("robots"), "robots"))
     )

@@ -28,7 +28,10 @@ def _broken(path: list[Any], value: Any) -> dict[str, Any]:
 
 CASES = [
     (["robots"], "nope", "robots: expected a list"),
-    (["robots", 0, "speed"], 0, "robots[0].speed: must be > 0"),
+    (["robots", 0, "speed"], 0, "robots[0].speed: must be >= 0.001"),
+    (["robots", 0, "position"], [1e12, 0], "robots[0].position[0]: must be <= 10000000.0"),
+    (["subtasks", 0, "duration"], 1e15, "subtasks[0].duration: must be <= 100000000.0"),
+    (["subtasks", 0, "release"], 1e300, "subtasks[0].release"),
     (["robots", 0, "position"], [1], "robots[0].position"),
     (["robots", 0, "id"], "", "robots[0].id"),
     (["subtasks", 0, "duration"], -1, "subtasks[0].duration: must be >= 0"),

@@ -191,3 +191,14 @@ def test_left_out_dependant_of_an_unchosen_scheme_says_so() -> None:
     result = solve_checked(raw)
     assert set(by_subtask(result)) == {"fast"}
     assert reasons(result)["follow"] == "depends on slow, which is not dispatched in this plan"
+
+
+def test_oversized_instances_get_the_list_schedule_within_the_bound(monkeypatch) -> None:
+    """Above the size guard the solver answers with a valid list schedule, unproven."""
+    from planners.assignment import cpsat_model
+
+    monkeypatch.setattr(cpsat_model, "MAX_ROBOT_PAIRS", 5)
+    raw = realistic_instance(random.Random(3), tasks=3, robots=5, steps=4)
+    result = solve_checked(raw)
+    assert result["status"] == "feasible" and not result["proven"]
+    assert result["solver"] == "greedy" and result["schedule"]
