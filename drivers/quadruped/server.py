@@ -45,6 +45,11 @@ class QuadrupedServer:
                  limits: Limits = DEFAULT_LIMITS, move_timeout: float = 0.5) -> None:
         if not speedup > 0 or not math.isfinite(speedup):
             raise ValueError(f"speedup must be positive, got {speedup!r}")
+        if not 0 <= port <= 65535:
+            raise ValueError(f"port must be in 0..65535, got {port}")
+        for name, value in (("x", x), ("y", y), ("yaw", yaw)):
+            if not math.isfinite(value):
+                raise ValueError(f"start {name} must be a finite number, got {value!r}")
         self.host, self.port, self.speedup = host, port, float(speedup)
         self.limits = limits
         self.robot = QuadrupedRobot(x, y, yaw, limits=limits, move_timeout=move_timeout)

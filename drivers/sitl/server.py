@@ -270,6 +270,8 @@ class SitlServer:
         self.instance = instance
         self.host = host
         self.port = instance_port(instance) if port is None else port
+        if not 0 <= self.port <= 65535:
+            raise ValueError(f"port must be in 0..65535, got {self.port}")
         self.sysid = instance % 255 + 1 if sysid is None else sysid
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be in 1..255, got {self.sysid}")

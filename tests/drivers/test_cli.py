@@ -25,6 +25,10 @@ def keep_logging_config() -> Iterator[None]:
     (["sitl", "--speed", "0"], "must be positive"),
     (["sitl", "--log-level", "loud"], "unknown log level"),
     (["quadruped-sim", "--speedup", "-2"], "speedup must be positive"),
+    (["sitl", "--port", "70000"], "port must be in 0..65535"),
+    (["quadruped-sim", "--port", "-1"], "port must be in 0..65535"),
+    (["quadruped-sim", "--x", "nan"], "start x must be a finite number"),
+    (["quadruped-sim", "--yaw", "inf"], "start yaw must be a finite number"),
 ])
 def test_bad_options_exit_2_with_reason(argv: list[str], message: str,
                                         capsys: pytest.CaptureFixture[str]) -> None:
