@@ -1,0 +1,398 @@
+"""One OS process of a mission deployment (`ltlswarm deploy configs/deploy/plant.toml`).
+
+A mission deployment splits the single-process demo (`actors.mission_runtime`) into
+processes that talk only through the Zenoh router. Every process reads the same mission
+deploy config (`load_mission_deploy`), builds the same `MissionSetup` (scenario, swarm,
+domain, world seed, one shared simulated clock from `--clock-start`) and then starts only
+the actors it hosts, with the setup's own factories (`MissionSetup.factories`,
+`mission_parts.mission_extras`), so each actor is built exactly as in the demo:
+
+- `world`: the world actor; at the end of the mission it writes its ground truth to
+  `<run dir>/world_snapshot.json` (the recorder puts it into the report);
+- `cloud`, `operator`: one actor each;
+- `edge_<g>`: one process per group's edge;
+- `robots-<g>`: every robot of group g in one process (2 cores: forty Python processes
+  would take a minute to start); the scenario's `[faults]` run in the process that hosts
+  the robot they touch (`kill_busy_robot_at_s` and `malformed_observation_at_s` in the
+  process of the swarm's first robot), and each applied fault is appended to
+  `<run dir>/faults.txt`;
+- `recorder`: the recorder actor plus the demo's traffic observer; when simulated time
+  reaches the mission's end it writes report.json, the PNGs, report.html and
+  run_summary.json into the run dir and exits 0 (deploy then stops the others).
+
+Processes other than the recorder run until SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import sys
+import time
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import structlog
+
+from actors.bus import Bus, ZenohSettings
+from actors.supervisor import RestartPolicy, Supervisor
+from actors.swarm_config import ConfigError
+
+log = structlog.get_logger("ltlswarm.mission_process")
+WORLD_SNAPSHOT = "world_snapshot.json"
+FAULTS_LOG = "faults.txt"
+SUMMARY = "run_summary.json"
+DEPLOY_FIELDS = {"router", "start_router", "mission"}
+MISSION_FIELDS = {
+    "scenario", "swarm", "speedup", "seed", "duration_s", "startup_s", "report", "faults",
+    "operator", "vehicles",
+}
+
+
+@dataclass(frozen=True)
+class MissionDeploy:
+    """A mission deployment config (see configs/deploy/plant.toml)."""
+
+    router: str
+    start_router: bool
+    scenario: Path
+    swarm: Path | None
+    speedup: float
+    seed: int | None
+    duration_s: float | None
+    startup_s: float
+    report: Path
+    faults: bool
+    operator: str
+    vehicles: str
+
+
+def is_mission_config(path: str | Path) -> bool:
+    """True when a deploy TOML file has a [mission] table."""
+    try:
+        with open(path, "rb") as handle:
+            return "mission" in tomllib.load(handle)
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+
+
+def load_mission_deploy(path: str | Path) -> MissionDeploy:
+    """Read a mission deploy TOML; paths in it are relative to the file. ConfigError names
+    the field that is wrong."""
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except FileNotFoundError as error:
+        raise ConfigError(f"{path}: no such file") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from error
+    _only(data, DEPLOY_FIELDS, "")
+    mission = data.get("mission")
+    if not isinstance(mission, dict):
+        raise ConfigError("mission: expected a table")
+    _only(mission, MISSION_FIELDS, "mission.")
+    base = Path(path).resolve().parent
+    router = data.get("router", "tcp/127.0.0.1:7447")
+    if not isinstance(router, str) or "/" not in router:
+        raise ConfigError(f"router: expected an endpoint like tcp/127.0.0.1:7447, got {router!r}")
+    start_router = data.get("start_router", True)
+    if not isinstance(start_router, bool):
+        raise ConfigError("start_router: expected true or false")
+    scenario = _path(mission.get("scenario"), base, "mission.scenario")
+    if scenario is None or not scenario.is_file():
+        raise ConfigError(f"mission.scenario: no scenario file at {scenario}")
+    swarm = _path(mission.get("swarm"), base, "mission.swarm")
+    report = _path(mission.get("report", "out/deploy"), Path.cwd(), "mission.report")
+    assert report is not None
+    choices = {"operator": ("scripted", "absent"), "vehicles": ("kinematic", "simulated")}
+    for name, allowed in choices.items():
+        if mission.get(name, allowed[0]) not in allowed:
+            raise ConfigError(f"mission.{name}: expected one of {allowed}, got {mission[name]!r}")
+    faults = mission.get("faults", True)
+    if not isinstance(faults, bool):
+        raise ConfigError("mission.faults: expected true or false")
+    seed = mission.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+        raise ConfigError(f"mission.seed: expected an integer, got {seed!r}")
+    return MissionDeploy(
+        router=router,
+        start_router=start_router,
+        scenario=scenario,
+        swarm=swarm,
+        speedup=_positive(mission.get("speedup", 12.0), "mission.speedup"),
+        seed=seed,
+        duration_s=(
+            None
+            if mission.get("duration_s") is None
+            else _positive(mission["duration_s"], "mission.duration_s")
+        ),
+        startup_s=_positive(mission.get("startup_s", 20.0), "mission.startup_s"),
+        report=report,
+        faults=faults,
+        operator=mission.get("operator", "scripted"),
+        vehicles=mission.get("vehicles", "kinematic"),
+    )
+
+
+def _only(data: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown field; known: {sorted(allowed)}")
+
+
+def _path(value: Any, base: Path, name: str) -> Path | None:
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{name}: expected a path, got {value!r}")
+    return (base / value).resolve()
+
+
+def _positive(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ConfigError(f"{name}: expected a number > 0, got {value!r}")
+    return float(value)
+
+
+def with_overrides(deploy: MissionDeploy, **overrides: Any) -> MissionDeploy:
+    """The config with the non-None overrides applied (command-line options)."""
+    return replace(deploy, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def load_setup(deploy: MissionDeploy, clock_start: float) -> Any:
+    """The demo's `MissionSetup` for this deployment, its clock starting at `clock_start`."""
+    from actors.mission_runtime import MissionSetup
+
+    setup = MissionSetup.load(
+        deploy.scenario,
+        swarm_path=deploy.swarm,
+        speedup=deploy.speedup,
+        seed=deploy.seed,
+        deployment="plant",
+        wall_start=clock_start,
+        duration_s=deploy.duration_s,
+        bodies="kinematic",
+        operator_policy=deploy.operator,
+    )
+    setup.restart_clock(clock_start)
+    return setup
+
+
+def process_names(setup: Any) -> list[str]:
+    """Every process of the deployment, in start order (recorder last)."""
+    groups = [edge.group for edge in setup.config.edges]
+    return [
+        "world",
+        "cloud",
+        "operator",
+        *(edge.edge_id for edge in setup.config.edges),
+        *(f"robots-{g}" for g in groups),
+        "recorder",
+    ]
+
+
+def hosted_actors(setup: Any, name: str) -> list[str]:
+    """The actor ids one process hosts; ConfigError for an unknown process name."""
+    if name in ("world", "cloud", "operator", "recorder"):
+        return [name]
+    if any(edge.edge_id == name for edge in setup.config.edges):
+        return [name]
+    if name.startswith("robots-"):
+        members = setup.config.members(name.removeprefix("robots-"))
+        if members:
+            return [robot.robot_id for robot in members]
+    known = process_names(setup)
+    raise ConfigError(f"--id {name!r}: not a process of this mission; known: {known}")
+
+
+def process_faults(setup: Any, hosted: list[str]) -> dict[str, Any]:
+    """The part of the scenario's [faults] this process applies (see module docstring)."""
+    table = dict(setup.faults)
+    first = setup.config.robots[0].robot_id
+    mine: dict[str, Any] = {}
+    if first in hosted:
+        for key in ("kill_busy_robot_at_s", "malformed_observation_at_s"):
+            if key in table:
+                mine[key] = table[key]
+    kills = [
+        k for k in table.get("kill_robot", []) if isinstance(k, Mapping) and k.get("id") in hosted
+    ]
+    if kills:
+        mine["kill_robot"] = kills
+    unknown = set(table) - {"kill_busy_robot_at_s", "malformed_observation_at_s", "kill_robot"}
+    for key in unknown:  # fault_schedule names them
+        mine[key] = table[key]
+    return mine
+
+
+class ProcessRun:
+    """The actors of one process on one bus: what `mission_faults` and `ReportSink` expect
+    of a `MissionRun` (setup, bus, supervisor, actor(), faults_done)."""
+
+    def __init__(self, setup: Any, bus: Bus, run_dir: Path) -> None:
+        self.setup = setup
+        self.bus = bus
+        self.run_dir = run_dir
+        self.supervisor = Supervisor(bus, setup.config.keys, RestartPolicy(max_restarts=3))
+        self.faults_done: list[str] = []
+        self.world_snapshot: dict[str, Any] | None = None
+
+    def actor(self, actor_id: str) -> Any:
+        """The running actor, or (for "world" in the recorder) the world's ground truth."""
+        if actor_id == "world" and self.world_snapshot is not None:
+            return _Snapshot(self.world_snapshot)
+        return self.supervisor.actors.get(actor_id)
+
+    async def run_faults(self, table: Mapping[str, Any], stop: asyncio.Event) -> None:
+        """Apply `table`'s faults at their simulated times; log each to faults.txt."""
+        from actors.mission_faults import fault_schedule
+
+        for at, name, action in fault_schedule(table, self):
+            delay = self.setup.clock.wall_at(at) - time.time()
+            try:
+                await asyncio.wait_for(stop.wait(), max(0.0, delay))
+                return
+            except TimeoutError:
+                pass
+            try:
+                detail = await action()
+            except Exception as error:  # a fault that cannot be applied is reported
+                detail = f"could not apply: {error!r}"
+            line = f"{name} at {at:g} s: {detail}"
+            self.faults_done.append(line)
+            with open(self.run_dir / FAULTS_LOG, "a", encoding="utf-8") as handle:
+                handle.write(line + "\n")
+            log.info("mission.fault", fault=name, at=at, detail=detail)
+
+
+@dataclass
+class _Snapshot:
+    data: dict[str, Any]
+
+    def snapshot(self) -> dict[str, Any]:
+        return self.data
+
+
+async def run_process(
+    name: str, deploy: MissionDeploy, clock_start: float, settings: ZenohSettings,
+    stop: asyncio.Event,
+) -> int:
+    """Run one process of the deployment until `stop` (the recorder: until the report is
+    written). Exit status: 0, 1 if an actor crashed for good, 2 if no session opens."""
+    setup = load_setup(deploy, clock_start)
+    hosted = hosted_actors(setup, name)
+    run_dir = deploy.report
+    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        bus = await Bus.open(settings)
+    except Exception as error:  # zenoh raises its own ZError
+        print(f"{name}: cannot open the Zenoh session ({error})", file=sys.stderr)
+        return 2
+    run = ProcessRun(setup, bus, run_dir)
+    background: list[asyncio.Future[Any]] = []
+    status = 0
+    try:
+        factories, sink = _factories(setup, name, run_dir)
+        for actor_id in hosted:
+            run.supervisor.start(actor_id, factories[actor_id])
+        if name.startswith("robots-") and deploy.faults:
+            table = process_faults(setup, hosted)
+            if table:
+                background.append(asyncio.ensure_future(run.run_faults(table, stop)))
+        if name == "world":
+            background.append(asyncio.ensure_future(_snapshot_at_end(run, stop)))
+        if name == "recorder":
+            status = await _record(run, sink, stop)
+        else:
+            await stop.wait()
+        if any(f.gave_up for f in run.supervisor.failures):
+            status = 1
+    finally:
+        stop.set()
+        for task in background:
+            task.cancel()
+        await asyncio.gather(*background, return_exceptions=True)
+        await run.supervisor.stop_all()
+        await bus.close()
+    return status
+
+
+def _factories(setup: Any, name: str, run_dir: Path) -> tuple[dict[str, Any], Any]:
+    """The demo's factories; cloud/operator/recorder from `mission_extras`. Only the cloud
+    process passes the real run dir (mission_extras clears the cloud store there)."""
+    from actors.mission_parts import mission_extras
+
+    factories = setup.factories()
+    sink = None
+    if name in ("cloud", "operator", "recorder"):
+        scratch = run_dir if name == "cloud" else run_dir / f".{name}"
+        scratch.mkdir(parents=True, exist_ok=True)
+        extras, sink = mission_extras(setup, scratch)
+        sink.out_dir = run_dir
+        factories.update(extras)
+    return factories, sink
+
+
+async def _snapshot_at_end(run: ProcessRun, stop: asyncio.Event) -> None:
+    """World process: write the ground truth once simulated time reaches the end."""
+    setup = run.setup
+    delay = setup.clock.wall_at(setup.duration_s) - time.time()
+    try:
+        await asyncio.wait_for(stop.wait(), max(0.0, delay))
+        return
+    except TimeoutError:
+        pass
+    world = run.actor("world")
+    snapshot = world.snapshot() if world is not None else setup.world.snapshot()
+    target = run.run_dir / WORLD_SNAPSHOT
+    scratch = target.with_suffix(".tmp")
+    scratch.write_text(json.dumps(snapshot, default=str))
+    os.replace(scratch, target)
+
+
+async def _record(run: ProcessRun, sink: Any, stop: asyncio.Event) -> int:
+    """Recorder process: watch until the end, then write the report; 0 when written."""
+    from actors.mission_parts import DemoObserver
+
+    setup = run.setup
+    (run.run_dir / WORLD_SNAPSHOT).unlink(missing_ok=True)
+    observer = DemoObserver(run.bus, setup)
+    started = time.monotonic()
+    last_line = 0.0
+    while setup.clock.now(time.time()) < setup.duration_s:
+        if stop.is_set():
+            return 1
+        if time.monotonic() - last_line >= 5.0:
+            last_line = time.monotonic()
+            print("recorder: " + observer.line(setup.clock.now(time.time())), file=sys.stderr,
+                  flush=True)
+        await asyncio.sleep(0.25)
+    target = run.run_dir / WORLD_SNAPSHOT
+    deadline = time.monotonic() + 15.0
+    while not target.exists() and time.monotonic() < deadline and not stop.is_set():
+        await asyncio.sleep(0.2)
+    if target.exists():
+        run.world_snapshot = json.loads(target.read_text())
+    else:
+        log.warning("recorder.no_world_snapshot", path=str(target))
+    faults = run.run_dir / FAULTS_LOG
+    if faults.exists():
+        run.faults_done = faults.read_text(encoding="utf-8").splitlines()
+    report = await sink.finish(run, observer)
+    observer.close()
+    summary = report.get("summary", {})
+    summary["wall_s"] = round(time.monotonic() - started, 1)
+    summary["processes"] = len(process_names(setup))
+    (run.run_dir / SUMMARY).write_text(json.dumps(summary, indent=2))
+    print(
+        f"recorder: {summary.get('scenario')}: tasks found {summary.get('found')}, completed "
+        f"{summary.get('completed')} ({100 * summary.get('success_rate', 0.0):.1f}%), "
+        f"LTL violations {summary.get('violations')}; events {summary.get('events')}",
+        file=sys.stderr,
+        flush=True,
+    )
+    return 0 if (run.run_dir / "report.json").exists() else 1

@@ -1,0 +1,237 @@
+"""The mission across processes: config checks, process split, and the deployment end to end
+(same metrics as the single-process demo, zenoh-cli sees the traffic, nothing left after
+SIGINT)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from actors.mission_process import (
+    hosted_actors,
+    is_mission_config,
+    load_mission_deploy,
+    load_setup,
+    process_faults,
+    process_names,
+)
+from actors.swarm_config import ConfigError
+from tests.zenoh_ports import free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "configs" / "scenarios" / "plant_hard.toml"
+ZENOH_CLI = Path(sys.executable).parent / "zenoh"
+SPEEDUP, DURATION = 20.0, 240.0  # a shortened mission: 12 s of wall time
+
+
+def _deploy_file(tmp_path: Path, body: str) -> Path:
+    path = tmp_path / "deploy.toml"
+    path.write_text(body)
+    return path
+
+
+@pytest.fixture(scope="module")
+def setup():  # type: ignore[no-untyped-def]
+    """The hard scenario's MissionSetup, as every process builds it."""
+    deploy = load_mission_deploy(ROOT / "configs" / "deploy" / "plant.toml")
+    return load_setup(deploy, time.time())
+
+
+def test_shipped_configs_load() -> None:
+    """plant.toml and its easy/medium variants load and name existing scenarios."""
+    for name in ("plant", "plant_easy", "plant_medium"):
+        path = ROOT / "configs" / "deploy" / f"{name}.toml"
+        assert is_mission_config(path)
+        deploy = load_mission_deploy(path)
+        assert deploy.scenario.is_file() and deploy.speedup > 0
+    assert not is_mission_config(ROOT / "configs" / "deploy" / "local.toml")
+
+
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ('[mission]\nscenario = "{s}"\nspedup = 3\n', "mission.spedup"),
+        ('[mission]\nscenario = "{s}"\nspeedup = -1\n', "mission.speedup"),
+        ('[mission]\nscenario = "{s}"\nspeedup = true\n', "mission.speedup"),
+        ('[mission]\nscenario = "nowhere.toml"\n', "mission.scenario"),
+        ('[mission]\nscenario = "{s}"\nvehicles = "flying"\n', "mission.vehicles"),
+        ('[mission]\nscenario = "{s}"\nseed = "x"\n', "mission.seed"),
+        ('[mission]\nscenario = "{s}"\nfaults = 1\n', "mission.faults"),
+        ('router = "nowhere"\n[mission]\nscenario = "{s}"\n', "router"),
+        ('extra = 1\n[mission]\nscenario = "{s}"\n', "extra"),
+        ("mission = 3\n", "mission"),
+        ("[mission\n", "not valid TOML"),
+    ],
+)
+def test_bad_configs_name_the_field(tmp_path: Path, body: str, field: str) -> None:
+    """Each malformed mission deploy config is refused with the field named."""
+    path = _deploy_file(tmp_path, body.replace("{s}", str(SCENARIO)))
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        load_mission_deploy(path)
+
+
+def test_every_actor_is_hosted_by_exactly_one_process(setup) -> None:  # type: ignore[no-untyped-def]
+    """The processes partition the demo's actors (world, cloud, edges, robots, operator,
+    recorder): nothing missing, nothing twice."""
+    hosted = [a for name in process_names(setup) for a in hosted_actors(setup, name)]
+    expected = ["world", "cloud", "operator", "recorder"]
+    expected += [e.edge_id for e in setup.config.edges]
+    expected += [r.robot_id for r in setup.config.robots]
+    assert sorted(hosted) == sorted(expected)
+    assert len(process_names(setup)) == 4 + 2 * len(setup.config.edges)
+    with pytest.raises(ConfigError, match="robots-nope"):
+        hosted_actors(setup, "robots-nope")
+
+
+def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Every fault of a [faults] table lands in one robots process: the one hosting the
+    robot it names, the first robot's process for the busy-robot and malformed faults."""
+    first, other = setup.config.robots[0].robot_id, setup.config.robots[-1].robot_id
+    table = {
+        "kill_busy_robot_at_s": 10.0,
+        "malformed_observation_at_s": 5.0,
+        "kill_robot": [{"id": other, "at_s": 20.0}, {"id": first, "at_s": 30.0}],
+    }
+    monkeypatch.setitem(setup.scenario.extra, "faults", table)
+    names = [n for n in process_names(setup) if n.startswith("robots-")]
+    parts = {n: process_faults(setup, hosted_actors(setup, n)) for n in names}
+    seen_kills = [k["id"] for part in parts.values() for k in part.get("kill_robot", [])]
+    assert sorted(seen_kills) == sorted([first, other])
+    for key in ("kill_busy_robot_at_s", "malformed_observation_at_s"):
+        assert [n for n, part in parts.items() if key in part] == [f"robots-{first[:2]}"]
+    for name, part in parts.items():
+        for kill in part.get("kill_robot", []):
+            assert kill["id"] in hosted_actors(setup, name)
+
+
+# ---------------------------------------------------------------------------- end to end
+def _pid_alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, IndexError):
+        return False
+    return state != "Z"
+
+
+def _group_members(pgid: int) -> list[int]:
+    """Live processes whose process group is `pgid` (read from /proc)."""
+    members = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError, IndexError):
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            members.append(int(entry.name))
+    return members
+
+
+def _start(tmp_path: Path, port: int, run_dir: Path, duration: float) -> subprocess.Popen[str]:
+    config = _deploy_file(
+        tmp_path,
+        f'router = "tcp/127.0.0.1:{port}"\n[mission]\nscenario = "{SCENARIO}"\n'
+        f"speedup = {SPEEDUP}\nstartup_s = 15.0\nduration_s = {duration}\n",
+    )
+    command = [sys.executable, "-m", "tools.cli", "deploy", str(config), "--report",
+               str(run_dir), "--log-dir", str(run_dir / "logs")]
+    return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def _read_pids(deploy: subprocess.Popen[str], count: int) -> dict[str, int]:
+    pids: dict[str, int] = {}
+    while len(pids) < count:
+        line = deploy.stdout.readline()  # type: ignore[union-attr]
+        assert line, "deploy ended early"
+        if line.startswith("deploy: started"):
+            _, _, name, _, pid = line.split()
+            pids[name] = int(pid)
+    return pids
+
+
+def _assert_nothing_left(pids: dict[str, int]) -> None:
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and any(_pid_alive(p) for p in pids.values()):
+        time.sleep(0.1)
+    assert [n for n, p in pids.items() if _pid_alive(p)] == []
+    group = pids["router"]  # the first child leads the children's process group
+    assert _group_members(group) == []
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+def test_deployment_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
+    """A shortened hard mission deployed as 14 processes: the recorder's report has the
+    demo's tasks found, completed share and violations within noise; nothing is left."""
+    run_dir = tmp_path / "deploy"
+    deploy = _start(tmp_path, free_port(), run_dir, DURATION)
+    pids = _read_pids(deploy, 1 + len(process_names(setup)))
+    out, _ = deploy.communicate(timeout=180)
+    assert deploy.returncode == 0, out
+    _assert_nothing_left(pids)
+    demo_dir = tmp_path / "demo"
+    demo = subprocess.run(
+        [sys.executable, "-m", "tools.cli", "demo", "--scenario", str(SCENARIO), "--speedup",
+         str(SPEEDUP), "--duration", str(DURATION), "--report", str(demo_dir), "--quiet"],
+        cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )
+    assert demo.returncode == 0, demo.stderr
+    ours = json.loads((run_dir / "run_summary.json").read_text())
+    theirs = json.loads((demo_dir / "run_summary.json").read_text())
+    report = json.loads((run_dir / "report.json").read_text())
+    assert report["meta"]["scenario"] == "plant_hard"
+    assert report["world"], "the world's ground truth reached the report"
+    assert ours["found"] > 0 and theirs["found"] > 0
+    assert abs(ours["found"] - theirs["found"]) <= max(3, 0.25 * theirs["found"])
+    assert abs(ours["success_rate"] - theirs["success_rate"]) <= 0.3
+    assert ours["violations"] == theirs["violations"] == 0
+    assert set(ours["events"]) >= {"new_task_type", "new_task_instance"}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(180)
+def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
+    """zenoh-cli decodes the deployment's traffic; SIGINT to deploy stops all 15 processes
+    (router included) and empties their process group."""
+    port = free_port()
+    deploy = _start(tmp_path, port, tmp_path / "run", 3600.0)
+    try:
+        pids = _read_pids(deploy, 1 + len(process_names(setup)))
+        watcher = subprocess.Popen(
+            [str(ZENOH_CLI), "--connect", f"tcp/127.0.0.1:{port}", "--cfg",
+             "scouting/multicast/enabled:false", "subscribe", "-k", "ltlswarm/**",
+             "--decoder", "msgpack"],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        )
+        try:
+            seen: set[str] = set()
+            deadline = time.monotonic() + 60.0
+            while time.monotonic() < deadline and ("robot_state" not in seen or len(seen) < 3):
+                line = watcher.stdout.readline()  # type: ignore[union-attr]
+                if not line:
+                    break
+                try:
+                    seen.add(str(json.loads(line).get("type")))
+                except (json.JSONDecodeError, AttributeError):
+                    continue
+        finally:
+            watcher.terminate()
+            watcher.wait(10)
+        assert "robot_state" in seen, seen
+        os.kill(deploy.pid, signal.SIGINT)
+        out, _ = deploy.communicate(timeout=60)
+        assert "deploy: stopped" in out
+        _assert_nothing_left(pids)
+    finally:
+        if deploy.poll() is None:
+            deploy.kill()
+            deploy.wait()

@@ -1,0 +1,122 @@
+"""The mission half of `ltlswarm deploy`: router + the processes of `actors.mission_process`.
+
+`run_mission(args, deployment_class, wait_for_port)` is called by `tools.deploy_cmd` for a
+config with a `[mission]` table. It reads the config (command-line overrides win), starts
+the router, then `ltlswarm actor --mission CONFIG --id NAME` for every process name, all
+with one `--clock-start` (launch time + `startup_s`), waits until the recorder process exits
+(it does so once report.json is written at the mission's end), a stop signal, `--duration`
+wall seconds, or the router dying; then stops every child (SIGTERM, then SIGKILL after
+`--grace`, then the whole process group) and prints the run summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from actors.mission_process import (
+    SUMMARY,
+    load_mission_deploy,
+    load_setup,
+    process_names,
+    with_overrides,
+)
+from actors.swarm_config import ConfigError
+
+
+def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: Any) -> int:
+    """Deploy the mission of `args.config`; exit 0 when the report was written."""
+    try:
+        deploy = with_overrides(
+            load_mission_deploy(args.config),
+            report=Path(args.report).resolve() if args.report else None,
+            duration_s=args.mission_duration,
+            speedup=args.speedup,
+            seed=args.seed,
+            startup_s=args.startup,
+        )
+        names = process_names(load_setup(deploy, time.time()))
+    except (ConfigError, ValueError, OSError) as error:
+        print(f"deploy: {error}", file=sys.stderr)
+        return 2
+    deploy.report.mkdir(parents=True, exist_ok=True)
+    for stale in (SUMMARY, "report.json", "faults.txt", "world_snapshot.json"):
+        (deploy.report / stale).unlink(missing_ok=True)
+    stop_requested: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop_requested.append(signum)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    log_dir = Path(args.log_dir) if args.log_dir else None
+    deployment = deployment_class(log_dir, args.log_level)
+    launched = time.monotonic()
+    clock_start = time.time() + deploy.startup_s
+    status = 1
+    try:
+        router = None
+        if deploy.start_router:
+            router = deployment.start("router", ["router", "--listen", deploy.router])
+        if not wait_for_port(deploy.router, 15.0, router):
+            print(f"deploy: no router answers on {deploy.router}", file=sys.stderr)
+            return 2
+        common = [
+            "--mission", str(Path(args.config).resolve()), "--connect", deploy.router,
+            "--clock-start", repr(clock_start), "--report", str(deploy.report),
+            "--speedup", repr(deploy.speedup),
+        ]
+        if deploy.duration_s is not None:
+            common += ["--duration", repr(deploy.duration_s)]
+        if deploy.seed is not None:
+            common += ["--seed", str(deploy.seed)]
+        recorder = None
+        for name in names:
+            child = deployment.start(name, ["actor", "--id", name, *common])
+            if name == "recorder":
+                recorder = child
+        print(
+            f"deploy: {len(names)} mission processes through {deploy.router}; simulated time 0 "
+            f"in {deploy.startup_s:g} s, speed-up {deploy.speedup:g}; run dir {deploy.report}",
+            flush=True,
+        )
+        while not stop_requested:
+            if args.duration and time.monotonic() - launched >= args.duration:
+                break
+            deployment.report_exits()
+            if recorder is not None and recorder.process.poll() is not None:
+                status = 0 if recorder.process.returncode == 0 else 1
+                break
+            if router is not None and router.process.poll() is not None:
+                print("deploy: the router exited; stopping", file=sys.stderr)
+                break
+            time.sleep(0.1)
+    finally:
+        deployment.stop(args.grace)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    summary_path = deploy.report / SUMMARY
+    if status == 0 and summary_path.exists():
+        summary = json.loads(summary_path.read_text())
+        summary["deploy_wall_s"] = round(time.monotonic() - launched, 1)
+        summary_path.write_text(json.dumps(summary, indent=2))
+        print(_summary_text(summary, deploy.report), flush=True)
+    print("deploy: stopped", flush=True)
+    return status
+
+
+def _summary_text(summary: dict[str, Any], run_dir: Path) -> str:
+    return "\n".join(
+        [
+            f"deploy: {summary.get('scenario')}: tasks found {summary.get('found')}, completed "
+            f"{summary.get('completed')} ({100 * summary.get('success_rate', 0.0):.1f}%), "
+            f"failed {summary.get('failed')}, LTL violations {summary.get('violations')}, "
+            f"mission wall {summary.get('wall_s')} s, total wall {summary.get('deploy_wall_s')} s",
+            f"deploy: events {summary.get('events')}",
+            f"deploy: report in {run_dir}/report.json and {run_dir}/report.html",
+        ]
+    )
