@@ -147,7 +147,8 @@ class MissionCloud(CloudActor):
 
     async def _tick(self) -> None:
         self._tick_queued = False
-        from actors.cloud_flow import apply_resolution, form_batches
+        from actors.cloud_flow import form_batches
+        from actors.cloud_intake import apply_resolution
 
         now = self.now()
         for resolution in self.flow.tick(max(0.0, now)):
@@ -156,19 +157,19 @@ class MissionCloud(CloudActor):
 
     # ------------------------------------------------------------------ messages
     async def on_receive(self, envelope: Envelope) -> Message | None:
-        from actors import cloud_flow
+        from actors import cloud_flow, cloud_intake
 
         msg = envelope.message
         if isinstance(msg, TaskInstance):
-            await cloud_flow.on_task_instance(self, msg)
+            await cloud_intake.on_task_instance(self, msg)
         elif isinstance(msg, TaskStatus):
             await cloud_flow.on_task_status(self, msg)
         elif isinstance(msg, ResourceReport):
-            await cloud_flow.on_resource(self, msg)
+            await cloud_intake.on_resource(self, msg)
         elif isinstance(msg, MissionSpec):
-            await cloud_flow.on_mission_spec(self, msg)
+            await cloud_intake.on_mission_spec(self, msg)
         elif isinstance(msg, OperatorResponse):
-            await cloud_flow.on_operator_response(self, msg)
+            await cloud_intake.on_operator_response(self, msg)
         return await super().on_receive(envelope)
 
     async def on_member_lost(self, role: str, actor_id: str) -> None:
