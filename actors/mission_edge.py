@@ -28,6 +28,7 @@ from __future__ import annotations
 import asyncio
 import math
 import time
+from collections import Counter
 from collections.abc import Coroutine, Mapping
 from dataclasses import replace
 from typing import Any
@@ -38,6 +39,7 @@ from actors.edge import EdgeActor
 from actors.edge_parts import EdgeTask, ModuleClock, OperatorDesk
 from actors.scheme_to_subtasks import (
     generation_context,
+    offered_skills,
     rank_schemes,
     scheme_subtasks,
     subtask_message,
@@ -325,7 +327,7 @@ class MissionEdge(EdgeActor):
         robots = tuple(
             RobotProfile(r, t, frozenset(self.domain.robot_types[t].skills))
             for r, t in sorted(self.robot_types.items())
-            if r in self.alive
+            if r in self.healthy
         )
         return GroupProfile(self.group, robots)
 
@@ -425,7 +427,18 @@ class MissionEdge(EdgeActor):
                 self._last_replan = max(0.0, self.now())
             self.modules.record("subtask_assignment", time.perf_counter() - started, trigger)
         for decision in decisions:
-            self._send(decision)
+            if isinstance(decision, rolling.Recall):
+                self._recall(decision)
+            else:
+                self._send(decision)
+
+    def _recall(self, recall: Any) -> None:
+        """A dispatched subtask is withdrawn (a predecessor runs again): forget its round,
+        so the robots' reports on it are ignored; they get new orders when re-planned."""
+        self.round.pop(recall.subtask, None)
+        for dispatch_id, (subtask_id, _robot) in list(self.sent.items()):
+            if subtask_id == recall.subtask:
+                del self.sent[dispatch_id]
 
     def _refresh_positions(self) -> None:
         """Idle robots are where their last state says (they may patrol meanwhile)."""
@@ -584,24 +597,32 @@ class MissionEdge(EdgeActor):
             )
 
     # ------------------------------------------------------------------ robots
-    async def _on_liveliness(self, key: str, alive: bool) -> None:
-        before = set(self.alive)
-        await super()._on_liveliness(key, alive)
-        for robot_id in self.alive - before:
-            if robot_id not in self.dispatcher.robots:
-                await self.assign(
-                    rolling.RobotJoined(max(0.0, self.now()), self._robot_json(robot_id)),
-                    "robot_joined",
-                )
+    async def _evaluate(self, robot_id: str) -> None:
+        """Health changes of a member (base class); a newly healthy one joins the dispatcher."""
+        await super()._evaluate(robot_id)
+        if robot_id in self.healthy and robot_id not in self.dispatcher.robots:
+            joined = rolling.RobotJoined(max(0.0, self.now()), self._robot_json(robot_id))
+            await self.assign(joined, "robot_joined")
 
     def _robot_json(self, robot_id: str) -> dict[str, Any]:
         robot_type = self.robot_types[robot_id]
         state = self.latest.get(robot_id)
         spec = next(r for r in self.config.robots if r.robot_id == robot_id)
         where = (state.position.x, state.position.y) if state else spec.position[:2]
+        holders: Counter[str] = Counter(
+            skill
+            for member_type in self.robot_types.values()
+            for skill in self.domain.robot_types[member_type].skills
+        )
+        required = {
+            skill
+            for task_type in self.domain.task_types()
+            for skill, _ in self.domain.feature_types[task_type].required_skills
+        }
+        own = sorted(self.domain.robot_types[robot_type].skills)
         return {
             "id": robot_id,
-            "skills": sorted(self.domain.robot_types[robot_type].skills),
+            "skills": offered_skills(own, holders, required),
             "position": [float(where[0]), float(where[1])],
             "speed": spec.speed,
         }

@@ -1,0 +1,128 @@
+"""Focused tests per event trigger: which modules of the edge each one wakes (ModuleTiming
+counts by module and trigger), and bad input the edge must survive."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.system.edge_rig import edge_rig
+from tests.system.mission_helpers import feature, small_scenario
+
+pytestmark = pytest.mark.slow
+
+
+def scenario(tmp_path):
+    features = (
+        feature("f001", "trapped_person", 150, 150)
+        + feature("f002", "water", 160, 150)
+        + feature("f003", "alkane_gas_flame", 300, 300)
+    )
+    return small_scenario(tmp_path, features)
+
+
+async def test_new_task_wakes_detection_generation_and_assignment(tmp_path) -> None:
+    """A confident task sighting: detection once, then generation and assignment; done."""
+    async with edge_rig(scenario(tmp_path)) as rig:
+        rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
+        await rig.until(lambda: rig.cloud.states().get("f001") == "completed", wall=15.0)
+        assert rig.counts("detection") == 1
+        assert rig.counts("subtask_generation", "group_plan") == 1
+        assert rig.counts("subtask_assignment", "group_plan") == 1
+        assert rig.counts("subtask_assignment", "progress") >= 3  # one per finished step
+        assert rig.counts("subtask_generation") == 1  # nothing else regenerated
+        states = [s.state for s in rig.cloud.statuses if s.task_id == "f001"]
+        assert states[:3] == ["assigned", "generating", "scheduled"]
+
+
+async def test_resources_wake_context_analysis_only(tmp_path) -> None:
+    """A new resource type, then a new instance: events, reports, no planning module."""
+    async with edge_rig(scenario(tmp_path)) as rig:
+        before = rig.counts("subtask_assignment")
+        rig.see("g1_uav1", "f002", "water", 160, 150)
+        await rig.until(lambda: "new_resource_type" in rig.cloud.event_kinds())
+        rig.see("g1_uav2", "f009", "water", 10, 10)
+        await rig.until(lambda: "new_resource_instance" in rig.cloud.event_kinds())
+        assert rig.counts("context_analysis") == 2
+        assert rig.counts("subtask_generation") == 0
+        assert rig.counts("subtask_assignment") == before
+        assert set(rig.edge.analyzer.resources["water"]) == {"f002", "f009"}
+
+
+async def test_robot_failure_wakes_assignment_not_generation(tmp_path) -> None:
+    """A member's token vanishing: robot_failure event and one re-assignment, no generation."""
+    async with edge_rig(scenario(tmp_path)) as rig:
+        await rig.robots["g1_ugv1"].stop()
+        await rig.until(lambda: "robot_failure" in rig.cloud.event_kinds())
+        await rig.until(lambda: rig.counts("subtask_assignment", "robot_failure") == 1)
+        assert "g1_ugv1" not in rig.edge.dispatcher.robots
+        assert rig.counts("subtask_generation") == 0
+
+
+def fail_explorations(dispatch):
+    if dispatch.subtask.skill.endswith("exploration"):
+        return "failed", f"exploration_timeout: no {dispatch.subtask.resource} found"
+    return "succeeded", ""
+
+
+async def test_exploration_timeout_switches_scheme(tmp_path) -> None:
+    """Exploration fails: event, operator asked, the dispatcher moves to another scheme."""
+    async with edge_rig(scenario(tmp_path), policy=fail_explorations) as rig:
+        rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)  # no valve or water known
+        await rig.until(lambda: "exploration_timeout" in rig.cloud.event_kinds(), wall=15.0)
+        await rig.until(lambda: rig.counts("subtask_assignment", "exploration_timeout") >= 1)
+        kinds = [r.kind for r in rig.operator.requests]
+        await rig.until(lambda: "exploration_failure" in [r.kind for r in rig.operator.requests])
+        assert "scheme_confirmation" in kinds
+        explored = {
+            d.subtask.resource
+            for robot in rig.robots.values()
+            for d in robot.dispatches
+            if d.subtask.skill.endswith("exploration")
+        }
+        await rig.until(
+            lambda: (
+                len(
+                    {
+                        d.subtask.resource
+                        for robot in rig.robots.values()
+                        for d in robot.dispatches
+                        if d.subtask.skill.endswith("exploration")
+                    }
+                )
+                == 2
+            ),
+            wall=15.0,
+        )
+        assert explored  # the first scheme's search ran before the switch
+
+
+async def test_malformed_observations_are_rejected_and_the_edge_carries_on(tmp_path) -> None:
+    """Garbage and schema-invalid payloads are counted as rejected; the next one works."""
+    import msgpack
+
+    async with edge_rig(scenario(tmp_path)) as rig:
+        key = rig.setup.config.keys.robot_observation("g1_uav1")
+        rig.bus.put(key, b"\xc1garbage")
+        body = {
+            "observation_id": "x",
+            "robot_id": "g1_uav1",
+            "feature_type": "water",
+            "kind": "nonsense",
+            "position": {"x": "a"},
+            "time": -1,
+        }
+        rig.bus.put(key, msgpack.packb({"v": 1, "type": "observation", "body": body}))
+        await rig.until(lambda: sum(rig.edge.metrics.rejected.values()) >= 2)
+        rig.see("g1_uav1", "f002", "water", 160, 150)
+        await rig.until(lambda: "new_resource_type" in rig.cloud.event_kinds())
+
+
+async def test_an_absent_operator_gets_safe_defaults(tmp_path) -> None:
+    """Nobody answers: the low-confidence detection is confirmed and the scheme accepted
+    at their deadlines, and the task still gets done."""
+    async with edge_rig(scenario(tmp_path), operator=False, speedup=40.0) as rig:
+        rig.see("g1_uav1", "f001", "trapped_person", 150, 150, confidence=0.5)
+        await rig.until(lambda: rig.cloud.states().get("f001") == "completed", wall=20.0)
+        resolutions = {r.kind.value: (r.by, r.choice) for r in rig.edge.desk.resolutions}
+        assert resolutions["low_confidence_detection"] == ("default", "confirm")
+        assert resolutions["scheme_confirmation"] == ("default", "accept")
