@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+from typing import Any
 
 import pytest
 from structlog.testing import capture_logs
@@ -133,7 +134,7 @@ async def test_request_timeout_and_teardown_fail_pending_requests(buses) -> None
     # the slow actor is busy with a heartbeat for 3 s; our ping waits in its inbox
     second.put(KEYS.heartbeat("tool", "x"), encode(Heartbeat(actor_id="x", role="tool", time=0)))
     await _until(lambda: "receive heartbeat" in journal)
-    waiting = asyncio.ensure_future(
+    waiting: asyncio.Future[Any] = asyncio.ensure_future(
         requester.request(KEYS.rpc("slow"), Ping(nonce=2), timeout=10.0)
     )
     await asyncio.sleep(0.3)
@@ -155,7 +156,7 @@ async def test_queued_requests_are_answered_stopped_at_teardown(buses) -> None:
     await asyncio.sleep(0.3)
     second.put(KEYS.heartbeat("tool", "x"), encode(Heartbeat(actor_id="x", role="tool", time=0)))
     await _until(lambda: "receive heartbeat" in journal)
-    waiting = asyncio.ensure_future(
+    waiting: asyncio.Future[Any] = asyncio.ensure_future(
         sup_a.actors["a"].request(KEYS.rpc("slow"), Ping(nonce=3), timeout=5.0)
     )
     await asyncio.sleep(0.3)
@@ -170,7 +171,9 @@ async def test_supervisor_restarts_within_budget_then_gives_up(buses) -> None:
     """Crashes restart the actor, are reported on the events key, and stop after the budget."""
     first, second = buses
     reported: list[ActorFailure] = []
-    second.subscribe(KEYS.event("actor_failure"), lambda s: reported.append(decode(s.payload)))
+    second.subscribe(
+        KEYS.event("actor_failure"), lambda s: reported.append(decode(s.payload, ActorFailure))
+    )
     journal: list[str] = []
     supervisor = Supervisor(first, KEYS, RestartPolicy(max_restarts=2, window=30, backoff=0.05))
     supervisor.start("crashy", lambda: Recorder("crashy", journal, crash_on=7))

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import asyncio
+import functools
 import io
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -77,9 +79,11 @@ async def test_edge_state_lookup_cloud_view_and_robot_execution() -> None:
         supervisor = Supervisor(bus, keys)
         clock = SimClock(wall_start=time.time())
         for actor_id in config.actor_ids:
-            supervisor.start(actor_id, lambda a=actor_id: build_actor(config, a, clock))
+            supervisor.start(actor_id, functools.partial(build_actor, config, actor_id, clock))
         progress: list[Progress] = []
-        bus.subscribe(keys.robot_progress("ugv-1"), lambda s: progress.append(decode(s.payload)))
+        bus.subscribe(
+            keys.robot_progress("ugv-1"), lambda s: progress.append(decode(s.payload, Progress))
+        )
         await asyncio.sleep(1.0)
         replies = await bus.get(keys.robot_state_query("ugv-1"), encode(StatusQuery()))
         state = decode(replies[0].payload, RobotState)
@@ -114,6 +118,6 @@ async def test_edge_state_lookup_cloud_view_and_robot_execution() -> None:
             await asyncio.sleep(0.05)
         states = [p.state for p in progress]
         assert states[0] == "pending" and "running" in states and states[-1] == "succeeded"
-        robot = supervisor.actors["ugv-1"]
+        robot: Any = supervisor.actors["ugv-1"]  # a RobotActor
         assert robot.position == Position(x=4.0, y=3.0) and robot.completed == ["st-1"]
         await supervisor.stop_all()

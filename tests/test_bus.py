@@ -48,7 +48,7 @@ async def test_pub_sub_across_sessions_runs_handlers_on_the_loop() -> None:
         for nonce in range(5):
             first.put(f"test/bus/{nonce}", encode(Ping(nonce=nonce)))
         await _until(lambda: len(received) == 5)
-        assert [decode(s.payload).nonce for s in received] == [0, 1, 2, 3, 4]
+        assert [decode(s.payload, Ping).nonce for s in received] == [0, 1, 2, 3, 4]
         assert all(s.encoding == "application/msgpack" for s in received)
         assert all(on_loop)
     finally:
@@ -61,7 +61,7 @@ async def test_get_and_queryable_across_sessions() -> None:
     first, second = await _pair()
 
     def answer(query: BusQuery) -> None:
-        ping = decode(query.payload or b"")
+        ping = decode(query.payload or b"", Ping)
         # answer asynchronously, as an actor does from its inbox
         asyncio.get_running_loop().call_later(
             0.05, query.reply, encode(Pong(nonce=ping.nonce, responder="second"))

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -210,7 +211,7 @@ def test_deploy_config_errors_name_the_field(tmp_path: Path) -> None:
     bad.write_text('swarm = "x.toml"\nrouter = 5\n')
     with pytest.raises(ConfigError, match="router"):
         load_deploy_config(bad)
-    cases = {
+    cases: dict[str, dict[str, Any]] = {
         "robots[0].group": {
             "edges": [{"id": "e", "group": "g"}],
             "robots": [{"id": "r", "type": "uav", "group": "h"}],

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import asyncio
+import functools
 import random
 import time
 from collections import Counter
+from typing import Any
 
 import msgpack
 import pytest
@@ -113,10 +115,12 @@ async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() ->
     clock = SimClock(wall_start=time.time())
     rng = random.Random(20261213)
     progress: list[Progress] = []
-    attacker.subscribe(KEYS.robot_progress("uav-1"), lambda s: progress.append(decode(s.payload)))
+    attacker.subscribe(
+        KEYS.robot_progress("uav-1"), lambda s: progress.append(decode(s.payload, Progress))
+    )
     try:
         for actor_id in SWARM.actor_ids:
-            supervisor.start(actor_id, lambda a=actor_id: build_actor(SWARM, a, clock))
+            supervisor.start(actor_id, functools.partial(build_actor, SWARM, actor_id, clock))
         await _until(
             lambda: (
                 len(supervisor.actors) == 4
@@ -125,10 +129,10 @@ async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() ->
             10,
         )
         await asyncio.sleep(0.5)
-        actors = dict(supervisor.actors)
+        actors: dict[str, Any] = dict(supervisor.actors)  # cloud, edge and robot attributes
         subscribed = {k for a in actors.values() for k in a.subscribed}
         assert subscribed == set(ACCEPTS), subscribed
-        expected = Counter()
+        expected: Counter[str] = Counter()
         with capture_logs() as logs:
             for key_expr, tag in ACCEPTS.items():
                 payloads = malformed_payloads(rng, PER_KEY + 50, tag)

@@ -6,6 +6,7 @@ import contextlib
 import dataclasses
 import json
 import math
+from typing import Any
 
 import msgpack
 import pytest
@@ -26,7 +27,7 @@ from protocols import (
 )
 from protocols.samples import sample_messages
 
-SAMPLES = sample_messages()
+SAMPLES: dict[str, Any] = sample_messages()  # dataclasses.fields() wants concrete types
 TAGS = sorted(MESSAGE_TYPES)
 
 
@@ -183,8 +184,9 @@ def test_semantic_constraints() -> None:
         RobotState(robot_id="a", group_id="g", robot_type="uav", position=here, time=0, battery=2)
     with pytest.raises(MessageError, match="mode"):
         RobotState(
-            robot_id="a", group_id="g", robot_type="uav", position=here, time=0, mode="dancing"
-        )  # type: ignore[arg-type]
+            robot_id="a", group_id="g", robot_type="uav", position=here, time=0,
+            mode="dancing",  # type: ignore[arg-type]
+        )
     with pytest.raises(MessageError, match="time"):
         RobotState(robot_id="a", group_id="g", robot_type="uav", position=here, time=-1)
     with pytest.raises(MessageError, match="x"):

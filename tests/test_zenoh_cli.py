@@ -153,6 +153,7 @@ async def test_ltlswarm_watch_liveliness_lists_tokens() -> None:
         stdout=asyncio.subprocess.PIPE,
         cwd=ROOT,
     )
+    assert process.stdout is not None
     try:
         line = await asyncio.wait_for(process.stdout.readline(), 30)
         code = await asyncio.wait_for(process.wait(), 10)
