@@ -48,7 +48,7 @@ from actors.cloud import CloudActor
 from actors.cloud_allocation import GroupView, TaskToAllocate
 from actors.cloud_state import CloudTask, MissionRun, plan_tasks
 from actors.missions_builder import abbreviation_of
-from actors.store import Store
+from actors.store import Store, StoreError
 from actors.swarm_config import SwarmConfig
 from protocols.clock import SimClock
 from protocols.messages import (
@@ -114,6 +114,7 @@ class MissionCloud(CloudActor):
         self.requests: dict[str, str] = {}  # operator request id -> abbreviation asked about
         self.pending_since: float | None = None  # mission time the oldest pending task waits
         self.timings: list[ModuleTiming] = []  # every invocation, also published
+        self.handler_failures = 0  # messages whose handling raised (logged, not fatal)
         self._mission_seq = 0
         self._request_seq = 0
         self._tick_queued = False
@@ -160,16 +161,22 @@ class MissionCloud(CloudActor):
         from actors import cloud_flow, cloud_intake
 
         msg = envelope.message
-        if isinstance(msg, TaskInstance):
-            await cloud_intake.on_task_instance(self, msg)
-        elif isinstance(msg, TaskStatus):
-            await cloud_flow.on_task_status(self, msg)
-        elif isinstance(msg, ResourceReport):
-            await cloud_intake.on_resource(self, msg)
-        elif isinstance(msg, MissionSpec):
-            await cloud_intake.on_mission_spec(self, msg)
-        elif isinstance(msg, OperatorResponse):
-            await cloud_intake.on_operator_response(self, msg)
+        handlers: dict[type, Callable[..., Any]] = {
+            TaskInstance: cloud_intake.on_task_instance,
+            TaskStatus: cloud_flow.on_task_status,
+            ResourceReport: cloud_intake.on_resource,
+            MissionSpec: cloud_intake.on_mission_spec,
+            OperatorResponse: cloud_intake.on_operator_response,
+        }
+        handler = handlers.get(type(msg))
+        if handler is not None:
+            try:
+                await handler(self, msg)
+            except (ValueError, KeyError, StoreError) as error:
+                # one bad message must not take the cloud down (a restart would not help)
+                self.handler_failures += 1
+                self.log.error("cloud.message_failed", tag=msg.TAG, key=envelope.key,
+                               error=repr(error))
         return await super().on_receive(envelope)
 
     async def on_member_lost(self, role: str, actor_id: str) -> None:
@@ -198,6 +205,7 @@ class MissionCloud(CloudActor):
             states[task.state] = states.get(task.state, 0) + 1
         detail.update({f"tasks.{k}": str(v) for k, v in sorted(states.items())})
         detail["missions"] = str(len(self.missions))
+        detail["handler_failures"] = str(self.handler_failures)
         return detail
 
     # ------------------------------------------------------------------ facilities

@@ -151,3 +151,71 @@ async def test_supervisor_restart_resumes_from_the_store(tmp_path):
         assert done[0].trace == ("tp_1", "af_1")
         await supervisor.stop_all()
         await running.stop_all()
+
+
+async def test_random_valid_traffic_never_stops_the_cloud(tmp_path):
+    """150 random (schema-valid, semantically wild) messages: the cloud keeps working."""
+    import random
+
+    from planners.subtasks.domain import load_domain
+    from protocols.messages import MissionSpec, OperatorResponse, Position, TaskInstance
+    from protocols.mission import ResourceReport
+
+    rng = random.Random(8)
+    domain = load_domain()
+    types = [*domain.task_types(), "alien_goo", "x"]
+    skills = [*domain.skills, "teleportation"]
+    states = ["assigned", "generating", "scheduled", "running", "completed", "failed",
+              "escalated", "cancelled"]
+    tokens = ["tp_1", "af_2", "F", "G", "U", "!", "&", "|", "(", ")", "htlf_3", "X", "nope_9"]
+    config = small_swarm("faults-random")
+    keys, clock = config.keys, fast_clock(10.0)
+    async with two_sessions() as (first, second):
+        running = Running()
+        probe = running.start(Probe(keys, clock), second)
+        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
+                                           settings=_settings(tmp_path)), first)
+        runner = running.tasks[-1][1]
+        await probe.until(lambda: cloud.subscribed)
+        await asyncio.sleep(0.3)
+        for step in range(150):
+            choice = rng.random()
+            task_id = f"R{rng.randint(0, 15)}"
+            group = rng.choice(["g1", "g2", "g9"])
+            if choice < 0.3:
+                probe.publish(keys.tasks(), TaskInstance(
+                    task_id=task_id, task_type=rng.choice(types), category="other", site="s",
+                    position=Position(x=rng.uniform(-50, 1050), y=rng.uniform(-50, 1050)),
+                    proposition=rng.choice(["t", "tp_1", "af_99", ""]) or "p",
+                    detected_by=rng.choice(["g1_uav0", "ghost"]), detected_at=float(step),
+                    attributes={"required_skills": ",".join(rng.sample(skills, 2))}))
+            elif choice < 0.75:
+                probe.status(task_id, group, rng.choice(states),
+                             missing_skills=tuple(rng.sample(skills, rng.randint(0, 2))),
+                             detail=rng.choice(["", "x" * 300]))
+            elif choice < 0.85:
+                formula = " ".join(rng.choice(tokens) for _ in range(rng.randint(1, 9)))
+                probe.publish(keys.missions(), MissionSpec(mission_id=f"op{step}",
+                                                           formula=formula))
+            elif choice < 0.93:
+                probe.publish(keys.operator_responses(group), OperatorResponse(
+                    request_id=rng.choice(list(cloud.requests) or ["nothing"]),
+                    operator_id="op", decision=rng.choice(["accept", "reject", "edit"]),
+                    choice=rng.choice([None, "approve", "bogus"]), edits={"a": "b"},
+                    time=float(step)))
+            else:
+                probe.publish(keys.resources(group), ResourceReport(
+                    resource_id=task_id, resource_type="water", position=Position(x=1, y=2),
+                    group_id=group, reported_by="r", time=float(step),
+                    available=rng.random() < 0.5))
+            await asyncio.sleep(0.005)
+        await asyncio.sleep(1.5)
+        assert not runner.done(), "the cloud stopped"
+        probe.task("FINAL", "damaged_tank", 5.0, 5.0, "g1_uav0")
+        await probe.until(lambda: "FINAL" in _latest(probe), timeout=15.0)
+        for task_id, (group, planned) in _latest(probe).items():
+            task = cloud.tasks[task_id]
+            assert task.open and task.group == group
+            assert all(a in cloud.tasks and not cloud.tasks[a].final for a in planned.after)
+        assert cloud.handler_failures == 0
+        await running.stop_all()
