@@ -49,7 +49,7 @@ SUMMARY = "run_summary.json"
 DEPLOY_FIELDS = {"router", "start_router", "mission"}
 MISSION_FIELDS = {
     "scenario", "swarm", "speedup", "seed", "duration_s", "startup_s", "report", "faults",
-    "operator", "vehicles",
+    "operator", "vehicles", "sim_base_port",
 }
 
 
@@ -69,6 +69,7 @@ class MissionDeploy:
     faults: bool
     operator: str
     vehicles: str
+    sim_base_port: int = 15760
 
 
 def is_mission_config(path: str | Path) -> bool:
@@ -135,6 +136,7 @@ def load_mission_deploy(path: str | Path) -> MissionDeploy:
         faults=faults,
         operator=mission.get("operator", "scripted"),
         vehicles=mission.get("vehicles", "kinematic"),
+        sim_base_port=_port(mission.get("sim_base_port", 15760), "mission.sim_base_port"),
     )
 
 
@@ -156,6 +158,12 @@ def _positive(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
         raise ConfigError(f"{name}: expected a number > 0, got {value!r}")
     return float(value)
+
+
+def _port(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 1024 <= value <= 65000:
+        raise ConfigError(f"{name}: expected a port number in 1024..65000, got {value!r}")
+    return value
 
 
 def with_overrides(deploy: MissionDeploy, **overrides: Any) -> MissionDeploy:
@@ -297,6 +305,8 @@ async def run_process(
     status = 0
     try:
         factories, sink = _factories(setup, name, run_dir)
+        if name.startswith("robots-") and deploy.vehicles == "simulated":
+            _drive(setup, factories, hosted, deploy.sim_base_port)
         for actor_id in hosted:
             run.supervisor.start(actor_id, factories[actor_id])
         if name.startswith("robots-") and deploy.faults:
@@ -335,6 +345,18 @@ def _factories(setup: Any, name: str, run_dir: Path) -> tuple[dict[str, Any], An
         sink.out_dir = run_dir
         factories.update(extras)
     return factories, sink
+
+
+def _drive(setup: Any, factories: dict[str, Any], hosted: list[str], base_port: int) -> None:
+    """Robots with a simulated vehicle get a driven body (actors.mission_vehicles)."""
+    from actors.mission_vehicles import DrivenMissionRobot, vehicle_plan
+
+    for vehicle in vehicle_plan(setup, base_port):
+        if vehicle.robot_id in hosted:
+            build = factories[vehicle.robot_id]
+            factories[vehicle.robot_id] = (
+                lambda build=build, config=vehicle.driver: DrivenMissionRobot.adopt(build(), config)
+            )
 
 
 async def _snapshot_at_end(run: ProcessRun, stop: asyncio.Event) -> None:

@@ -40,7 +40,13 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             seed=args.seed,
             startup_s=args.startup,
         )
-        names = process_names(load_setup(deploy, time.time()))
+        setup = load_setup(deploy, time.time())
+        names = process_names(setup)
+        vehicles = []
+        if deploy.vehicles == "simulated":
+            from actors.mission_vehicles import vehicle_plan
+
+            vehicles = vehicle_plan(setup, deploy.sim_base_port)
     except (ConfigError, ValueError, OSError) as error:
         print(f"deploy: {error}", file=sys.stderr)
         return 2
@@ -74,14 +80,17 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             common += ["--duration", repr(deploy.duration_s)]
         if deploy.seed is not None:
             common += ["--seed", str(deploy.seed)]
+        for vehicle in vehicles:
+            deployment.start(f"sim-{vehicle.robot_id}", list(vehicle.argv))
         recorder = None
         for name in names:
             child = deployment.start(name, ["actor", "--id", name, *common])
             if name == "recorder":
                 recorder = child
         print(
-            f"deploy: {len(names)} mission processes through {deploy.router}; simulated time 0 "
-            f"in {deploy.startup_s:g} s, speed-up {deploy.speedup:g}; run dir {deploy.report}",
+            f"deploy: {len(names)} mission processes and {len(vehicles)} simulated vehicles "
+            f"through {deploy.router}; simulated time 0 in {deploy.startup_s:g} s, "
+            f"speed-up {deploy.speedup:g}; run dir {deploy.report}",
             flush=True,
         )
         while not stop_requested:

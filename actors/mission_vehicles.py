@@ -1,0 +1,148 @@
+"""Simulated vehicles of a mission deployment, and the mission robot that drives one.
+
+With `vehicles = "simulated"` in a mission deploy config, every helicopter and multirotor
+flies a MAVLink copter simulator (`ltlswarm sitl --type copter`) and every legged robot
+walks a quadruped simulator (`ltlswarm quadruped-sim`), each its own OS process started by
+deploy; wheeled and tracked ground robots keep their kinematic body.
+
+- `vehicle_plan(setup, base_port)` -> one `Vehicle` per simulated robot: its simulator's
+  command line (port `base_port + k` for the k-th such robot in swarm order, home at the
+  robot's start, the robot type's cruise speed, the mission's speed-up) and the
+  `drivers.config.make_driver` config the robot uses to reach it. Deploy and the robots
+  processes compute the same plan from the same setup.
+- `DrivenMissionRobot`: a `MissionRobot` whose travel (`_travel_to`) and idle patrol go
+  through the driver; its published position is the vehicle's (x, y) from the driver's
+  state stream. A lost link (simulator gone) fails the subtask in progress with the
+  driver's reason, and the robot stops itself so that its liveliness token vanishes like
+  any robot failure.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from dataclasses import dataclass
+from typing import Any
+
+from actors.mission_robot import MissionRobot
+from protocols.messages import Position
+
+SIMULATORS = {"uheli": "copter", "uav": "copter", "dog": "quadruped"}
+DEFAULT_BASE_PORT = 15760
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """One simulated vehicle: how to start it and how its robot reaches it."""
+
+    robot_id: str
+    simulator: str  # copter or quadruped
+    port: int
+    argv: tuple[str, ...]  # ltlswarm arguments of the simulator process
+    driver: dict[str, Any]  # make_driver config
+
+
+def vehicle_plan(setup: Any, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle]:
+    """The simulated vehicles of a setup (see module docstring)."""
+    from drivers.geo import offset
+    from drivers.sitl.server import DEFAULT_HOME
+
+    speedup = setup.clock.speedup
+    origin = {"lat": DEFAULT_HOME.lat, "lon": DEFAULT_HOME.lon, "alt": DEFAULT_HOME.alt}
+    plan = []
+    for robot in setup.config.robots:
+        simulator = SIMULATORS.get(robot.robot_type)
+        if simulator is None:
+            continue
+        port = base_port + len(plan)
+        x, y = robot.position[0], robot.position[1]
+        if simulator == "copter":
+            home = offset(DEFAULT_HOME, y, x)
+            argv = ("sitl", "--type", "copter", "--port", str(port), "--sysid",
+                    str(len(plan) % 254 + 1), "--speed", repr(robot.speed), "--speedup",
+                    repr(speedup), "--home", f"{home.lat!r},{home.lon!r},{home.alt!r}")
+            driver = {"id": robot.robot_id, "driver": "mavlink", "vehicle_type": "copter",
+                      "connection": f"tcp:127.0.0.1:{port}", "max_speed": robot.speed,
+                      "origin": origin, "time_scale": speedup}
+        else:
+            argv = ("quadruped-sim", "--port", str(port), "--speedup", repr(speedup),
+                    "--x", repr(x), "--y", repr(y))
+            driver = {"id": robot.robot_id, "driver": "quadruped", "port": port,
+                      "time_scale": speedup}
+        plan.append(Vehicle(robot.robot_id, simulator, port, argv, driver))
+    return plan
+
+
+class DrivenMissionRobot(MissionRobot):
+    """A mission robot whose body is a simulated vehicle behind a driver."""
+
+    def __init__(self, *args: Any, driver_config: dict[str, Any], **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._take_body(driver_config)
+
+    @classmethod
+    def adopt(cls, robot: MissionRobot, driver_config: dict[str, Any]) -> DrivenMissionRobot:
+        """Give a robot built by `MissionSetup.robot` (same arguments as in the demo) a
+        driven body, before it starts."""
+        robot.__class__ = cls
+        assert isinstance(robot, DrivenMissionRobot)
+        robot._take_body(driver_config)
+        return robot
+
+    def _take_body(self, driver_config: dict[str, Any]) -> None:
+        self.driver_config = dict(driver_config)
+        self.driver: Any = None
+        self._route = self.patrol
+        self.patrol = ()  # MissionRobot's kinematic patrol is replaced by _patrol_loop
+
+    async def on_start(self) -> None:
+        from drivers.config import make_driver
+
+        self.driver = make_driver(self.driver_config)
+        outcome = None
+        for _attempt in range(20):  # the simulator process may still be starting
+            outcome = await self.driver.connect()
+            if outcome.ok:
+                break
+            await asyncio.sleep(0.5)
+        if outcome is None or not outcome.ok:
+            raise RuntimeError(f"{self.actor_id}: no vehicle ({outcome and outcome.reason})")
+        self.spawn(self._follow_states())
+        if self._route:
+            self.spawn(self._patrol_loop())
+        await super().on_start()
+
+    async def on_stop(self) -> None:
+        if self.driver is not None:
+            with contextlib.suppress(Exception):
+                await self.driver.close()
+        await super().on_stop()
+
+    async def _follow_states(self) -> None:
+        async for state in self.driver.states():
+            self.position = Position(x=state.x, y=state.y, z=self.position.z)
+
+    async def _travel_to(self, target: Position) -> None:
+        from drivers.base import Site
+
+        outcome = await self.driver.goto(Site(target.x, target.y), speed=self.spec.speed,
+                                         tolerance=2.0)
+        if not outcome.ok and self.driver.failed.is_set():
+            raise RuntimeError(f"vehicle lost: {self.driver.failure_reason}")
+
+    async def _patrol_loop(self) -> None:
+        """While idle, fly the patrol loop through the driver (a dispatch supersedes it)."""
+        from drivers.base import Site
+
+        waypoint = 0
+        while not self.driver.failed.is_set():
+            if self.current is not None:
+                await asyncio.sleep(0.2)
+                continue
+            x, y = self._route[waypoint % len(self._route)]
+            self.mode, self.speed = "moving", self.spec.speed
+            outcome = await self.driver.goto(Site(x, y), speed=self.spec.speed, tolerance=3.0)
+            if outcome.ok:
+                waypoint += 1
+            else:
+                await asyncio.sleep(0.2)
