@@ -53,4 +53,6 @@ def parse_geo(text: str) -> GeoPoint:
     lat, lon = values[0], values[1]
     if not -90.0 <= lat <= 90.0 or not -180.0 <= lon <= 180.0:
         raise ValueError(f"latitude/longitude out of range in {text!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"non-finite coordinate in {text!r}")
     return GeoPoint(lat, lon, values[2] if len(values) > 2 else 0.0)

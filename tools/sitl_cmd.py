@@ -22,7 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instance", "-I", type=int, default=0,
                         help="instance N listens on TCP 5760 + 10*N (default 0)")
     parser.add_argument("--home", default=None,
-                        help="home as LAT,LON[,ALT[,HEADING]] (default ArduPilot's CMAC)")
+                        help="home as LAT,LON[,ALT[,HEADING]] as ArduPilot takes it; the heading "
+                             "is ignored; write --home=-35.36,... when it starts with a minus "
+                             "(default ArduPilot's CMAC)")
     parser.add_argument("--speed", type=float, default=2.0,
                         help="maximum ground speed in m/s (table S2: 2.0)")
     parser.add_argument("--speedup", "--time-scale", dest="speedup", type=float, default=1.0,

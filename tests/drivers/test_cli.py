@@ -21,6 +21,7 @@ def keep_logging_config() -> Iterator[None]:
 @pytest.mark.parametrize(("argv", "message"), [
     (["sitl", "--home", "95,1"], "out of range"),
     (["sitl", "--home", "north,south"], "non-numeric"),
+    (["sitl", "--home=-35.36,149.16,nan"], "non-finite coordinate"),
     (["sitl", "--instance", "99999"], "instance must be in"),
     (["sitl", "--speed", "0"], "must be positive"),
     (["sitl", "--log-level", "loud"], "unknown log level"),
@@ -43,3 +44,17 @@ def test_unknown_vehicle_type_rejected_by_argparse(capsys: pytest.CaptureFixture
         main(["sitl", "--type", "plane"])
     assert exit_info.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_southern_home_as_documented_parses() -> None:
+    """The docs' `--home=-35.3632,149.1652,584` (a leading minus) parses to that point."""
+    import argparse
+
+    from drivers.geo import parse_geo
+    from tools.sitl_cmd import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["--type", "rover", "--home=-35.3632,149.1652,584"])
+    home = parse_geo(args.home)
+    assert (home.lat, home.lon, home.alt) == (-35.3632, 149.1652, 584.0)
