@@ -72,8 +72,13 @@ def run(args: argparse.Namespace) -> int:
     except InstanceError as error:
         print(f"ltlswarm allocate: invalid instance: {error}", file=sys.stderr)
         return 2
-    if args.budget is not None and args.budget < 0:
-        print("ltlswarm allocate: --budget must be >= 0", file=sys.stderr)
+    if args.budget is not None and not args.budget >= 0:  # also refuses nan
+        print(f"ltlswarm allocate: --budget must be a number >= 0, got {args.budget}",
+              file=sys.stderr)
+        return 2
+    if args.max_expansions is not None and args.max_expansions < 0:
+        print(f"ltlswarm allocate: --max-expansions must be >= 0, got {args.max_expansions}",
+              file=sys.stderr)
         return 2
     result = Allocator(instance).solve(budget=args.budget, max_expansions=args.max_expansions)
     if args.json:

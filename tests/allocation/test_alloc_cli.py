@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from tools.cli import main
 
 INSTANCE = {
@@ -73,3 +75,13 @@ def test_allocate_reads_standard_input(monkeypatch, capsys) -> None:  # type: ig
     monkeypatch.setattr("sys.stdin", io.StringIO(json.dumps(INSTANCE)))
     assert main(["allocate", "-", "--json", "--max-expansions", "50"]) == 0
     assert json.loads(capsys.readouterr().out)["trace"] == ["a1", "b1"]
+
+
+@pytest.mark.parametrize(("option", "value"), [("--budget", "-1"), ("--budget", "nan"),
+                                               ("--max-expansions", "-3")])
+def test_allocate_refuses_bad_budgets(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                      option: str, value: str) -> None:
+    """A negative or NaN budget exits 2 naming the option instead of searching nothing."""
+    assert main(["allocate", _write(tmp_path, INSTANCE), option, value]) == 2
+    captured = capsys.readouterr()
+    assert option in captured.err and value in captured.err and captured.out == ""
