@@ -176,14 +176,18 @@ async def _would_violate(cloud: MissionCloud, task: CloudTask) -> bool:
     return True
 
 
+def _dependent_groups(cloud: MissionCloud, task_id: str) -> set[str]:
+    """Groups holding an open task that waits for `task_id`."""
+    return {t.group for t in cloud.tasks.values() if t.open and t.group and task_id in t.after}
+
+
 async def withdraw(cloud: MissionCloud, task: CloudTask, cause: str) -> None:
-    """Cancel a task: TaskStatus cancelled and a plan revision without it."""
+    """Cancel a task: TaskStatus cancelled, plan revisions without it (and for its waiters)."""
     group = task.group
     task.state, task.cause = "cancelled", cause
     cloud.publish_status(task, "cancelled", cause)
     await persist(cloud, "withdraw", [task])
-    if group:
-        cloud.publish_plans({group})
+    cloud.publish_plans(({group} if group else set()) | _dependent_groups(cloud, task.task_id))
 
 
 async def complete_task(cloud: MissionCloud, task: CloudTask) -> None:

@@ -153,7 +153,8 @@ async def test_supervisor_restart_resumes_from_the_store(tmp_path):
         await running.stop_all()
 
 
-async def test_random_valid_traffic_never_stops_the_cloud(tmp_path):
+@pytest.mark.parametrize("seed", [1, 8])
+async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
     """150 random (schema-valid, semantically wild) messages: the cloud keeps working."""
     import random
 
@@ -161,14 +162,14 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path):
     from protocols.messages import MissionSpec, OperatorResponse, Position, TaskInstance
     from protocols.mission import ResourceReport
 
-    rng = random.Random(8)
+    rng = random.Random(seed)
     domain = load_domain()
     types = [*domain.task_types(), "alien_goo", "x"]
     skills = [*domain.skills, "teleportation"]
     states = ["assigned", "generating", "scheduled", "running", "completed", "failed",
               "escalated", "cancelled"]
     tokens = ["tp_1", "af_2", "F", "G", "U", "!", "&", "|", "(", ")", "htlf_3", "X", "nope_9"]
-    config = small_swarm("faults-random")
+    config = small_swarm(f"faults-random-{seed}")
     keys, clock = config.keys, fast_clock(10.0)
     async with two_sessions() as (first, second):
         running = Running()
@@ -215,7 +216,9 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path):
         await probe.until(lambda: "FINAL" in _latest(probe), timeout=15.0)
         for task_id, (group, planned) in _latest(probe).items():
             task = cloud.tasks[task_id]
-            assert task.open and task.group == group
-            assert all(a in cloud.tasks and not cloud.tasks[a].final for a in planned.after)
+            # a plan lists open tasks of its group (a completion needs no new revision)
+            assert task.state == "completed" or (task.open and task.group == group), task
+            # nothing waits for a task that will never complete
+            assert all(cloud.tasks[a].state not in ("failed", "cancelled") for a in planned.after)
         assert cloud.handler_failures == 0
         await running.stop_all()
