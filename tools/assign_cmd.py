@@ -29,8 +29,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log-level", default="warning", help="JSON logs to stderr at this level")
 
 
+def _option_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with the numeric options (None: nothing)."""
+    if not args.seconds >= 0:  # also refuses nan
+        return f"--seconds must be a number >= 0, got {args.seconds}"
+    if args.workers < 0:
+        return f"--workers must be >= 0 (0: CP-SAT's default), got {args.workers}"
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     configure_logging(args.log_level)
+    problem = _option_problem(args)
+    if problem is not None:
+        print(f"ltlswarm assign: {problem}", file=sys.stderr)
+        return 2
     try:
         text = sys.stdin.read() if args.instance == "-" else Path(args.instance).read_text()
         raw = json.loads(text)

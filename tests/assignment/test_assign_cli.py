@@ -54,3 +54,13 @@ def test_nothing_dispatchable_exits_1(tmp_path: Path) -> None:
     path = tmp_path / "hopeless.json"
     path.write_text(json.dumps(instance([robot("a", ["x"])], [subtask("s", "y")])))
     assert main(["assign", str(path), "--json"]) == 1
+
+
+@pytest.mark.parametrize(("option", "value"), [("--seconds", "-1"), ("--seconds", "nan"),
+                                               ("--workers", "-2")])
+def test_bad_numeric_options_exit_2(capsys: pytest.CaptureFixture[str], option: str,
+                                    value: str) -> None:
+    """A negative or NaN time bound, or negative workers, exits 2 naming the option."""
+    assert main(["assign", str(EXAMPLE), option, value]) == 2
+    captured = capsys.readouterr()
+    assert option in captured.err and value in captured.err and captured.out == ""
