@@ -118,15 +118,24 @@ async def test_request_reply_between_actors_on_two_sessions(buses) -> None:
     await sup_b.stop_all()
 
 
-async def test_request_timeout_and_teardown_fail_pending_requests(buses) -> None:
-    """No answer means RequestError(timeout); stopping the requester fails what it waits for."""
+async def _start_requester_and_slow(
+    buses, journal: list[str], delay: float
+) -> tuple[Supervisor, Supervisor]:
+    """Actor "a" on the first bus, "slow" (handles each item for `delay` s) on the second."""
     first, second = buses
-    journal: list[str] = []
     sup_a, sup_b = Supervisor(first, KEYS), Supervisor(second, KEYS)
     sup_a.start("a", lambda: Recorder("a", []))
-    sup_b.start("slow", lambda: Recorder("slow", journal, delay=3.0))
+    sup_b.start("slow", lambda: Recorder("slow", journal, delay=delay))
     await _until(lambda: "a" in sup_a.actors and "slow" in sup_b.actors)
     await asyncio.sleep(0.3)
+    return sup_a, sup_b
+
+
+async def test_request_timeout_and_teardown_fail_pending_requests(buses) -> None:
+    """No answer means RequestError(timeout); stopping the requester fails what it waits for."""
+    second = buses[1]
+    journal: list[str] = []
+    sup_a, sup_b = await _start_requester_and_slow(buses, journal, delay=3.0)
     requester = sup_a.actors["a"]
     with pytest.raises(RequestError) as caught:
         await requester.request(KEYS.rpc("nobody"), Ping(nonce=1), timeout=0.3)
@@ -147,13 +156,9 @@ async def test_request_timeout_and_teardown_fail_pending_requests(buses) -> None
 
 async def test_queued_requests_are_answered_stopped_at_teardown(buses) -> None:
     """A request still queued when its target stops gets an ErrorReply("stopped")."""
-    first, second = buses
+    second = buses[1]
     journal: list[str] = []
-    sup_a, sup_b = Supervisor(first, KEYS), Supervisor(second, KEYS)
-    sup_a.start("a", lambda: Recorder("a", []))
-    sup_b.start("slow", lambda: Recorder("slow", journal, delay=1.0))
-    await _until(lambda: "a" in sup_a.actors and "slow" in sup_b.actors)
-    await asyncio.sleep(0.3)
+    sup_a, sup_b = await _start_requester_and_slow(buses, journal, delay=1.0)
     second.put(KEYS.heartbeat("tool", "x"), encode(Heartbeat(actor_id="x", role="tool", time=0)))
     await _until(lambda: "receive heartbeat" in journal)
     waiting: asyncio.Future[Any] = asyncio.ensure_future(
