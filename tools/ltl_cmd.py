@@ -29,6 +29,7 @@ from planners.ltl.buchi import Buchi
 from planners.ltl.dot import to_dot
 from planners.ltl.hoa import to_hoa
 from planners.ltl.rposet import rposet
+from planners.ltl.syntax import Prop
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,27 +42,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     scope = tr.add_mutually_exclusive_group()
     scope.add_argument("--whole", action="store_true", help="one automaton, no decomposition")
     scope.add_argument("--product", action="store_true", help="explicit product of conjuncts")
-    tr.add_argument("--state-limit", type=int, default=20000)
+    tr.add_argument("--state-limit", type=_positive_int, default=20000,
+                    help="most states (and, scaled, tableau work) allowed (default 20000)")
     po = sub.add_parser("poset", help="print the R-poset (tasks, precedence, exclusion)")
     po.add_argument("formula")
     po.add_argument("--tasks", default=None, help="comma-separated task atoms (default: all)")
     po.add_argument("--json", action="store_true", help="JSON output")
     ac = sub.add_parser("accepts", help="does prefix·cycle^ω satisfy the formula?")
     ac.add_argument("formula")
-    ac.add_argument("--prefix", default="")
-    ac.add_argument("--cycle", required=True)
+    ac.add_argument("--prefix", default="", help="letters of the finite prefix ('a,b;;c')")
+    ac.add_argument("--cycle", required=True, help="letters repeated forever ('b' or 'a;')")
     ch = sub.add_parser("check", help="report propositions no known task defines")
     ch.add_argument("formula")
     ch.add_argument("--known", required=True, help="comma-separated known propositions")
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _is_proposition_name(name: str) -> bool:
+    """Whether the parser reads `name` as exactly that proposition (the grammar decides)."""
+    try:
+        return parse(name) == Prop(name)
+    except LtlSyntaxError:
+        return False
+
+
 def parse_word(text: str, empty_means_one_letter: bool) -> list[frozenset[str]]:
-    """'a,b;;c' -> [{a,b}, {}, {c}]; '' -> [] (or [{}] for a cycle)."""
+    """'a,b;;c' -> [{a,b}, {}, {c}]; '' -> [] (or [{}] for a cycle).
+
+    A name that is not a proposition (`3x`, `a b`, `G`) raises ValueError naming it."""
     if text.strip() == "":
         return [frozenset()] if empty_means_one_letter else []
     letters = []
-    for chunk in text.split(";"):
+    for position, chunk in enumerate(text.split(";"), start=1):
         names = [name.strip() for name in chunk.split(",") if name.strip()]
+        for name in names:
+            if not _is_proposition_name(name):
+                raise ValueError(f"letter {position} of {text!r}: {name!r} is not a "
+                                 "proposition name")
         letters.append(frozenset(names))
     return letters
 
@@ -108,8 +131,12 @@ def run(args: argparse.Namespace) -> int:
                 print("exclusion:", ", ".join(f"{a} # {b}" for a, b in sorted(poset.exclusion)))
         elif args.action == "accepts":
             mission = MissionAutomata.from_formula(args.formula)
-            prefix = parse_word(args.prefix, empty_means_one_letter=False)
-            cycle = parse_word(args.cycle, empty_means_one_letter=True)
+            try:
+                prefix = parse_word(args.prefix, empty_means_one_letter=False)
+                cycle = parse_word(args.cycle, empty_means_one_letter=True)
+            except ValueError as error:
+                print(f"ltlswarm ltl accepts: {error}", file=sys.stderr)
+                return 2
             accepted = mission.accepts_lasso(prefix, cycle)
             print("accepted" if accepted else "rejected")
             return 0 if accepted else 1

@@ -63,3 +63,18 @@ def test_product_limit_and_check(capsys: pytest.CaptureFixture[str]) -> None:
     assert "50" in capsys.readouterr().err
     assert main(["ltl", "check", "G(a -> F b)", "--known", "a"]) == 1
     assert "b" in capsys.readouterr().out
+
+
+def test_bad_letters_and_state_limit_are_usage_errors(capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    """A letter name that is no proposition, or a state limit < 1, exits 2 naming it."""
+    assert main(["ltl", "accepts", "F a", "--prefix", "a;3x", "--cycle", "a"]) == 2
+    assert "'3x' is not a proposition name" in capsys.readouterr().err
+    assert main(["ltl", "accepts", "F a", "--cycle", "a b"]) == 2
+    assert "'a b'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="letter 2"):
+        parse_word("a;G", True)
+    assert parse_word("insp_1,Tank;h2s", False) == [{"insp_1", "Tank"}, {"h2s"}]
+    with pytest.raises(SystemExit) as stop:
+        main(["ltl", "translate", "F a", "--state-limit", "0"])
+    assert stop.value.code == 2 and "--state-limit" in capsys.readouterr().err
