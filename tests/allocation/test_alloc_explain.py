@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from alloc_helpers import group, instance, task
 
+from planners.allocation.instance import Instance
+from planners.allocation.result import Explanation
 from planners.allocation.search import Allocator
 
 
-def _explain(inst):  # type: ignore[no-untyped-def]
+def _explain(inst: Instance) -> tuple[Explanation, ...]:
     result = Allocator(inst).solve(budget=30.0)
     assert result.status == "infeasible"
-    assert result.stats.elapsed_s < 5.0  # answered by proof, not by running out the budget
+    # answered by proof before any search, not by running out the budget (no clock asserted)
+    assert result.stats.expansions == 0 and result.stats.exhausted
     return result.explanations
 
 
@@ -73,10 +76,10 @@ def test_only_an_order_problem_with_counts() -> None:
 
 def test_formula_too_large_to_translate_is_named() -> None:
     """An automaton that exceeds the translator's limit is a bad_formula, not a crash."""
-    from planners.allocation.missions import ltl_mission
+    from planners.allocation.missions import MissionAutomatonSet, ltl_mission
     from planners.allocation.search import Allocator as _Allocator
 
-    def limited(formula: str):  # type: ignore[no-untyped-def]
+    def limited(formula: str) -> MissionAutomatonSet:
         if "huge" in formula:
             raise RuntimeError("translation exceeds 10000 states")
         return ltl_mission(formula)
