@@ -8,7 +8,7 @@ import sys
 
 from actors.logs import configure_logging
 from drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
-from tools.stop_signals import install_stop_signals
+from tools.stop_signals import until_stop_signal
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,10 +30,10 @@ async def serve(args: argparse.Namespace) -> None:
     await server.start()
     print(f"quadruped-sim listening on {args.host}:{server.port} (speedup {args.speedup})",
           flush=True)
-    stop = asyncio.Event()
-    install_stop_signals(stop)
-    await stop.wait()
-    await server.close()
+    try:
+        await until_stop_signal()
+    finally:
+        await server.close()
 
 
 def run(args: argparse.Namespace) -> int:

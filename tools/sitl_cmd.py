@@ -13,7 +13,7 @@ import sys
 from actors.logs import configure_logging
 from drivers.geo import parse_geo
 from drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
-from tools.stop_signals import install_stop_signals
+from tools.stop_signals import until_stop_signal
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,10 +52,10 @@ async def serve(args: argparse.Namespace) -> None:
         await server.add_udp(endpoint, listen=True)
     print(f"sitl {args.type} instance {args.instance} sysid {server.sysid} listening on "
           f"tcp:{args.host}:{server.port} (speedup {args.speedup})", flush=True)
-    stop = asyncio.Event()
-    install_stop_signals(stop)
-    await stop.wait()
-    await server.close()
+    try:
+        await until_stop_signal()
+    finally:
+        await server.close()
 
 
 def run(args: argparse.Namespace) -> int:

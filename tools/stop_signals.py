@@ -19,3 +19,13 @@ def install_stop_signals(stop: asyncio.Event) -> Callable[[], None]:
             loop.remove_signal_handler(signum)
 
     return remove
+
+
+async def until_stop_signal() -> None:
+    """Return once SIGINT or SIGTERM arrives (the handlers are removed again)."""
+    stop = asyncio.Event()
+    remove = install_stop_signals(stop)
+    try:
+        await stop.wait()
+    finally:
+        remove()
