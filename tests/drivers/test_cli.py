@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
 from collections.abc import Iterator
 
 import pytest
 import structlog
 
+from tests.drivers.conftest import REPO, free_instances, start_sitl_process
 from tools.cli import main
 
 
@@ -58,3 +62,21 @@ def test_southern_home_as_documented_parses() -> None:
     args = parser.parse_args(["--type", "rover", "--home=-35.3632,149.1652,584"])
     home = parse_geo(args.home)
     assert (home.lat, home.lon, home.alt) == (-35.3632, 149.1652, 584.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_simulator_processes_stop_cleanly_on_signal(signum: int, sitl_processes: list) -> None:
+    """Ctrl-C or SIGTERM ends `ltlswarm sitl` and `ltlswarm quadruped-sim` with status 0."""
+    (instance,) = free_instances(1)
+    sitl = start_sitl_process("copter", instance)
+    sitl_processes.append(sitl)
+    quadruped = subprocess.Popen(
+        [sys.executable, "-m", "tools.cli", "quadruped-sim", "--port", "0"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    sitl_processes.append(quadruped)
+    assert quadruped.stdout is not None
+    assert "listening on 127.0.0.1:" in quadruped.stdout.readline()
+    for process in (sitl, quadruped):
+        process.send_signal(signum)
+        assert process.wait(timeout=10) == 0
