@@ -4,8 +4,11 @@
 valid). It re-derives everything from the instance and the result's JSON-level content,
 not from the search's internals: every task allocated exactly once to a group with its
 skills; each group's tasks sequential with travel time between sites; completions in the
-order of `result.trace`; and the letters of the trace, fed to a fresh
-`planners.ltl.Monitor` per mission, end `satisfied`.
+order of `result.trace`; the reported makespan is the latest end; with `sync` (the
+R-poset constraints the plan was scheduled under) every later task of a preceded
+proposition starts no earlier, and every later task of an exclusive one starts after the
+end; and the letters of the trace, fed to a fresh `planners.ltl.Monitor` per mission, end
+`satisfied`.
 """
 
 from __future__ import annotations
@@ -13,12 +16,14 @@ from __future__ import annotations
 import itertools
 
 from planners.allocation.instance import Instance
+from planners.allocation.missions import NO_SYNC, SyncConstraints
 from planners.allocation.result import AllocationResult
 
 TOLERANCE = 1e-6
 
 
-def plan_problems(instance: Instance, result: AllocationResult) -> list[str]:
+def plan_problems(instance: Instance, result: AllocationResult,
+                  sync: SyncConstraints = NO_SYNC) -> list[str]:
     """Everything wrong with a feasible result's plan (empty list: valid)."""
     from planners.ltl import MissionAutomata, Monitor
 
@@ -26,6 +31,7 @@ def plan_problems(instance: Instance, result: AllocationResult) -> list[str]:
     tasks = {t.id: t for t in instance.tasks}
     groups = {g.id: g for g in instance.groups}
     seen: dict[str, str] = {}
+    starts: dict[str, float] = {}
     ends: dict[str, float] = {}
     for plan in result.groups:
         group = groups.get(plan.group_id)
@@ -49,7 +55,7 @@ def plan_problems(instance: Instance, result: AllocationResult) -> list[str]:
             if abs(item.end - item.start - task.duration) > TOLERANCE:
                 problems.append(f"{task.id!r} does not last its duration")
             where, ready = task.site, item.end
-            ends[task.id] = item.end
+            starts[task.id], ends[task.id] = item.start, item.end
     missing = set(tasks) - set(seen)
     if missing:
         problems.append(f"tasks not allocated: {sorted(missing)}")
@@ -59,8 +65,9 @@ def plan_problems(instance: Instance, result: AllocationResult) -> list[str]:
     if any(b < a - TOLERANCE for a, b in itertools.pairwise(trace_ends)):
         problems.append("completion times do not follow the trace order")
     makespan = max(ends.values(), default=0.0)
-    if result.makespan is not None and result.makespan < makespan - TOLERANCE:
-        problems.append(f"reported makespan {result.makespan} < latest end {makespan}")
+    if result.makespan is not None and abs(result.makespan - makespan) > TOLERANCE:
+        problems.append(f"reported makespan {result.makespan} != latest end {makespan}")
+    problems += _sync_problems(instance, result.trace, starts, ends, sync)
     for mission in instance.missions:
         monitor = Monitor(MissionAutomata.from_formula(mission.formula))
         status = monitor.status()
@@ -69,4 +76,21 @@ def plan_problems(instance: Instance, result: AllocationResult) -> list[str]:
                 status = monitor.record(tasks[task_id].proposition)
         if status.status != "satisfied":
             problems.append(f"mission {mission.id!r} is {status.status} after the trace")
+    return problems
+
+
+def _sync_problems(instance: Instance, trace: tuple[str, ...], starts: dict[str, float],
+                   ends: dict[str, float], sync: SyncConstraints) -> list[str]:
+    """R-poset synchronisation, pair by pair along the trace (see `SyncConstraints`)."""
+    proposition = {t.id: t.proposition for t in instance.tasks}
+    placed = [t for t in trace if t in starts]
+    problems = []
+    for i, earlier in enumerate(placed):
+        for later in placed[i + 1:]:
+            a, b = proposition[earlier], proposition[later]
+            if (a, b) in sync.precedence and starts[later] < starts[earlier] - TOLERANCE:
+                problems.append(f"{later!r} starts before {earlier!r} ({a} precedes {b})")
+            exclusive = (a, b) in sync.exclusion or (b, a) in sync.exclusion
+            if exclusive and starts[later] < ends[earlier] - TOLERANCE:
+                problems.append(f"{later!r} starts before {earlier!r} ends ({a}, {b} exclusive)")
     return problems

@@ -27,7 +27,7 @@ def _run(seed: int):  # type: ignore[no-untyped-def]
     result = allocator.solve(budget=10.0)
     oracle = exhaustive_optimum(instance, allocator.sync)
     greedy = greedy_allocation(instance, allocator.sync)
-    return instance, result, oracle, greedy
+    return instance, result, oracle, greedy, allocator.sync
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def runs():  # type: ignore[no-untyped-def]
 
 def test_verdicts_agree_with_enumeration(runs) -> None:  # type: ignore[no-untyped-def]
     """Feasible exactly when some order and assignment satisfies every mission."""
-    for seed, (_, result, oracle, _) in runs.items():
+    for seed, (_, result, oracle, _, _) in runs.items():
         assert result.feasible == (oracle.makespan is not None), (seed, result.status)
         if not result.feasible:
             assert result.status == "infeasible" and result.explanations, seed
@@ -45,7 +45,7 @@ def test_verdicts_agree_with_enumeration(runs) -> None:  # type: ignore[no-untyp
 
 def test_makespan_optimal_on_95_percent(runs) -> None:  # type: ignore[no-untyped-def]
     """Optimal makespan on >= 95% of feasible instances, within 5% on the rest."""
-    feasible = [(s, r, o) for s, (_, r, o, _) in runs.items() if o.makespan is not None]
+    feasible = [(s, r, o) for s, (_, r, o, _, _) in runs.items() if o.makespan is not None]
     assert len(feasible) >= 80  # the generator keeps most instances feasible
     optimal = 0
     for seed, result, oracle in feasible:
@@ -57,21 +57,21 @@ def test_makespan_optimal_on_95_percent(runs) -> None:  # type: ignore[no-untype
 
 def test_objective_matches_enumeration(runs) -> None:  # type: ignore[no-untyped-def]
     """An exhausted search returns the enumeration's least chi (makespan + eta1 cost)."""
-    for seed, (_, result, oracle, _) in runs.items():
+    for seed, (_, result, oracle, _, _) in runs.items():
         if result.status == "optimal":
             assert result.objective == pytest.approx(oracle.objective, abs=1e-6), seed
 
 
 def test_every_plan_passes_the_monitor(runs) -> None:  # type: ignore[no-untyped-def]
     """Every returned plan is valid and satisfies every mission per planners.ltl.Monitor."""
-    for seed, (instance, result, _, _) in runs.items():
+    for seed, (instance, result, _, _, sync) in runs.items():
         if result.feasible:
-            assert plan_problems(instance, result) == [], seed
+            assert plan_problems(instance, result, sync) == [], seed
 
 
 def test_greedy_never_beats_the_optimum(runs) -> None:  # type: ignore[no-untyped-def]
     """The baseline finds a plan whenever one exists and is never below the optimum."""
-    for seed, (_, _, oracle, greedy) in runs.items():
+    for seed, (_, _, oracle, greedy, _) in runs.items():
         assert (greedy.makespan is None) == (oracle.makespan is None), seed
         if greedy.makespan is not None:
             assert greedy.makespan >= oracle.makespan - 1e-6, seed
@@ -97,6 +97,6 @@ def test_other_options_reach_the_optimum(overrides: dict, seeds: range) -> None:
         if result.feasible:
             assert result.status == "optimal", seed
             assert result.makespan == pytest.approx(oracle.makespan, abs=1e-6), seed
-            assert plan_problems(instance, result) == [], seed
+            assert plan_problems(instance, result, allocator.sync) == [], seed
             checked += 1
     assert checked >= len(seeds) // 2
