@@ -60,13 +60,13 @@ def vehicle_plan(setup: Any, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle
             home = offset(DEFAULT_HOME, y, x)
             argv = ("sitl", "--type", "copter", "--port", str(port), "--sysid",
                     str(len(plan) % 254 + 1), "--speed", repr(robot.speed), "--speedup",
-                    repr(speedup), "--home", f"{home.lat!r},{home.lon!r},{home.alt!r}")
+                    repr(speedup), f"--home={home.lat!r},{home.lon!r},{home.alt!r}")
             driver = {"id": robot.robot_id, "driver": "mavlink", "vehicle_type": "copter",
                       "connection": f"tcp:127.0.0.1:{port}", "max_speed": robot.speed,
                       "origin": origin, "time_scale": speedup}
         else:
             argv = ("quadruped-sim", "--port", str(port), "--speedup", repr(speedup),
-                    "--x", repr(x), "--y", repr(y))
+                    f"--x={x!r}", f"--y={y!r}")
             driver = {"id": robot.robot_id, "driver": "quadruped", "port": port,
                       "time_scale": speedup}
         plan.append(Vehicle(robot.robot_id, simulator, port, argv, driver))

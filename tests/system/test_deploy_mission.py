@@ -135,11 +135,14 @@ def _group_members(pgid: int) -> list[int]:
     return members
 
 
-def _start(tmp_path: Path, port: int, run_dir: Path, duration: float) -> subprocess.Popen[str]:
+def _start(
+    tmp_path: Path, port: int, run_dir: Path, duration: float, extra: str = "",
+    startup: float = 15.0,
+) -> subprocess.Popen[str]:
     config = _deploy_file(
         tmp_path,
         f'router = "tcp/127.0.0.1:{port}"\n[mission]\nscenario = "{SCENARIO}"\n'
-        f"speedup = {SPEEDUP}\nstartup_s = 15.0\nduration_s = {duration}\n",
+        f"speedup = {SPEEDUP}\nstartup_s = {startup}\nduration_s = {duration}\n{extra}",
     )
     command = [sys.executable, "-m", "tools.cli", "deploy", str(config), "--report",
                str(run_dir), "--log-dir", str(run_dir / "logs")]
@@ -235,3 +238,31 @@ def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, set
         if deploy.poll() is None:
             deploy.kill()
             deploy.wait()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
+def test_simulated_vehicles_fly_and_walk_the_mission(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
+    """vehicles = "simulated": one MAVLink copter sim per aircraft and one quadruped sim per
+    legged robot, each its own process; every driven robot connects, the mission reports
+    tasks, and every process (simulators too) is gone at the end."""
+    from actors.mission_vehicles import vehicle_plan
+
+    plan = vehicle_plan(setup, free_port() // 2 + 20000)
+    types = {r.robot_id: r.robot_type for r in setup.config.robots}
+    assert {types[v.robot_id] for v in plan} == {"uheli", "uav", "dog"}
+    assert len(plan) == sum(t in ("uheli", "uav", "dog") for t in types.values())
+    run_dir = tmp_path / "run"
+    base = plan[0].port
+    deploy = _start(tmp_path, free_port(), run_dir, 120.0,
+                    f'vehicles = "simulated"\nsim_base_port = {base}\n', startup=30.0)
+    pids = _read_pids(deploy, 1 + len(plan) + len(process_names(setup)))
+    assert sorted(n for n in pids if n.startswith("sim-")) == sorted(
+        f"sim-{v.robot_id}" for v in plan)
+    out, _ = deploy.communicate(timeout=150)
+    assert deploy.returncode == 0, out
+    _assert_nothing_left(pids)
+    robot_logs = "".join(p.read_text() for p in (run_dir / "logs").glob("robots-*.log"))
+    assert "no vehicle" not in robot_logs
+    summary = json.loads((run_dir / "run_summary.json").read_text())
+    assert summary["found"] > 0 and summary["violations"] == 0
