@@ -80,6 +80,7 @@ class MissionEdge(EdgeActor):
         control_radius_m: float = 150.0,
         uncertainty_budget: float = 1000.0,
         solver_seconds: float = 0.2,
+        horizon: int = 8,
         tick_s: float = 1.0,
     ) -> None:
         super().__init__(spec, config=config, clock=clock)
@@ -90,7 +91,7 @@ class MissionEdge(EdgeActor):
         self.desk = OperatorDesk(operator_timeouts, self.group, self.actor_id)
         self.modules = ModuleClock(self._publish_timing)
         self.dispatcher = rolling.RollingDispatcher(
-            [], uncertainty_budget=uncertainty_budget, seconds=solver_seconds, horizon=16
+            [], uncertainty_budget=uncertainty_budget, seconds=solver_seconds, horizon=horizon
         )
         self.tick_s = tick_s
         self.tasks: dict[str, EdgeTask] = {}
@@ -388,6 +389,8 @@ class MissionEdge(EdgeActor):
             for scheme in task.schemes
             if not any(step.resource in task.unavailable for step in scheme.steps)
         ]
+        if usable and not any(step.kind == "exploration" for step in usable[0].steps):
+            usable = usable[:1]  # the top scheme needs no search: keep scarce robots free
         if not usable:
             if task.unavailable and task.generation_round < 4:
                 await self.generate(task, trigger)

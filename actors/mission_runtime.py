@@ -44,7 +44,7 @@ SCENARIOS = ROOT / "configs" / "scenarios"
 Factory = Callable[[], Actor]
 # cruise speeds of the simulated bodies (m/s; not from the paper, whose table S2 gives
 # none): aircraft fly, ground robots drive; override with [run] speeds_mps in a scenario
-DEFAULT_SPEEDS = {"uheli": 12.0, "uav": 8.0, "ugv": 5.0, "tugv": 4.0, "dog": 3.0}
+DEFAULT_SPEEDS = {"uheli": 15.0, "uav": 10.0, "ugv": 6.0, "tugv": 5.0, "dog": 4.5}
 PATROL_RINGS = {"uheli": (230.0,), "uav": (110.0, 330.0)}  # half-sizes of square loops, m
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import faulthandler
 import json
 import sys
 import time
@@ -113,8 +114,14 @@ async def main(
             await fault_task
         report = await recorder.finish(run, observer)
     finally:
-        await run.stop()
+        faulthandler.dump_traceback_later(60.0, exit=False)  # a shutdown that hangs says where
+        try:
+            await asyncio.wait_for(run.stop(), 30.0)
+        except TimeoutError:
+            print("demo: some actors did not stop within 30 s", file=stream)
+        observer.close()
         await bus.close()
+        faulthandler.cancel_dump_traceback_later()
     if not quiet:
         print("\r" + observer.line(setup.duration_s), file=stream, flush=True)
     wall = time.monotonic() - wall_started
