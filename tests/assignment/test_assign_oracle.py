@@ -30,7 +30,7 @@ def _compare(raw: dict) -> None:
 
 def _value(raw: dict, dispatched: set[str]) -> int:
     """Dispatched value by the documented rule (task weight = max priority of its subtasks)."""
-    value, tasks = 0, {}
+    value, tasks = 0, dict[str, int]()
     for s in raw["subtasks"]:
         w = max(1, round(s.get("priority", 1.0) * 1000))
         if s.get("scheme") is not None:

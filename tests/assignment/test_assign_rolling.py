@@ -88,6 +88,7 @@ def test_robot_failure_reassigns_its_subtask_and_the_robot_gets_nothing_more() -
     again = dispatcher.update(RobotFailed(2.0, victim))
     assert again == [] and dispatcher.state["s1"] == "pending"  # the other robot is busy
     other = next(d for d in first if d.subtask == "s2")
+    assert isinstance(other, Dispatch)
     later = dispatcher.update(SubtaskCompleted(other.end, "s2"))
     assert [(d.subtask, d.robots) for d in later] == [("s1", other.robots)]
     assert all(victim not in d.robots for d in dispatcher.history[2:])
@@ -160,7 +161,7 @@ def test_resource_moved_changes_where_the_robot_goes() -> None:
     dispatcher.update(TaskAdded(0.0, tuple(jobs)))
     dispatcher.update(ResourceMoved(1.0, ("fetch",), (5.0, 0.0)))
     (decision,) = dispatcher.update(SubtaskCompleted(10.0, "busy"))
-    assert decision.start == pytest.approx(15.0)
+    assert isinstance(decision, Dispatch) and decision.start == pytest.approx(15.0)
 
 
 def test_new_robot_joins_and_is_used() -> None:

@@ -83,7 +83,7 @@ def test_formula_set_is_large_enough() -> None:
 
 def test_semantics_oracle_on_hand_checked_words() -> None:
     """The direct semantics itself gives textbook answers on small lassos."""
-    a, b, empty = frozenset("a"), frozenset("b"), frozenset()
+    a, b, empty = frozenset("a"), frozenset("b"), frozenset[str]()
     assert holds_on_lasso(parse("G F a"), [], [a, empty])
     assert not holds_on_lasso(parse("F G a"), [], [a, empty])
     assert holds_on_lasso(parse("F G a"), [empty, empty], [a])
