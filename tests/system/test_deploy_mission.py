@@ -111,6 +111,27 @@ def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None: 
             assert kill["id"] in hosted_actors(setup, name)
 
 
+def test_bad_mission_config_or_process_name_exits_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """deploy refuses a bad [mission] table and actor an unknown process name, exit 2 with
+    the reason, before starting anything."""
+    import argparse
+
+    from tools import actor_cmd, deploy_cmd
+
+    bad = _deploy_file(tmp_path, f'[mission]\nscenario = "{SCENARIO}"\nspeedup = 0\n')
+    parser = argparse.ArgumentParser()
+    deploy_cmd.add_arguments(parser)
+    assert deploy_cmd.run(parser.parse_args([str(bad)])) == 2
+    assert "mission.speedup" in capsys.readouterr().err
+    good = ROOT / "configs" / "deploy" / "plant.toml"
+    parser = argparse.ArgumentParser()
+    actor_cmd.add_arguments(parser)
+    args = parser.parse_args(["--mission", str(good), "--id", "robots-g9", "--report",
+                              str(tmp_path / "run"), "--connect", "tcp/127.0.0.1:1"])
+    assert actor_cmd.run(args) == 2
+    assert "robots-g9" in capsys.readouterr().err
+
+
 # ---------------------------------------------------------------------------- end to end
 def _pid_alive(pid: int) -> bool:
     try:
