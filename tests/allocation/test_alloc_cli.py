@@ -28,7 +28,7 @@ def _write(tmp_path: Path, data: object) -> str:
     return str(path)
 
 
-def test_allocate_json_output(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_allocate_json_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """--json prints the documented result document with an optimal plan."""
     code = main(["allocate", _write(tmp_path, INSTANCE), "--budget", "2", "--json"])
     out = json.loads(capsys.readouterr().out)
@@ -38,14 +38,15 @@ def test_allocate_json_output(tmp_path: Path, capsys) -> None:  # type: ignore[n
     assert all(m["satisfied"] for m in out["missions"])
 
 
-def test_allocate_text_output(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_allocate_text_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The text form lists each group's tasks with start and end times."""
     assert main(["allocate", _write(tmp_path, INSTANCE)]) == 0
     out = capsys.readouterr().out
     assert "group g1" in out and "a1" in out and "makespan: 15.0" in out
 
 
-def test_allocate_infeasible_and_malformed(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_allocate_infeasible_and_malformed(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
     """Infeasible: exit 1 with the explanation; malformed: exit 2 naming the field."""
     bad = json.loads(json.dumps(INSTANCE))
     bad["tasks"][0]["skills"] = ["teleport"]
@@ -57,7 +58,7 @@ def test_allocate_infeasible_and_malformed(tmp_path: Path, capsys) -> None:  # t
     assert main(["allocate", str(tmp_path / "missing.json")]) == 2
 
 
-def test_bench_allocate_runs(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_bench_allocate_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The benchmark runs one paper-sized case and writes its figures as JSON."""
     target = tmp_path / "bench.json"
     code = main(["bench", "allocate", "--seeds", "1", "--budget", "0.5", "--json", str(target)])
@@ -68,7 +69,8 @@ def test_bench_allocate_runs(tmp_path: Path, capsys) -> None:  # type: ignore[no
     assert "ratio" in capsys.readouterr().out
 
 
-def test_allocate_reads_standard_input(monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_allocate_reads_standard_input(monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
     """'-' reads the instance from standard input."""
     import io
 

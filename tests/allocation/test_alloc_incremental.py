@@ -13,7 +13,7 @@ from planners.allocation.search import Allocator
 from planners.allocation.verify import plan_problems
 
 
-def _base():  # type: ignore[no-untyped-def]
+def _base() -> Instance:
     return instance([("m1", "F a & F b")],
                     [task("a1", "a", (10, 0), 5), task("b1", "b", (0, 10), 5)],
                     [group("g1", position=(0, 0)), group("g2", position=(0, 0))])
@@ -32,7 +32,9 @@ def test_add_task_extends_the_current_plan() -> None:
     extended = Instance(_base().missions, (*_base().tasks, task("c1", "c", (5, 5), 2)),
                         _base().groups)
     assert plan_problems(extended, full) == []
-    assert abs(full.objective - exhaustive_optimum(extended).objective) < 1e-6
+    best = exhaustive_optimum(extended).objective
+    assert full.objective is not None and best is not None
+    assert abs(full.objective - best) < 1e-6
 
 
 def test_add_mission_constrains_the_plans() -> None:
@@ -87,6 +89,7 @@ def test_incremental_matches_a_fresh_search_on_random_instances() -> None:
         fresh = Allocator(full).solve(budget=5.0)
         assert incremental.status == fresh.status, seed
         if fresh.feasible:
+            assert incremental.objective is not None and fresh.objective is not None, seed
             assert abs(incremental.objective - fresh.objective) < 1e-6, seed
             checked += 1
     assert checked >= 10

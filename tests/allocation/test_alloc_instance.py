@@ -16,7 +16,7 @@ GOOD = {
 }
 
 
-def _with(path: list, value) -> dict:  # type: ignore[no-untyped-def]
+def _with(path: list, value: object) -> dict:
     data = json.loads(json.dumps(GOOD))
     target = data
     for key in path[:-1]:
@@ -58,7 +58,7 @@ def test_type_stands_in_for_proposition() -> None:
         (["options"], {"H": 0}, "options.H"),
     ],
 )
-def test_bad_fields_are_named(path: list, value, needle: str) -> None:  # type: ignore[no-untyped-def]
+def test_bad_fields_are_named(path: list, value: object, needle: str) -> None:
     """Each malformed field raises InstanceError whose message names its JSON path."""
     with pytest.raises(InstanceError, match=needle.replace("[", r"\[").replace("]", r"\]")):
         instance_from_data(_with(path, value))

@@ -12,16 +12,20 @@ import random
 
 import pytest
 
-from planners.allocation.exhaustive import exhaustive_optimum
-from planners.allocation.greedy import greedy_allocation
+from planners.allocation.exhaustive import OracleAnswer, exhaustive_optimum
+from planners.allocation.greedy import GreedyPlan, greedy_allocation
+from planners.allocation.instance import Instance
+from planners.allocation.missions import SyncConstraints
+from planners.allocation.result import AllocationResult
 from planners.allocation.scenarios import random_small_instance
 from planners.allocation.search import Allocator
 from planners.allocation.verify import plan_problems
 
 SEEDS = range(120)
+Run = tuple[Instance, AllocationResult, OracleAnswer, GreedyPlan, SyncConstraints]
 
 
-def _run(seed: int):  # type: ignore[no-untyped-def]
+def _run(seed: int) -> Run:
     instance = random_small_instance(random.Random(seed))
     allocator = Allocator(instance)
     result = allocator.solve(budget=10.0)
@@ -31,11 +35,11 @@ def _run(seed: int):  # type: ignore[no-untyped-def]
 
 
 @pytest.fixture(scope="module")
-def runs():  # type: ignore[no-untyped-def]
+def runs() -> dict[int, Run]:
     return {seed: _run(seed) for seed in SEEDS}
 
 
-def test_verdicts_agree_with_enumeration(runs) -> None:  # type: ignore[no-untyped-def]
+def test_verdicts_agree_with_enumeration(runs: dict[int, Run]) -> None:
     """Feasible exactly when some order and assignment satisfies every mission."""
     for seed, (_, result, oracle, _, _) in runs.items():
         assert result.feasible == (oracle.makespan is not None), (seed, result.status)
@@ -43,37 +47,39 @@ def test_verdicts_agree_with_enumeration(runs) -> None:  # type: ignore[no-untyp
             assert result.status == "infeasible" and result.explanations, seed
 
 
-def test_makespan_optimal_on_95_percent(runs) -> None:  # type: ignore[no-untyped-def]
+def test_makespan_optimal_on_95_percent(runs: dict[int, Run]) -> None:
     """Optimal makespan on >= 95% of feasible instances, within 5% on the rest."""
     feasible = [(s, r, o) for s, (_, r, o, _, _) in runs.items() if o.makespan is not None]
     assert len(feasible) >= 80  # the generator keeps most instances feasible
     optimal = 0
     for seed, result, oracle in feasible:
-        assert result.makespan >= oracle.makespan - 1e-6, seed  # never beats the optimum
-        assert result.makespan <= oracle.makespan * 1.05 + 1e-6, seed
-        optimal += result.makespan <= oracle.makespan + 1e-6
+        best = oracle.makespan
+        assert result.makespan is not None and best is not None, seed  # feasible: has a plan
+        assert result.makespan >= best - 1e-6, seed  # never beats the optimum
+        assert result.makespan <= best * 1.05 + 1e-6, seed
+        optimal += result.makespan <= best + 1e-6
     assert optimal >= 0.95 * len(feasible)
 
 
-def test_objective_matches_enumeration(runs) -> None:  # type: ignore[no-untyped-def]
+def test_objective_matches_enumeration(runs: dict[int, Run]) -> None:
     """An exhausted search returns the enumeration's least chi (makespan + eta1 cost)."""
     for seed, (_, result, oracle, _, _) in runs.items():
         if result.status == "optimal":
             assert result.objective == pytest.approx(oracle.objective, abs=1e-6), seed
 
 
-def test_every_plan_passes_the_monitor(runs) -> None:  # type: ignore[no-untyped-def]
+def test_every_plan_passes_the_monitor(runs: dict[int, Run]) -> None:
     """Every returned plan is valid and satisfies every mission per planners.ltl.Monitor."""
     for seed, (instance, result, _, _, sync) in runs.items():
         if result.feasible:
             assert plan_problems(instance, result, sync) == [], seed
 
 
-def test_greedy_never_beats_the_optimum(runs) -> None:  # type: ignore[no-untyped-def]
+def test_greedy_never_beats_the_optimum(runs: dict[int, Run]) -> None:
     """The baseline finds a plan whenever one exists and is never below the optimum."""
     for seed, (_, _, oracle, greedy, _) in runs.items():
         assert (greedy.makespan is None) == (oracle.makespan is None), seed
-        if greedy.makespan is not None:
+        if greedy.makespan is not None and oracle.makespan is not None:
             assert greedy.makespan >= oracle.makespan - 1e-6, seed
 
 

@@ -68,7 +68,9 @@ def test_local_improvement_only_improves_and_stays_valid() -> None:
     allocator = Allocator(inst)
     node = allocator.root
     for t in range(6):
-        node = allocator.child(node, t, 0)
+        step = allocator.child(node, t, 0)
+        assert step is not None, t
+        node = step
     allocator.offer_complete(node)
     before = allocator.incumbent_objective
     assert improve_incumbent(allocator, lambda: False) >= 1
@@ -84,7 +86,9 @@ def test_paper_case_plans_pass_the_monitor_and_beat_greedy() -> None:
         result = allocator.solve(max_expansions=60)
         assert result.feasible and plan_problems(inst, result) == []
         assert len(result.trace) == 41
-        assert result.makespan <= greedy_allocation(inst, allocator.sync).makespan
+        greedy = greedy_allocation(inst, allocator.sync).makespan
+        assert result.makespan is not None and greedy is not None
+        assert result.makespan <= greedy
 
 
 def test_result_json_is_serialisable_for_every_status() -> None:
@@ -113,4 +117,5 @@ def test_completion_oracle_handles_thousands_of_tasks() -> None:
     oracle = CompletionOracle(bank, ["a", "b"])
     assert oracle.can_finish(bank.initial(), (2000, 1000))
     assert not oracle.can_finish(bank.initial(), (2000, 0))
-    assert oracle.witness(bank.initial(), (3, 1))[-1] == "b"
+    witness = oracle.witness(bank.initial(), (3, 1))
+    assert witness is not None and witness[-1] == "b"

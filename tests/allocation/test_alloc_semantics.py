@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from alloc_helpers import group, instance, task
 
+from planners.allocation.instance import Instance
+from planners.allocation.result import AllocationResult
 from planners.allocation.search import Allocator
 from planners.allocation.verify import plan_problems
 
 
-def _solve(inst):  # type: ignore[no-untyped-def]
+def _solve(inst: Instance) -> AllocationResult:
     result = Allocator(inst).solve(budget=5.0)
     assert result.status == "optimal", result.explanations
     assert plan_problems(inst, result) == []
