@@ -14,6 +14,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 from planners.assignment.instance import Instance, Subtask, budget_units, risk_units
+from planners.ltl.buchi import strongly_connected  # the one iterative Tarjan of planners/
 
 
 @dataclass(frozen=True)
@@ -40,53 +41,15 @@ class Screened:
 
 
 def find_cycles(subtasks: tuple[Subtask, ...]) -> list[list[str]]:
-    """Strongly connected components of `after` that contain a cycle (Tarjan, iterative)."""
+    """Strongly connected components of `after` that contain a cycle (members sorted)."""
     known = {s.id for s in subtasks}
     successors: dict[str, list[str]] = {s.id: [] for s in subtasks}
     for s in subtasks:
         for before in s.after:
             if before in known:
                 successors[before].append(s.id)
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    components: list[list[str]] = []
-    counter = 0
-    for root in successors:
-        if root in index:
-            continue
-        work = [(root, iter(successors[root]))]
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on_stack.add(root)
-        while work:
-            node, children = work[-1]
-            child = next(children, None)
-            if child is None:
-                work.pop()
-                if work:
-                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
-                if low[node] == index[node]:
-                    component = []
-                    while True:
-                        member = stack.pop()
-                        on_stack.discard(member)
-                        component.append(member)
-                        if member == node:
-                            break
-                    if len(component) > 1 or node in successors[node]:
-                        components.append(sorted(component))
-            elif child not in index:
-                index[child] = low[child] = counter
-                counter += 1
-                stack.append(child)
-                on_stack.add(child)
-                work.append((child, iter(successors[child])))
-            elif child in on_stack:
-                low[node] = min(low[node], index[child])
-    return components
+    return [sorted(component) for component in strongly_connected(successors)
+            if len(component) > 1 or any(m in successors[m] for m in component)]
 
 
 def topological(subtasks: tuple[Subtask, ...]) -> tuple[Subtask, ...]:
