@@ -9,7 +9,9 @@ the actors it hosts, with the setup's own factories (`MissionSetup.factories`,
 
 - `world`: the world actor; at the end of the mission it writes its ground truth to
   `<run dir>/world_snapshot.json` (the recorder puts it into the report);
-- `cloud`, `operator`: one actor each;
+- `cloud`, `operator`: one actor each; the cloud's store is `<run dir>/cloud.sqlite`,
+  cleared by deploy at launch and kept when a cloud process is started again by hand
+  (the command deploy prints), so the new cloud resumes the run;
 - `edge_<g>`: one process per group's edge;
 - `robots-<g>`: every robot of group g in one process (2 cores: forty Python processes
   would take a minute to start); the scenario's `[faults]` run in the process that hosts
@@ -26,12 +28,13 @@ Processes other than the recorder run until SIGINT/SIGTERM.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import sys
 import time
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -46,6 +49,7 @@ log = structlog.get_logger("ltlswarm.mission_process")
 WORLD_SNAPSHOT = "world_snapshot.json"
 FAULTS_LOG = "faults.txt"
 SUMMARY = "run_summary.json"
+CLOUD_STORE = "cloud.sqlite"
 DEPLOY_FIELDS = {"router", "start_router", "mission"}
 MISSION_FIELDS = {
     "scenario", "swarm", "speedup", "seed", "duration_s", "startup_s", "report", "faults",
@@ -341,10 +345,38 @@ def _factories(setup: Any, name: str, run_dir: Path) -> tuple[dict[str, Any], An
     if name in ("cloud", "operator", "recorder"):
         scratch = run_dir if name == "cloud" else run_dir / f".{name}"
         scratch.mkdir(parents=True, exist_ok=True)
-        extras, sink = mission_extras(setup, scratch)
+        with _kept(run_dir / CLOUD_STORE if name == "cloud" else None):
+            extras, sink = mission_extras(setup, scratch)
         sink.out_dir = run_dir
         factories.update(extras)
     return factories, sink
+
+
+def store_files(run_dir: Path) -> list[Path]:
+    """The cloud store and its WAL files in a run dir."""
+    store = run_dir / CLOUD_STORE
+    return [store, Path(f"{store}-wal"), Path(f"{store}-shm")]
+
+
+@contextlib.contextmanager
+def _kept(store: Path | None) -> Iterator[None]:
+    """Keep an existing cloud store (and its WAL) across `mission_extras`, which clears it
+    for a fresh demo: deploy clears it at launch, so a cloud process started again by hand
+    finds the store of the run and resumes from it."""
+    if store is None:
+        yield
+        return
+    moved = []
+    for path in store_files(store.parent):
+        if path.exists():
+            aside = path.with_name(path.name + ".kept")
+            os.replace(path, aside)
+            moved.append((aside, path))
+    try:
+        yield
+    finally:
+        for aside, path in moved:
+            os.replace(aside, path)
 
 
 def _drive(setup: Any, factories: dict[str, Any], hosted: list[str], base_port: int) -> None:

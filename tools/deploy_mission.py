@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import signal
 import sys
 import time
@@ -24,6 +25,7 @@ from actors.mission_process import (
     load_mission_deploy,
     load_setup,
     process_names,
+    store_files,
     with_overrides,
 )
 from actors.swarm_config import ConfigError
@@ -51,8 +53,9 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         print(f"deploy: {error}", file=sys.stderr)
         return 2
     deploy.report.mkdir(parents=True, exist_ok=True)
-    for stale in (SUMMARY, "report.json", "faults.txt", "world_snapshot.json"):
-        (deploy.report / stale).unlink(missing_ok=True)
+    stale = [deploy.report / n for n in (SUMMARY, "report.json", "faults.txt")]
+    for path in [*stale, *store_files(deploy.report)]:
+        path.unlink(missing_ok=True)
     stop_requested: list[int] = []
 
     def on_signal(signum: int, _frame: object) -> None:
@@ -87,6 +90,10 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             child = deployment.start(name, ["actor", "--id", name, *common])
             if name == "recorder":
                 recorder = child
+        print(
+            f"deploy: bring a process back with: ltlswarm actor --id NAME {shlex.join(common)}",
+            flush=True,
+        )
         print(
             f"deploy: {len(names)} mission processes and {len(vehicles)} simulated vehicles "
             f"through {deploy.router}; simulated time 0 in {deploy.startup_s:g} s, "
