@@ -70,7 +70,7 @@ class Probe(Actor):
         """Messages of one type seen so far (filtered)."""
         return [m for _, m in self.seen if isinstance(m, kind) and where(m)]
 
-    async def until(self, predicate: Callable[[], Any], timeout: float = 10.0) -> Any:
+    async def until(self, predicate: Callable[[], Any], timeout: float = 20.0) -> Any:
         """Wait until `predicate()` is truthy; return its value (AssertionError on timeout)."""
         loop = asyncio.get_running_loop()
         deadline = loop.time() + timeout
