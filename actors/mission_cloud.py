@@ -37,6 +37,7 @@ Mission semantics (see `actors.missions_builder` and docs/system.md):
 from __future__ import annotations
 
 import asyncio
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -85,6 +86,12 @@ class CloudSettings:
     seed: int = 0  # seed of the allocation search
 
 
+def default_store_path(deployment: str) -> Path:
+    """`$LTLSWARM_RUN_DIR/cloud.sqlite`, else `runs/<deployment>/cloud.sqlite` (cwd-relative)."""
+    run_dir = os.environ.get("LTLSWARM_RUN_DIR")
+    return Path(run_dir) / "cloud.sqlite" if run_dir else Path("runs") / deployment / "cloud.sqlite"
+
+
 class MissionCloud(CloudActor):
     """The mission cloud (see the module docstring)."""
 
@@ -94,9 +101,11 @@ class MissionCloud(CloudActor):
         *,
         config: SwarmConfig,
         clock: SimClock,
-        settings: CloudSettings,
+        settings: CloudSettings | None = None,
     ) -> None:
         super().__init__(actor_id, config=config, clock=clock)
+        if settings is None:  # build_actor(config, id, clock, classes={"cloud": MissionCloud})
+            settings = CloudSettings(store_path=default_store_path(config.deployment))
         self.settings = settings
         if settings.domain is None:
             from planners.subtasks.domain import load_domain

@@ -222,3 +222,17 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
             assert all(cloud.tasks[a].state not in ("failed", "cancelled") for a in planned.after)
         assert cloud.handler_failures == 0
         await running.stop_all()
+
+
+def test_build_actor_makes_a_mission_cloud_with_default_settings(tmp_path, monkeypatch):
+    """The deployment's single actor factory builds a MissionCloud storing under the run dir."""
+    from actors.swarm_config import build_actor
+
+    monkeypatch.setenv("LTLSWARM_RUN_DIR", str(tmp_path / "run"))
+    config = small_swarm("faults-build")
+    cloud = build_actor(config, "cloud", fast_clock(), classes={"cloud": MissionCloud})
+    assert isinstance(cloud, MissionCloud)
+    assert cloud.settings.store_path == tmp_path / "run" / "cloud.sqlite"
+    monkeypatch.delenv("LTLSWARM_RUN_DIR")
+    again = MissionCloud("cloud", config=config, clock=fast_clock())
+    assert str(again.settings.store_path) == "runs/faults-build/cloud.sqlite"
