@@ -1,6 +1,7 @@
-"""Oracle: the search against exhaustive enumeration on 120 random small instances.
+"""Oracle: the search against exhaustive enumeration on 160 random small instances.
 
-Done-when of the allocation issue: optimal makespan on >= 95% of the feasible instances,
+Done-when of the allocation issue: optimal makespan on >= 95% of the feasible instances
+(at least 100 of them: the optimum is compared on 100+ instances, not just verdicts),
 within 5% on the rest; the same verdict on infeasible ones; every returned plan checked by
 the LTL engine's monitor (via verify.plan_problems). The greedy baseline runs in the same
 harness and can never beat the optimum.
@@ -21,7 +22,7 @@ from planners.allocation.scenarios import random_small_instance
 from planners.allocation.search import Allocator
 from planners.allocation.verify import plan_problems
 
-SEEDS = range(120)
+SEEDS = range(160)
 Run = tuple[Instance, AllocationResult, OracleAnswer, GreedyPlan, SyncConstraints]
 
 
@@ -50,7 +51,7 @@ def test_verdicts_agree_with_enumeration(runs: dict[int, Run]) -> None:
 def test_makespan_optimal_on_95_percent(runs: dict[int, Run]) -> None:
     """Optimal makespan on >= 95% of feasible instances, within 5% on the rest."""
     feasible = [(s, r, o) for s, (_, r, o, _, _) in runs.items() if o.makespan is not None]
-    assert len(feasible) >= 80  # the generator keeps most instances feasible
+    assert len(feasible) >= 100  # makespans compared on at least 100 instances
     optimal = 0
     for seed, result, oracle in feasible:
         best = oracle.makespan
