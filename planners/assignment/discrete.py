@@ -181,14 +181,3 @@ def _solver_reasons(data: Discretised, dispatched: set[int]) -> dict[str, str]:
             for m in left_out:
                 reasons[m] = text
     return reasons
-
-
-def assignment_value(data: Discretised, dispatched: set[int]) -> float:
-    """The first objective level: summed weight of the units dispatched in full."""
-    value = 0.0
-    for unit in data.screened.units:
-        for _scheme, members in unit.options:
-            if all(data.index(m) in dispatched for m in members):
-                value += unit.weight
-                break
-    return value
