@@ -167,7 +167,8 @@ def test_fractional_durations_and_travel_stay_feasible_in_continuous_time() -> N
         [robot("a", ["x"], 0.0, 0.0, speed=3.0), robot("b", ["x"], 1.0, 1.0, speed=0.7)],
         [subtask(f"s{i}", "x", 0.25 + i / 7, at=(i * 1.3, i * 0.7)) for i in range(6)],
     )
-    solve_checked(raw)
+    result = solve_checked(raw)
+    assert len(result["schedule"]) == 6 and result["unassigned"] == []  # not valid by omission
 
 
 @pytest.mark.parametrize("seed", range(6))
