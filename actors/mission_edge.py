@@ -28,7 +28,6 @@ from __future__ import annotations
 import asyncio
 import math
 import time
-from collections import Counter
 from collections.abc import Coroutine, Mapping
 from dataclasses import replace
 from typing import Any
@@ -61,6 +60,8 @@ from protocols.schema import Message
 from protocols.telemetry import Observation
 
 MAX_ATTEMPTS = 2  # per subtask before its scheme is abandoned
+# dispatch policy: robot types offered only the skills nobody else has (see offered_skills)
+RESERVED = {"dog": ("rescue", "fixing", "operation")}
 
 
 class MissionEdge(EdgeActor):
@@ -81,12 +82,16 @@ class MissionEdge(EdgeActor):
         uncertainty_budget: float = 1000.0,
         solver_seconds: float = 0.2,
         horizon: int = 8,
+        resource_reach_m: float = math.inf,
+        reserved_skills: Mapping[str, tuple[str, ...]] | None = None,
         tick_s: float = 1.0,
     ) -> None:
         super().__init__(spec, config=config, clock=clock)
         self.domain, self.generator = domain, generator
         self.robot_types = {r: robot_types[r] for r in self.member_ids if r in robot_types}
         self.control_radius_m = control_radius_m
+        self.resource_reach_m = resource_reach_m
+        self.reserved_skills = dict(RESERVED if reserved_skills is None else reserved_skills)
         self.analyzer = ContextAnalyzer(domain, threshold=confidence_threshold)
         self.desk = OperatorDesk(operator_timeouts, self.group, self.actor_id)
         self.modules = ModuleClock(self._publish_timing)
@@ -344,7 +349,8 @@ class MissionEdge(EdgeActor):
             task.position,
             self.domain,
             self.control_radius_m,
-            task.unavailable,
+            self._blocked(task),
+            self.resource_reach_m if not task.unavailable else math.inf,
         )
         request = TaskRequest(
             task.task_id,
@@ -384,15 +390,20 @@ class MissionEdge(EdgeActor):
     async def next_scheme(self, task: EdgeTask, trigger: str) -> None:
         """Offer the task's usable schemes to the dispatcher as alternatives (it picks one,
         and falls back to another when one is abandoned); regenerate or give up if none."""
+        blocked = self._blocked(task)
         usable = [
             scheme
             for scheme in task.schemes
-            if not any(step.resource in task.unavailable for step in scheme.steps)
+            if not any(
+                step.resource in blocked
+                or (step.kind == "exploration" and step.resource in task.unavailable)
+                for step in scheme.steps
+            )
         ]
         if usable and not any(step.kind == "exploration" for step in usable[0].steps):
             usable = usable[:1]  # the top scheme needs no search: keep scarce robots free
         if not usable:
-            if task.unavailable and task.generation_round < 4:
+            if task.unavailable and task.generation_round < 3:
                 await self.generate(task, trigger)
                 return
             self.status(task, "failed", f"no scheme left ({sorted(task.unavailable)} missing)")
@@ -408,6 +419,18 @@ class MissionEdge(EdgeActor):
         task.scheme_index = 0
         self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")
         await self.assign(rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks)), trigger)
+
+    def _blocked(self, task: EdgeTask) -> set[str]:
+        """Resources searched for in vain near the task that the group knows nowhere usable
+        (a portable one known anywhere can be fetched; a fixed one must be in range)."""
+        blocked = set()
+        for resource in task.unavailable:
+            spec = self.domain.resources.get(resource)
+            known = self.analyzer.resources.get(resource, {})
+            limit = math.inf if spec is None or spec.portable else self.control_radius_m
+            if not any(math.dist(p, task.position) <= limit for p in known.values()):
+                blocked.add(resource)
+        return blocked
 
     def open_schemes(self, task: EdgeTask) -> list[str]:
         """Scheme ids of the task still open in the dispatcher."""
@@ -612,20 +635,10 @@ class MissionEdge(EdgeActor):
         state = self.latest.get(robot_id)
         spec = next(r for r in self.config.robots if r.robot_id == robot_id)
         where = (state.position.x, state.position.y) if state else spec.position[:2]
-        holders: Counter[str] = Counter(
-            skill
-            for member_type in self.robot_types.values()
-            for skill in self.domain.robot_types[member_type].skills
-        )
-        required = {
-            skill
-            for task_type in self.domain.task_types()
-            for skill, _ in self.domain.feature_types[task_type].required_skills
-        }
         own = sorted(self.domain.robot_types[robot_type].skills)
         return {
             "id": robot_id,
-            "skills": offered_skills(own, holders, required),
+            "skills": offered_skills(robot_type, own, self.reserved_skills),
             "position": [float(where[0]), float(where[1])],
             "speed": spec.speed,
         }

@@ -2,8 +2,9 @@
 
 `fault_schedule(table, run)` -> [(sim time, name, async action)], sorted by time. Kinds:
 
-- `kill_busy_robot_at_s = T`: at T, stop the first robot (by id) that is executing a
-  subtask (moving to it or working); its liveliness token vanishes mid-subtask;
+- `kill_busy_robot_at_s = T` (+ optional `kill_busy_robot_types = ["uav"]`): at T, stop
+  the first robot (by id, of those types) that is executing a subtask (moving to it or
+  working); its liveliness token vanishes mid-subtask;
 - `kill_robot = [{ id = "g2_uav1", at_s = T }]`: stop that robot at T;
 - `malformed_observation_at_s = T`: put undecodable bytes and a schema-invalid
   observation on a robot's observation key (the edges must reject both and carry on).
@@ -18,7 +19,12 @@ from typing import Any
 
 import msgpack
 
-KNOWN = {"kill_busy_robot_at_s", "kill_robot", "malformed_observation_at_s"}
+KNOWN = {
+    "kill_busy_robot_at_s",
+    "kill_busy_robot_types",
+    "kill_robot",
+    "malformed_observation_at_s",
+}
 Action = Callable[[], Awaitable[str]]
 
 
@@ -30,7 +36,10 @@ def fault_schedule(table: Mapping[str, Any], run: Any) -> list[tuple[float, str,
     schedule: list[tuple[float, str, Action]] = []
     if "kill_busy_robot_at_s" in table:
         at = _time(table["kill_busy_robot_at_s"], "kill_busy_robot_at_s")
-        schedule.append((at, "kill_busy_robot", lambda: kill_busy_robot(run)))
+        types = table.get("kill_busy_robot_types", [])
+        if not isinstance(types, list) or not all(isinstance(t, str) for t in types):
+            raise ValueError("[faults].kill_busy_robot_types: must be a list of robot types")
+        schedule.append((at, "kill_busy_robot", lambda: kill_busy_robot(run, tuple(types))))
     for index, spec in enumerate(table.get("kill_robot", [])):
         if not isinstance(spec, Mapping) or "id" not in spec:
             raise ValueError(f"[faults].kill_robot[{index}]: needs id and at_s")
@@ -58,9 +67,11 @@ def _bind_kill(run: Any, robot_id: str) -> Action:
     return kill
 
 
-async def kill_busy_robot(run: Any) -> str:
-    """Stop the first robot that is executing a subtask; say which one and what it did."""
+async def kill_busy_robot(run: Any, types: tuple[str, ...] = ()) -> str:
+    """Stop the first robot (of `types`, if given) that is executing a subtask."""
     for spec in run.setup.config.robots:
+        if types and spec.robot_type not in types:
+            continue
         robot = run.actor(spec.robot_id)
         current = getattr(robot, "current", None)
         if current is not None and getattr(robot, "mode", "idle") in ("moving", "working"):

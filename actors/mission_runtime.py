@@ -105,6 +105,12 @@ class MissionSetup:
         return float(self.options.get("duration_s") or self.scenario.duration_s)
 
     @property
+    def run_table(self) -> Mapping[str, Any]:
+        """The scenario's `[run]` table (speeds_mps, resource_reach_m)."""
+        table = self.scenario.extra.get("run", {})
+        return table if isinstance(table, Mapping) else {}
+
+    @property
     def faults(self) -> Mapping[str, Any]:
         table = self.scenario.extra.get("faults", {})
         return table if isinstance(table, Mapping) else {}
@@ -134,6 +140,7 @@ class MissionSetup:
             confidence_threshold=float(operator.get("low_confidence_threshold", 0.7)),
             control_radius_m=self.scenario.control_radius_m,
             solver_seconds=float(self.options.get("solver_seconds", 0.2)),
+            resource_reach_m=float(self.run_table.get("resource_reach_m", math.inf)),
         )
 
     def robot(self, spec: RobotSpec) -> Actor:

@@ -1,10 +1,11 @@
 """Validated schemes -> assignment subtasks and Subtask messages (pure).
 
-- `generation_context(resources, task_xy, domain, control_radius_m, unavailable)`: the
-  `PerceptionContext` for subtask generation: portable resources the group knows anywhere,
-  fixed ones (valves, switches) only within `control_radius_m` of the task (farther ones
-  act on nothing there); every other resource gets the `search_pattern` around the task
-  as candidate locations, so the validator inserts an exploration step for it.
+- `generation_context(resources, task_xy, domain, control_radius_m, unavailable, reach_m)`:
+  the `PerceptionContext` for subtask generation: portable resources the group knows
+  within `reach_m` of the task, fixed ones (valves, switches) only within
+  `control_radius_m` (farther ones act on nothing there); every other resource gets the
+  `search_pattern` around the task as candidate locations, so the validator inserts an
+  exploration step for it.
 - `rank_schemes(schemes)`: the order offered to the operator: schemes without exploration
   first, then by critical path (the "top scheme" is the first).
 - `scheme_subtasks(scheme, task_id, task_xy)`: the scheme's steps as `planners/assignment`
@@ -44,8 +45,10 @@ def generation_context(
     domain: Any,
     control_radius_m: float,
     unavailable: Iterable[str] = (),
+    reach_m: float = math.inf,
 ):
-    """The perception context for generating the schemes of a task at `task_xy`."""
+    """The perception context for generating the schemes of a task at `task_xy`; portable
+    resources farther than `reach_m` are not at hand (the group searches nearby first)."""
     from planners.subtasks import PerceptionContext, ResourceSighting
 
     sightings = []
@@ -54,7 +57,8 @@ def generation_context(
         if spec is None or not instances:
             continue
         best = min(instances.values(), key=lambda p: math.dist(p, task_xy))
-        if not spec.portable and math.dist(best, task_xy) > control_radius_m:
+        limit = reach_m if spec.portable else control_radius_m
+        if math.dist(best, task_xy) > limit:
             continue
         sightings.append(ResourceSighting(resource_type, (float(best[0]), float(best[1]))))
     pattern = search_pattern(task_xy)
@@ -88,21 +92,16 @@ def rank_schemes(schemes: Sequence[Any], group: Any = None) -> list[Any]:
 
 
 def offered_skills(
-    own: Sequence[str],
-    holders: Mapping[str, int],
-    required: Iterable[str],
-    scarce: int = 3,
-    common: int = 5,
+    robot_type: str, own: Sequence[str], reserved: Mapping[str, Sequence[str]]
 ) -> list[str]:
-    """The skills a robot is offered for in the dispatcher. A specialist (it has a skill
-    some task requires that fewer than `scarce` members hold) is not offered for skills
-    `common` or more members hold, so rescues and valve operations do not wait while the
-    group's only dog inspects or monitors."""
-    needed = set(required)
-    specialist = any(holders.get(skill, 0) < scarce for skill in own if skill in needed)
-    if not specialist:
+    """The skills a robot is offered for in the dispatcher: a type with `reserved` skills
+    (e.g. dogs: rescue, fixing, valve operation — the skills only they have) is offered
+    only those, so the group's few dogs do not inspect, monitor or clear debris while a
+    rescue waits. Other types are offered all their skills."""
+    keep = reserved.get(robot_type)
+    if not keep:
         return sorted(own)
-    return sorted(skill for skill in own if holders.get(skill, 0) < common)
+    return sorted(skill for skill in own if skill in keep)
 
 
 def safe_chunk(text: str) -> str:
