@@ -49,13 +49,15 @@ def vehicle_plan(setup: Any, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle
 
     speedup = setup.clock.speedup
     origin = {"lat": DEFAULT_HOME.lat, "lon": DEFAULT_HOME.lon, "alt": DEFAULT_HOME.alt}
-    plan = []
+    plan: list[Vehicle] = []
     for robot in setup.config.robots:
         simulator = SIMULATORS.get(robot.robot_type)
         if simulator is None:
             continue
         port = base_port + len(plan)
         x, y = robot.position[0], robot.position[1]
+        argv: tuple[str, ...]
+        driver: dict[str, Any]
         if simulator == "copter":
             home = offset(DEFAULT_HOME, y, x)
             argv = ("sitl", "--type", "copter", "--port", str(port), "--sysid",
