@@ -43,12 +43,17 @@ def random_formula(rng: random.Random, propositions: list[str], size: int) -> Fo
 
 
 def random_formulas(count: int, seed: int = 2026) -> list[Formula]:
-    """`count` random formulas over 3 or 4 propositions, sizes 2..9 operators."""
+    """`count` random formulas, each mentioning 3 or 4 propositions, sizes 2..9 operators.
+
+    A draw that uses fewer of its alphabet's propositions is drawn again, so every formula
+    really is over 3-4 propositions (not merely drawn from such an alphabet)."""
     rng = random.Random(seed)
-    result = []
-    for _ in range(count):
+    result: list[Formula] = []
+    while len(result) < count:
         props = ["a", "b", "c"] if rng.random() < 0.5 else ["a", "b", "c", "d"]
-        result.append(random_formula(rng, props, rng.randint(2, 9)))
+        formula = random_formula(rng, props, rng.randint(2, 9))
+        if len(formula.propositions()) >= 3:
+            result.append(formula)
     return result
 
 

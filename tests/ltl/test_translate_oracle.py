@@ -74,11 +74,11 @@ def test_three_way_agreement_on_random_lassos(batch: int) -> None:
 
 
 def test_formula_set_is_large_enough() -> None:
-    """At least 300 random formulas over 3-4 propositions plus all 55 pattern formulas."""
+    """At least 300 random formulas, each over 3-4 propositions, plus all 55 patterns."""
     formulas = _formulas()
     assert len(formulas) >= 355
-    sizes = {len(f.propositions()) for f in formulas[:300]}
-    assert sizes <= {0, 1, 2, 3, 4} and 4 in sizes and 3 in sizes
+    sizes = [len(f.propositions()) for f in formulas[:300]]
+    assert set(sizes) == {3, 4} and sizes.count(4) >= 40
 
 
 def test_semantics_oracle_on_hand_checked_words() -> None:
