@@ -22,7 +22,10 @@ the actors it hosts, with the setup's own factories (`MissionSetup.factories`,
   reaches the mission's end it writes report.json, the PNGs, report.html and
   run_summary.json into the run dir and exits 0 (deploy then stops the others).
 
-Processes other than the recorder run until SIGINT/SIGTERM.
+Every process builds its setup and opens its session at once, then starts its actors
+together just before simulated time 0 (`start_lead_s`: recorder, then world, cloud,
+operator and edges, robots last), as the demo starts all of them at once. Processes other
+than the recorder run until SIGINT/SIGTERM.
 """
 
 from __future__ import annotations
@@ -221,6 +224,16 @@ def hosted_actors(setup: Any, name: str) -> list[str]:
     raise ConfigError(f"--id {name!r}: not a process of this mission; known: {known}")
 
 
+def start_lead_s(name: str, vehicles: str) -> float:
+    """Wall seconds before simulated time 0 at which a process starts its actors: the
+    recorder first, then world, cloud, operator and edges, robots last (with simulated
+    vehicles early enough to connect, arm and take off)."""
+    robots = 12.0 if vehicles == "simulated" else 1.0
+    if name.startswith("robots-"):
+        return robots
+    return robots + (3.0 if name == "recorder" else 2.0)
+
+
 def process_faults(setup: Any, hosted: list[str]) -> dict[str, Any]:
     """The part of the scenario's [faults] this process applies (see module docstring)."""
     table = dict(setup.faults)
@@ -311,6 +324,13 @@ async def run_process(
         factories, sink = _factories(setup, name, run_dir)
         if name.startswith("robots-") and deploy.vehicles == "simulated":
             _drive(setup, factories, hosted, deploy.sim_base_port)
+        lead = start_lead_s(name, deploy.vehicles)
+        wait = setup.clock.wall_at(0.0) - lead - time.time()
+        if wait > 0:  # start together, as the demo does, just before simulated time 0
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(stop.wait(), wait)
+            if stop.is_set():
+                return 0
         for actor_id in hosted:
             run.supervisor.start(actor_id, factories[actor_id])
         if name.startswith("robots-") and deploy.faults:
