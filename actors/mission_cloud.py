@@ -44,9 +44,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from actors import cloud_flow, cloud_intake
 from actors.base import Envelope
 from actors.cloud import CloudActor
 from actors.cloud_allocation import GroupView, TaskToAllocate
+from actors.cloud_restore import restore
 from actors.cloud_state import CloudTask, MissionRun, plan_tasks
 from actors.missions_builder import abbreviation_of
 from actors.store import Store, StoreError
@@ -134,15 +136,14 @@ class MissionCloud(CloudActor):
     # ------------------------------------------------------------------ lifecycle
     async def on_start(self) -> None:
         await super().on_start()
-        from actors.cloud_restore import restore
-
-        self.store = await asyncio.to_thread(Store, self.settings.store_path)
-        await restore(self)
+        # subscribe first: what arrives while the store opens waits in the inbox
         self.listen(self.keys.tasks(), TaskInstance)
         self.listen(self.keys.task_status(), TaskStatus)
         self.listen(self.keys.resources(), ResourceReport)
         self.listen(self.keys.missions(), MissionSpec)
         self.listen(self.keys.operator_responses(), OperatorResponse)
+        self.store = await asyncio.to_thread(Store, self.settings.store_path)
+        await restore(self)
         self.every(self.settings.tick_s, self._queue_tick)
 
     async def on_stop(self) -> None:
@@ -157,18 +158,13 @@ class MissionCloud(CloudActor):
 
     async def _tick(self) -> None:
         self._tick_queued = False
-        from actors.cloud_flow import form_batches
-        from actors.cloud_intake import apply_resolution
-
         now = self.now()
         for resolution in self.flow.tick(max(0.0, now)):
-            await apply_resolution(self, resolution)
-        await form_batches(self, now)
+            await cloud_intake.apply_resolution(self, resolution)
+        await cloud_flow.form_batches(self, now)
 
     # ------------------------------------------------------------------ messages
     async def on_receive(self, envelope: Envelope) -> Message | None:
-        from actors import cloud_flow, cloud_intake
-
         msg = envelope.message
         handlers: dict[type, Callable[..., Any]] = {
             TaskInstance: cloud_intake.on_task_instance,
@@ -203,9 +199,7 @@ class MissionCloud(CloudActor):
 
     async def _evacuate_if_still_lost(self, edge_id: str, group: str) -> None:
         if edge_id in self.lost:
-            from actors.cloud_flow import evacuate_group
-
-            await evacuate_group(self, group)
+            await cloud_flow.evacuate_group(self, group)
 
     def status_detail(self) -> dict[str, str]:
         detail = super().status_detail()
