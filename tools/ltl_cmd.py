@@ -28,8 +28,8 @@ from planners.ltl import (
 from planners.ltl.buchi import Buchi
 from planners.ltl.dot import to_dot
 from planners.ltl.hoa import to_hoa
+from planners.ltl.parser import is_proposition_name
 from planners.ltl.rposet import rposet
-from planners.ltl.syntax import Prop
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,14 +64,6 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _is_proposition_name(name: str) -> bool:
-    """Whether the parser reads `name` as exactly that proposition (the grammar decides)."""
-    try:
-        return parse(name) == Prop(name)
-    except LtlSyntaxError:
-        return False
-
-
 def parse_word(text: str, empty_means_one_letter: bool) -> list[frozenset[str]]:
     """'a,b;;c' -> [{a,b}, {}, {c}]; '' -> [] (or [{}] for a cycle).
 
@@ -82,7 +74,7 @@ def parse_word(text: str, empty_means_one_letter: bool) -> list[frozenset[str]]:
     for position, chunk in enumerate(text.split(";"), start=1):
         names = [name.strip() for name in chunk.split(",") if name.strip()]
         for name in names:
-            if not _is_proposition_name(name):
+            if not is_proposition_name(name):
                 raise ValueError(f"letter {position} of {text!r}: {name!r} is not a "
                                  "proposition name")
         letters.append(frozenset(names))

@@ -114,6 +114,18 @@ def _word_tokens(word: str, offset: int) -> list[Token]:
 _GLUED = re.compile(r"([FGX]+)(?=[a-z_])")
 
 
+def is_proposition_name(name: str) -> bool:
+    """Whether a formula reads `name` as exactly that one proposition.
+
+    False for constants and operator words (`true`, `1`, `G`, `V`, `FG`), for names the
+    parser splits into glued unary operators (`Fire` is `F ire`), and for anything that is
+    not one identifier (`a b`, `3x`, `h-2`). Tasks and letters are named with this rule, so
+    a name they accept is always one a mission formula can mention."""
+    if not isinstance(name, str) or _WORD.fullmatch(name) is None:
+        return False
+    return _word_tokens(name, 0) == [Token("prop", name, 0)]
+
+
 # binary operator -> (precedence, right associative)
 _BINARY = {
     "<->": (1, False), "->": (2, True), "|": (3, False), "&": (4, False),

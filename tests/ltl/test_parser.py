@@ -7,6 +7,7 @@ import random
 import pytest
 
 from planners.ltl import LtlSyntaxError, parse
+from planners.ltl.parser import is_proposition_name
 from planners.ltl.syntax import (
     And,
     Equiv,
@@ -125,3 +126,22 @@ def test_non_string_input_is_a_type_error() -> None:
     """parse() refuses bytes and None with a TypeError naming the type."""
     with pytest.raises(TypeError, match="bytes"):
         parse(b"a")  # type: ignore[arg-type]
+
+
+def _parses_as_itself(name: str) -> bool:
+    try:
+        return parse(name) == Prop(name)
+    except LtlSyntaxError:
+        return False
+
+
+def test_proposition_names_are_exactly_what_the_parser_reads_as_one() -> None:
+    """is_proposition_name(n) iff parse(n) is Prop(n): glued operators, keywords, junk."""
+    fixed = ["tp", "h2s", "insp_1", "Tank", "_x", "Fire", "Gas", "Xray", "G", "V", "U", "M",
+             "true", "false", "1", "0", "a b", "3x", "", "FG", "Fa", "F_a", "x1", "h-2", "a&b"]
+    rng = random.Random(11)
+    alphabet = "aFGXUVtrue_19 -&"
+    drawn = ["".join(rng.choice(alphabet) for _ in range(rng.randint(1, 5))) for _ in range(800)]
+    for name in fixed + drawn:
+        assert is_proposition_name(name) == _parses_as_itself(name), name
+    assert is_proposition_name("Tank") and not is_proposition_name("Fire")
