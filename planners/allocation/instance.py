@@ -13,7 +13,11 @@ A task may give `type` instead of (or beside) `proposition`; without `propositio
 *is* the proposition. `available_at` (optional, default 0) is when the group is free at its
 `position`. Every option is optional (see `Options`). Structural errors raise
 `InstanceError` whose message starts with the JSON path of the bad field
-(`tasks[3].site: ...`); semantic trouble (no capable group, unsatisfiable missions) is
+(`tasks[3].site: ...`). Magnitudes are bounded so that no travel time or schedule can
+overflow: coordinates within +-MAX_COORDINATE metres, durations and `available_at` at most
+MAX_SECONDS, speeds at least MIN_SPEED. A proposition must be a name the LTL parser reads
+as that one proposition (`planners.ltl.parser.is_proposition_name`: not `G`, `true`, or
+`Fire`, which reads as `F ire`). Semantic trouble (no capable group, unsatisfiable missions) is
 not an error here: the allocator explains it in its result.
 """
 
@@ -25,7 +29,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-_LTL_KEYWORDS = frozenset({"true", "false", "G", "F", "X", "U", "R", "W", "M"})
+from planners.ltl.parser import is_proposition_name
+
+MAX_COORDINATE = 1e7
+"""Largest |x| or |y| of a site or position, metres (10,000 km)."""
+MAX_SECONDS = 1e8
+"""Largest duration or `available_at`, seconds (about three years)."""
+MIN_SPEED = 1e-3
+"""Slowest group speed, metres per second."""
 
 
 class InstanceError(ValueError):
@@ -146,7 +157,8 @@ def _string(value: Any, path: str) -> str:
     return value.strip()
 
 
-def _number(value: Any, path: str, *, minimum: float = 0.0, strict: bool = False) -> float:
+def _number(value: Any, path: str, *, minimum: float = 0.0, strict: bool = False,
+            maximum: float = math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(path, f"expected a number, got {type(value).__name__}")
     number = float(value)
@@ -154,6 +166,8 @@ def _number(value: Any, path: str, *, minimum: float = 0.0, strict: bool = False
         raise _fail(path, "expected a finite number")
     if number < minimum or (strict and number <= minimum):
         raise _fail(path, f"must be {'>' if strict else '>='} {minimum}, got {number}")
+    if number > maximum:
+        raise _fail(path, f"must be <= {maximum:g}, got {number:g}")
     return number
 
 
@@ -162,8 +176,8 @@ def _point(value: Any, path: str) -> tuple[float, float]:
     if len(items) != 2:
         raise _fail(path, f"expected [x, y], got {len(items)} numbers")
     return (
-        _number(items[0], f"{path}[0]", minimum=-math.inf),
-        _number(items[1], f"{path}[1]", minimum=-math.inf),
+        _number(items[0], f"{path}[0]", minimum=-MAX_COORDINATE, maximum=MAX_COORDINATE),
+        _number(items[1], f"{path}[1]", minimum=-MAX_COORDINATE, maximum=MAX_COORDINATE),
     )
 
 
@@ -194,17 +208,15 @@ def task_from_data(data: Any, path: str = "task") -> Task:
     kind = _string(raw["type"], f"{path}.type") if raw.get("type") is not None else ""
     proposition = (_string(raw["proposition"], f"{path}.proposition")
                    if raw.get("proposition") is not None else kind)
-    if not (proposition[0].isalpha() or proposition[0] == "_") or not all(
-        c.isalnum() or c == "_" for c in proposition
-    ):
-        raise _fail(f"{path}.proposition", f"{proposition!r} is not an atomic proposition")
-    if proposition in _LTL_KEYWORDS:
-        raise _fail(f"{path}.proposition", f"{proposition!r} is an LTL keyword")
+    if not is_proposition_name(proposition):
+        raise _fail(f"{path}.proposition", f"{proposition!r} is not an atomic proposition "
+                    "(an LTL keyword or constant, operators glued to a name such as "
+                    "'Fire' = F ire, or not one identifier)")
     return Task(
         id=_string(raw.get("id"), f"{path}.id"),
         proposition=proposition,
         site=_point(raw.get("site"), f"{path}.site"),
-        duration=_number(raw.get("duration"), f"{path}.duration"),
+        duration=_number(raw.get("duration"), f"{path}.duration", maximum=MAX_SECONDS),
         skills=_skills(raw.get("skills", []), f"{path}.skills"),
         type=kind or proposition,
     )
@@ -217,8 +229,9 @@ def group_from_data(data: Any, path: str = "group") -> Group:
         id=_string(raw.get("id"), f"{path}.id"),
         skills=_skills(raw.get("skills", []), f"{path}.skills"),
         position=_point(raw.get("position"), f"{path}.position"),
-        speed=_number(raw.get("speed"), f"{path}.speed", strict=True),
-        available_at=_number(raw.get("available_at", 0.0), f"{path}.available_at"),
+        speed=_number(raw.get("speed"), f"{path}.speed", minimum=MIN_SPEED),
+        available_at=_number(raw.get("available_at", 0.0), f"{path}.available_at",
+                             maximum=MAX_SECONDS),
     )
 
 
