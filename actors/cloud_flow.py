@@ -71,10 +71,16 @@ async def form_batches(cloud: MissionCloud, now: float) -> None:
     size = max(1, cloud.settings.batch_size)
     if len(pending) < size and now - cloud.pending_since < cloud.settings.batch_window_s:
         return
-    trigger = "new_task_type" if any(t.abbreviation in cloud._fresh_types for t in pending) \
-        else "new_task_instance"
-    for first in range(0, len(pending), size):
-        await allocate_tasks(cloud, pending[first:first + size], now, trigger)
+    buckets: dict[str, list[CloudTask]] = {}
+    for task in pending:  # one batch per detecting group: S1's rules are local priorities
+        key = task.source_group if cloud.settings.batch_by_group else ""
+        buckets.setdefault(key, []).append(task)
+    for bucket in buckets.values():
+        for first in range(0, len(bucket), size):
+            chunk = bucket[first:first + size]
+            fresh = any(t.abbreviation in cloud._fresh_types for t in chunk)
+            await allocate_tasks(cloud, chunk, now, "new_task_type" if fresh else
+                                 "new_task_instance")
     cloud.pending_since = None
     cloud._fresh_types.clear()
 

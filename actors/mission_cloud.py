@@ -77,6 +77,7 @@ class CloudSettings:
     domain: Any = None  # planners.subtasks Domain; None loads the chemical-plant domain
     batch_size: int = 7  # tasks per batch mission (the paper: about 7)
     batch_window_s: float = 3.0  # mission seconds a batch waits for more tasks
+    batch_by_group: bool = True  # one batch per detecting group (False: one for all)
     allocation_budget_s: float = 0.5  # wall seconds of tree search per batch
     escalation_budget_s: float = 0.2  # wall seconds of search per escalated task
     group_bases: Mapping[str, tuple[float, float]] = field(default_factory=dict)

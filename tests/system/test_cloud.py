@@ -340,3 +340,14 @@ async def test_each_trigger_wakes_only_its_modules(rig):
         lambda: "T-poi" in rig.planned())
     assert woken["task_comprehension"] == 1 and woken["task_reasoning"] == 1
     assert "monitoring" not in woken
+
+
+async def test_tasks_found_by_different_groups_form_different_batches(rig):
+    """A rescue found by g1 and a hazard found by g2 at once: two missions, no precedence."""
+    await rig.start()
+    rig.probe.task("T-tp", "trapped_person", 10.0, 5.0, "g1_uav0")
+    rig.probe.task("T-af", "alkane_gas_flame", 110.0, 5.0, "g2_uav0")
+    planned = await rig.probe.until(lambda: len(rig.planned()) == 2 and rig.planned())
+    assert planned["T-af"][1].after == () and planned["T-tp"][1].after == ()
+    missions = {s.mission_id for s in rig.probe.of(MissionStatus)}
+    assert missions == {"m1", "m2"}
