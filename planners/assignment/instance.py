@@ -40,6 +40,12 @@ MAX_SECONDS = 1e8
 64-bit limits of the solvers."""
 MAX_COORDINATE = 1e7
 MIN_SPEED = 1e-3
+MAX_PRIORITY = 1e6
+"""Largest subtask priority: dispatch weights (priority x 1000, summed over units) stay far
+from the 64-bit limits of the solvers (1e300 was a CP-SAT TypeError)."""
+MAX_BUDGET_UNITS = 2**40
+"""The scaled budget is capped here: a budget of 1.1e8 already admits every subtask of
+any instance, and a larger one (1e300) would overflow the solvers' integer bounds."""
 
 
 class InstanceError(ValueError):
@@ -163,7 +169,8 @@ def risk_units(success: float) -> int:
 
 
 def budget_units(budget: float) -> int:
-    return math.floor(budget * BUDGET_SCALE + 1e-6)
+    """The budget as an integer, rounded down, capped at MAX_BUDGET_UNITS (same meaning)."""
+    return min(MAX_BUDGET_UNITS, math.floor(budget * BUDGET_SCALE + 1e-6))
 
 
 # --------------------------------------------------------------------------- parsing
@@ -239,7 +246,8 @@ def _subtask(raw: Any, path: str, now: float) -> Subtask:
         after=tuple(_text(a, f"{path}.after[{i}]") for i, a in enumerate(after)),
         task=None if task is None else _text(task, f"{path}.task"),
         scheme=None if scheme is None else _text(scheme, f"{path}.scheme"),
-        priority=_number(data.get("priority", 1.0), f"{path}.priority", low=0.0),
+        priority=_number(data.get("priority", 1.0), f"{path}.priority", low=0.0,
+                         high=MAX_PRIORITY),
         release=max(now, _number(data.get("release", now), f"{path}.release",
                                  high=MAX_SECONDS)),
     )

@@ -6,9 +6,11 @@ import copy
 from typing import Any
 
 import pytest
-from assign_helpers import instance, robot, subtask
+from assign_helpers import instance, robot, solve_checked, subtask
 
+from planners.assignment.checker import check
 from planners.assignment.instance import InstanceError, parse_instance
+from planners.assignment.milp_literal import solve_literal
 
 GOOD = instance([robot("a", ["x"], available=3.0)],
                 [subtask("s", "x", task="t", scheme="A", priority=2.0, release=1.0)], time=1.0)
@@ -32,6 +34,7 @@ CASES = [
     (["robots", 0, "position"], [1e12, 0], "robots[0].position[0]: must be <= 10000000.0"),
     (["subtasks", 0, "duration"], 1e15, "subtasks[0].duration: must be <= 100000000.0"),
     (["subtasks", 0, "release"], 1e300, "subtasks[0].release"),
+    (["subtasks", 0, "priority"], 1e300, "subtasks[0].priority: must be <= 1000000.0"),
     (["robots", 0, "position"], [1], "robots[0].position"),
     (["robots", 0, "id"], "", "robots[0].id"),
     (["subtasks", 0, "duration"], -1, "subtasks[0].duration: must be >= 0"),
@@ -77,3 +80,14 @@ def test_times_before_now_are_clamped_to_now() -> None:
     raw = instance([robot("a", ["x"], available=0.0)], [subtask("s", "x", release=2.0)], time=5.0)
     parsed = parse_instance(raw)
     assert parsed.robots[0].available == 5.0 and parsed.subtasks[0].release == 5.0
+
+
+def test_an_enormous_budget_means_everything_fits() -> None:
+    """uncertainty_budget 1e300 (was a CP-SAT TypeError) dispatches all, like budget 1e3."""
+    raw = instance([robot("a", ["x"])], [subtask(f"s{i}", "x", 2.0, success=0.5)
+                                         for i in range(3)], budget=1e300)
+    huge = solve_checked(raw)
+    assert huge["status"] == "optimal" and len(huge["schedule"]) == 3
+    assert huge["makespan"] == solve_checked({**raw, "uncertainty_budget": 1e3})["makespan"]
+    literal = solve_literal(parse_instance(raw), seconds=10).to_json()
+    assert check(raw, literal) == [] and len(literal["schedule"]) == 3
