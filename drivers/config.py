@@ -25,7 +25,8 @@ COMMON = {"id", "driver", "time_scale"}
 ALLOWED = {
     "mavlink": COMMON | {"connection", "vehicle_type", "origin", "cruise_altitude", "max_speed",
                          "heartbeat_period", "missed_heartbeats", "command_timeout",
-                         "command_retries", "connect_timeout", "source_system"},
+                         "command_retries", "connect_timeout", "source_system",
+                         "local_origin", "position_timeout"},
     "quadruped": COMMON | {"host", "port", "control_period", "reply_timeout", "retries",
                            "max_silent"},
     "kinematic": COMMON | {"start", "max_speed", "aerial", "legged", "period", "endurance_s"},
@@ -61,6 +62,8 @@ def make_driver(config: dict[str, Any]) -> Driver:
             raise ValueError("mavlink driver needs 'connection' (e.g. tcp:127.0.0.1:5760)")
         connection = options.pop("connection")
         options["origin"] = _origin(options.get("origin"))
+        if "local_origin" in options:
+            options["local_origin"] = _origin(options["local_origin"])
         return MavlinkDriver(robot_id, connection, **options)
     if kind == "quadruped":
         from drivers.quadruped.driver import QuadrupedDriver

@@ -8,6 +8,7 @@
   relay as on ArduPilot: DO_SET_RELAY on, hold for `seconds`, DO_SET_RELAY off.
 - route(waypoints=[Site|dict|(x, y[, z])...], accept_radius=0.5): upload the route with
   the mission protocol and fly it in AUTO (MISSION_START) until the last item is reached.
+  Without a fresh global fix (local NED only) the waypoints are flown as guided gotos.
 - set_speed(speed): DO_CHANGE_SPEED.
 - rtl(): return to launch.
 """
@@ -75,8 +76,10 @@ async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
         raise ValueError("route needs a non-empty list of waypoints")
     sites = [Site.from_value(value) for value in raw]
     radius = _number(args, "accept_radius", 0.5, 0.05, 100.0)
-    _, _, first_alt = driver._site_geo(sites[0])
-    await driver._airborne(first_alt)
+    await driver._airborne(driver._site_height(sites[0]))
+    if not driver.has_global_fix:
+        await _route_guided(driver, sites, radius)
+        return
     await driver.upload_route(sites, radius)
     driver.drain_reached()
     await driver.set_mode("AUTO")
@@ -87,6 +90,16 @@ async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
         length += site.horizontal_distance(x, y)
         x, y = site.x, site.y
     await driver.wait_reached(len(sites), length / driver.max_speed + 10.0)
+
+
+async def _route_guided(driver: MavlinkDriver, sites: list[Site], radius: float) -> None:
+    """Without a global fix there is no lat/lon for mission items: goto each site in turn."""
+    for number, site in enumerate(sites, 1):
+        outcome = await driver._goto(site, None, radius)
+        if outcome.status is OutcomeStatus.TIMEOUT:
+            raise TimeoutError(f"waypoint {number}: {outcome.reason}")
+        if not outcome.ok:
+            raise ValueError(f"waypoint {number}: {outcome.reason}")
 
 
 async def _set_speed(driver: MavlinkDriver, args: dict[str, Any]) -> None:

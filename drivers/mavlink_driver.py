@@ -5,18 +5,25 @@ watched; `missed_heartbeats` (5) periods without one, or a closed TCP stream, ra
 the link-lost signal. Commands: COMMAND_LONG with COMMAND_ACK handling — each is sent up
 to `command_retries` times with an incremented confirmation field until acknowledged;
 DENIED/FAILED/UNSUPPORTED come back as REFUSED outcomes carrying the vehicle's
-STATUSTEXT reason. Motion: GUIDED mode and SET_POSITION_TARGET_GLOBAL_INT, re-sent each
+STATUSTEXT reason. Motion: GUIDED mode and SET_POSITION_TARGET_GLOBAL_INT while the
+vehicle has a fresh global fix, SET_POSITION_TARGET_LOCAL_NED otherwise, re-sent each
 second until the vehicle is within tolerance; routes go through the mission protocol
-and are flown in AUTO (MISSION_START).
+and are flown in AUTO (MISSION_START) — without a global fix they are flown as
+successive guided gotos (ArduPilot missions need latitude/longitude).
+
+Telemetry: GLOBAL_POSITION_INT and LOCAL_POSITION_NED are both decoded and combined by
+`drivers.mavlink_position.PositionTracker` (global preferred while fresh, local NED
+otherwise; invalid values are ignored and logged with the reason). Either message is
+enough to connect.
 
 Coordinates: sites are world ENU metres around `origin` (a GeoPoint); without one, the
-vehicle's home becomes the origin.
+vehicle's home becomes the origin. `local_origin` is the geodetic position of the
+vehicle's local NED origin (default: GPS_GLOBAL_ORIGIN if sent, else home).
 """
 
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 from dataclasses import replace
 from typing import Any
@@ -25,9 +32,10 @@ import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
-from drivers.geo import GeoPoint, displacement, offset
+from drivers.geo import GeoPoint, offset
 from drivers.mavlink_link import MavlinkLink
 from drivers.mavlink_mission import MissionUploadError, Waypoint, upload
+from drivers.mavlink_position import PositionTracker
 from drivers.sitl.modes import MODES, mode_name
 
 log = structlog.get_logger(__name__)
@@ -37,6 +45,8 @@ GCS_TYPES = (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER)
 MISSION_MESSAGES = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
 TARGET_MASK_POSITION = 0b0000_1111_1111_1000  # use x/y/z only
 ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
+POSITION_MESSAGES = ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
+                     "GPS_GLOBAL_ORIGIN")
 
 
 class CommandRefused(Exception):
@@ -51,12 +61,13 @@ class MavlinkDriver(Driver):
                  cruise_altitude: float = 10.0, max_speed: float = 2.0,
                  heartbeat_period: float = 1.0, missed_heartbeats: int = 5,
                  command_timeout: float = 1.0, command_retries: int = 3,
-                 connect_timeout: float = 10.0, source_system: int = 255) -> None:
+                 connect_timeout: float = 10.0, source_system: int = 255,
+                 local_origin: GeoPoint | None = None, position_timeout: float = 2.0) -> None:
         super().__init__(robot_id, time_scale)
         if vehicle_type not in MODES:
             raise ValueError(f"vehicle_type must be copter or rover, got {vehicle_type!r}")
         self.platform = vehicle_type
-        self.origin = origin
+        self.positions = PositionTracker(origin, local_origin, position_timeout)
         self.cruise_altitude = cruise_altitude
         self.max_speed = max_speed
         self.link_timeout = heartbeat_period * missed_heartbeats
@@ -66,8 +77,7 @@ class MavlinkDriver(Driver):
         self.link = MavlinkLink(connection, self._on_message, self._on_closed,
                                 source_system=source_system)
         self.target: tuple[int, int] | None = None
-        self.home: GeoPoint | None = None
-        self.rel_alt = 0.0
+        self._ignored_reasons: set[str] = set()
         self.last_heartbeat = 0.0
         self.armed = False
         self.mode = ""
@@ -84,6 +94,27 @@ class MavlinkDriver(Driver):
     def actions(self) -> frozenset[str]:
         base = {"wait", "actuate", "route", "set_speed", "rtl"}
         return frozenset(base | ({"takeoff", "land"} if self.platform == "copter" else set()))
+
+    @property
+    def origin(self) -> GeoPoint | None:
+        """The world frame's geodetic origin (configured, or the vehicle's home)."""
+        return self.positions.origin
+
+    @property
+    def home(self) -> GeoPoint | None:
+        """The vehicle's home, from its first valid GLOBAL_POSITION_INT (None without one)."""
+        return self.positions.home
+
+    @property
+    def rel_alt(self) -> float:
+        """Height above home (global fix) or above the EKF origin (local fix), metres."""
+        fix = self.positions.current(time.monotonic())
+        return fix.height if fix is not None else 0.0
+
+    @property
+    def has_global_fix(self) -> bool:
+        """True while GLOBAL_POSITION_INT is fresh: targets and missions use lat/lon."""
+        return self.positions.has_global(time.monotonic())
 
     # -- connection --------------------------------------------------------------------
     async def connect(self) -> Outcome:
@@ -103,11 +134,13 @@ class MavlinkDriver(Driver):
                            f"no HEARTBEAT within {self.connect_timeout} s")
         self._start(self._watch_heartbeat())
         self._request_streams()
-        await self.wait_for_state(lambda _s: self.home is not None, 5.0)
-        if self.home is None:
+        await self.wait_for_state(lambda _s: self._positioned(), 5.0)
+        if not self._positioned():
             await self.close()
-            return Outcome(OutcomeStatus.FAILED, "connect", "no GLOBAL_POSITION_INT received")
-        log.info("mavlink_connected", robot=self.robot_id, target=self.target, mode=self.mode)
+            return Outcome(OutcomeStatus.FAILED, "connect",
+                           "no valid GLOBAL_POSITION_INT or LOCAL_POSITION_NED received")
+        log.info("mavlink_connected", robot=self.robot_id, target=self.target, mode=self.mode,
+                 global_fix=self.has_global_fix)
         return Outcome.success("connect", time.monotonic() - started)
 
     async def close(self) -> None:
@@ -116,6 +149,9 @@ class MavlinkDriver(Driver):
         for task in self._tasks:
             task.cancel()
         await self.link.close()
+
+    def _positioned(self) -> bool:
+        return self.positions.current(time.monotonic()) is not None
 
     def _start(self, coro: Any) -> None:
         self._tasks.append(asyncio.get_running_loop().create_task(coro))
@@ -150,9 +186,12 @@ class MavlinkDriver(Driver):
             return
         if self.target is None or msg.get_srcSystem() != self.target[0]:
             return
-        if kind == "GLOBAL_POSITION_INT":
-            self._on_position(msg)
+        if kind in POSITION_MESSAGES:
+            self._on_position(kind, msg)
         elif kind == "SYS_STATUS":
+            if msg.battery_remaining > 100:
+                self._ignored(f"SYS_STATUS: battery_remaining {msg.battery_remaining} % > 100")
+                return
             battery = None if msg.battery_remaining < 0 else msg.battery_remaining / 100.0
             degraded = battery is not None and battery < 0.1
             self._update(battery=battery, health=Health.DEGRADED if degraded else Health.OK)
@@ -193,18 +232,33 @@ class MavlinkDriver(Driver):
             self._signal_failure(Health.FAILED,
                                  f"vehicle reports system status {msg.system_status}")
 
-    def _on_position(self, msg: Any) -> None:
-        point = GeoPoint(msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1000.0)
-        self.rel_alt = msg.relative_alt / 1000.0
-        if self.home is None:
-            self.home = GeoPoint(point.lat, point.lon, point.alt - self.rel_alt)
-            if self.origin is None:
-                self.origin = self.home
-        assert self.origin is not None
-        north, east, up = displacement(self.origin, point)
-        heading = (msg.hdg / 100.0) % 360.0 if msg.hdg != 0xFFFF else self.state.heading_deg
-        self._update(x=east, y=north, z=up, heading_deg=heading,
-                     speed=math.hypot(msg.vx, msg.vy) / 100.0)
+    def _on_position(self, kind: str, msg: Any) -> None:
+        now = time.monotonic()
+        tracker = self.positions
+        if kind == "GLOBAL_POSITION_INT":
+            reason = tracker.on_global(msg, now)
+        elif kind == "LOCAL_POSITION_NED":
+            reason = tracker.on_local(msg, now)
+        elif kind == "ATTITUDE":
+            reason = tracker.on_attitude(msg)
+        else:
+            reason = tracker.on_global_origin(msg)
+        if reason is not None:
+            self._ignored(reason)
+            return
+        fix = tracker.current(now)
+        if fix is None:
+            return
+        heading = tracker.heading(now)
+        self._update(x=fix.x, y=fix.y, z=fix.z, speed=tracker.speed,
+                     heading_deg=self.state.heading_deg if heading is None else heading)
+
+    def _ignored(self, reason: str) -> None:
+        """Log a telemetry value we refuse to use: a warning the first time, then debug."""
+        first = reason.split(" (")[0] not in self._ignored_reasons
+        self._ignored_reasons.add(reason.split(" (")[0])
+        (log.warning if first else log.debug)("telemetry_ignored", robot=self.robot_id,
+                                              reason=reason)
 
     def _update(self, **fields: Any) -> None:
         if self.failed.is_set():
@@ -285,11 +339,25 @@ class MavlinkDriver(Driver):
         rel_alt = (point.alt - self.home.alt) if site.z > 0 else self.cruise_altitude
         return point.lat, point.lon, rel_alt
 
-    def _send_target(self, lat: float, lon: float, rel_alt: float) -> None:
+    def _site_height(self, site: Site) -> float:
+        """Target height of a site in the frame `rel_alt` is measured in."""
+        if self.has_global_fix:
+            return self._site_geo(site)[2]
+        return self.positions.world_to_local(site)[2] if site.z > 0 else self.cruise_altitude
+
+    def _send_site_target(self, site: Site, height: float) -> None:
+        """Guided position target: GLOBAL_INT with a fresh global fix, else LOCAL_NED."""
         assert self.target is not None
-        self.link.send("set_position_target_global_int", 0, *self.target,
-                       mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, TARGET_MASK_POSITION,
-                       round(lat * 1e7), round(lon * 1e7), rel_alt, 0, 0, 0, 0, 0, 0, 0, 0)
+        if self.has_global_fix:
+            lat, lon, _ = self._site_geo(site)
+            self.link.send("set_position_target_global_int", 0, *self.target,
+                           mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, TARGET_MASK_POSITION,
+                           round(lat * 1e7), round(lon * 1e7), height, 0, 0, 0, 0, 0, 0, 0, 0)
+            return
+        north, east, _ = self.positions.world_to_local(site)
+        self.link.send("set_position_target_local_ned", 0, *self.target,
+                       mavlink.MAV_FRAME_LOCAL_NED, TARGET_MASK_POSITION,
+                       north, east, -height, 0, 0, 0, 0, 0, 0, 0, 0)
 
     # -- Driver interface --------------------------------------------------------------
     async def goto(self, site: Site, *, speed: float | None = None, tolerance: float = 1.0,
@@ -302,15 +370,16 @@ class MavlinkDriver(Driver):
 
     async def _goto(self, site: Site, speed: float | None, tolerance: float) -> Outcome:
         try:
-            lat, lon, rel_alt = self._site_geo(site)
-            await self._airborne(rel_alt)
+            await self._airborne(self._site_height(site))
             if speed is not None:
                 await self.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, speed, -1)
-            while not self._arrived(site, rel_alt, tolerance):
+            while not self._arrived(site, self._site_height(site), tolerance):
+                height = self._site_height(site)  # the frame may change (global fix lost)
                 if not self.armed or self.mode != "GUIDED":  # e.g. auto-disarmed, pilot took over
-                    await self._airborne(rel_alt)
-                self._send_target(lat, lon, rel_alt)
-                await self.wait_for_state(lambda _s: self._arrived(site, rel_alt, tolerance), 1.0)
+                    await self._airborne(height)
+                self._send_site_target(site, height)
+                await self.wait_for_state(
+                    lambda _s: self._arrived(site, self._site_height(site), tolerance), 1.0)
         except (CommandRefused, TimeoutError) as exc:
             return Outcome.refused("goto", str(exc)) if isinstance(exc, CommandRefused) \
                 else Outcome(OutcomeStatus.TIMEOUT, "goto", str(exc))
@@ -333,8 +402,7 @@ class MavlinkDriver(Driver):
             else:
                 await self.set_mode("GUIDED")
                 here = Site(self.state.x, self.state.y, self.state.z)
-                lat, lon, _ = self._site_geo(here)
-                self._send_target(lat, lon, self.rel_alt)
+                self._send_site_target(here, self.rel_alt)
         except CommandRefused as exc:
             return Outcome.refused("hold", str(exc))
         return Outcome.success("hold")

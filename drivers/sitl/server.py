@@ -10,6 +10,10 @@ Time scale: `speedup` simulated seconds pass per wall second (ArduPilot's
 as fast, and `time_boot_ms` counts simulated time. Telemetry rates and the 1 Hz
 HEARTBEAT stay in wall time, so link-loss detection is unaffected.
 
+`gps=False` simulates a vehicle without GPS (indoor, some PX4 setups): it streams
+LOCAL_POSITION_NED but never GLOBAL_POSITION_INT/HOME_POSITION, and refuses global
+position targets, so a ground station has to work in the local NED frame.
+
 Hostile input is expected: bytes that are not MAVLink are skipped by the parser, a
 message that makes a handler fail is logged and dropped, and a reader that stops
 reading is disconnected when its backlog passes a bound.
@@ -80,7 +84,13 @@ class GcsLink:
         self._deferred: list[str] | None = None
 
     # -- CommandContext ------------------------------------------------------------
+    def available(self, name: str) -> bool:
+        """False for messages this vehicle cannot produce (global ones without GPS)."""
+        return self.vehicle.has_gps or name not in telemetry.GLOBAL_ONLY
+
     def send_message_now(self, name: str) -> None:
+        if not self.available(name):
+            return
         if self._deferred is not None:  # inside a command: the COMMAND_ACK goes first
             self._deferred.append(name)
             return
@@ -91,14 +101,15 @@ class GcsLink:
 
     def send_message_id(self, message_id: int) -> bool:
         name = telemetry.MESSAGE_IDS.get(message_id)
-        if name is None:
+        if name is None or not self.available(name):
             return False
         self.send_message_now(name)
         return True
 
     def set_interval(self, message_id: int, interval_us: float) -> bool:
         name = telemetry.MESSAGE_IDS.get(message_id)
-        if name not in telemetry.DEFAULT_INTERVALS or not math.isfinite(interval_us):
+        if (name not in telemetry.DEFAULT_INTERVALS or not math.isfinite(interval_us)
+                or not self.available(name)):
             return False
         if interval_us < 0:
             self.intervals[name] = None
@@ -149,7 +160,7 @@ class GcsLink:
             self.writer.close()
             return
         for name, interval in self.intervals.items():
-            if interval is None:
+            if interval is None or not self.available(name):
                 continue
             if now >= self.next_due.get(name, 0.0):
                 telemetry.SENDERS[name](self.mav, self.vehicle)
@@ -263,8 +274,8 @@ class SitlServer:
     def __init__(self, vehicle_type: str = "copter", instance: int = 0, *,
                  home: GeoPoint = DEFAULT_HOME, speed: float = 2.0, speedup: float = 1.0,
                  host: str = "127.0.0.1", port: int | None = None, sysid: int | None = None,
-                 battery_mah: float = 10_000.0, home_offset: tuple[float, float] = (0.0, 0.0)
-                 ) -> None:
+                 battery_mah: float = 10_000.0, home_offset: tuple[float, float] = (0.0, 0.0),
+                 gps: bool = True) -> None:
         if not speedup > 0 or not math.isfinite(speedup):
             raise ValueError(f"speedup must be positive, got {speedup!r}")
         self.instance = instance
@@ -277,7 +288,7 @@ class SitlServer:
             raise ValueError(f"sysid must be in 1..255, got {self.sysid}")
         self.speedup = float(speedup)
         self.vehicle = SimVehicle(vehicle_type, home, max_speed=speed,
-                                  battery=Battery(capacity_mah=battery_mah))
+                                  battery=Battery(capacity_mah=battery_mah), has_gps=gps)
         self.vehicle.north, self.vehicle.east = home_offset
         self.params: dict[str, Param] = default_params(vehicle_type, self.sysid, speed, battery_mah)
         self.params["SIM_SPEEDUP"].value = self.speedup

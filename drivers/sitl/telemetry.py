@@ -2,7 +2,9 @@
 
 Each sender takes a pymavlink `MAVLink` object (bound to one connection) and the
 vehicle, and sends one message. `STREAMS` maps REQUEST_DATA_STREAM ids to message names;
-`DEFAULT_INTERVALS` are the rates (wall seconds) a new connection gets.
+`DEFAULT_INTERVALS` are the rates (wall seconds) a new connection gets. A vehicle
+without GPS (`has_gps=False`) never sends `GLOBAL_ONLY` messages and reports GPS_RAW_INT
+with fix type NO_GPS, as ArduPilot does without a GPS.
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ STREAMS: dict[int, tuple[str, ...]] = {
 STREAMS[mavlink.MAV_DATA_STREAM_ALL] = tuple(
     name for names in STREAMS.values() for name in names)
 
+GLOBAL_ONLY = frozenset({"GLOBAL_POSITION_INT", "HOME_POSITION"})
+
 SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
            | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_GPS
            | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
@@ -63,11 +67,12 @@ def send_heartbeat(mav: Any, vehicle: SimVehicle) -> None:
 
 
 def send_sys_status(mav: Any, vehicle: SimVehicle) -> None:
-    healthy = SENSORS
+    present = SENSORS if vehicle.has_gps else SENSORS & ~mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    healthy = present
     if vehicle.battery.remaining < 0.1:
         healthy &= ~mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
     current_ca = int(100 * (15.0 if vehicle.armed and vehicle.is_copter else 1.0))
-    mav.sys_status_send(SENSORS, SENSORS, healthy, 200, int(vehicle.battery.voltage * 1000),
+    mav.sys_status_send(present, present, healthy, 200, int(vehicle.battery.voltage * 1000),
                         current_ca, round(vehicle.battery.remaining * 100), 0, 0, 0, 0, 0, 0)
 
 
@@ -78,6 +83,10 @@ def send_attitude(mav: Any, vehicle: SimVehicle) -> None:
 
 
 def send_gps_raw_int(mav: Any, vehicle: SimVehicle) -> None:
+    if not vehicle.has_gps:
+        mav.gps_raw_int_send(int(vehicle.time_s * 1e6), mavlink.GPS_FIX_TYPE_NO_GPS, 0, 0, 0,
+                             0xFFFF, 0xFFFF, 0, 0xFFFF, 0)
+        return
     point = vehicle.position
     mav.gps_raw_int_send(int(vehicle.time_s * 1e6), mavlink.GPS_FIX_TYPE_3D_FIX,
                          round(point.lat * 1e7), round(point.lon * 1e7), round(point.alt * 1000),

@@ -6,6 +6,8 @@ battery that drains with use. `step(dt)` advances simulated time. The MAVLink se
 (`drivers.sitl.server`) turns messages into calls on it and its state into telemetry.
 
 Positions are local NED metres relative to home (ArduPilot's LOCAL_POSITION_NED frame).
+`has_gps=False` models a vehicle without GPS (indoor, external vision): it knows its
+local position only, so global (lat/lon) targets are refused.
 """
 
 from __future__ import annotations
@@ -101,6 +103,7 @@ class SimVehicle:
     idle_since: float = 0.0
     statustext: list[str] = field(default_factory=list)
     relays: dict[int, int] = field(default_factory=dict)
+    has_gps: bool = True
 
     def __post_init__(self) -> None:
         if self.vehicle_type not in MODES:
@@ -198,6 +201,8 @@ class SimVehicle:
         self.target = (north, east, down)
 
     def set_global_target(self, lat: float, lon: float, rel_alt: float | None) -> None:
+        if not self.has_gps:
+            raise Refusal("global position target ignored: no GPS fix")
         north, east, _ = displacement(self.home, GeoPoint(lat, lon, self.home.alt))
         self.set_position_target(north, east, None if rel_alt is None else -rel_alt)
 
