@@ -115,7 +115,20 @@ class Recall:
 
 
 class RollingError(ValueError):
-    """An event names an unknown subtask or robot, or is out of place."""
+    """An event names an unknown subtask or robot, or is out of place; or a bad setting."""
+
+
+def _settings_problem(budget: float, seconds: float, horizon: int, workers: int) -> str | None:
+    """What is wrong with the dispatcher's settings (None: nothing); nan fails every test."""
+    if isinstance(budget, bool) or not isinstance(budget, int | float) or not budget >= 0:
+        return f"uncertainty_budget must be a number >= 0, got {budget!r}"
+    if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not seconds >= 0:
+        return f"seconds must be a number >= 0, got {seconds!r}"
+    if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+        return f"horizon must be an integer >= 1, got {horizon!r}"
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        return f"workers must be an integer >= 0, got {workers!r}"
+    return None
 
 
 @dataclass
@@ -133,6 +146,9 @@ class RollingDispatcher:
                  solver: Solver | None = None) -> None:
         from planners.assignment.cpsat_model import solve
 
+        problem = _settings_problem(uncertainty_budget, seconds, horizon, workers)
+        if problem is not None:
+            raise RollingError(problem)
         self.now = 0.0
         self.budget = uncertainty_budget
         self.seconds, self.horizon, self.workers, self.seed = seconds, horizon, workers, seed

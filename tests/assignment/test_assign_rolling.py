@@ -231,3 +231,14 @@ def test_blocked_names_abandoned_and_unknown_predecessors() -> None:
     assert dispatcher.update(SubtaskFailed(1.0, "p", retry=False)) == []
     assert dispatcher.blocked() == {"q": "depends on p, which was abandoned",
                                     "w": "waits for unknown subtask(s) later"}
+
+
+@pytest.mark.parametrize(("setting", "value"), [
+    ("budget", float("nan")), ("budget", -1.0), ("seconds", float("nan")), ("seconds", -0.5),
+    ("horizon", 0), ("workers", -1),
+])
+def test_bad_settings_are_refused_at_construction(setting: str, value: float) -> None:
+    """A NaN or negative budget/time bound, horizon < 1 or workers < 0 raise naming it."""
+    name = "uncertainty_budget" if setting == "budget" else setting
+    with pytest.raises(RollingError, match=name):
+        _dispatcher([robot("a", ["x"])], **{setting: value})
