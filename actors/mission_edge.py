@@ -62,6 +62,8 @@ from protocols.telemetry import Observation
 MAX_ATTEMPTS = 2  # per subtask before its scheme is abandoned
 # dispatch policy: robot types offered only the skills nobody else has (see offered_skills)
 RESERVED = {"dog": ("rescue", "fixing", "operation")}
+OVERLOAD = 3.0  # queued tasks per holder of a scarce skill before handing work to others
+FINAL_STATES = ("completed", "failed", "escalated", "cancelled")
 
 
 class MissionEdge(EdgeActor):
@@ -106,6 +108,7 @@ class MissionEdge(EdgeActor):
         self.round: dict[str, set[str]] = {}  # running subtask -> robots not yet done
         self.published: set[str] = set()  # task ids sent to the cloud
         self.world_done: set[str] = set()  # tasks a robot's action completed in the world
+        self.task_groups: dict[str, tuple[str, str]] = {}  # task -> (group, state), all groups
         self._lock = asyncio.Lock()
         self._dispatch_seq = 0
         self._last_replan = -math.inf
@@ -308,6 +311,10 @@ class MissionEdge(EdgeActor):
     def on_task_status(self, status: TaskStatus) -> None:
         """Any group's task status: precedence bookkeeping; the cloud may cancel ours."""
         self.task_states[status.task_id] = status.state
+        if status.state not in ("escalated", "cancelled") or (
+            self.task_groups.get(status.task_id, ("", ""))[0] == status.group_id
+        ):
+            self.task_groups[status.task_id] = (status.group_id, status.state)
         task = self.tasks.get(status.task_id)
         if status.state == "cancelled" and task is not None and task.open:
             task.state = "cancelled"
@@ -341,6 +348,10 @@ class MissionEdge(EdgeActor):
         """Generate and confirm schemes for `task`, then hand them to the dispatcher."""
         from planners.subtasks import TaskRequest
 
+        if trigger == "group_plan" and (busy := self.overload(task)):
+            await self.infeasible(task, busy, ())
+            if not task.open:
+                return
         task.generation_round += 1
         current = task.generation_round
         self.status(task, "generating", trigger)
@@ -419,6 +430,47 @@ class MissionEdge(EdgeActor):
         task.scheme_index = 0
         self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")
         await self.assign(rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks)), trigger)
+
+    def overload(self, task: EdgeTask) -> str:
+        """Why this group should hand `task` to another: a skill it needs is held by few
+        robots here, queued by at least `OVERLOAD` tasks per holder, and some other group
+        with that skill is at least two tasks per holder lighter; else ""."""
+        needed = [s for s, _ in self.domain.feature_types[task.task_type].required_skills]
+        for skill in needed:
+            mine = self._load(self.group, skill, exclude=task.task_id) + 1
+            holders = self._holders(self.group, skill)
+            if holders == 0 or mine / holders < OVERLOAD:
+                continue
+            others = [
+                self._load(g, skill) / h
+                for g in {r.group for r in self.config.robots} - {self.group}
+                if (h := self._holders(g, skill)) > 0
+            ]
+            if others and mine / holders - min(others) >= 2.0:
+                return (
+                    f"overloaded: {mine} tasks need {skill} and {holders} robot(s) here have "
+                    f"it; another group has {min(others):.1f} per robot"
+                )
+        return ""
+
+    def _holders(self, group: str, skill: str) -> int:
+        robots = [r for r in self.config.robots if r.group == group]
+        if group == self.group:
+            robots = [r for r in robots if r.robot_id in self.healthy]
+        return sum(skill in self.domain.robot_types[r.robot_type].skills for r in robots)
+
+    def _load(self, group: str, skill: str, exclude: str = "") -> int:
+        count = 0
+        for task_id, (holder, state) in self.task_groups.items():
+            if holder != group or task_id == exclude or state in FINAL_STATES:
+                continue
+            instance = self.instances.get(task_id)
+            kind = instance and self.domain.canonical_feature(instance.task_type)
+            if kind in self.domain.feature_types and any(
+                s == skill for s, _ in self.domain.feature_types[kind].required_skills
+            ):
+                count += 1
+        return count
 
     def _blocked(self, task: EdgeTask) -> set[str]:
         """Resources searched for in vain near the task that the group knows nowhere usable
@@ -638,7 +690,7 @@ class MissionEdge(EdgeActor):
         own = sorted(self.domain.robot_types[robot_type].skills)
         return {
             "id": robot_id,
-            "skills": offered_skills(robot_type, own, self.reserved_skills),
+            "skills": offered_skills(robot_type, own, {} if self.lost else self.reserved_skills),
             "position": [float(where[0]), float(where[1])],
             "speed": spec.speed,
         }
@@ -650,6 +702,12 @@ class MissionEdge(EdgeActor):
                 del self.round[subtask_id]
         if robot_id in self.dispatcher.robots:
             await self.assign(rolling.RobotFailed(max(0.0, self.now()), robot_id), "robot_failure")
+        for other in list(self.dispatcher.robots):  # a member is gone: no more reservations
+            if self.robot_types.get(other) in self.reserved_skills:
+                self.dispatcher.robots[other] = replace(
+                    self.dispatcher.robots[other],
+                    skills=frozenset(self.domain.robot_types[self.robot_types[other]].skills),
+                )
         for task in list(self.tasks.values()):
             if task.open and task.scheme_index >= 0:
                 missing = self._missing_skills(task)

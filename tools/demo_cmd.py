@@ -118,7 +118,8 @@ async def main(
         try:
             await asyncio.wait_for(run.stop(), 30.0)
         except TimeoutError:
-            print("demo: some actors did not stop within 30 s", file=stream)
+            stuck = sorted(i for i in run.factories if run.supervisor.running(i))
+            print(f"demo: actors still running after 30 s: {stuck}", file=stream)
         observer.close()
         await bus.close()
         faulthandler.cancel_dump_traceback_later()

@@ -1,0 +1,119 @@
+"""`ltlswarm demo` end to end on a small plant with the real cloud, operator and recorder;
+bad input it must survive (nonsense LLM, absent operator); the fault schedule parser."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+import pytest
+
+from actors.mission_faults import fault_schedule
+from actors.mission_runtime import MissionSetup
+from tests.system.edge_rig import edge_rig
+from tests.system.mission_helpers import SWARM_TWO, feature, small_scenario
+from tools import demo_cmd
+
+FEATURES = (
+    feature("f001", "alkane_gas_flame", 150, 150)
+    + feature("f002", "water", 170, 150)
+    + feature("f003", "trapped_person", 320, 300, appear=20.0)
+    + feature("f004", "damaged_tank", 120, 60, appear=40.0)
+)
+FAULTS = """
+[faults]
+malformed_observation_at_s = 10.0
+kill_busy_robot_at_s = 50.0
+kill_busy_robot_types = ["uav", "ugv", "tugv"]
+kill_robot = [{ id = "g2_uav2", at_s = 60.0 }]
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("operator", ["scripted", "absent"])
+async def test_demo_runs_a_small_mission_and_writes_the_report(tmp_path, operator) -> None:
+    """Every task done, no violation, report files written; faults applied and reported."""
+    scenario = small_scenario(tmp_path, FEATURES, swarm=SWARM_TWO, duration=330.0, extra=FAULTS)
+    setup = MissionSetup.load(scenario, speedup=25.0, operator_policy=operator)
+    out = tmp_path / "out"
+    out.mkdir()
+    status = await demo_cmd.main(setup, out, quiet=True)
+    assert status == 0
+    summary = json.loads((out / "run_summary.json").read_text())
+    assert summary["found"] == 3 and summary["completed"] == 3, summary
+    assert summary["violations"] == 0
+    assert summary["events"].get("robot_failure", 0) >= 1
+    report = json.loads((out / "report.json").read_text())
+    assert report["tasks"]["success_rate"] == 1.0
+    assert report["messages"]["rejected"], "the malformed observations were counted"
+    for name in ("report.html", "tasks_gantt.png", "subtasks_gantt.png", "trajectories.png"):
+        assert (out / name).stat().st_size > 0
+    if operator == "absent":
+        assert all(i["by"] == "default" for i in report["operator"]["list"])
+
+
+@pytest.mark.slow
+async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_path) -> None:
+    """The LLM endpoint returns garbage: schemes come from the offline plan reader and the
+    task still gets done."""
+    from planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, scripted
+
+    nonsense = scripted([FakeReply(content="the fire is sad {{{ not json")] * 50)
+    async with FakeLlmServer(nonsense) as server:
+        scenario = small_scenario(tmp_path, FEATURES)
+        async with edge_rig(scenario) as rig:
+            from actors.mission_runtime import make_generator
+
+            rig.edge.generator = make_generator(
+                rig.setup.domain, server.url + "/v1", "fake", "keyword"
+            )
+            rig.see("g1_uav1", "f001", "alkane_gas_flame", 150, 150)
+            await rig.until(lambda: rig.cloud.states().get("f001") == "completed", wall=20.0)
+        assert server.requests, "the LLM was asked"
+
+
+def test_fault_schedule_checks_its_table() -> None:
+    """Faults come out sorted by time; unknown keys and bad times are named."""
+    schedule = fault_schedule(
+        {
+            "malformed_observation_at_s": 30,
+            "kill_busy_robot_at_s": 5,
+            "kill_robot": [{"id": "g1_uav1", "at_s": 10}],
+        },
+        run=None,
+    )
+    assert [(at, name) for at, name, _ in schedule] == [
+        (5.0, "kill_busy_robot"),
+        (10.0, "kill_robot g1_uav1"),
+        (30.0, "malformed_observation"),
+    ]
+    with pytest.raises(ValueError, match="unknown fields"):
+        fault_schedule({"meteor_at_s": 3}, run=None)
+    with pytest.raises(ValueError, match="kill_busy_robot_at_s"):
+        fault_schedule({"kill_busy_robot_at_s": -1}, run=None)
+
+
+def test_demo_refuses_bad_arguments(tmp_path, capsys) -> None:
+    """A missing scenario file and a non-positive speed-up exit 2 with a message."""
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    demo_cmd.add_arguments(parser)
+    args = parser.parse_args(["--scenario", str(tmp_path / "nope.toml"), "--quiet"])
+    assert demo_cmd.run(args) == 2
+    args = parser.parse_args(["--speedup", "0"])
+    assert demo_cmd.run(args) == 2
+    assert "speedup" in capsys.readouterr().err
+
+
+def test_setup_builds_the_papers_swarm() -> None:
+    """The hard scenario: 5 edges, 40 robots, aircraft patrol loops inside the plant."""
+    setup = MissionSetup.load("configs/scenarios/plant_hard.toml")
+    assert len(setup.config.edges) == 5 and len(setup.config.robots) == 40
+    for spec in setup.config.robots:
+        route = setup.patrol_route(spec)
+        if spec.robot_type in ("uheli", "uav"):
+            assert len(route) == 4 and all(0 <= x <= 1000 and 0 <= y <= 1000 for x, y in route)
+        else:
+            assert route == ()
+    asyncio.get_event_loop_policy()  # nothing started
