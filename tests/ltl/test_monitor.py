@@ -28,10 +28,16 @@ def test_rescue_completed_and_monitored_is_satisfied(s1: MissionAutomata) -> Non
 
 
 def test_pending_rescue_reports_a_finite_distance(s1: MissionAutomata) -> None:
-    """A reported trapped person alone leaves the mission pending at a finite distance."""
-    status = Monitor(s1).record("tp")
+    """A reported trapped person alone: pending, one letter away in exactly three conjuncts."""
+    monitor = Monitor(s1)
+    status = monitor.record("tp")
     assert status.status == "pending"
     assert 0 < status.distance < math.inf
+    # G F monitor, (tp|poi) -> F(insp & F res) and (tp|poi) U (res & monitor) each need one
+    # more letter ({insp, res, monitor} discharges all three); the hazard rules need none
+    owing = {str(c): d for c, d in zip(s1.conjuncts, s1.distances(monitor.state), strict=True)}
+    assert sorted(owing.values()) == [0.0] * 5 + [1.0] * 3 and status.distance == 3.0
+    assert owing["G F monitor"] == 1.0 and owing[str(s1.conjuncts[-1])] == 0.0
 
 
 def test_tank_after_the_rescue_is_pending_until_repaired(s1: MissionAutomata) -> None:
@@ -46,6 +52,8 @@ def test_tank_after_the_rescue_is_pending_until_repaired(s1: MissionAutomata) ->
     assert [s for s, _ in statuses] == [
         "pending", "satisfied", "pending", "pending", "satisfied"]
     assert 0 < statuses[2][1] < math.inf and 0 < statuses[3][1] < math.inf
+    # after tank one letter {cool, repair, monitor} would finish it; after cool, {repair, monitor}
+    assert statuses[2][1] == statuses[3][1] == 1.0
 
 
 def test_tank_repair_before_a_pending_rescue_is_violated(s1: MissionAutomata) -> None:
