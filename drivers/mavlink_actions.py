@@ -15,13 +15,14 @@
 
 from __future__ import annotations
 
+import asyncio
 import math
 from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from drivers.base import Outcome, OutcomeStatus, Site
-from drivers.mavlink_mission import MissionUploadError
+from drivers.mavlink_mission import MissionUploadError, Waypoint, upload
 
 if TYPE_CHECKING:
     from drivers.mavlink_driver import MavlinkDriver
@@ -80,8 +81,9 @@ async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
     if not driver.has_global_fix:
         await _route_guided(driver, sites, radius)
         return
-    await driver.upload_route(sites, radius)
-    driver.drain_reached()
+    await upload_route(driver, sites, radius)
+    while not driver.reached.empty():  # MISSION_ITEM_REACHED from an earlier mission
+        driver.reached.get_nowait()
     await driver.set_mode("AUTO")
     await driver.command(mavlink.MAV_CMD_MISSION_START, 1, 0)
     length = 0.0
@@ -89,7 +91,21 @@ async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
     for site in sites:
         length += site.horizontal_distance(x, y)
         x, y = site.x, site.y
-    await driver.wait_reached(len(sites), length / driver.max_speed + 10.0)
+    budget = (length / driver.max_speed + 10.0) * 3.0 / driver.time_scale + 10.0
+    async with asyncio.timeout(budget):
+        while await driver.reached.get() < len(sites):
+            pass
+
+
+async def upload_route(driver: MavlinkDriver, sites: list[Site], accept_radius: float) -> None:
+    """Upload a route (home + one waypoint per site) with the mission protocol."""
+    assert driver.target is not None and driver.home is not None
+    items = [Waypoint(driver.home.lat, driver.home.lon, 0.0)]
+    for site in sites:
+        lat, lon, rel_alt = driver._site_geo(site)
+        items.append(Waypoint(lat, lon, rel_alt, accept_radius=accept_radius))
+    await upload(driver.link.send, driver._mission_inbox, driver.target, items,
+                 timeout=driver.command_timeout * 1.5, retries=driver.command_retries + 2)
 
 
 async def _route_guided(driver: MavlinkDriver, sites: list[Site], radius: float) -> None:

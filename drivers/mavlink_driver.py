@@ -7,53 +7,46 @@ to `command_retries` times with an incremented confirmation field until acknowle
 DENIED/FAILED/UNSUPPORTED come back as REFUSED outcomes carrying the vehicle's
 STATUSTEXT reason. Motion: GUIDED mode and SET_POSITION_TARGET_GLOBAL_INT while the
 vehicle has a fresh global fix, SET_POSITION_TARGET_LOCAL_NED otherwise, re-sent each
-second until the vehicle is within tolerance; routes go through the mission protocol
-and are flown in AUTO (MISSION_START) — without a global fix they are flown as
-successive guided gotos (ArduPilot missions need latitude/longitude).
+second until within tolerance; routes: see `drivers.mavlink_actions`.
 
-Telemetry: GLOBAL_POSITION_INT and LOCAL_POSITION_NED are both decoded and combined by
-`drivers.mavlink_position.PositionTracker` (global preferred while fresh, local NED
-otherwise; invalid values are ignored and logged with the reason). Either message is
-enough to connect.
+Telemetry (`drivers.mavlink_telemetry`, the base class): GLOBAL_POSITION_INT and
+LOCAL_POSITION_NED are combined by `drivers.mavlink_position.PositionTracker` (global
+while fresh, else local NED; invalid values are ignored and logged with the reason).
+Either message is enough to connect.
 
-Coordinates: sites are world ENU metres around `origin` (a GeoPoint); without one, the
-vehicle's home becomes the origin. `local_origin` is the geodetic position of the
-vehicle's local NED origin (default: GPS_GLOBAL_ORIGIN if sent, else home).
+Coordinates: sites are world ENU metres around `origin` (a GeoPoint; default the
+vehicle's home). `local_origin`: geodetic position of the vehicle's local NED origin
+(default GPS_GLOBAL_ORIGIN if sent, else home).
 """
 
 from __future__ import annotations
 
 import asyncio
 import time
-from dataclasses import replace
 from typing import Any
 
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
-from drivers.geo import GeoPoint, offset
+from drivers.base import Health, Outcome, OutcomeStatus, Site
+from drivers.geo import GeoPoint
 from drivers.mavlink_link import MavlinkLink
-from drivers.mavlink_mission import MissionUploadError, Waypoint, upload
+from drivers.mavlink_mission import MissionUploadError
 from drivers.mavlink_position import PositionTracker
-from drivers.sitl.modes import MODES, mode_name
+from drivers.mavlink_telemetry import MavlinkTelemetry
+from drivers.sitl.modes import MODES
 
 log = structlog.get_logger(__name__)
 
 MAV_RESULT = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
-GCS_TYPES = (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER)
-MISSION_MESSAGES = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
 TARGET_MASK_POSITION = 0b0000_1111_1111_1000  # use x/y/z only
-ROVER_TYPES = (mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT)
-POSITION_MESSAGES = ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
-                     "GPS_GLOBAL_ORIGIN")
 
 
 class CommandRefused(Exception):
     """A command the vehicle would not take: the reason is the message."""
 
 
-class MavlinkDriver(Driver):
+class MavlinkDriver(MavlinkTelemetry):
     """One MAVLink vehicle. See the module docstring."""
 
     def __init__(self, robot_id: str, connection: str, *, vehicle_type: str = "copter",
@@ -94,27 +87,6 @@ class MavlinkDriver(Driver):
     def actions(self) -> frozenset[str]:
         base = {"wait", "actuate", "route", "set_speed", "rtl"}
         return frozenset(base | ({"takeoff", "land"} if self.platform == "copter" else set()))
-
-    @property
-    def origin(self) -> GeoPoint | None:
-        """The world frame's geodetic origin (configured, or the vehicle's home)."""
-        return self.positions.origin
-
-    @property
-    def home(self) -> GeoPoint | None:
-        """The vehicle's home, from its first valid GLOBAL_POSITION_INT (None without one)."""
-        return self.positions.home
-
-    @property
-    def rel_alt(self) -> float:
-        """Height above home (global fix) or above the EKF origin (local fix), metres."""
-        fix = self.positions.current(time.monotonic())
-        return fix.height if fix is not None else 0.0
-
-    @property
-    def has_global_fix(self) -> bool:
-        """True while GLOBAL_POSITION_INT is fresh: targets and missions use lat/lon."""
-        return self.positions.has_global(time.monotonic())
 
     # -- connection --------------------------------------------------------------------
     async def connect(self) -> Outcome:
@@ -177,93 +149,6 @@ class MavlinkDriver(Driver):
     def _on_closed(self, reason: str) -> None:
         if not self._closing:
             self._signal_failure(Health.LINK_LOST, reason)
-
-    # -- telemetry ---------------------------------------------------------------------
-    def _on_message(self, msg: Any) -> None:
-        kind = msg.get_type()
-        if kind == "HEARTBEAT":
-            self._on_heartbeat(msg)
-            return
-        if self.target is None or msg.get_srcSystem() != self.target[0]:
-            return
-        if kind in POSITION_MESSAGES:
-            self._on_position(kind, msg)
-        elif kind == "SYS_STATUS":
-            if msg.battery_remaining > 100:
-                self._ignored(f"SYS_STATUS: battery_remaining {msg.battery_remaining} % > 100")
-                return
-            battery = None if msg.battery_remaining < 0 else msg.battery_remaining / 100.0
-            degraded = battery is not None and battery < 0.1
-            self._update(battery=battery, health=Health.DEGRADED if degraded else Health.OK)
-        elif kind == "COMMAND_ACK":
-            if getattr(msg, "target_system", 0) not in (0, self.link.source_system):
-                return  # an answer to another ground station
-            future = self._acks.get(msg.command)
-            if future is not None and not future.done():
-                future.set_result(msg.result)
-        elif kind in MISSION_MESSAGES:
-            self._mission_inbox.put_nowait(msg)
-        elif kind == "MISSION_ITEM_REACHED":
-            self.reached.put_nowait(msg.seq)
-        elif kind == "STATUSTEXT":
-            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
-            self.status_texts = [*self.status_texts[-9:], text.rstrip("\0")]
-            self.text_count += 1
-            log.info("vehicle_text", robot=self.robot_id, text=self.status_texts[-1])
-
-    def _on_heartbeat(self, msg: Any) -> None:
-        if msg.type in GCS_TYPES or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
-            return
-        source = (msg.get_srcSystem(), msg.get_srcComponent())
-        if self.target is None:
-            self.target = source
-            if msg.type in ROVER_TYPES and self.platform != "rover":
-                log.warning("vehicle_type_mismatch", robot=self.robot_id, configured=self.platform)
-        elif source[0] != self.target[0]:
-            return
-        self.last_heartbeat = asyncio.get_running_loop().time()
-        self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-        self.mode = mode_name(self.platform, msg.custom_mode) or str(msg.custom_mode)
-        failed = msg.system_status in (mavlink.MAV_STATE_EMERGENCY,
-                                       mavlink.MAV_STATE_FLIGHT_TERMINATION)
-        self._heartbeat_seen.set()
-        self._update(armed=self.armed, mode=self.mode)
-        if failed:
-            self._signal_failure(Health.FAILED,
-                                 f"vehicle reports system status {msg.system_status}")
-
-    def _on_position(self, kind: str, msg: Any) -> None:
-        now = time.monotonic()
-        tracker = self.positions
-        if kind == "GLOBAL_POSITION_INT":
-            reason = tracker.on_global(msg, now)
-        elif kind == "LOCAL_POSITION_NED":
-            reason = tracker.on_local(msg, now)
-        elif kind == "ATTITUDE":
-            reason = tracker.on_attitude(msg)
-        else:
-            reason = tracker.on_global_origin(msg)
-        if reason is not None:
-            self._ignored(reason)
-            return
-        fix = tracker.current(now)
-        if fix is None:
-            return
-        heading = tracker.heading(now)
-        self._update(x=fix.x, y=fix.y, z=fix.z, speed=tracker.speed,
-                     heading_deg=self.state.heading_deg if heading is None else heading)
-
-    def _ignored(self, reason: str) -> None:
-        """Log a telemetry value we refuse to use: a warning the first time, then debug."""
-        first = reason.split(" (")[0] not in self._ignored_reasons
-        self._ignored_reasons.add(reason.split(" (")[0])
-        (log.warning if first else log.debug)("telemetry_ignored", robot=self.robot_id,
-                                              reason=reason)
-
-    def _update(self, **fields: Any) -> None:
-        if self.failed.is_set():
-            fields.pop("health", None)
-        self._publish(replace(self.state, stamp=time.monotonic(), **fields))
 
     # -- commands ----------------------------------------------------------------------
     async def command(self, command: int, *params: float) -> None:
@@ -334,16 +219,11 @@ class MavlinkDriver(Driver):
 
     def _site_geo(self, site: Site) -> tuple[float, float, float]:
         """(lat, lon, altitude above home) of a world-frame site."""
-        assert self.origin is not None and self.home is not None
-        point = offset(self.origin, site.y, site.x, site.z)
-        rel_alt = (point.alt - self.home.alt) if site.z > 0 else self.cruise_altitude
-        return point.lat, point.lon, rel_alt
+        return self.positions.site_geo(site, self.cruise_altitude)
 
     def _site_height(self, site: Site) -> float:
         """Target height of a site in the frame `rel_alt` is measured in."""
-        if self.has_global_fix:
-            return self._site_geo(site)[2]
-        return self.positions.world_to_local(site)[2] if site.z > 0 else self.cruise_altitude
+        return self.positions.site_height(site, self.cruise_altitude, time.monotonic())
 
     def _send_site_target(self, site: Site, height: float) -> None:
         """Guided position target: GLOBAL_INT with a fresh global fix, else LOCAL_NED."""
@@ -422,27 +302,6 @@ class MavlinkDriver(Driver):
 
         return await self._supervised(action, run_action(self, action, args),
                                       args.get("timeout"))
-
-    # -- missions ----------------------------------------------------------------------
-    async def upload_route(self, sites: list[Site], accept_radius: float = 0.5) -> None:
-        """Upload a route (home + one waypoint per site) with the mission protocol."""
-        assert self.target is not None and self.home is not None
-        items = [Waypoint(self.home.lat, self.home.lon, 0.0)]
-        for site in sites:
-            lat, lon, rel_alt = self._site_geo(site)
-            items.append(Waypoint(lat, lon, rel_alt, accept_radius=accept_radius))
-        await upload(self.link.send, self._mission_inbox, self.target, items,
-                     timeout=self.command_timeout * 1.5, retries=self.command_retries + 2)
-
-    def drain_reached(self) -> None:
-        while not self.reached.empty():
-            self.reached.get_nowait()
-
-    async def wait_reached(self, seq: int, sim_seconds: float) -> None:
-        budget = sim_seconds * 3.0 / self.time_scale + 10.0
-        async with asyncio.timeout(budget):
-            while await self.reached.get() < seq:
-                pass
 
 
 __all__ = ["CommandRefused", "MavlinkDriver", "MissionUploadError"]

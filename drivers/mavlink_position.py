@@ -41,6 +41,7 @@ MAX_LOCAL_M = 100_000.0
 MAX_SPEED_MS = 300.0
 MAX_REL_ALT_MM = 100_000_000
 NO_HEADING = 0xFFFF
+MESSAGES = ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "GPS_GLOBAL_ORIGIN")
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,19 @@ class PositionTracker:
         north, east, up = displacement(anchor, offset(self.origin, site.y, site.x, site.z))
         return north, east, up
 
+    def site_geo(self, site: Site, cruise_altitude: float) -> tuple[float, float, float]:
+        """(lat, lon, height above home) of a world site; z <= 0 flies at `cruise_altitude`."""
+        assert self.origin is not None and self.home is not None
+        point = offset(self.origin, site.y, site.x, site.z)
+        height = (point.alt - self.home.alt) if site.z > 0 else cruise_altitude
+        return point.lat, point.lon, height
+
+    def site_height(self, site: Site, cruise_altitude: float, now: float) -> float:
+        """Target height of a site in the frame `current(now).height` is measured in."""
+        if self.has_global(now):
+            return self.site_geo(site, cruise_altitude)[2]
+        return self.world_to_local(site)[2] if site.z > 0 else cruise_altitude
+
     # -- which fix -------------------------------------------------------------------
     def has_global(self, now: float) -> bool:
         """A global fix younger than `stale_after`, and a home to relate altitudes to."""
@@ -124,6 +138,17 @@ class PositionTracker:
         return self.attitude_heading if self.attitude_heading is not None else self.global_heading
 
     # -- messages --------------------------------------------------------------------
+    def take(self, msg: Any, now: float) -> str | None:
+        """Take one of MESSAGES; None if used, else the reason it was ignored."""
+        kind = msg.get_type()
+        if kind == "GLOBAL_POSITION_INT":
+            return self.on_global(msg, now)
+        if kind == "LOCAL_POSITION_NED":
+            return self.on_local(msg, now)
+        if kind == "ATTITUDE":
+            return self.on_attitude(msg)
+        return self.on_global_origin(msg)
+
     def _ignore(self, kind: str, reason: str) -> str:
         self.ignored[kind] += 1
         return f"{kind}: {reason}"

@@ -94,7 +94,8 @@ async def test_global_and_local_agree_when_both_are_streamed(copter: SitlServer)
     for fix in fixes:
         assert fix is not None
         assert math.dist((fix.x, fix.y, fix.z), (truth_e, truth_n, truth_u)) < 0.05
-    assert driver.state.x == fixes[0].x  # the fresh global fix is the published one
+    published = fixes[0]  # the fresh global fix is the one in the state
+    assert published is not None and driver.state.x == published.x
     await driver.close()
 
     skewed = await connected(copter, origin=origin, local_origin=offset(DEFAULT_HOME, 5.0, 0.0))
