@@ -351,3 +351,23 @@ async def test_tasks_found_by_different_groups_form_different_batches(rig):
     assert planned["T-af"][1].after == () and planned["T-tp"][1].after == ()
     missions = {s.mission_id for s in rig.probe.of(MissionStatus)}
     assert missions == {"m1", "m2"}
+
+
+@pytest.mark.parametrize("rig", [{**ASKING, "operator_timeouts": {"new_task_type": 60.0}}],
+                         indirect=True, ids=["asking_slowly"])
+async def test_restart_asks_again_about_a_held_type(rig):
+    """A type still waiting for the operator when the cloud stops is asked about again."""
+    cloud = await rig.start()
+    rig.probe.task("T-tank", "damaged_tank", 10.0, 5.0, "g2_uav0")
+    await rig.probe.until(lambda: rig.probe.of(OperatorRequest))
+    await rig.running.stop(cloud)
+    again = await rig.start()
+    assert again.tasks["T-tank"].held
+    requests = await rig.probe.until(lambda: len(rig.probe.of(OperatorRequest)) == 2 and
+                                     rig.probe.of(OperatorRequest))
+    assert "restart" in requests[1].prompt and requests[1].group_id == "g2"
+    rig.probe.publish(rig.config.keys.operator_responses("g2"), OperatorResponse(
+        request_id=requests[1].request_id, operator_id="op", decision="accept",
+        time=rig.probe.now()))
+    await rig.probe.until(lambda: "T-tank" in rig.planned())
+    assert not again.tasks["T-tank"].held and again.known_types == {"tank": "equipment_protection"}
