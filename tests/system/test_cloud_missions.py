@@ -170,3 +170,47 @@ def test_escalation_and_fallback_helpers():
     assert queue_end([], 5.0, (1.0, 2.0)) == (5.0, (1.0, 2.0))
     assert queue_end([(50.0, (9.0, 9.0)), (20.0, (3.0, 3.0))], 5.0, (1.0, 2.0)) == (
         50.0, (9.0, 9.0))
+
+
+def test_cloud_state_round_trips_through_the_store(tmp_path):
+    """Tasks and missions come back from SQLite exactly (the restart path)."""
+    from actors.cloud_state import (
+        CloudTask,
+        MissionRun,
+        mission_from_record,
+        plan_tasks,
+        task_from_record,
+    )
+    from actors.store import Store
+
+    tasks = [
+        CloudTask("r", "trapped_person", "casualty_rescue", "tp", "tp_1", (1.0, 2.0),
+                  frozenset({"rescue", "inspection"}), 130.0, 5.0, "g1", "f001",
+                  state="completed", group="g1", mission="m1", start=10.0, end=140.0),
+        CloudTask("h", "alkane_gas_flame", "fire_suppression", "af", "af_2", (3.0, 4.0),
+                  frozenset({"operation"}), 95.0, 6.0, "g1", state="allocated", group="g2",
+                  mission="m1", after=("r",), start=150.0, end=245.0, tried=("g3",)),
+        CloudTask("l", "high_temp_liquid_flame", "fire_suppression", "htlf", "htlf_3",
+                  (5.0, 6.0), frozenset({"laying"}), 90.0, 7.0, "g2", state="scheduled",
+                  group="g2", mission="m1", after=("r", "h"), start=100.0, end=190.0),
+        CloudTask("x", "damaged_tank", "equipment_protection", "tank", "tank_4", (0.0, 0.0),
+                  frozenset(), 60.0, 8.0, "g2", state="found", held=True),
+    ]
+    facts = [TaskFacts(t.task_id, t.proposition, t.abbreviation, t.category) for t in tasks[:3]]
+    mission = MissionAutomata.from_formula(batch_formula(facts))
+    run = MissionRun("m1", batch_formula(facts), mission, mission.run(["tp_1"]),
+                     task_ids=("r", "h", "l"), trace=["tp_1"], updated_at=9.0)
+    with Store(tmp_path / "s.sqlite") as store:
+        for task in tasks:
+            store.upsert_task(task.to_record())
+        store.save_mission(run.to_record())
+        store.put_meta("mission:m1", run.meta())
+    with Store(tmp_path / "s.sqlite", readonly=True) as store:
+        back = {r.task_id: task_from_record(r) for r in store.tasks()}
+        again = mission_from_record(store.mission("m1"), store.meta("mission:m1"))
+    assert back == {t.task_id: t for t in tasks}
+    assert again.state == run.state and again.trace == ["tp_1"] and again.task_ids == run.task_ids
+    assert again.verdict() == run.verdict() and again.verdict()[0] == "pending"
+    planned = plan_tasks(back.values(), "g2")
+    assert [p.task_id for p in planned] == ["l", "h"]  # by scheduled start
+    assert planned[0].after == ("h",)  # the completed rescue no longer blocks anyone
