@@ -115,6 +115,10 @@ def run(args: argparse.Namespace) -> int:
             _print_translation(args)
         elif args.action == "poset":
             poset = rposet(MissionAutomata.from_formula(args.formula), _split(args.tasks))
+            if not poset.is_acyclic():
+                print("ltlswarm ltl poset: warning: the precedence relation has a cycle (the "
+                      "relaxed reading over this task vocabulary; see planners/ltl/rposet.py)",
+                      file=sys.stderr)
             if args.json:
                 print(poset.to_json())
             else:

@@ -78,3 +78,13 @@ def test_bad_letters_and_state_limit_are_usage_errors(capsys: pytest.CaptureFixt
     with pytest.raises(SystemExit) as stop:
         main(["ltl", "translate", "F a", "--state-limit", "0"])
     assert stop.value.code == 2 and "--state-limit" in capsys.readouterr().err
+
+
+def test_poset_warns_when_precedence_has_a_cycle(capsys: pytest.CaptureFixture[str]) -> None:
+    """S1 with htlf read as a response action gives af < poi < af: stderr says so."""
+    assert main(["ltl", "poset", S1, "--tasks", "tp,poi,af", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert ["af", "poi"] in json.loads(captured.out)["precedence"]
+    assert "cycle" in captured.err
+    assert main(["ltl", "poset", S1, "--tasks", ",".join(sorted(S1_TASKS)), "--json"]) == 0
+    assert capsys.readouterr().err == ""
