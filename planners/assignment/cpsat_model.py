@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time as wallclock
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import structlog
 from ortools.sat.python import cp_model
@@ -30,6 +31,29 @@ from planners.assignment.greedy import earliest_first_schedule, greedy_schedule,
 from planners.assignment.instance import Instance, Result
 
 log = structlog.get_logger(__name__)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How `solve` builds and runs the model. The defaults were measured best on the
+    rolling-horizon benchmark (docs/assignment.md); `BASELINE` is the earlier setup, kept
+    so the benchmark can run both in one run. None leaves CP-SAT's own default."""
+
+    shared_pairs: bool = True  # one sequencing constraint per pair and travel time
+    presolve_iterations: int | None = 1  # CP-SAT max_presolve_iterations
+    symmetry_level: int | None = 0
+    probing_level: int | None = 0  # CP-SAT cp_model_probing_level
+
+    def apply(self, parameters: object) -> None:
+        for name, value in (("max_presolve_iterations", self.presolve_iterations),
+                            ("symmetry_level", self.symmetry_level),
+                            ("cp_model_probing_level", self.probing_level)):
+            if value is not None:
+                setattr(parameters, name, value)
+
+
+BASELINE = SolverOptions(shared_pairs=False, presolve_iterations=None,
+                         symmetry_level=None, probing_level=None)
 
 
 def earliest_possible_start(data: Discretised, i: int) -> int:
@@ -43,8 +67,11 @@ def earliest_possible_start(data: Discretised, i: int) -> int:
 class _Model:
     """The CP-SAT variables of one solve, kept together for hints and read-out."""
 
-    def __init__(self, data: Discretised, min_value: int, bound: int | None = None) -> None:
-        """`bound`: the makespan of a known plan; no better plan ends later."""
+    def __init__(self, data: Discretised, min_value: int, bound: int | None = None,
+                 shared_pairs: bool = True) -> None:
+        """`bound`: the makespan of a known plan; no better plan ends later.
+        `shared_pairs`: one sequencing constraint per pair and travel time (see
+        `_shared_pairs`) instead of one per robot."""
         self.data = data
         model = self.model = cp_model.CpModel()
         horizon = data.horizon if bound is None else min(data.horizon, bound)
@@ -75,11 +102,47 @@ class _Model:
                 literals.append(literal)
             model.add(sum(literals) == data.subtasks[i].robots * self.present[i])
         self.order: dict[tuple[int, int], cp_model.IntVar] = {}
+        self.shared: list[tuple[cp_model.IntVar, tuple[int, ...], int, int]] = []
         for k in range(len(data.robots)):
-            self._robot_pairs(k)
+            self._robot_pairs(k, with_pairs=not shared_pairs)
+        if shared_pairs:
+            self._shared_pairs()
         model.minimize(self.makespan)
 
-    def _robot_pairs(self, k: int) -> None:
+    def _shared_pairs(self) -> None:
+        """Per pair (a, b), robots with the same travel times between a and b (same speed)
+        share one literal `s`: x_{r,a} ∧ x_{r,b} ⇒ s (a clause per robot), and
+        s ∧ o ⇒ S_b >= S_a + d_a + travel(a, b) (and the mirror): the same plans as one
+        constraint per robot, with far fewer linear constraints for presolve."""
+        data, model = self.data, self.model
+        n = len(data.subtasks)
+        for a in range(n):
+            for b in range(a + 1, n):
+                groups: dict[tuple[int, int], list[int]] = {}
+                for k in data.capable[a]:
+                    if (k, b) in self.assigned:
+                        groups.setdefault((data.travel[k][(a, b)], data.travel[k][(b, a)]),
+                                          []).append(k)
+                if not groups:
+                    continue
+                before = self.order[(a, b)] = model.new_bool_var(f"order_{a}_{b}")
+                for (forth, back), robots in groups.items():
+                    if len(robots) == 1:
+                        k = robots[0]
+                        enforce = [self.assigned[(k, a)], self.assigned[(k, b)]]
+                    else:
+                        share = model.new_bool_var(f"share_{a}_{b}_{forth}_{back}")
+                        for k in robots:
+                            model.add_bool_or([self.assigned[(k, a)].negated(),
+                                               self.assigned[(k, b)].negated(), share])
+                        self.shared.append((share, tuple(robots), a, b))
+                        enforce = [share]
+                    model.add(self.start[b] >= self.start[a] + data.duration[a] + forth
+                              ).only_enforce_if([*enforce, before])
+                    model.add(self.start[a] >= self.start[b] + data.duration[b] + back
+                              ).only_enforce_if([*enforce, before.negated()])
+
+    def _robot_pairs(self, k: int, with_pairs: bool = True) -> None:
         """Disjunctive form: one order literal per pair of subtasks, shared by all robots."""
         data, model = self.data, self.model
         mine = [i for i in range(len(data.subtasks)) if (k, i) in self.assigned]
@@ -90,6 +153,9 @@ class _Model:
                       ).only_enforce_if(x)
             intervals.append(model.new_optional_fixed_size_interval_var(
                 self.start[i], data.duration[i], x, f"on_{data.robots[k]}_{i}"))
+        model.add_no_overlap(intervals)
+        if not with_pairs:
+            return
         for a in mine:
             for b in mine:
                 if a < b:
@@ -101,7 +167,6 @@ class _Model:
                               + data.travel[k][(a, b)]).only_enforce_if([xa, xb, before])
                     model.add(self.start[a] >= self.start[b] + data.duration[b]
                               + data.travel[k][(b, a)]).only_enforce_if([xa, xb, before.negated()])
-        model.add_no_overlap(intervals)
 
     def hint(self, assignment: dict[int, tuple[int, ...]], start: dict[int, int]) -> None:
         """A complete hint from a feasible plan (pair orders from its start order)."""
@@ -113,6 +178,9 @@ class _Model:
                 model.add_hint(self.assigned[(k, i)], i in assignment and k in assignment[i])
         for (a, b), literal in self.order.items():
             model.add_hint(literal, (start.get(a, 0), a) <= (start.get(b, 0), b))
+        for share, robots, a, b in self.shared:
+            model.add_hint(share, any(a in assignment and b in assignment and k in assignment[a]
+                                      and k in assignment[b] for k in robots))
         model.add_hint(self.makespan,
                       max((start[i] + data.duration[i] for i in assignment), default=0))
 
@@ -145,11 +213,13 @@ class _Progress(cp_model.CpSolverSolutionCallback):
 
 def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: int = 0,
           previous: Result | None = None,
-          progress: Callable[[float, int], None] | None = None) -> Result:
+          progress: Callable[[float, int], None] | None = None,
+          options: SolverOptions = SolverOptions()) -> Result:
     """Solve within `seconds` (wall clock, both levels); the best plan found is returned.
 
     `previous` (e.g. the last rolling-horizon plan) warm-starts the solver through hints;
-    `progress(seconds, makespan_ticks)` hears every improving solution (benchmarks)."""
+    `progress(seconds, makespan_ticks)` hears the start plan and every improving solution
+    (benchmarks)."""
     began = wallclock.monotonic()
     data = discretise(instance)
     if not data.subtasks:
@@ -167,18 +237,22 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         other = earliest_first_schedule(data, dispatched)
         if makespan_ticks(data, *other) < makespan_ticks(data, assignment, start):
             assignment, start = other
+    if progress is not None and assignment:  # the plan in hand, returned if time runs out
+        progress(wallclock.monotonic() - began, makespan_ticks(data, assignment, start))
     if _pair_count(data) > MAX_ROBOT_PAIRS:
         log.warning("assignment.cpsat.too_large", pairs=_pair_count(data), fallback="greedy",
                     subtasks=len(data.subtasks), robots=len(data.robots))
         return build_result(data, assignment, start, status="feasible", proven=False,
                             seconds=wallclock.monotonic() - began, solver="greedy")
-    built = _Model(data, choice.value, bound=makespan_ticks(data, assignment, start))
+    built = _Model(data, choice.value, bound=makespan_ticks(data, assignment, start),
+                   shared_pairs=options.shared_pairs)
     built.hint(assignment, start)
     solver = cp_model.CpSolver()
     remaining = seconds - (wallclock.monotonic() - began)
     solver.parameters.max_time_in_seconds = max(0.01, remaining)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
+    options.apply(solver.parameters)
     callback = _Progress(began, progress) if progress is not None else None
     status = solver.solve(built.model, callback)
     proven = status == cp_model.OPTIMAL and choice.proven

@@ -24,7 +24,7 @@ from typing import Any
 
 from actors.logs import configure_logging
 from planners.assignment.checker import check
-from planners.assignment.cpsat_model import solve
+from planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
 from planners.assignment.generate import realistic_instance
 from planners.assignment.instance import TICKS_PER_SECOND, Instance, Result, parse_instance
 from planners.assignment.milp_literal import solve_literal
@@ -41,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="case (c) sizes as SUBTASKSxROBOTS")
     parser.add_argument("--cases", default="abc", help="which cases to run (a, b, c)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--baseline", action="store_true",
+                        help="case (b): also run the earlier solver setup (cpsat_model.BASELINE) "
+                             "on the same instances, interleaved, and report the ratios")
+    parser.add_argument("--bound", type=float, default=0.1,
+                        help="case (b): also solve cold with this time bound and count plans "
+                             "within 5%% of the optimum")
     parser.add_argument("--json", type=Path, help="also write all measurements here")
 
 
@@ -58,11 +64,11 @@ def _checked(raw: dict[str, Any], result: Result) -> Result:
     return result
 
 
-def _cpsat(raw: dict[str, Any], seconds: float, previous: Result | None = None
-           ) -> tuple[Result, list[tuple[float, int]]]:
+def _cpsat(raw: dict[str, Any], seconds: float, previous: Result | None = None,
+           options: SolverOptions | None = None) -> tuple[Result, list[tuple[float, int]]]:
     trail: list[tuple[float, int]] = []
     result = solve(parse_instance(raw), seconds=seconds, workers=2, seed=0, previous=previous,
-                   progress=lambda t, v: trail.append((t, v)))
+                   progress=lambda t, v: trail.append((t, v)), options=options or SolverOptions())
     return _checked(raw, result), trail
 
 
@@ -94,30 +100,57 @@ def case_hard(args: argparse.Namespace) -> dict[str, Any]:
     return {"rows": rows}
 
 
+def _setups(args: argparse.Namespace) -> dict[str, SolverOptions]:
+    return {"ours": SolverOptions(), **({"baseline": BASELINE} if args.baseline else {})}
+
+
+def _reference(runs: dict[str, tuple[Result, list[tuple[float, int]]]], instance: Instance
+               ) -> int:
+    """The optimum (ticks) from the proven runs, which must agree; else the best found."""
+    proven = {_ticks(r, instance) for r, _ in runs.values() if r.proven}
+    if len(proven) > 1:
+        raise SystemExit(f"setups proved different optima: {sorted(proven)}")
+    if proven:
+        return proven.pop()
+    return min(v for _, trail in runs.values() for _, v in trail)
+
+
 def case_rolling(args: argparse.Namespace) -> dict[str, Any]:
-    cold, proof, warm, warm_proof, milp_times, milp_proven, milp_gap = [], [], [], [], [], 0, []
+    setups = _setups(args)
+    measured: dict[str, dict[str, list[float]]] = {
+        name: {"within5_s": [], "proof_s": [], "warm_within5_s": [], "warm_proof_s": [],
+               "bound_wall_s": [], "bound_gap": []} for name in setups}
+    milp_times, milp_proven, milp_gap = [], 0, []
     for k in range(args.instances):
         raw = realistic_instance(random.Random(1000 + args.seed + k), tasks=4, robots=8, steps=4,
                                  schemes=1 + k % 2)
         instance = parse_instance(raw)
-        ours, trail = _cpsat(raw, args.seconds)
-        optimum = _ticks(ours, instance) if ours.proven else min(v for _, v in trail)
-        cold.append(_time_to_within(trail, optimum, ours.solve_seconds))
-        proof.append(ours.solve_seconds if ours.proven else float("inf"))
-        shifted = _next_cycle(raw, ours)
+        cold = {name: _cpsat(raw, args.seconds, options=o) for name, o in setups.items()}
+        optimum = _reference(cold, instance)
+        for name, (result, trail) in cold.items():
+            row = measured[name]
+            row["within5_s"].append(_time_to_within(trail, optimum, result.solve_seconds))
+            row["proof_s"].append(result.solve_seconds if result.proven else float("inf"))
+            bounded, _ = _cpsat(raw, args.bound, options=setups[name])
+            row["bound_wall_s"].append(bounded.solve_seconds)
+            row["bound_gap"].append(_ticks(bounded, instance) / max(1, optimum) - 1)
+        shifted = _next_cycle(raw, cold["ours"][0])
         if shifted is not None:
-            again, trail2 = _cpsat(shifted, args.seconds, previous=ours)
-            best = _ticks(again, parse_instance(shifted))
-            warm.append(_time_to_within(trail2, best, again.solve_seconds))
-            warm_proof.append(again.solve_seconds if again.proven else float("inf"))
+            warm = {name: _cpsat(shifted, args.seconds, previous=cold["ours"][0], options=o)
+                    for name, o in setups.items()}
+            best = _reference(warm, parse_instance(shifted))
+            for name, (again, trail2) in warm.items():
+                measured[name]["warm_within5_s"].append(
+                    _time_to_within(trail2, best, again.solve_seconds))
+                measured[name]["warm_proof_s"].append(
+                    again.solve_seconds if again.proven else float("inf"))
         milp = _milp(raw, args.milp_rolling_seconds)
         milp_times.append(milp.solve_seconds)
         milp_proven += milp.proven
         if milp.schedule:
             milp_gap.append(_ticks(milp, instance) / max(1, optimum) - 1)
-    return {"schemes": [1 + k % 2 for k in range(args.instances)],
-            "within5_s": cold, "proof_s": proof, "warm_within5_s": warm,
-            "warm_proof_s": warm_proof, "milp_s": milp_times, "milp_proven": milp_proven,
+    return {"schemes": [1 + k % 2 for k in range(args.instances)], "setups": measured,
+            **measured["ours"], "milp_s": milp_times, "milp_proven": milp_proven,
             "milp_gap": milp_gap}
 
 
@@ -207,14 +240,28 @@ def _report_hard(hard: dict[str, Any]) -> dict[str, Any]:
 def _report_rolling(rolling: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     n = args.instances
     print(f"\n(b) rolling horizon, 16 subtasks per cycle, 8 robots, {n} instances")
-    for label, key in (("cold, within 5%", "within5_s"), ("cold, proven", "proof_s"),
-                       ("warm, within 5%", "warm_within5_s"), ("warm, proven", "warm_proof_s")):
-        values = rolling[key]
-        one = [v for v, s in zip(values, rolling["schemes"], strict=False) if s == 1]
-        two = [v for v, s in zip(values, rolling["schemes"], strict=False) if s == 2]
-        print(f"    cp-sat {label:16} all: {_stats(values)}")
-        print(f"    {'':23} 1 scheme/task (16 candidates): {_stats(one)}")
-        print(f"    {'':23} 2 schemes/task (32 candidates): {_stats(two)}")
+    for setup, values_of in rolling["setups"].items():
+        for label, key in (("cold, within 5%", "within5_s"), ("cold, proven", "proof_s"),
+                           ("warm, within 5%", "warm_within5_s"),
+                           ("warm, proven", "warm_proof_s")):
+            values = values_of[key]
+            one = [v for v, s in zip(values, rolling["schemes"], strict=False) if s == 1]
+            two = [v for v, s in zip(values, rolling["schemes"], strict=False) if s == 2]
+            print(f"    {setup:8} {label:16} all: {_stats(values)}")
+            print(f"    {'':25} 1 scheme/task (16 candidates): {_stats(one)}")
+            print(f"    {'':25} 2 schemes/task (32 candidates): {_stats(two)}")
+        gaps = values_of["bound_gap"]
+        print(f"    {setup:8} cold, bound {args.bound} s: within 5% in "
+              f"{sum(g <= 0.05 + 1e-9 for g in gaps)}/{len(gaps)}, gap p50 "
+              f"{100 * _percentile(gaps, 0.5):.1f}%, max {100 * max(gaps):.1f}%; wall "
+              f"{_stats(values_of['bound_wall_s'])}")
+    if "baseline" in rolling["setups"]:
+        ours, base = rolling["setups"]["ours"], rolling["setups"]["baseline"]
+        for key in ("within5_s", "proof_s", "warm_within5_s", "warm_proof_s"):
+            ratios = [f"{_percentile(base[key], q) / _percentile(ours[key], q):.2f}"
+                      if _percentile(ours[key], q) not in (0.0, float("inf")) else "-"
+                      for q in (0.5, 0.95)]
+            print(f"    baseline/ours {key:15} p50 x{ratios[0]}, p95 x{ratios[1]}")
     gaps = rolling["milp_gap"]
     print(f"    milp: proven {rolling['milp_proven']}/{n} within {args.milp_rolling_seconds} s, "
           f"time {_stats(rolling['milp_s'])}; {n - len(gaps)} without any plan")
