@@ -12,7 +12,7 @@ from planners.ltl.hoa import to_hoa
 from tests.ltl.formulas import random_formulas, random_lasso
 
 
-def _read_hoa(text: str) -> tuple[list[str], int, set[int], dict[int, list[tuple[str, int]]]]:
+def _read_hoa(text: str) -> tuple[list[str], list[int], set[int], dict[int, list[tuple[str, int]]]]:
     """A small HOA reader for explicit labels and state-based Büchi acceptance."""
     header, body = text.split("--BODY--")
     assert header.startswith("HOA: v1")
@@ -21,7 +21,10 @@ def _read_hoa(text: str) -> tuple[list[str], int, set[int], dict[int, list[tuple
     assert ap_line is not None
     aps = re.findall(r'"([^"]*)"', ap_line.group(2))
     assert len(aps) == int(ap_line.group(1))
-    start = int(re.search(r"^Start: (\d+)$", header, re.M).group(1))  # type: ignore[union-attr]
+    starts = [int(s) for s in re.findall(r"^Start: (\d+)$", header, re.M)]  # one line each
+    assert starts, "no Start: line"
+    declared = re.search(r"^States: (\d+)$", header, re.M)
+    assert declared is not None
     accepting: set[int] = set()
     edges: dict[int, list[tuple[str, int]]] = {}
     current = -1
@@ -35,7 +38,8 @@ def _read_hoa(text: str) -> tuple[list[str], int, set[int], dict[int, list[tuple
             continue
         label, target = re.match(r"\[(.*)\] (\d+)", line).groups()  # type: ignore[union-attr]
         edges[current].append((label, int(target)))
-    return aps, start, accepting, edges
+    assert len(edges) == int(declared.group(1)) and set(starts) <= set(edges)
+    return aps, starts, accepting, edges
 
 
 def _label_holds(label: str, aps: list[str], letter: frozenset[str]) -> bool:
@@ -53,7 +57,7 @@ def test_hoa_read_back_accepts_what_the_semantics_accepts() -> None:
     """HOA text of 60 random formulas, read by an independent parser, agrees on lassos."""
     rng = random.Random(5)
     for formula in random_formulas(60, seed=99):
-        aps, start, accepting, edges = _read_hoa(to_hoa(translate(formula), str(formula)))
+        aps, starts, accepting, edges = _read_hoa(to_hoa(translate(formula), str(formula)))
         for _ in range(20):
             prefix, cycle = random_lasso(rng, ["a", "b", "c", "d"])
             letters = prefix + cycle
@@ -63,7 +67,7 @@ def test_hoa_read_back_accepts_what_the_semantics_accepts() -> None:
                 return [t for label, t in edges[state]
                         if _label_holds(label, aps, letters[position])]
 
-            got = lasso_accepts([start], successors, accepting.__contains__,
+            got = lasso_accepts(starts, successors, accepting.__contains__,
                                 len(prefix), len(cycle))
             assert got == holds_on_lasso(formula, prefix, cycle), formula
 
