@@ -82,12 +82,26 @@ async def test_rover_without_gps_goto_and_route(no_gps_rover: SitlServer) -> Non
 
 
 async def test_global_and_local_agree_when_both_are_streamed(copter: SitlServer) -> None:
-    """With both messages and an origin away from home, the two fixes agree within 5 cm and
-    match the true position; a wrongly configured EKF origin shows up as a disagreement."""
+    """With both messages and an origin away from home, the two fixes agree within 5 cm in
+    flight and hovering, and match the true position; a wrongly configured EKF origin
+    shows up as a disagreement."""
     origin = offset(DEFAULT_HOME, 12.0, -7.0, 2.0)
     driver = await connected(copter, origin=origin)
     site = Site(10.0, 25.0, 9.0)
+    gaps: list[float] = []  # in flight: global vs local for messages sent in the same tick
+
+    async def compare_in_flight() -> None:
+        async for _state in driver.states():
+            g, loc = driver.positions.global_fix, driver.positions.local_fix
+            if g is not None and loc is not None and abs(g.stamp - loc.stamp) < 0.02:
+                gaps.append(math.dist((g.x, g.y, g.z), (loc.x, loc.y, loc.z)))
+
+    watcher = asyncio.create_task(compare_in_flight())
     assert (await driver.goto(site)).ok
+    watcher.cancel()
+    with contextlib.suppress(asyncio.CancelledError):
+        await watcher
+    assert len(gaps) >= 10 and max(gaps) < 0.05, (len(gaps), max(gaps, default=None))
     await asyncio.sleep(1.0)  # hover: both messages describe the same still point
     truth_n, truth_e, truth_u = displacement(origin, copter.vehicle.position)
     fixes = driver.positions.global_fix, driver.positions.local_fix
