@@ -182,6 +182,8 @@ def run_lbt(formula: Formula, timeout: float = 10.0, state_cap: int = 5000,
                                    timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
         raise LbtFailure(f"lbt timed out after {timeout} s") from None
+    except OSError as error:  # not installed, not executable
+        raise LbtFailure(f"cannot run lbt ({binary}): {error.strerror or error}") from None
     seconds = time.perf_counter() - started
     if completed.returncode != 0:
         kind = "crashed with signal" if completed.returncode < 0 else "exited with status"

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -88,3 +90,28 @@ def test_poset_warns_when_precedence_has_a_cycle(capsys: pytest.CaptureFixture[s
     assert "cycle" in captured.err
     assert main(["ltl", "poset", S1, "--tasks", ",".join(sorted(S1_TASKS)), "--json"]) == 0
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.skipif(shutil.which("lbt") is None, reason="Debian's lbt is not installed")
+def test_bench_ltl_runs_at_a_small_size(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                        ) -> None:
+    """bench ltl --count 3 prints the table and writes every set's figures (no speed asserted)."""
+    target = tmp_path / "ltl.json"
+    assert main(["bench", "ltl", "--count", "3", "--json", str(target)]) == 0
+    data = json.loads(target.read_text())
+    assert set(data["sets"]) == {"random", "dwyer", "S1 conjuncts"}
+    assert data["sets"]["random"]["formulas"] == 3 and data["sets"]["dwyer"]["formulas"] == 55
+    assert data["s1"]["automata"] == 8 and max(data["s1"]["states"]) <= 14
+    assert "S1 parsed, decomposed and translated" in capsys.readouterr().out
+
+
+def test_bench_ltl_without_lbt_exits_2(monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """No lbt binary: a one-line reason and exit 2, not a traceback."""
+    import tools.bench.ltl as bench
+    from tools.lbt_oracle import run_lbt
+
+    monkeypatch.setattr(bench, "run_lbt",
+                        lambda formula, **kw: run_lbt(formula, binary="/nonexistent/lbt"))
+    assert main(["bench", "ltl", "--count", "1"]) == 2
+    assert "cannot run lbt" in capsys.readouterr().err

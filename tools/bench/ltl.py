@@ -84,10 +84,14 @@ def _s1_end_to_end() -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        startup = statistics.median(run_lbt(parse("a")).seconds for _ in range(5))
+    except LbtFailure as error:
+        print(f"ltlswarm bench ltl: {error} (Debian's lbt: tools/bootstrap.sh)", file=sys.stderr)
+        return 2
     results = {name: _measure(formulas, args.timeout)
                for name, formulas in _formula_sets(args.count, args.seed).items()}
     end_to_end = _s1_end_to_end()
-    startup = statistics.median(run_lbt(parse("a")).seconds for _ in range(5))
     header = (f"{'set':<13} {'n':>4} {'lbt fail':>8} {'states ours/lbt':>17} "
               f"{'edges ours/lbt':>17} {'time ms ours/lbt':>19} "
               f"{'state':>6} {'edge':>6} {'time':>6} {'med st':>6}")
@@ -113,4 +117,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(run(argparse.ArgumentParser().parse_args([])))
+    _parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(_parser)
+    sys.exit(run(_parser.parse_args()))
