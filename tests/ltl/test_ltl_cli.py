@@ -115,3 +115,11 @@ def test_bench_ltl_without_lbt_exits_2(monkeypatch: pytest.MonkeyPatch,
                         lambda formula, **kw: run_lbt(formula, binary="/nonexistent/lbt"))
     assert main(["bench", "ltl", "--count", "1"]) == 2
     assert "cannot run lbt" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra", [["--count", "-1"], ["--timeout", "0"], ["--timeout", "nan"]])
+def test_bench_ltl_refuses_bad_options(extra: list[str], capsys: pytest.CaptureFixture[str]
+                                       ) -> None:
+    """A negative count or a non-positive/NaN lbt timeout exits 2 naming the option."""
+    assert main(["bench", "ltl", *extra]) == 2
+    assert extra[0] in capsys.readouterr().err

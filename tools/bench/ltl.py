@@ -84,6 +84,10 @@ def _s1_end_to_end() -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.count < 0 or not args.timeout > 0:  # `not >` refuses nan
+        print(f"ltlswarm bench ltl: need --count >= 0 (got {args.count}) and --timeout > 0 "
+              f"(got {args.timeout})", file=sys.stderr)
+        return 2
     try:
         startup = statistics.median(run_lbt(parse("a")).seconds for _ in range(5))
     except LbtFailure as error:
