@@ -87,3 +87,11 @@ def test_allocate_refuses_bad_budgets(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["allocate", _write(tmp_path, INSTANCE), option, value]) == 2
     captured = capsys.readouterr()
     assert option in captured.err and value in captured.err and captured.out == ""
+
+
+@pytest.mark.parametrize("extra", [["--budget", "nan"], ["--seeds", "0"], ["--oracle", "-1"]])
+def test_bench_allocate_refuses_bad_options(extra: list[str],
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """A NaN budget, no seeds or a negative oracle count exits 2 naming the option."""
+    assert main(["bench", "allocate", *extra]) == 2
+    assert extra[0] in capsys.readouterr().err

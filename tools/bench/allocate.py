@@ -19,6 +19,7 @@ import json
 import os
 import random
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -57,7 +58,7 @@ def _paper_case(seed: int, budget: float, clock: Callable[[], float]) -> dict[st
     stats = result.stats
     greedy = greedy_allocation(instance, allocator.sync)
     witness = greedy_allocation(instance, allocator.sync, ordering="witness")
-    problems = plan_problems(instance, result) if result.feasible else ["no plan"]
+    problems = plan_problems(instance, result, allocator.sync) if result.feasible else ["no plan"]
     return {
         "seed": seed, "tasks": len(instance.tasks), "groups": len(instance.groups),
         "missions": len(instance.missions), "status": result.status,
@@ -114,7 +115,7 @@ def _oracle(count: int, budget: float) -> dict[str, Any]:
         if not result.feasible:
             disagree += 1
             continue
-        monitor_bad += bool(plan_problems(instance, result))
+        monitor_bad += bool(plan_problems(instance, result, allocator.sync))
         assert result.makespan is not None
         gap = result.makespan / oracle.makespan - 1 if oracle.makespan else 0.0
         gaps.append(gap)
@@ -137,6 +138,10 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the cases and print the table."""
     configure_logging(args.log_level)
+    if not args.budget >= 0 or args.seeds < 1 or args.oracle < 0:  # `not >=` refuses nan
+        print(f"ltlswarm bench allocate: need --budget >= 0 (got {args.budget}), --seeds >= 1 "
+              f"(got {args.seeds}) and --oracle >= 0 (got {args.oracle})", file=sys.stderr)
+        return 2
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     started = clock()
     importlib.import_module("planners.ltl")  # paid once per process, not per allocation
