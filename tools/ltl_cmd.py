@@ -9,7 +9,14 @@
 `--whole`, one automaton for the whole formula, or with `--product` the explicit product
 (bounded by `--state-limit`). Lasso words: letters separated by `;`, the true
 propositions of a letter by `,`, an empty letter as nothing between `;`. An empty
-`--prefix` is no letter; an empty `--cycle` is one empty letter.
+`--prefix` is no letter; an empty `--cycle` is one empty letter. Letter names must be
+propositions (`planners.ltl.parser.is_proposition_name`). `poset` warns on stderr when the
+relaxed precedence has a cycle.
+
+Exit status: 0 done (`accepts`: accepted; `check`: every proposition defined); 1 `accepts`
+rejected or `check` found undefined propositions; 2 bad input (unparsable formula, with the
+column; a letter name that is no proposition; a bad option); 3 a size limit was exceeded
+(`TranslationTooLarge`, `ProductTooLarge`).
 """
 
 from __future__ import annotations
