@@ -148,10 +148,11 @@ async def on_task_status(cloud: MissionCloud, msg: TaskStatus) -> None:
     elif msg.state == "escalated":
         await escalate(cloud, task, msg.group_id, msg.missing_skills, msg.detail)
     elif msg.state == "running":
-        if await _would_violate(cloud, task):
-            return
         task.state = "executing"
         await persist(cloud, "task_status", [task])
+        if await _violating_missions(cloud, task):
+            # statuses of different groups may arrive out of order: look again a bit later
+            cloud.after_sim(cloud.settings.precedence_grace_s, lambda: _recheck(cloud, task))
     elif task.state != "executing":
         task.state = "scheduled"
         await persist(cloud, "task_status", [task])
@@ -164,22 +165,28 @@ def _runs_of(cloud: MissionCloud, task: CloudTask) -> list[MissionRun]:
     return runs
 
 
-async def _would_violate(cloud: MissionCloud, task: CloudTask) -> bool:
-    """Withdraw a task that started while its completion would violate a mission."""
+async def _violating_missions(cloud: MissionCloud, task: CloudTask) -> list[str]:
+    """Missions that completing `task` now would violate (module monitoring)."""
     runs = _runs_of(cloud, task)
 
     def check() -> list[str]:
         return [r.mission_id for r in runs
                 if r.automata.is_violated(r.automata.advance(r.state, task.proposition))]
 
-    bad = await cloud.timed("monitoring", "task_running", check)
+    return await cloud.timed("monitoring", "task_running", check)
+
+
+async def _recheck(cloud: MissionCloud, task: CloudTask) -> None:
+    """A task started too early, still so after the grace: withdraw it before it completes."""
+    if task.state != "executing":
+        return  # completed (the monitor judged it), withdrawn or moved meanwhile
+    bad = await _violating_missions(cloud, task)
     if not bad:
-        return False
+        return
     detail = f"{task.proposition} started before its predecessors; completing it would " \
              f"violate {', '.join(bad)}: withdrawn"
     cloud.raise_event("ltl_violation", task.task_id, detail, task.group or "")
     await withdraw(cloud, task, f"ltl_violation prevented: {detail}")
-    return True
 
 
 def _dependent_groups(cloud: MissionCloud, task_id: str) -> set[str]:

@@ -39,7 +39,7 @@ from __future__ import annotations
 import asyncio
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Awaitable, Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -83,6 +83,7 @@ class CloudSettings:
     group_bases: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     operator_timeouts: Mapping[str, float] = field(default_factory=dict)  # OperatorFlow
     ask_operator_new_types: bool = True  # False: new types are approved at once
+    precedence_grace_s: float = 5.0  # mission seconds before an early start is withdrawn
     edge_grace_s: float = 10.0  # mission seconds a lost edge may take to come back
     group_parallelism: int = 0  # tasks a group works on at once; 0: a third of its members
     tick_s: float = 0.1  # wall period of batch and deadline checks
@@ -192,11 +193,8 @@ class MissionCloud(CloudActor):
         if group is None:
             return
 
-        async def after_grace() -> None:
-            await asyncio.sleep(self.clock.wall_delay(self.settings.edge_grace_s))
-            self._inbox.put_nowait(lambda: self._evacuate_if_still_lost(actor_id, group))
-
-        self.spawn(after_grace())
+        self.after_sim(self.settings.edge_grace_s,
+                       lambda: self._evacuate_if_still_lost(actor_id, group))
 
     async def _evacuate_if_still_lost(self, edge_id: str, group: str) -> None:
         if edge_id in self.lost:
@@ -213,6 +211,16 @@ class MissionCloud(CloudActor):
         return detail
 
     # ------------------------------------------------------------------ facilities
+    def after_sim(self, sim_seconds: float, work: Callable[[], Awaitable[None]]) -> None:
+        """Run `await work()` in the actor's order after `sim_seconds` of mission time."""
+
+        async def later() -> None:
+            await asyncio.sleep(self.clock.wall_delay(sim_seconds))
+            if not self._stopping:
+                self._inbox.put_nowait(work)
+
+        self.spawn(later())
+
     async def timed(
         self, module: str, trigger: str, work: Callable[..., _T], *args: Any
     ) -> _T:

@@ -371,3 +371,18 @@ async def test_restart_asks_again_about_a_held_type(rig):
         time=rig.probe.now()))
     await rig.probe.until(lambda: "T-tank" in rig.planned())
     assert not again.tasks["T-tank"].held and again.known_types == {"tank": "equipment_protection"}
+
+
+async def test_an_early_start_overtaken_by_its_predecessor_is_kept(rig):
+    """`running` of a hazard arriving just before its rescue's completion is no violation."""
+    cloud = await rig.start()
+    planned = await _three_tasks(rig)
+    rig.probe.status("T-af", planned["T-af"][0], "running")  # out of order on the wire
+    rig.probe.status("T-tp", planned["T-tp"][0], "completed")
+    await asyncio.sleep(1.0)  # past the 5 s (0.5 s wall) grace
+    assert cloud.tasks["T-af"].state == "executing"
+    assert not rig.events("ltl_violation")
+    rig.probe.status("T-af", planned["T-af"][0], "completed")
+    await rig.probe.until(
+        lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
+    assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
