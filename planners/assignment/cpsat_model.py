@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import time as wallclock
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import structlog
 from ortools.sat.python import cp_model
@@ -29,6 +29,7 @@ from planners.assignment.discrete import Discretised, build_result, discretise, 
 from planners.assignment.dispatch_level import add_dispatch_variables, best_dispatch
 from planners.assignment.greedy import earliest_first_schedule, greedy_schedule, makespan_ticks
 from planners.assignment.instance import Instance, Result
+from planners.assignment.local_search import SearchLimits, improved_schedule
 
 log = structlog.get_logger(__name__)
 
@@ -40,6 +41,7 @@ class SolverOptions:
     so the benchmark can run both in one run. None leaves CP-SAT's own default."""
 
     shared_pairs: bool = True  # one sequencing constraint per pair and travel time
+    search: SearchLimits | None = field(default_factory=SearchLimits)  # start-plan search
     presolve_iterations: int | None = 1  # CP-SAT max_presolve_iterations
     symmetry_level: int | None = 0
     probing_level: int | None = 0  # CP-SAT cp_model_probing_level
@@ -52,7 +54,7 @@ class SolverOptions:
                 setattr(parameters, name, value)
 
 
-BASELINE = SolverOptions(shared_pairs=False, presolve_iterations=None,
+BASELINE = SolverOptions(shared_pairs=False, search=None, presolve_iterations=None,
                          symmetry_level=None, probing_level=None)
 
 
@@ -239,6 +241,14 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
             assignment, start = other
     if progress is not None and assignment:  # the plan in hand, returned if time runs out
         progress(wallclock.monotonic() - began, makespan_ticks(data, assignment, start))
+    if options.search is not None and assignment:
+        limits = replace(options.search, seconds=min(options.search.seconds, seconds / 4))
+        searched = improved_schedule(data, dispatched, seed=seed, limits=limits,
+                                     start_from=(assignment, start))
+        if makespan_ticks(data, *searched) < makespan_ticks(data, assignment, start):
+            assignment, start = searched
+            if progress is not None:
+                progress(wallclock.monotonic() - began, makespan_ticks(data, *searched))
     if _pair_count(data) > MAX_ROBOT_PAIRS:
         log.warning("assignment.cpsat.too_large", pairs=_pair_count(data), fallback="greedy",
                     subtasks=len(data.subtasks), robots=len(data.robots))

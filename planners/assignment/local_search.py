@@ -1,0 +1,387 @@
+"""A strong constructive start for CP-SAT: multi-start list scheduling, then local search.
+
+The CP-SAT model proves optimality; this module only has to hand it a good plan quickly
+(as hint and as the horizon bound), and it is the answer when the time bound is too short
+for CP-SAT to report anything.
+
+1. Construction (serial schedule generation): repeatedly take, among the subtasks whose
+   predecessors are placed, the one minimising `earliest start - alpha * tail` (tail: the
+   longest duration path from it to the end of the plan), with a little noise on the
+   restarts; its crew is chosen among the capable robots that can be there by that start
+   (synchronised start of eq. 9: the k-th arrival), by one of three rules: earliest
+   arrival, best fit (the latest arrival that does not delay it, so early robots stay
+   free), or the least scarce skills first. Alternatives of the same value (another scheme
+   of a task, within the budget and closed under `after`) are constructed too.
+2. Local search on the best constructions, with the crews fixed per subtask and one global
+   start order: replace one robot of a crew, or move one subtask to another place of the
+   order (within its predecessors and successors). A plan is decoded by left-shifting
+   (each subtask at its earliest start given the robots' orders); the objective is the
+   makespan, then the summed ends (which breaks the plateaus of the makespan). Random
+   perturbations restart the descent until the evaluation budget is spent.
+
+Everything is deterministic for a given seed; a wall-clock cap bounds it under load.
+"""
+
+from __future__ import annotations
+
+import random
+import time as wallclock
+from dataclasses import dataclass
+
+from planners.assignment.discrete import Discretised
+
+Plan = tuple[dict[int, tuple[int, ...]], dict[int, int]]  # assignment, start ticks
+
+
+@dataclass(frozen=True)
+class SearchLimits:
+    """How much work the heuristic may do (evaluations of a plan, and a wall-clock cap)."""
+
+    evaluations: int = 3000
+    seconds: float = 0.05
+
+
+class _Tables:
+    """The instance as flat lists, for fast decoding (travel[k][a][b], from_start[k][i])."""
+
+    def __init__(self, data: Discretised) -> None:
+        n, robots = len(data.subtasks), len(data.robots)
+        self.n, self.robots = n, robots
+        self.duration, self.release = data.duration, data.release
+        self.available = data.available
+        self.predecessors = data.predecessors
+        successors: list[list[int]] = [[] for _ in range(n)]
+        for j, before in enumerate(data.predecessors):
+            for i in before:
+                successors[i].append(j)
+        self.successors = tuple(tuple(s) for s in successors)
+        self.capable = data.capable
+        self.from_start = [[0] * n for _ in range(robots)]
+        self.travel = [[[0] * n for _ in range(n)] for _ in range(robots)]
+        for k in range(robots):
+            for i, ticks in data.travel_from_start[k].items():
+                self.from_start[k][i] = ticks
+            for (a, b), ticks in data.travel[k].items():
+                self.travel[k][a][b] = ticks
+        self.tail = [0] * n  # indices are a topological order: successors come later
+        for i in reversed(range(n)):
+            self.tail[i] = data.duration[i] + max((self.tail[j] for j in successors[i]),
+                                                  default=0)
+        # scarcity of a robot: the subtasks it could serve, each weighed by 1 / its crew pool
+        self.scarcity = [0.0] * robots
+        for robots_of in data.capable:
+            for k in robots_of:
+                self.scarcity[k] += 1.0 / len(robots_of)
+
+    def critical(self, order: list[int], crew: dict[int, tuple[int, ...]]
+                 ) -> list[tuple[int, int, int]]:
+        """The chain that sets the makespan, last first: (subtask, robot whose arrival
+        bound its start or -1, that robot's previous subtask or -1)."""
+        free = list(self.available)
+        last = [-1] * self.robots
+        end: dict[int, int] = {}
+        why: dict[int, tuple[int, int, int]] = {}  # subtask -> (pred, robot, previous)
+        for i in order:
+            t, reason = self.release[i], (-1, -1, -1)
+            for p in self.predecessors[i]:
+                if end[p] > t:
+                    t, reason = end[p], (p, -1, -1)
+            for k in crew[i]:
+                previous = last[k]
+                arrive = free[k] + (self.from_start[k][i] if previous < 0
+                                    else self.travel[k][previous][i])
+                if arrive > t:
+                    t, reason = arrive, (previous, k, previous)
+            end[i] = t + self.duration[i]
+            for k in crew[i]:
+                free[k], last[k] = end[i], i
+            why[i] = reason
+        chain: list[tuple[int, int, int]] = []
+        if not end:
+            return chain
+        i = max(end, key=lambda j: end[j])
+        while i >= 0 and len(chain) <= self.n:
+            pred, robot, previous = why[i]
+            chain.append((i, robot, previous))
+            i = pred
+        return chain
+
+    def decode(self, order: list[int], crew: dict[int, tuple[int, ...]]
+               ) -> tuple[int, int, dict[int, int]]:
+        """Left-shifted starts for a start order and fixed crews: (makespan, sum of ends,
+        starts). The order must list predecessors first."""
+        free = list(self.available)
+        last = [-1] * self.robots
+        end: dict[int, int] = {}
+        start: dict[int, int] = {}
+        makespan = total = 0
+        duration, release, preds = self.duration, self.release, self.predecessors
+        travel, from_start = self.travel, self.from_start
+        for i in order:
+            t = release[i]
+            for p in preds[i]:
+                if end[p] > t:
+                    t = end[p]
+            for k in crew[i]:
+                previous = last[k]
+                arrive = free[k] + (from_start[k][i] if previous < 0 else travel[k][previous][i])
+                if arrive > t:
+                    t = arrive
+            finish = t + duration[i]
+            start[i], end[i] = t, finish
+            for k in crew[i]:
+                free[k], last[k] = finish, i
+            total += finish
+            if finish > makespan:
+                makespan = finish
+        return makespan, total, start
+
+
+def _construct(tables: _Tables, chosen: set[int], counts: dict[int, int], alpha: float,
+               rule: str, rng: random.Random | None
+               ) -> tuple[list[int], dict[int, tuple[int, ...]]]:
+    """One serial schedule generation pass (see the module docstring)."""
+    free = list(tables.available)
+    last = [-1] * tables.robots
+    end: dict[int, int] = {}
+    order: list[int] = []
+    crew: dict[int, tuple[int, ...]] = {}
+    waiting = {i: sum(1 for p in tables.predecessors[i] if p in chosen) for i in chosen}
+    ready = [i for i, w in waiting.items() if w == 0]
+    while ready:
+        best = None
+        for i in ready:
+            t0 = tables.release[i]
+            for p in tables.predecessors[i]:
+                t0 = max(t0, end[p])
+            arrivals = []
+            for k in tables.capable[i]:
+                previous = last[k]
+                trip = (tables.from_start[k][i] if previous < 0
+                        else tables.travel[k][previous][i])
+                arrivals.append((free[k] + trip, k))
+            arrivals.sort()
+            need = counts[i]
+            t = max(t0, arrivals[need - 1][0])
+            score = t - alpha * tables.tail[i]
+            if rng is not None:
+                score += rng.random() * 0.1 * tables.duration[i]
+            if best is None or (score, i) < (best[0], best[1]):
+                best = (score, i, t, arrivals)
+        assert best is not None
+        _, i, t, arrivals = best
+        need = counts[i]
+        if rule == "early":
+            team = [k for _, k in arrivals[:need]]
+        else:
+            fits = [(a, k) for a, k in arrivals if a <= t]
+            if rule == "fit":
+                fits.sort(key=lambda ak: (-ak[0], tables.scarcity[ak[1]]))
+            else:  # "scarce"
+                fits.sort(key=lambda ak: (tables.scarcity[ak[1]], -ak[0]))
+            team = [k for _, k in fits[:need]]
+        finish = t + tables.duration[i]
+        end[i] = finish
+        for k in team:
+            free[k], last[k] = finish, i
+        order.append(i)
+        crew[i] = tuple(sorted(team))
+        ready.remove(i)
+        for j in tables.successors[i]:
+            if j in waiting:
+                waiting[j] -= 1
+                if waiting[j] == 0:
+                    ready.append(j)
+    return order, crew
+
+
+def alternatives(data: Discretised, dispatched: set[int]) -> list[set[int]]:
+    """`dispatched` and the sets of the same value that differ in one task's scheme
+    (closed under `after` and within the budget)."""
+    found = [set(dispatched)]
+    for unit in data.screened.units:
+        options = [{data.index(m) for m in members} for _, members in unit.options]
+        current = next((o for o in options if o <= dispatched), None)
+        if current is None or len(options) < 2:
+            continue
+        for option in options:
+            if option is current:
+                continue
+            other = (dispatched - current) | option
+            closed = all(p in other for i in other for p in data.predecessors[i])
+            if closed and sum(data.risk[i] for i in other) <= data.budget:
+                found.append(other)
+    return found
+
+
+class _Search:
+    def __init__(self, tables: _Tables, limits: SearchLimits, seed: int) -> None:
+        self.tables, self.limits = tables, limits
+        self.rng = random.Random(seed)
+        self.evaluations = 0
+        self.deadline = wallclock.monotonic() + limits.seconds
+
+    def spent(self) -> bool:
+        return (self.evaluations >= self.limits.evaluations
+                or wallclock.monotonic() > self.deadline)
+
+    def evaluate(self, order: list[int], crew: dict[int, tuple[int, ...]]
+                 ) -> tuple[int, int]:
+        self.evaluations += 1
+        makespan, total, _ = self.tables.decode(order, crew)
+        return makespan, total
+
+    def descend_critical(self, order: list[int], crew: dict[int, tuple[int, ...]],
+                         value: tuple[int, int]) -> tuple[list[int], dict[int, tuple[int, ...]],
+                                                          tuple[int, int]]:
+        """Descent over moves that can shorten the critical chain: replace the robot whose
+        arrival bound a critical subtask (also placing the subtask right after each of the
+        new robot's subtasks), or put the subtask before the one that robot did first."""
+        tables = self.tables
+        improved = True
+        while improved and not self.spent():
+            improved = False
+            for i, robot, previous in tables.critical(order, crew):
+                if robot < 0:
+                    continue
+                candidates: list[tuple[list[int], dict[int, tuple[int, ...]]]] = []
+                if previous >= 0 and previous not in tables.predecessors[i]:
+                    moved = [j for j in order if j != i]
+                    place = moved.index(previous)
+                    low = max((moved.index(p) for p in tables.predecessors[i]), default=-1)
+                    if place > low:
+                        candidates.append(([*moved[:place], i, *moved[place:]], crew))
+                for other in tables.capable[i]:
+                    if other in crew[i]:
+                        continue
+                    changed = dict(crew)
+                    changed[i] = tuple(sorted(other if k == robot else k for k in crew[i]))
+                    candidates.append((order, changed))
+                    candidates.extend(self._placements(order, changed, i, other))
+                for cand_order, cand_crew in candidates:
+                    candidate = self.evaluate(cand_order, cand_crew)
+                    if candidate < value:
+                        order, crew, value, improved = cand_order, cand_crew, candidate, True
+                        break
+                if improved or self.spent():
+                    break
+        return order, crew, value
+
+    def _placements(self, order: list[int], crew: dict[int, tuple[int, ...]], i: int,
+                    robot: int) -> list[tuple[list[int], dict[int, tuple[int, ...]]]]:
+        """`order` with i moved right after each subtask of `robot` (precedence kept)."""
+        tables = self.tables
+        rest = [j for j in order if j != i]
+        low = max((rest.index(p) for p in tables.predecessors[i]), default=-1) + 1
+        high = min((rest.index(s) for s in tables.successors[i] if s in crew),
+                   default=len(rest))
+        found = []
+        for place, j in enumerate(rest):
+            if robot in crew[j] and low <= place + 1 <= high and place + 1 != order.index(i):
+                found.append(([*rest[:place + 1], i, *rest[place + 1:]], crew))
+        if low <= high and low != order.index(i):
+            found.append(([*rest[:low], i, *rest[low:]], crew))
+        return found
+
+    def descend(self, order: list[int], crew: dict[int, tuple[int, ...]],
+                value: tuple[int, int]) -> tuple[list[int], dict[int, tuple[int, ...]],
+                                                 tuple[int, int]]:
+        """First-improvement descent over crew replacements and order moves."""
+        tables = self.tables
+        improved = True
+        while improved and not self.spent():
+            improved = False
+            subjects = list(order)
+            self.rng.shuffle(subjects)
+            for i in subjects:
+                if self.spent():
+                    break
+                team = crew[i]
+                for slot in range(len(team)):
+                    for other in tables.capable[i]:
+                        if other in team:
+                            continue
+                        changed = dict(crew)
+                        changed[i] = tuple(sorted((*team[:slot], other, *team[slot + 1:])))
+                        candidate = self.evaluate(order, changed)
+                        if candidate < value:
+                            crew, value, improved = changed, candidate, True
+                            break
+                    if improved:
+                        break
+                if improved:
+                    continue
+                position = order.index(i)
+                low = max((order.index(p) for p in tables.predecessors[i] if p in crew),
+                          default=-1) + 1
+                high = min((order.index(s) for s in tables.successors[i] if s in crew),
+                           default=len(order))
+                rest = order[:position] + order[position + 1:]
+                # in `rest` (i removed), i may go anywhere from `low` to `high - 1`
+                for place in range(low, high):
+                    if place == position:
+                        continue
+                    moved = [*rest[:place], i, *rest[place:]]
+                    candidate = self.evaluate(moved, crew)
+                    if candidate < value:
+                        order, value, improved = moved, candidate, True
+                        break
+        return order, crew, value
+
+    def perturb(self, order: list[int], crew: dict[int, tuple[int, ...]]
+                ) -> tuple[list[int], dict[int, tuple[int, ...]]]:
+        """A few random crew replacements and adjacent swaps (precedence kept)."""
+        tables = self.tables
+        order, crew = list(order), dict(crew)
+        for _ in range(3):
+            i = self.rng.choice(order)
+            spare = [k for k in tables.capable[i] if k not in crew[i]]
+            if spare and self.rng.random() < 0.5:
+                team = list(crew[i])
+                team[self.rng.randrange(len(team))] = self.rng.choice(spare)
+                crew[i] = tuple(sorted(team))
+            else:
+                p = order.index(i)
+                if p + 1 < len(order) and order[p + 1] not in tables.successors[i]:
+                    order[p], order[p + 1] = order[p + 1], order[p]
+        return order, crew
+
+
+def improved_schedule(data: Discretised, dispatched: set[int], *,
+                      seed: int = 0, limits: SearchLimits | None = None,
+                      start_from: Plan | None = None) -> Plan:
+    """A good plan of the same dispatched value as `dispatched` (possibly another scheme
+    of some task), via multi-start construction and local search; `start_from` (e.g. a
+    list schedule following a previous plan) joins the starting points."""
+    if not dispatched:
+        return {}, {}
+    tables = _Tables(data)
+    search = _Search(tables, limits or SearchLimits(), seed)
+    counts = {i: data.subtasks[i].robots for i in range(tables.n)}
+    pool: list[tuple[tuple[int, int], list[int], dict[int, tuple[int, ...]]]] = []
+    if start_from is not None and start_from[0]:
+        assignment, start = start_from
+        order = sorted(assignment, key=lambda i: (start[i], i))
+        pool.append((search.evaluate(order, dict(assignment)), order, dict(assignment)))
+    sets = alternatives(data, dispatched)
+    for chosen in sets:
+        for alpha in (0.0, 0.5, 1.0):
+            for rule in ("early", "fit", "scarce"):
+                order, crew = _construct(tables, chosen, counts, alpha, rule, None)
+                pool.append((search.evaluate(order, crew), order, crew))
+    pool.sort(key=lambda entry: entry[0])
+    best_value, best_order, best_crew = pool[0]
+    for value, order, crew in pool[:3]:
+        if search.spent():
+            break
+        order, crew, value = search.descend_critical(order, crew, value)
+        order, crew, value = search.descend(order, crew, value)
+        if value < best_value:
+            best_value, best_order, best_crew = value, order, crew
+    while not search.spent():  # iterated local search from the best plan
+        order, crew = search.perturb(best_order, best_crew)
+        order, crew, value = search.descend_critical(order, crew, search.evaluate(order, crew))
+        if value < best_value:
+            best_value, best_order, best_crew = value, order, crew
+    _, _, start = tables.decode(best_order, best_crew)
+    return dict(best_crew), start
