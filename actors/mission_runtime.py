@@ -106,7 +106,7 @@ class MissionSetup:
 
     @property
     def run_table(self) -> Mapping[str, Any]:
-        """The scenario's `[run]` table (speeds_mps, resource_reach_m)."""
+        """The scenario's `[run]` table (speeds_mps, resource_reach_m, dispatch_horizon)."""
         table = self.scenario.extra.get("run", {})
         return table if isinstance(table, Mapping) else {}
 
@@ -141,6 +141,7 @@ class MissionSetup:
             control_radius_m=self.scenario.control_radius_m,
             solver_seconds=float(self.options.get("solver_seconds", 0.2)),
             resource_reach_m=float(self.run_table.get("resource_reach_m", math.inf)),
+            horizon=int(self.run_table.get("dispatch_horizon", 8)),
         )
 
     def robot(self, spec: RobotSpec) -> Actor:

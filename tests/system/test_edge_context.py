@@ -70,11 +70,22 @@ def test_low_confidence_is_asked_and_resolved_by_the_answer() -> None:
     analyzer = ContextAnalyzer(domain(), threshold=0.7)
     asked = analyzer.analyse(obs("f9", "water", 5, 5, confidence=0.4))
     assert asked.kind == "ask"
-    assert analyzer.analyse(obs("f9", "water", 5, 5, confidence=0.95)).kind == "duplicate"
+    assert analyzer.analyse(obs("f9", "water", 5, 5, confidence=0.5)).kind == "duplicate"
     resolved = analyzer.resolve("f9", "reclassify", "alkane_gas_flame")
     assert resolved.kind == "task" and resolved.feature_type == "alkane_gas_flame"
     with pytest.raises(KeyError):
         analyzer.resolve("f9", "confirm")
+
+
+def test_a_confident_sighting_settles_a_pending_question() -> None:
+    """Another robot sees the feature clearly: it is classified without the operator, and
+    the operator's later answer is moot."""
+    analyzer = ContextAnalyzer(domain(), threshold=0.7)
+    assert analyzer.analyse(obs("f8", "water", 5, 5, confidence=0.4)).kind == "ask"
+    settled = analyzer.analyse(obs("f8", "trapped_person", 5, 5, 0.95, robot="g1_uav2"))
+    assert settled.kind == "task" and settled.feature_type == "trapped_person"
+    with pytest.raises(KeyError):
+        analyzer.resolve("f8", "confirm")
 
 
 def test_rejected_and_unknown_types_are_not_tasks() -> None:
@@ -147,3 +158,23 @@ def test_ranking_prefers_schemes_without_exploration() -> None:
 def test_safe_chunk_replaces_what_keys_cannot_carry() -> None:
     """Slashes and spaces become underscores."""
     assert safe_chunk("a/b c") == "a_b_c"
+
+
+def test_reserved_types_are_offered_only_their_own_skills() -> None:
+    """Dogs keep rescue, fixing and operation; other types keep everything."""
+    from actors.scheme_to_subtasks import offered_skills
+
+    reserved = {"dog": ("rescue", "fixing", "operation")}
+    dog = sorted(domain().robot_types["dog"].skills)
+    assert offered_skills("dog", dog, reserved) == ["fixing", "operation", "rescue"]
+    ugv = sorted(domain().robot_types["ugv"].skills)
+    assert offered_skills("ugv", ugv, reserved) == ugv
+    assert offered_skills("dog", dog, {}) == dog
+
+
+def test_portable_resources_beyond_reach_are_searched_for() -> None:
+    """Water 600 m away is not at hand with a 250 m reach: the context offers candidates."""
+    resources = {"water": {"w": (600.0, 0.0)}}
+    far = generation_context(resources, (0.0, 0.0), domain(), 150.0, reach_m=250.0)
+    assert "water" not in far.available() and far.candidates_for("water")
+    assert "water" in generation_context(resources, (0.0, 0.0), domain(), 150.0).available()
