@@ -84,7 +84,8 @@ class MavlinkTelemetry(Driver):
             self._on_position(msg)
         elif kind == "SYS_STATUS":
             if msg.battery_remaining > 100:
-                self._ignored(f"SYS_STATUS: battery_remaining {msg.battery_remaining} % > 100")
+                self._ignored("SYS_STATUS: battery_remaining above 100 % "
+                              f"({msg.battery_remaining})")
                 return
             battery = None if msg.battery_remaining < 0 else msg.battery_remaining / 100.0
             degraded = battery is not None and battery < 0.1

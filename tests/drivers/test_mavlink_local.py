@@ -156,7 +156,7 @@ async def test_garbage_position_values_are_ignored_and_logged(no_gps_copter: Sit
     for expected in ("LOCAL_POSITION_NED: non-finite x, vx", "LOCAL_POSITION_NED: non-finite y",
                      "GLOBAL_POSITION_INT: latitude/longitude out of range",
                      "GLOBAL_POSITION_INT: no position", "ATTITUDE: non-finite yaw",
-                     "SYS_STATUS: battery_remaining 120"):
+                     "SYS_STATUS: battery_remaining above 100 % (120)"):
         assert expected in joined, joined
     assert len(reasons) == 6  # each reason logged once as a warning, repeats only counted
     assert driver.positions.ignored["LOCAL_POSITION_NED"] == 6

@@ -263,3 +263,48 @@ async def test_random_datagrams_do_not_crash_the_udp_link(rover: SitlServer) -> 
 
     heartbeat = await asyncio.to_thread(heartbeat_over_udp)
     assert heartbeat is not None and heartbeat.type == mavlink.MAV_TYPE_GROUND_ROVER
+
+
+async def test_vehicle_without_gps_streams_local_position_only() -> None:
+    """gps=False: LOCAL_POSITION_NED but never GLOBAL_POSITION_INT (not even when requested),
+    GPS_RAW_INT says NO_GPS, and a global position target is refused with a STATUSTEXT."""
+    server = SitlServer("copter", port=0, speedup=10.0, gps=False)
+    await server.start()
+    client = await client_for(server)
+    run = asyncio.to_thread
+    try:
+        client.conn.mav.request_data_stream_send(*client.target, mavlink.MAV_DATA_STREAM_ALL,
+                                                 4, 1)
+        assert await run(client.command, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                         mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 100_000) != 0
+        assert await run(client.command, mavlink.MAV_CMD_REQUEST_MESSAGE,
+                         mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT) != 0
+
+        def collect() -> dict[str, Any]:
+            seen: dict[str, Any] = {}
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline:
+                msg = client.conn.recv_match(blocking=True, timeout=0.2)
+                if msg is not None:
+                    seen.setdefault(msg.get_type(), msg)
+            return seen
+
+        seen = await run(collect)
+        assert "LOCAL_POSITION_NED" in seen and "GLOBAL_POSITION_INT" not in seen
+        assert seen["GPS_RAW_INT"].fix_type == mavlink.GPS_FIX_TYPE_NO_GPS
+        assert not seen["SYS_STATUS"].onboard_control_sensors_present \
+            & mavlink.MAV_SYS_STATUS_SENSOR_GPS
+        for command, params in ((mavlink.MAV_CMD_DO_SET_MODE, (1, 4)),
+                                (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1,)),
+                                (mavlink.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, 5))):
+            assert await run(client.command, command, *params) == mavlink.MAV_RESULT_ACCEPTED
+        target = offset(server.vehicle.home, 10.0, 0.0)
+        client.conn.mav.set_position_target_global_int_send(
+            0, *client.target, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b0000_1111_1111_1000,
+            round(target.lat * 1e7), round(target.lon * 1e7), 5.0, 0, 0, 0, 0, 0, 0, 0, 0)
+        text = await run(client.expect, "STATUSTEXT", 3.0, lambda m: "GPS" in m.text)
+        assert text is not None and "no GPS fix" in text.text
+        assert server.vehicle.target is not None and server.vehicle.target[0] == 0.0
+    finally:
+        client.close()
+        await server.close()
