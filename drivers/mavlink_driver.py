@@ -59,6 +59,8 @@ class MavlinkDriver(MavlinkTelemetry):
         super().__init__(robot_id, time_scale)
         if vehicle_type not in MODES:
             raise ValueError(f"vehicle_type must be copter or rover, got {vehicle_type!r}")
+        if not position_timeout > 0:
+            raise ValueError(f"position_timeout must be positive seconds, got {position_timeout!r}")
         self.platform = vehicle_type
         self.positions = PositionTracker(origin, local_origin, position_timeout)
         self.cruise_altitude = cruise_altitude

@@ -162,7 +162,7 @@ class PositionTracker:
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             return self._ignore(kind, f"latitude/longitude out of range ({lat}, {lon})")
         if abs(msg.relative_alt) > MAX_REL_ALT_MM:
-            return self._ignore(kind, f"implausible relative_alt {msg.relative_alt} mm")
+            return self._ignore(kind, f"implausible relative_alt ({msg.relative_alt} mm)")
         point = GeoPoint(lat, lon, msg.alt / 1000.0)
         height = msg.relative_alt / 1000.0
         if self.home is None:

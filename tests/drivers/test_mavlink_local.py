@@ -81,6 +81,21 @@ async def test_rover_without_gps_goto_and_route(no_gps_rover: SitlServer) -> Non
     await driver.close()
 
 
+async def test_no_gps_rover_with_a_configured_local_origin(no_gps_rover: SitlServer) -> None:
+    """World origin 10 m north, 5 m east of the EKF origin (given as local_origin): the
+    driver reports and targets world coordinates; the vehicle's true position matches."""
+    home = no_gps_rover.vehicle.home
+    driver = await connected(no_gps_rover, "rover", origin=offset(home, 10.0, 5.0),
+                             local_origin=home)
+    assert abs(driver.state.x + 5.0) < 0.05 and abs(driver.state.y + 10.0) < 0.05
+    site = Site(4.0, -3.0)
+    assert (await driver.goto(site)).ok
+    vehicle = no_gps_rover.vehicle
+    assert math.hypot(vehicle.east - (site.x + 5.0), vehicle.north - (site.y + 10.0)) <= 1.0
+    assert driver.state.distance_to(site) <= 1.0
+    await driver.close()
+
+
 async def test_global_and_local_agree_when_both_are_streamed(copter: SitlServer) -> None:
     """With both messages and an origin away from home, the two fixes agree within 5 cm in
     flight and hovering, and match the true position; a wrongly configured EKF origin

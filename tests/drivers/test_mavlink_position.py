@@ -139,3 +139,20 @@ def test_stale_after_must_be_positive() -> None:
     for value in (0.0, -1.0, NAN):
         with pytest.raises(ValueError, match="stale_after"):
             PositionTracker(stale_after=value)
+
+
+def test_config_keys_for_local_position() -> None:
+    """make_driver takes local_origin (any origin form) and position_timeout; a bad timeout
+    is an error naming it."""
+    from drivers.config import make_driver
+    from drivers.mavlink_driver import MavlinkDriver
+
+    driver = make_driver({"id": "indoor", "driver": "mavlink", "connection": "tcp:127.0.0.1:5760",
+                          "local_origin": "-35.36,149.16,580", "position_timeout": 1.5})
+    assert isinstance(driver, MavlinkDriver)
+    assert driver.positions.configured_local_origin == GeoPoint(-35.36, 149.16, 580.0)
+    assert driver.positions.stale_after == 1.5 and driver.home is None
+    for bad in (0, -2.0, float("nan")):
+        with pytest.raises(ValueError, match="position_timeout"):
+            make_driver({"driver": "mavlink", "connection": "tcp:127.0.0.1:5760",
+                         "position_timeout": bad})
