@@ -15,8 +15,9 @@ the actors it hosts, with the setup's own factories (`MissionSetup.factories`,
 - `edge_<g>`: one process per group's edge;
 - `robots-<g>`: every robot of group g in one process (2 cores: forty Python processes
   would take a minute to start); the scenario's `[faults]` run in the process that hosts
-  the robot they touch (`kill_busy_robot_at_s` and `malformed_observation_at_s` in the
-  process of the swarm's first robot), and each applied fault is appended to
+  the robot they touch (`kill_robot` entries: the robot's process; every other fault, e.g.
+  `kill_busy_robot_at_s` and `malformed_observation_at_s`: the process of the swarm's first
+  robot), and each applied fault is appended to
   `<run dir>/faults.txt`;
 - `recorder`: the recorder actor plus the demo's traffic observer; when simulated time
   reaches the mission's end it writes report.json, the PNGs, report.html and
@@ -239,18 +240,13 @@ def process_faults(setup: Any, hosted: list[str]) -> dict[str, Any]:
     table = dict(setup.faults)
     first = setup.config.robots[0].robot_id
     mine: dict[str, Any] = {}
-    if first in hosted:
-        for key in ("kill_busy_robot_at_s", "malformed_observation_at_s"):
-            if key in table:
-                mine[key] = table[key]
+    if first in hosted:  # everything not aimed at a named robot (fault_schedule checks it)
+        mine.update({key: value for key, value in table.items() if key != "kill_robot"})
     kills = [
         k for k in table.get("kill_robot", []) if isinstance(k, Mapping) and k.get("id") in hosted
     ]
     if kills:
         mine["kill_robot"] = kills
-    unknown = set(table) - {"kill_busy_robot_at_s", "malformed_observation_at_s", "kill_robot"}
-    for key in unknown:  # fault_schedule names them
-        mine[key] = table[key]
     return mine
 
 

@@ -44,6 +44,10 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         )
         setup = load_setup(deploy, time.time())
         names = process_names(setup)
+        if deploy.faults:
+            from actors.mission_faults import fault_schedule
+
+            fault_schedule(setup.faults, None)  # a bad [faults] table is refused here
         vehicles = []
         if deploy.vehicles == "simulated":
             from actors.mission_vehicles import vehicle_plan

@@ -96,6 +96,7 @@ def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None: 
     first, other = setup.config.robots[0].robot_id, setup.config.robots[-1].robot_id
     table = {
         "kill_busy_robot_at_s": 10.0,
+        "kill_busy_robot_types": ["uav"],
         "malformed_observation_at_s": 5.0,
         "kill_robot": [{"id": other, "at_s": 20.0}, {"id": first, "at_s": 30.0}],
     }
@@ -104,11 +105,31 @@ def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None: 
     parts = {n: process_faults(setup, hosted_actors(setup, n)) for n in names}
     seen_kills = [k["id"] for part in parts.values() for k in part.get("kill_robot", [])]
     assert sorted(seen_kills) == sorted([first, other])
-    for key in ("kill_busy_robot_at_s", "malformed_observation_at_s"):
+    for key in ("kill_busy_robot_at_s", "kill_busy_robot_types", "malformed_observation_at_s"):
         assert [n for n, part in parts.items() if key in part] == [f"robots-{first[:2]}"]
     for name, part in parts.items():
         for kill in part.get("kill_robot", []):
             assert kill["id"] in hosted_actors(setup, name)
+
+
+def test_bad_faults_table_stops_deploy_before_launch(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A scenario whose [faults] table has an unknown field is refused by deploy (exit 2,
+    the field named) before any process starts."""
+    import argparse
+
+    from tools import deploy_cmd
+
+    text = SCENARIO.read_text().replace("[faults]", "[faults]\nexplode_at_s = 3.0", 1)
+    for name in ("swarm_paper.toml", "effects_plant.toml"):  # paths relative to the scenario
+        text = text.replace(f'"{name}"', f'"{SCENARIO.parent / name}"')
+    assert "explode_at_s" in text
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(text)
+    config = _deploy_file(tmp_path, f'[mission]\nscenario = "{scenario}"\n')
+    parser = argparse.ArgumentParser()
+    deploy_cmd.add_arguments(parser)
+    assert deploy_cmd.run(parser.parse_args([str(config)])) == 2
+    assert "explode_at_s" in capsys.readouterr().err
 
 
 def test_bad_mission_config_or_process_name_exits_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
