@@ -15,10 +15,11 @@ the actors it hosts, with the setup's own factories (`MissionSetup.factories`,
 - `edge_<g>`: one process per group's edge;
 - `robots-<g>`: every robot of group g in one process (2 cores: forty Python processes
   would take a minute to start); the scenario's `[faults]` run in the process that hosts
-  the robot they touch (`kill_robot` entries: the robot's process; every other fault, e.g.
-  `kill_busy_robot_at_s` and `malformed_observation_at_s`: the process of the swarm's first
-  robot), and each applied fault is appended to
-  `<run dir>/faults.txt`;
+  the robot they touch (`kill_robot` entries: the robot's process; `kill_busy_robot_at_s`:
+  every robots process looks at its own robots and the others' last RobotState, and the
+  host of the first busy robot in swarm order stops it; every other fault, e.g.
+  `malformed_observation_at_s`: the process of the swarm's first robot); each applied
+  fault is appended to `<run dir>/faults.txt`;
 - `recorder`: the recorder actor plus the demo's traffic observer; when simulated time
   reaches the mission's end it writes report.json, the PNGs, report.html and
   run_summary.json into the run dir and exits 0 (deploy then stops the others).
@@ -37,15 +38,20 @@ import json
 import os
 import sys
 import time
-import tomllib
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import structlog
 
 from actors.bus import Bus, ZenohSettings
+from actors.mission_deploy_config import (  # noqa: F401 - part of this module's API
+    MissionDeploy,
+    is_mission_config,
+    load_mission_deploy,
+    with_overrides,
+)
 from actors.supervisor import RestartPolicy, Supervisor
 from actors.swarm_config import ConfigError
 
@@ -54,129 +60,6 @@ WORLD_SNAPSHOT = "world_snapshot.json"
 FAULTS_LOG = "faults.txt"
 SUMMARY = "run_summary.json"
 CLOUD_STORE = "cloud.sqlite"
-DEPLOY_FIELDS = {"router", "start_router", "mission"}
-MISSION_FIELDS = {
-    "scenario", "swarm", "speedup", "seed", "duration_s", "startup_s", "report", "faults",
-    "operator", "vehicles", "sim_base_port",
-}
-
-
-@dataclass(frozen=True)
-class MissionDeploy:
-    """A mission deployment config (see configs/deploy/plant.toml)."""
-
-    router: str
-    start_router: bool
-    scenario: Path
-    swarm: Path | None
-    speedup: float
-    seed: int | None
-    duration_s: float | None
-    startup_s: float
-    report: Path
-    faults: bool
-    operator: str
-    vehicles: str
-    sim_base_port: int = 15760
-
-
-def is_mission_config(path: str | Path) -> bool:
-    """True when a deploy TOML file has a [mission] table."""
-    try:
-        with open(path, "rb") as handle:
-            return "mission" in tomllib.load(handle)
-    except (OSError, tomllib.TOMLDecodeError):
-        return False
-
-
-def load_mission_deploy(path: str | Path) -> MissionDeploy:
-    """Read a mission deploy TOML; paths in it are relative to the file. ConfigError names
-    the field that is wrong."""
-    try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise ConfigError(f"{path}: no such file") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from error
-    _only(data, DEPLOY_FIELDS, "")
-    mission = data.get("mission")
-    if not isinstance(mission, dict):
-        raise ConfigError("mission: expected a table")
-    _only(mission, MISSION_FIELDS, "mission.")
-    base = Path(path).resolve().parent
-    router = data.get("router", "tcp/127.0.0.1:7447")
-    if not isinstance(router, str) or "/" not in router:
-        raise ConfigError(f"router: expected an endpoint like tcp/127.0.0.1:7447, got {router!r}")
-    start_router = data.get("start_router", True)
-    if not isinstance(start_router, bool):
-        raise ConfigError("start_router: expected true or false")
-    scenario = _path(mission.get("scenario"), base, "mission.scenario")
-    if scenario is None or not scenario.is_file():
-        raise ConfigError(f"mission.scenario: no scenario file at {scenario}")
-    swarm = _path(mission.get("swarm"), base, "mission.swarm")
-    report = _path(mission.get("report", "out/deploy"), Path.cwd(), "mission.report")
-    assert report is not None
-    choices = {"operator": ("scripted", "absent"), "vehicles": ("kinematic", "simulated")}
-    for name, allowed in choices.items():
-        if mission.get(name, allowed[0]) not in allowed:
-            raise ConfigError(f"mission.{name}: expected one of {allowed}, got {mission[name]!r}")
-    faults = mission.get("faults", True)
-    if not isinstance(faults, bool):
-        raise ConfigError("mission.faults: expected true or false")
-    seed = mission.get("seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
-        raise ConfigError(f"mission.seed: expected an integer, got {seed!r}")
-    return MissionDeploy(
-        router=router,
-        start_router=start_router,
-        scenario=scenario,
-        swarm=swarm,
-        speedup=_positive(mission.get("speedup", 12.0), "mission.speedup"),
-        seed=seed,
-        duration_s=(
-            None
-            if mission.get("duration_s") is None
-            else _positive(mission["duration_s"], "mission.duration_s")
-        ),
-        startup_s=_positive(mission.get("startup_s", 20.0), "mission.startup_s"),
-        report=report,
-        faults=faults,
-        operator=mission.get("operator", "scripted"),
-        vehicles=mission.get("vehicles", "kinematic"),
-        sim_base_port=_port(mission.get("sim_base_port", 15760), "mission.sim_base_port"),
-    )
-
-
-def _only(data: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown field; known: {sorted(allowed)}")
-
-
-def _path(value: Any, base: Path, name: str) -> Path | None:
-    if value is None:
-        return None
-    if not isinstance(value, str) or not value:
-        raise ConfigError(f"{name}: expected a path, got {value!r}")
-    return (base / value).resolve()
-
-
-def _positive(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise ConfigError(f"{name}: expected a number > 0, got {value!r}")
-    return float(value)
-
-
-def _port(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 1024 <= value <= 65000:
-        raise ConfigError(f"{name}: expected a port number in 1024..65000, got {value!r}")
-    return value
-
-
-def with_overrides(deploy: MissionDeploy, **overrides: Any) -> MissionDeploy:
-    """The config with the non-None overrides applied (command-line options)."""
-    return replace(deploy, **{k: v for k, v in overrides.items() if v is not None})
 
 
 def load_setup(deploy: MissionDeploy, clock_start: float) -> Any:
@@ -242,6 +125,10 @@ def process_faults(setup: Any, hosted: list[str]) -> dict[str, Any]:
     mine: dict[str, Any] = {}
     if first in hosted:  # everything not aimed at a named robot (fault_schedule checks it)
         mine.update({key: value for key, value in table.items() if key != "kill_robot"})
+    elif "kill_busy_robot_at_s" in table:  # every process looks; the busy robot's host kills
+        for key in ("kill_busy_robot_at_s", "kill_busy_robot_types"):
+            if key in table:
+                mine[key] = table[key]
     kills = [
         k for k in table.get("kill_robot", []) if isinstance(k, Mapping) and k.get("id") in hosted
     ]
@@ -272,7 +159,16 @@ class ProcessRun:
         """Apply `table`'s faults at their simulated times; log each to faults.txt."""
         from actors.mission_faults import fault_schedule
 
-        for at, name, action in fault_schedule(table, self):
+        schedule = fault_schedule(table, self)
+        if "kill_busy_robot_at_s" in table:
+            types = tuple(table.get("kill_busy_robot_types", ()))
+            self._watch_states()
+            schedule = [
+                (at, name, (lambda: self.kill_busy_robot(types)) if name == "kill_busy_robot"
+                 else action)
+                for at, name, action in schedule
+            ]
+        for at, name, action in schedule:
             delay = self.setup.clock.wall_at(at) - time.time()
             try:
                 await asyncio.wait_for(stop.wait(), max(0.0, delay))
@@ -283,11 +179,54 @@ class ProcessRun:
                 detail = await action()
             except Exception as error:  # a fault that cannot be applied is reported
                 detail = f"could not apply: {error!r}"
+            if not detail:  # applied by another process
+                continue
             line = f"{name} at {at:g} s: {detail}"
             self.faults_done.append(line)
             with open(self.run_dir / FAULTS_LOG, "a", encoding="utf-8") as handle:
                 handle.write(line + "\n")
             log.info("mission.fault", fault=name, at=at, detail=detail)
+
+
+    def _watch_states(self) -> None:
+        """Keep every robot's last (mode, current subtask) from the traffic."""
+        from protocols.codec import decode
+        from protocols.schema import MessageError
+        from protocols.telemetry import RobotState
+
+        self.remote_states: dict[str, tuple[str, str]] = {}
+
+        def on_state(sample: Any) -> None:
+            try:
+                msg = decode(sample.payload)
+            except MessageError:
+                return
+            if isinstance(msg, RobotState):
+                self.remote_states[msg.robot_id] = (msg.mode, msg.current_subtask)
+
+        self._state_watch = self.bus.subscribe(self.setup.config.keys.robot_state(), on_state)
+
+    async def kill_busy_robot(self, types: tuple[str, ...]) -> str:
+        """`[faults].kill_busy_robot_at_s` across processes: the first robot in swarm order
+        (of `types`, if given) that is executing a subtask — own robots by their actor, the
+        others by their last RobotState — is stopped by the process hosting it. Returns ""
+        in the other processes (nothing to log), except the first robot's process, which
+        logs "no robot was busy" when none was."""
+        first = self.setup.config.robots[0].robot_id
+        for spec in self.setup.config.robots:
+            if types and spec.robot_type not in types:
+                continue
+            robot = self.supervisor.actors.get(spec.robot_id)
+            if robot is not None:
+                current = getattr(robot, "current", None)
+                if current is not None and getattr(robot, "mode", "idle") in ("moving", "working"):
+                    await self.supervisor.stop(spec.robot_id)
+                    return f"stopped {spec.robot_id} during {current.subtask.subtask_id}"
+                continue
+            mode, subtask = self.remote_states.get(spec.robot_id, ("idle", ""))
+            if subtask and mode in ("moving", "working"):
+                return ""  # its own process stops it
+        return "no robot was busy" if self.supervisor.actors.get(first) is not None else ""
 
 
 @dataclass

@@ -91,8 +91,9 @@ def test_every_actor_is_hosted_by_exactly_one_process(setup) -> None:  # type: i
 
 
 def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    """Every fault of a [faults] table lands in one robots process: the one hosting the
-    robot it names, the first robot's process for the busy-robot and malformed faults."""
+    """Each kill_robot entry lands in the process hosting its robot, the malformed payloads
+    in the first robot's process, and the busy-robot kill in every robots process (each
+    decides from the traffic whether the first busy robot is its own)."""
     first, other = setup.config.robots[0].robot_id, setup.config.robots[-1].robot_id
     table = {
         "kill_busy_robot_at_s": 10.0,
@@ -105,8 +106,10 @@ def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None: 
     parts = {n: process_faults(setup, hosted_actors(setup, n)) for n in names}
     seen_kills = [k["id"] for part in parts.values() for k in part.get("kill_robot", [])]
     assert sorted(seen_kills) == sorted([first, other])
-    for key in ("kill_busy_robot_at_s", "kill_busy_robot_types", "malformed_observation_at_s"):
-        assert [n for n, part in parts.items() if key in part] == [f"robots-{first[:2]}"]
+    assert [n for n, part in parts.items() if "malformed_observation_at_s" in part] == [
+        f"robots-{first[:2]}"]
+    for part in parts.values():  # every process looks for the busy robot among all robots
+        assert part["kill_busy_robot_at_s"] == 10.0 and part["kill_busy_robot_types"] == ["uav"]
     for name, part in parts.items():
         for kill in part.get("kill_robot", []):
             assert kill["id"] in hosted_actors(setup, name)
@@ -151,6 +154,53 @@ def test_bad_mission_config_or_process_name_exits_2(tmp_path: Path, capsys) -> N
                               str(tmp_path / "run"), "--connect", "tcp/127.0.0.1:1"])
     assert actor_cmd.run(args) == 2
     assert "robots-g9" in capsys.readouterr().err
+
+
+class _Robot:
+    def __init__(self, mode: str, busy: bool) -> None:
+        self.mode = mode
+        self.current = type("D", (), {"subtask": type("S", (), {"subtask_id": "t.s1"})})() \
+            if busy else None
+
+
+class _Supervisor:
+    def __init__(self, actors: dict[str, _Robot]) -> None:
+        self.actors, self.stopped = actors, []
+
+    async def stop(self, actor_id: str) -> None:
+        self.stopped.append(actor_id)
+        self.actors.pop(actor_id)
+
+
+async def test_busy_robot_is_killed_by_its_host_only(setup) -> None:  # type: ignore[no-untyped-def]
+    """Across processes, only the host of the first busy robot (swarm order, type filter)
+    stops it; a process whose own robots are idle defers to the remote busy robot's host;
+    the first robot's process says so when no robot is busy."""
+    from actors.mission_process import ProcessRun
+
+    robots = setup.config.robots
+    uavs = [r.robot_id for r in robots if r.robot_type == "uav"]
+    first_group = robots[0].group
+    g1 = [r.robot_id for r in robots if r.group == first_group]
+    remote_uav = next(u for u in uavs if u not in g1)
+
+    def process(own: dict[str, _Robot], remote: dict[str, tuple[str, str]]) -> ProcessRun:
+        run = ProcessRun.__new__(ProcessRun)
+        run.setup, run.supervisor, run.remote_states = setup, _Supervisor(own), remote
+        return run
+
+    idle_g1 = {r: _Robot("idle", False) for r in g1}
+    host = process({remote_uav: _Robot("working", True)}, {})
+    watcher = process(dict(idle_g1), {remote_uav: ("working", "t.s1")})
+    assert await watcher.kill_busy_robot(("uav",)) == ""
+    assert watcher.supervisor.stopped == []
+    assert await host.kill_busy_robot(("uav",)) == f"stopped {remote_uav} during t.s1"
+    nobody = process(dict(idle_g1), {remote_uav: ("idle", "")})
+    assert await nobody.kill_busy_robot(("uav",)) == "no robot was busy"
+    ground = next(r.robot_id for r in robots if r.group == first_group and r.robot_type == "ugv")
+    busy_ground = process({**idle_g1, ground: _Robot("moving", True)}, {})
+    assert await busy_ground.kill_busy_robot(("uav",)) == "no robot was busy"  # type filter
+    assert await busy_ground.kill_busy_robot(()) == f"stopped {ground} during t.s1"
 
 
 # ---------------------------------------------------------------------------- end to end
