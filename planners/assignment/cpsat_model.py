@@ -242,7 +242,8 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     if progress is not None and assignment:  # the plan in hand, returned if time runs out
         progress(wallclock.monotonic() - began, makespan_ticks(data, assignment, start))
     if options.search is not None and assignment:
-        limits = replace(options.search, seconds=min(options.search.seconds, seconds / 4))
+        # at most 60% of the bound: with a short bound CP-SAT rarely reports before it ends
+        limits = replace(options.search, seconds=min(options.search.seconds, 0.6 * seconds))
         searched = improved_schedule(data, dispatched, seed=seed, limits=limits,
                                      start_from=(assignment, start))
         if makespan_ticks(data, *searched) < makespan_ticks(data, assignment, start):
@@ -254,6 +255,12 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
                     subtasks=len(data.subtasks), robots=len(data.robots))
         return build_result(data, assignment, start, status="feasible", proven=False,
                             seconds=wallclock.monotonic() - began, solver="greedy")
+    remaining = seconds - (wallclock.monotonic() - began)
+    if remaining < BUILD_SECONDS_PER_PAIR * _pair_count(data) + 0.01:
+        log.info("assignment.cpsat.no_time", remaining=round(remaining, 4), fallback="search")
+        return build_result(data, assignment, start, status="feasible" if assignment
+                            else "infeasible", proven=False,
+                            seconds=wallclock.monotonic() - began, solver="local-search")
     built = _Model(data, choice.value, bound=makespan_ticks(data, assignment, start),
                    shared_pairs=options.shared_pairs)
     built.hint(assignment, start)
@@ -284,6 +291,10 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
               seconds=round(result.solve_seconds, 4))
     return result
 
+
+BUILD_SECONDS_PER_PAIR = 2e-5
+"""About what building the model costs per (robot, subtask pair) (measured 16 us on these 2
+cores): when less time is left than that (plus 10 ms), the start plan is the answer."""
 
 MAX_ROBOT_PAIRS = 300_000
 """Above this many (robot, subtask pair) sequencing constraints, building the CP-SAT model

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import random
 import time as wallclock
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 from planners.assignment.discrete import Discretised
@@ -37,8 +38,8 @@ Plan = tuple[dict[int, tuple[int, ...]], dict[int, int]]  # assignment, start ti
 class SearchLimits:
     """How much work the heuristic may do (evaluations of a plan, and a wall-clock cap)."""
 
-    evaluations: int = 3000
-    seconds: float = 0.05
+    evaluations: int = 5000
+    seconds: float = 0.06
 
 
 class _Tables:
@@ -106,10 +107,11 @@ class _Tables:
             i = pred
         return chain
 
-    def decode(self, order: list[int], crew: dict[int, tuple[int, ...]]
-               ) -> tuple[int, int, dict[int, int]]:
+    def decode(self, order: list[int], crew: dict[int, tuple[int, ...]],
+               limit: int | None = None) -> tuple[int, int, dict[int, int]]:
         """Left-shifted starts for a start order and fixed crews: (makespan, sum of ends,
-        starts). The order must list predecessors first."""
+        starts). The order must list predecessors first. With `limit`, a plan is abandoned
+        (partial starts, total 0) as soon as a subtask ends after it."""
         free = list(self.available)
         last = [-1] * self.robots
         end: dict[int, int] = {}
@@ -134,6 +136,8 @@ class _Tables:
             total += finish
             if finish > makespan:
                 makespan = finish
+                if limit is not None and finish > limit:
+                    return makespan, 0, start
         return makespan, total, start
 
 
@@ -225,10 +229,11 @@ class _Search:
         return (self.evaluations >= self.limits.evaluations
                 or wallclock.monotonic() > self.deadline)
 
-    def evaluate(self, order: list[int], crew: dict[int, tuple[int, ...]]
-                 ) -> tuple[int, int]:
+    def evaluate(self, order: list[int], crew: dict[int, tuple[int, ...]],
+                 limit: int | None = None) -> tuple[int, int]:
+        """(makespan, sum of ends); above `limit` only the makespan is meaningful."""
         self.evaluations += 1
-        makespan, total, _ = self.tables.decode(order, crew)
+        makespan, total, _ = self.tables.decode(order, crew, limit)
         return makespan, total
 
     def descend_critical(self, order: list[int], crew: dict[int, tuple[int, ...]],
@@ -244,28 +249,59 @@ class _Search:
             for i, robot, previous in tables.critical(order, crew):
                 if robot < 0:
                     continue
-                candidates: list[tuple[list[int], dict[int, tuple[int, ...]]]] = []
-                if previous >= 0 and previous not in tables.predecessors[i]:
-                    moved = [j for j in order if j != i]
-                    place = moved.index(previous)
-                    low = max((moved.index(p) for p in tables.predecessors[i]), default=-1)
-                    if place > low:
-                        candidates.append(([*moved[:place], i, *moved[place:]], crew))
-                for other in tables.capable[i]:
-                    if other in crew[i]:
-                        continue
-                    changed = dict(crew)
-                    changed[i] = tuple(sorted(other if k == robot else k for k in crew[i]))
-                    candidates.append((order, changed))
-                    candidates.extend(self._placements(order, changed, i, other))
-                for cand_order, cand_crew in candidates:
-                    candidate = self.evaluate(cand_order, cand_crew)
+                for cand_order, cand_crew in self._critical_moves(order, crew, i, robot,
+                                                                  previous):
+                    candidate = self.evaluate(cand_order, cand_crew, value[0])
                     if candidate < value:
                         order, crew, value, improved = cand_order, cand_crew, candidate, True
                         break
                 if improved or self.spent():
                     break
         return order, crew, value
+
+    def _critical_moves(self, order: list[int], crew: dict[int, tuple[int, ...]], i: int,
+                        robot: int, previous: int
+                        ) -> Iterator[tuple[list[int], dict[int, tuple[int, ...]]]]:
+        """The moves of `descend_critical` for subtask i bound by `robot`, lazily."""
+        tables = self.tables
+        if previous >= 0 and previous not in tables.predecessors[i]:
+            moved = [j for j in order if j != i]
+            place = moved.index(previous)
+            low = max((moved.index(p) for p in tables.predecessors[i]), default=-1)
+            if place > low:
+                yield [*moved[:place], i, *moved[place:]], crew
+        for other in tables.capable[i]:
+            if other in crew[i]:
+                continue
+            changed = dict(crew)
+            changed[i] = tuple(sorted(other if k == robot else k for k in crew[i]))
+            yield order, changed
+            yield from self._placements(order, changed, i, other)
+        position = order.index(i)
+        for other in range(tables.robots):
+            if other != robot:
+                for part in (order[:position + 1], order[position:]):
+                    swapped = self._swap_routes(crew, part, robot, other)
+                    if swapped is not None:
+                        yield order, swapped
+
+    def _swap_routes(self, crew: dict[int, tuple[int, ...]], part: list[int], a: int,
+                     b: int) -> dict[int, tuple[int, ...]] | None:
+        """Robots a and b exchange their subtasks within `part` of the order (a head or a
+        tail of both routes), if each can do the other's; None if nothing changes."""
+        capable = self.tables.capable
+        changed = dict(crew)
+        touched = False
+        for j in part:
+            team = crew[j]
+            has_a, has_b = a in team, b in team
+            if has_a == has_b:
+                continue
+            if (has_a and b not in capable[j]) or (has_b and a not in capable[j]):
+                return None
+            changed[j] = tuple(sorted(b if k == a else a if k == b else k for k in team))
+            touched = True
+        return changed if touched else None
 
     def _placements(self, order: list[int], crew: dict[int, tuple[int, ...]], i: int,
                     robot: int) -> list[tuple[list[int], dict[int, tuple[int, ...]]]]:
@@ -303,7 +339,7 @@ class _Search:
                             continue
                         changed = dict(crew)
                         changed[i] = tuple(sorted((*team[:slot], other, *team[slot + 1:])))
-                        candidate = self.evaluate(order, changed)
+                        candidate = self.evaluate(order, changed, value[0])
                         if candidate < value:
                             crew, value, improved = changed, candidate, True
                             break
@@ -322,7 +358,7 @@ class _Search:
                     if place == position:
                         continue
                     moved = [*rest[:place], i, *rest[place:]]
-                    candidate = self.evaluate(moved, crew)
+                    candidate = self.evaluate(moved, crew, value[0])
                     if candidate < value:
                         order, value, improved = moved, candidate, True
                         break

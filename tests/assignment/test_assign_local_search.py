@@ -97,3 +97,12 @@ def test_both_setups_match_exhaustive_search(seed: int, options: SolverOptions) 
     assert check(raw, result.to_json()) == [] and result.proven
     oracle = solve_exhaustive(raw)
     assert round((result.makespan - raw["time"]) * TICKS_PER_SECOND) == oracle.makespan_ticks
+
+
+def test_a_bound_too_short_for_cp_sat_returns_the_search_plan() -> None:
+    """A bound below the model's build cost: the checked start plan, not proven."""
+    raw = realistic_instance(random.Random(11), tasks=4, robots=8, steps=4, schemes=2)
+    result = solve(parse_instance(raw), seconds=0.02, seed=0)
+    assert result.solver == "local-search" and not result.proven
+    assert result.status == "feasible" and result.schedule
+    assert check(raw, result.to_json()) == []
