@@ -85,6 +85,7 @@ class CloudSettings:
     ask_operator_new_types: bool = True  # False: new types are approved at once
     precedence_grace_s: float = 5.0  # mission seconds before an early start is withdrawn
     edge_grace_s: float = 10.0  # mission seconds a lost edge may take to come back
+    edge_grace_wall_s: float = 10.0  # ... and at least this many wall seconds
     group_parallelism: int = 0  # tasks a group works on at once; 0: a third of its members
     tick_s: float = 0.1  # wall period of batch and deadline checks
     seed: int = 0  # seed of the allocation search
@@ -193,8 +194,10 @@ class MissionCloud(CloudActor):
         if group is None:
             return
 
-        self.after_sim(self.settings.edge_grace_s,
-                       lambda: self._evacuate_if_still_lost(actor_id, group))
+        # at least `edge_grace_wall_s` of wall time too: a stalled process is no dead edge
+        grace = max(self.settings.edge_grace_s,
+                    self.clock.sim_duration(self.settings.edge_grace_wall_s))
+        self.after_sim(grace, lambda: self._evacuate_if_still_lost(actor_id, group))
 
     async def _evacuate_if_still_lost(self, edge_id: str, group: str) -> None:
         if edge_id in self.lost:

@@ -34,7 +34,8 @@ class FakeRobot(Actor):
 def _settings(tmp_path, grace: float = 3.0) -> CloudSettings:
     return CloudSettings(store_path=tmp_path / "cloud.sqlite", batch_window_s=1.0,
                          allocation_budget_s=0.1, escalation_budget_s=0.05,
-                         ask_operator_new_types=False, edge_grace_s=grace)
+                         ask_operator_new_types=False, edge_grace_s=grace,
+                         edge_grace_wall_s=0.0)
 
 
 def _latest(probe: Probe) -> dict[str, tuple[str, object]]:
