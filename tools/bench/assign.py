@@ -10,6 +10,9 @@
 Instances are drawn from the shipped domain (tables S2 and S3) by planners.assignment.
 generate. Every plan is validated by the independent checker; a failed check aborts.
 The MILP (SCIP, one thread) gets the same instances, bounded by --milp-seconds.
+--baseline runs (b) also with cpsat_model.BASELINE (the setup before the tuning) on the
+same instances, interleaved, and prints baseline/ours ratios; --bound S also solves each
+(b) instance cold with an S-second bound and counts the plans within 5% of the optimum.
 """
 
 from __future__ import annotations
