@@ -36,9 +36,10 @@ from actors.base import Envelope
 from actors.context import ContextAnalyzer, Finding, proposition_for
 from actors.edge import EdgeActor
 from actors.edge_parts import EdgeTask, ModuleClock, OperatorDesk
+from actors.edge_policy import RESERVED, EdgePolicy
+from actors.edge_progress import EdgeProgress
 from actors.scheme_to_subtasks import (
     generation_context,
-    offered_skills,
     rank_schemes,
     scheme_subtasks,
     subtask_message,
@@ -59,14 +60,8 @@ from protocols.mission import ModuleTiming, ResourceReport, TaskStatus
 from protocols.schema import Message
 from protocols.telemetry import Observation
 
-MAX_ATTEMPTS = 2  # per subtask before its scheme is abandoned
-# dispatch policy: robot types offered only the skills nobody else has (see offered_skills)
-RESERVED = {"dog": ("rescue", "fixing", "operation")}
-OVERLOAD = 3.0  # queued tasks per holder of a scarce skill before handing work to others
-FINAL_STATES = ("completed", "failed", "escalated", "cancelled")
 
-
-class MissionEdge(EdgeActor):
+class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
     """The edge of one group in the running mission (see module docstring)."""
 
     def __init__(
@@ -83,7 +78,7 @@ class MissionEdge(EdgeActor):
         control_radius_m: float = 150.0,
         uncertainty_budget: float = 1000.0,
         solver_seconds: float = 0.2,
-        horizon: int = 8,
+        horizon: int = 16,
         resource_reach_m: float = math.inf,
         reserved_skills: Mapping[str, tuple[str, ...]] | None = None,
         tick_s: float = 1.0,
@@ -431,65 +426,6 @@ class MissionEdge(EdgeActor):
         self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")
         await self.assign(rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks)), trigger)
 
-    def overload(self, task: EdgeTask) -> str:
-        """Why this group should hand `task` to another: a skill it needs is held by few
-        robots here, queued by at least `OVERLOAD` tasks per holder, and some other group
-        with that skill is at least two tasks per holder lighter; else ""."""
-        needed = [s for s, _ in self.domain.feature_types[task.task_type].required_skills]
-        for skill in needed:
-            mine = self._load(self.group, skill, exclude=task.task_id) + 1
-            holders = self._holders(self.group, skill)
-            if holders == 0 or mine / holders < OVERLOAD:
-                continue
-            others = [
-                self._load(g, skill) / h
-                for g in {r.group for r in self.config.robots} - {self.group}
-                if (h := self._holders(g, skill)) > 0
-            ]
-            if others and mine / holders - min(others) >= 2.0:
-                return (
-                    f"overloaded: {mine} tasks need {skill} and {holders} robot(s) here have "
-                    f"it; another group has {min(others):.1f} per robot"
-                )
-        return ""
-
-    def _holders(self, group: str, skill: str) -> int:
-        robots = [r for r in self.config.robots if r.group == group]
-        if group == self.group:
-            robots = [r for r in robots if r.robot_id in self.healthy]
-        return sum(skill in self.domain.robot_types[r.robot_type].skills for r in robots)
-
-    def _load(self, group: str, skill: str, exclude: str = "") -> int:
-        count = 0
-        for task_id, (holder, state) in self.task_groups.items():
-            if holder != group or task_id == exclude or state in FINAL_STATES:
-                continue
-            instance = self.instances.get(task_id)
-            kind = instance and self.domain.canonical_feature(instance.task_type)
-            if kind in self.domain.feature_types and any(
-                s == skill for s, _ in self.domain.feature_types[kind].required_skills
-            ):
-                count += 1
-        return count
-
-    def _blocked(self, task: EdgeTask) -> set[str]:
-        """Resources searched for in vain near the task that the group knows nowhere usable
-        (a portable one known anywhere can be fetched; a fixed one must be in range)."""
-        blocked = set()
-        for resource in task.unavailable:
-            spec = self.domain.resources.get(resource)
-            known = self.analyzer.resources.get(resource, {})
-            limit = math.inf if spec is None or spec.portable else self.control_radius_m
-            if not any(math.dist(p, task.position) <= limit for p in known.values()):
-                blocked.add(resource)
-        return blocked
-
-    def open_schemes(self, task: EdgeTask) -> list[str]:
-        """Scheme ids of the task still open in the dispatcher."""
-        return [
-            sid for sid in task.scheme_ids if (task.task_id, sid) not in self.dispatcher.dropped
-        ]
-
     # ------------------------------------------------------------------ assignment
     async def assign(self, event: Any, trigger: str) -> None:
         """One dispatcher update (CP-SAT off the loop), then send what it decided."""
@@ -509,23 +445,6 @@ class MissionEdge(EdgeActor):
                 self._recall(decision)
             else:
                 self._send(decision)
-
-    def _recall(self, recall: Any) -> None:
-        """A dispatched subtask is withdrawn (a predecessor runs again): forget its round,
-        so the robots' reports on it are ignored; they get new orders when re-planned."""
-        self.round.pop(recall.subtask, None)
-        for dispatch_id, (subtask_id, _robot) in list(self.sent.items()):
-            if subtask_id == recall.subtask:
-                del self.sent[dispatch_id]
-
-    def _refresh_positions(self) -> None:
-        """Idle robots are where their last state says (they may patrol meanwhile)."""
-        busy = {r for run in self.dispatcher.running.values() for r in run.robots}
-        for robot_id, robot in list(self.dispatcher.robots.items()):
-            state = self.latest.get(robot_id)
-            if state is not None and robot_id not in busy:
-                where = (float(state.position.x), float(state.position.y))
-                self.dispatcher.robots[robot_id] = replace(robot, position=where)
 
     def _send(self, decision: Any) -> None:
         spec = self.dispatcher.subtasks[decision.subtask]
@@ -566,114 +485,6 @@ class MissionEdge(EdgeActor):
             )
 
     # ------------------------------------------------------------------ progress
-    async def on_progress(self, progress: Progress) -> None:
-        """A member's report on a subtask we dispatched."""
-        sent = self.sent.get(progress.dispatch_id)
-        if sent is None or progress.state in ("pending", "running"):
-            return
-        subtask_id, robot = sent
-        del self.sent[progress.dispatch_id]
-        waiting = self.round.get(subtask_id)
-        if waiting is None or robot not in waiting or subtask_id not in self.dispatcher.running:
-            return  # a stale round (re-planned after a robot failure)
-        now = max(0.0, self.now())
-        if progress.state == "succeeded":
-            waiting.discard(robot)
-            if progress.detail == "completed":
-                self.world_done.add(self.dispatcher.subtasks[subtask_id].task or "")
-            if not waiting:
-                del self.round[subtask_id]
-                await self.assign(rolling.SubtaskCompleted(now, subtask_id), "progress")
-                self._check_completed(subtask_id)
-            return
-        del self.round[subtask_id]
-        await self.subtask_failed(subtask_id, progress.detail or progress.state)
-
-    async def subtask_failed(self, subtask_id: str, detail: str) -> None:
-        """A subtask failed: retry, switch scheme, or ask the operator (explorations)."""
-        spec = self.dispatcher.subtasks[subtask_id]
-        task = self.tasks.get(spec.task or "")
-        now = max(0.0, self.now())
-        self._event("subtask_failed", subtask_id, detail[:200])
-        if task is None or not task.open:
-            await self.assign(rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
-            return
-        if detail.startswith("exploration_timeout"):
-            await self.assign(
-                rolling.SubtaskFailed(now, subtask_id, retry=False), "exploration_timeout"
-            )
-            self._event("exploration_timeout", task.task_id, detail)
-            self.job(self._exploration_failed(task, subtask_id), "exploration_failure")
-            return
-        if "has no use on" in detail:  # the world says the target is a resource
-            task.state = "failed"
-            self.status(task, "failed", f"false detection: {detail}")
-            await self.assign(rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
-            self._withdraw(task)
-            return
-        task.failures[subtask_id] += 1
-        retry = task.failures[subtask_id] < MAX_ATTEMPTS
-        await self.assign(rolling.SubtaskFailed(now, subtask_id, retry=retry), "progress")
-        if not retry:
-            if resource := self._resource_of(subtask_id):
-                task.unavailable.add(resource)
-            if not self.open_schemes(task):
-                await self.next_scheme(task, "subtask_failed")
-
-    async def _exploration_failed(self, task: EdgeTask, subtask_id: str) -> None:
-        resource = self._resource_of(subtask_id) or ""
-        answer = await self.ask(
-            "exploration_failure",
-            task.task_id,
-            f"exploration for {resource} near task {task.task_id} found nothing",
-            {"task_id": task.task_id, "resource": resource},
-        )
-        if answer.choice == "abandon":
-            self.status(task, "failed", f"exploration for {resource} failed; abandoned")
-            task.state = "failed"
-            return
-        if answer.choice == "extend":
-            failed = self.dispatcher.subtasks[subtask_id].scheme
-            task.schemes = [s for s in task.schemes if failed and failed.startswith(s.scheme_id)]
-            await self.next_scheme(task, "exploration_timeout")
-            return
-        task.unavailable.add(resource)
-        if not self.open_schemes(task):  # no backup left in the dispatcher: regenerate
-            await self.next_scheme(task, "exploration_timeout")
-
-    def _withdraw(self, task: EdgeTask) -> None:
-        """Drop the task's pending subtasks from the dispatcher (nothing more is sent)."""
-        for spec in self.dispatcher.subtasks.values():
-            if spec.task == task.task_id and self.dispatcher.state[spec.id] == "pending":
-                self.dispatcher.state[spec.id] = "abandoned"
-                self.dispatcher.dropped.add((task.task_id, spec.scheme or ""))
-
-    def _check_completed(self, subtask_id: str) -> None:
-        spec = self.dispatcher.subtasks[subtask_id]
-        task = self.tasks.get(spec.task or "")
-        if task is None or not task.open:
-            return
-        mates = [
-            s
-            for s in self.dispatcher.subtasks.values()
-            if s.task == spec.task and s.scheme == spec.scheme
-        ]
-        if task.task_id in self.world_done:  # the world confirms it: the rest is follow-up
-            task.state = "completed"
-            self.status(
-                task,
-                "completed",
-                f"done by {spec.id} (scheme {spec.scheme})",
-                scheme_id=spec.scheme or "",
-            )
-            self._withdraw(task)
-            return
-        if all(self.dispatcher.state[s.id] == "done" for s in mates):
-            task.state = "completed"
-            self.status(
-                task, "completed", f"scheme {spec.scheme} done", scheme_id=spec.scheme or ""
-            )
-
     # ------------------------------------------------------------------ robots
     async def _evaluate(self, robot_id: str) -> None:
         """Health changes of a member (base class); a newly healthy one joins the dispatcher."""
@@ -681,19 +492,6 @@ class MissionEdge(EdgeActor):
         if robot_id in self.healthy and robot_id not in self.dispatcher.robots:
             joined = rolling.RobotJoined(max(0.0, self.now()), self._robot_json(robot_id))
             await self.assign(joined, "robot_joined")
-
-    def _robot_json(self, robot_id: str) -> dict[str, Any]:
-        robot_type = self.robot_types[robot_id]
-        state = self.latest.get(robot_id)
-        spec = next(r for r in self.config.robots if r.robot_id == robot_id)
-        where = (state.position.x, state.position.y) if state else spec.position[:2]
-        own = sorted(self.domain.robot_types[robot_type].skills)
-        return {
-            "id": robot_id,
-            "skills": offered_skills(robot_type, own, {} if self.lost else self.reserved_skills),
-            "position": [float(where[0]), float(where[1])],
-            "speed": spec.speed,
-        }
 
     async def on_member_lost(self, robot_id: str) -> None:
         for subtask_id, waiting in list(self.round.items()):
@@ -718,18 +516,6 @@ class MissionEdge(EdgeActor):
         await self.assign(
             rolling.RobotJoined(max(0.0, self.now()), self._robot_json(robot_id)), "robot_recovered"
         )
-
-    def _missing_skills(self, task: EdgeTask) -> tuple[str, ...]:
-        """Skills no open scheme of the task can staff with the alive robots (() if one can)."""
-        profile = self.group_profile()
-        gaps = []
-        for scheme in task.schemes:
-            if any(sid.startswith(scheme.scheme_id) for sid in self.open_schemes(task)):
-                need = {s.skill for s in scheme.steps if profile.capable(s.skill) < s.robots}
-                if not need:
-                    return ()
-                gaps.append(tuple(sorted(need)))
-        return min(gaps, key=len) if gaps else ()
 
     async def infeasible(self, task: EdgeTask, why: str, missing: tuple[str, ...] = ()) -> None:
         """The group cannot do `task`: ask the operator, then escalate, wait or drop."""
@@ -810,38 +596,6 @@ class MissionEdge(EdgeActor):
                 trigger=trigger,
             ),
         )
-
-    def _committed(self, task: EdgeTask) -> bool:
-        return self.dispatcher.commitment.get(task.task_id) is not None
-
-    def _waiting_on(self, task: EdgeTask, resource: str) -> bool:
-        """Scheduled, nothing dispatched yet, and a scheme of it explores for `resource`."""
-        if task.scheme_index < 0 or self._committed(task):
-            return False
-        return any(
-            s.kind == "exploration" and s.resource == resource
-            for scheme in task.schemes
-            for s in scheme.steps
-        )
-
-    def _step_of(self, subtask_id: str) -> Any:
-        spec = self.dispatcher.subtasks[subtask_id]
-        task = self.tasks.get(spec.task or "")
-        if task is None:
-            return None
-        for scheme in task.schemes:
-            for step in scheme.steps:
-                if subtask_id.endswith("." + step.id) and spec.skill == step.skill:
-                    return step
-        return None
-
-    def _resource_of(self, subtask_id: str) -> str | None:
-        step = self._step_of(subtask_id)
-        return step.resource if step is not None else None
-
-    def _layer_of(self, subtask_id: str) -> int:
-        step = self._step_of(subtask_id)
-        return int(step.layer) if step is not None else 0
 
     def status_detail(self) -> dict[str, str]:
         detail = super().status_detail()

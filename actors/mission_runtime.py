@@ -141,7 +141,7 @@ class MissionSetup:
             control_radius_m=self.scenario.control_radius_m,
             solver_seconds=float(self.options.get("solver_seconds", 0.2)),
             resource_reach_m=float(self.run_table.get("resource_reach_m", math.inf)),
-            horizon=int(self.run_table.get("dispatch_horizon", 8)),
+            horizon=int(self.run_table.get("dispatch_horizon", 16)),
         )
 
     def robot(self, spec: RobotSpec) -> Actor:
