@@ -403,6 +403,8 @@ def improved_schedule(data: Discretised, dispatched: set[int], *,
     for chosen in sets:
         for alpha in (0.0, 0.5, 1.0):
             for rule in ("early", "fit", "scarce"):
+                if pool and search.spent():  # big instances: keep what was built in time
+                    break
                 order, crew = _construct(tables, chosen, counts, alpha, rule, None)
                 pool.append((search.evaluate(order, crew), order, crew))
     pool.sort(key=lambda entry: entry[0])
