@@ -71,6 +71,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
     launched = time.monotonic()
     clock_start = time.time() + deploy.startup_s
     status = 1
+    recorder_done: bool | None = None  # None: never started
     try:
         router = None
         if deploy.start_router:
@@ -90,6 +91,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         for vehicle in vehicles:
             deployment.start(f"sim-{vehicle.robot_id}", list(vehicle.argv))
         recorder = None
+        recorder_done = False
         for name in names:
             child = deployment.start(name, ["actor", "--id", name, *common])
             if name == "recorder":
@@ -110,6 +112,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             deployment.report_exits()
             if recorder is not None and recorder.process.poll() is not None:
                 status = 0 if recorder.process.returncode == 0 else 1
+                recorder_done = True
                 break
             if router is not None and router.process.poll() is not None:
                 print("deploy: the router exited; stopping", file=sys.stderr)
@@ -120,6 +123,8 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     summary_path = deploy.report / SUMMARY
+    if recorder_done is False:
+        print("deploy: stopped before the mission's end; no report written", flush=True)
     if status == 0 and summary_path.exists():
         summary = json.loads(summary_path.read_text())
         summary["deploy_wall_s"] = round(time.monotonic() - launched, 1)

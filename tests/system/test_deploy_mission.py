@@ -324,7 +324,8 @@ def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, set
         assert "robot_state" in seen, seen
         os.kill(deploy.pid, signal.SIGINT)
         out, _ = deploy.communicate(timeout=60)
-        assert "deploy: stopped" in out
+        assert "stopped before the mission's end; no report written" in out
+        assert "deploy: stopped" in out and deploy.returncode == 1
         _assert_nothing_left(pids)
     finally:
         if deploy.poll() is None:
