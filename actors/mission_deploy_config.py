@@ -101,7 +101,10 @@ def load_mission_deploy(path: str | Path) -> MissionDeploy:
             if mission.get("duration_s") is None
             else _positive(mission["duration_s"], "mission.duration_s")
         ),
-        startup_s=_positive(mission.get("startup_s", 20.0), "mission.startup_s"),
+        startup_s=_positive(
+            mission.get("startup_s", 30.0 if mission.get("vehicles") == "simulated" else 20.0),
+            "mission.startup_s",
+        ),
         report=report,
         faults=faults,
         operator=mission.get("operator", "scripted"),
