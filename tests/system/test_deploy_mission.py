@@ -54,6 +54,17 @@ def test_shipped_configs_load() -> None:
     assert not is_mission_config(ROOT / "configs" / "deploy" / "local.toml")
 
 
+def test_simulated_vehicles_get_a_longer_startup_by_default(tmp_path: Path) -> None:
+    """Without startup_s, simulated vehicles get 30 s before time 0 (kinematic 20 s); an
+    explicit value wins."""
+    head = f'[mission]\nscenario = "{SCENARIO}"\n'
+    assert load_mission_deploy(_deploy_file(tmp_path, head)).startup_s == 20.0
+    simulated = head + 'vehicles = "simulated"\n'
+    assert load_mission_deploy(_deploy_file(tmp_path, simulated)).startup_s == 30.0
+    explicit = simulated + "startup_s = 45.0\n"
+    assert load_mission_deploy(_deploy_file(tmp_path, explicit)).startup_s == 45.0
+
+
 @pytest.mark.parametrize(
     ("body", "field"),
     [
@@ -64,6 +75,7 @@ def test_shipped_configs_load() -> None:
         ('[mission]\nscenario = "{s}"\nvehicles = "flying"\n', "mission.vehicles"),
         ('[mission]\nscenario = "{s}"\nseed = "x"\n', "mission.seed"),
         ('[mission]\nscenario = "{s}"\nfaults = 1\n', "mission.faults"),
+        ('[mission]\nscenario = "{s}"\nsim_base_port = 80\n', "mission.sim_base_port"),
         ('router = "nowhere"\n[mission]\nscenario = "{s}"\n', "router"),
         ('extra = 1\n[mission]\nscenario = "{s}"\n', "extra"),
         ("mission = 3\n", "mission"),
