@@ -126,3 +126,21 @@ async def test_an_absent_operator_gets_safe_defaults(tmp_path) -> None:
         resolutions = {r.kind.value: (r.by, r.choice) for r in rig.edge.desk.resolutions}
         assert resolutions["low_confidence_detection"] == ("default", "confirm")
         assert resolutions["scheme_confirmation"] == ("default", "accept")
+
+
+async def test_new_resource_type_regenerates_a_waiting_task(tmp_path) -> None:
+    """A gas flame waits (nobody offered can start it) with a scheme that searches for a
+    valve; the first valve seen nearby regenerates its schemes, nothing else."""
+    members = ("g1_uheli1", "g1_dog1", "g1_dog2")  # dogs are offered only their own skills
+    async with edge_rig(scenario(tmp_path), robots=members) as rig:
+        rig.see("g1_uheli1", "f003", "alkane_gas_flame", 300, 300)
+        await rig.until(lambda: rig.counts("subtask_generation", "group_plan") == 1)
+        await rig.until(lambda: rig.edge.tasks["f003"].scheme_index == 0)
+        schemes = rig.edge.tasks["f003"].schemes
+        assert all(any(s.kind == "exploration" for s in sc.steps) for sc in schemes)
+        rig.see("g1_uheli1", "f010", "valve", 320, 300)
+        await rig.until(lambda: rig.counts("subtask_generation", "new_resource_type") == 1)
+        regenerated = rig.edge.tasks["f003"].schemes
+        assert not any(s.kind == "exploration" for sc in regenerated for s in sc.steps)
+        assert rig.counts("subtask_generation") == 2
+        assert rig.counts("detection") == 1
