@@ -213,6 +213,8 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         await self.on_finding(resolved)
 
     def _publish_task(self, finding: Finding) -> None:
+        if finding.feature_id in self.instances or finding.feature_id in self.published:
+            return  # another group (or we) reported it already: the cloud has it
         started = time.perf_counter()
         feature_type = finding.feature_type
         spec = self.domain.feature_types[feature_type]
@@ -229,9 +231,8 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             attributes={"feature_id": finding.feature_id, "group": self.group},
         )
         self.instances.setdefault(instance.task_id, instance)
-        if instance.task_id not in self.published:
-            self.published.add(instance.task_id)
-            self.publish(self.keys.tasks(), instance)
+        self.published.add(instance.task_id)
+        self.publish(self.keys.tasks(), instance)
         self.modules.record("detection", time.perf_counter() - started, "observation")
 
     async def _on_resource(self, finding: Finding) -> None:
