@@ -4,7 +4,8 @@ Among the subtasks whose predecessors are placed, take the one with the smallest
 (a previous plan's start, else topological position) and give it the robots that can be
 there first (a previous plan's robots when they are still capable). Always feasible, never
 optimal by construction; CP-SAT starts from it and the dispatcher falls back on it if the
-time bound hits before CP-SAT finds anything.
+time bound hits before CP-SAT finds anything. `alternatives` lists the dispatch sets of
+the same value with another scheme of one task (the local search constructs them all).
 """
 
 from __future__ import annotations
@@ -93,3 +94,22 @@ def earliest_first_schedule(data: Discretised, dispatched: set[int]
 def makespan_ticks(data: Discretised, assignment: dict[int, tuple[int, ...]],
                    start: dict[int, int]) -> int:
     return max((start[i] + data.duration[i] for i in assignment), default=0)
+
+
+def alternatives(data: Discretised, dispatched: set[int]) -> list[set[int]]:
+    """`dispatched` and the sets of the same value that differ in one task's scheme
+    (closed under `after` and within the budget)."""
+    found = [set(dispatched)]
+    for unit in data.screened.units:
+        options = [{data.index(m) for m in members} for _, members in unit.options]
+        current = next((o for o in options if o <= dispatched), None)
+        if current is None or len(options) < 2:
+            continue
+        for option in options:
+            if option is current:
+                continue
+            other = (dispatched - current) | option
+            closed = all(p in other for i in other for p in data.predecessors[i])
+            if closed and sum(data.risk[i] for i in other) <= data.budget:
+                found.append(other)
+    return found

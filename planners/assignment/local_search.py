@@ -1,25 +1,22 @@
-"""A strong constructive start for CP-SAT: multi-start list scheduling, then local search.
+"""A strong start plan for CP-SAT: multi-start list scheduling, then local search.
 
-The CP-SAT model proves optimality; this module only has to hand it a good plan quickly
-(as hint and as the horizon bound), and it is the answer when the time bound is too short
-for CP-SAT to report anything.
+CP-SAT proves optimality; this module hands it a good plan quickly (hint and horizon
+bound), and that plan is the answer when the bound is too short for CP-SAT.
 
-1. Construction (serial schedule generation): repeatedly take, among the subtasks whose
-   predecessors are placed, the one minimising `earliest start - alpha * tail` (tail: the
-   longest duration path from it to the end of the plan), with a little noise on the
-   restarts; its crew is chosen among the capable robots that can be there by that start
-   (synchronised start of eq. 9: the k-th arrival), by one of three rules: earliest
-   arrival, best fit (the latest arrival that does not delay it, so early robots stay
-   free), or the least scarce skills first. Alternatives of the same value (another scheme
-   of a task, within the budget and closed under `after`) are constructed too.
-2. Local search on the best constructions, with the crews fixed per subtask and one global
-   start order: replace one robot of a crew, or move one subtask to another place of the
-   order (within its predecessors and successors). A plan is decoded by left-shifting
-   (each subtask at its earliest start given the robots' orders); the objective is the
-   makespan, then the summed ends (which breaks the plateaus of the makespan). Random
-   perturbations restart the descent until the evaluation budget is spent.
+1. Construction (serial schedule generation): among the subtasks whose predecessors are
+   placed, take the one minimising `earliest start - alpha * tail` (tail: the longest
+   duration path from it to the end); its crew comes from the capable robots that can be
+   there by that start (synchronised start of eq. 9: the k-th arrival), by earliest
+   arrival, best fit (the latest arrival that does not delay it) or least scarce skills.
+   Sets of the same value with another scheme of one task (closed, within the budget)
+   are constructed too.
+2. Local search with fixed crews and one global start order, decoded by left-shifting;
+   objective: makespan, then summed ends (breaking the makespan's plateaus). Descent on
+   the critical chain (replace the robot that bound a critical subtask, re-place the
+   subtask, swap route heads or tails of two robots), a full descent (any crew
+   replacement, any order move), then random perturbations until the budget is spent.
 
-Everything is deterministic for a given seed; a wall-clock cap bounds it under load.
+Deterministic for a seed and an evaluation budget; a wall-clock cap bounds it under load.
 """
 
 from __future__ import annotations
@@ -30,6 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from planners.assignment.discrete import Discretised
+from planners.assignment.greedy import alternatives
 
 Plan = tuple[dict[int, tuple[int, ...]], dict[int, int]]  # assignment, start ticks
 
@@ -142,8 +140,7 @@ class _Tables:
 
 
 def _construct(tables: _Tables, chosen: set[int], counts: dict[int, int], alpha: float,
-               rule: str, rng: random.Random | None
-               ) -> tuple[list[int], dict[int, tuple[int, ...]]]:
+               rule: str) -> tuple[list[int], dict[int, tuple[int, ...]]]:
     """One serial schedule generation pass (see the module docstring)."""
     free = list(tables.available)
     last = [-1] * tables.robots
@@ -168,8 +165,6 @@ def _construct(tables: _Tables, chosen: set[int], counts: dict[int, int], alpha:
             need = counts[i]
             t = max(t0, arrivals[need - 1][0])
             score = t - alpha * tables.tail[i]
-            if rng is not None:
-                score += rng.random() * 0.1 * tables.duration[i]
             if best is None or (score, i) < (best[0], best[1]):
                 best = (score, i, t, arrivals)
         assert best is not None
@@ -199,25 +194,6 @@ def _construct(tables: _Tables, chosen: set[int], counts: dict[int, int], alpha:
     return order, crew
 
 
-def alternatives(data: Discretised, dispatched: set[int]) -> list[set[int]]:
-    """`dispatched` and the sets of the same value that differ in one task's scheme
-    (closed under `after` and within the budget)."""
-    found = [set(dispatched)]
-    for unit in data.screened.units:
-        options = [{data.index(m) for m in members} for _, members in unit.options]
-        current = next((o for o in options if o <= dispatched), None)
-        if current is None or len(options) < 2:
-            continue
-        for option in options:
-            if option is current:
-                continue
-            other = (dispatched - current) | option
-            closed = all(p in other for i in other for p in data.predecessors[i])
-            if closed and sum(data.risk[i] for i in other) <= data.budget:
-                found.append(other)
-    return found
-
-
 class _Search:
     def __init__(self, tables: _Tables, limits: SearchLimits, seed: int) -> None:
         self.tables, self.limits = tables, limits
@@ -226,8 +202,7 @@ class _Search:
         self.deadline = wallclock.monotonic() + limits.seconds
 
     def spent(self) -> bool:
-        return (self.evaluations >= self.limits.evaluations
-                or wallclock.monotonic() > self.deadline)
+        return self.evaluations >= self.limits.evaluations or wallclock.monotonic() > self.deadline
 
     def evaluate(self, order: list[int], crew: dict[int, tuple[int, ...]],
                  limit: int | None = None) -> tuple[int, int]:
@@ -386,9 +361,8 @@ class _Search:
 def improved_schedule(data: Discretised, dispatched: set[int], *,
                       seed: int = 0, limits: SearchLimits | None = None,
                       start_from: Plan | None = None) -> Plan:
-    """A good plan of the same dispatched value as `dispatched` (possibly another scheme
-    of some task), via multi-start construction and local search; `start_from` (e.g. a
-    list schedule following a previous plan) joins the starting points."""
+    """A plan of the dispatched value of `dispatched` (maybe with other schemes); `start_from`
+    (e.g. the list schedule following a previous plan) joins the starting points."""
     if not dispatched:
         return {}, {}
     tables = _Tables(data)
@@ -405,7 +379,7 @@ def improved_schedule(data: Discretised, dispatched: set[int], *,
             for rule in ("early", "fit", "scarce"):
                 if pool and search.spent():  # big instances: keep what was built in time
                     break
-                order, crew = _construct(tables, chosen, counts, alpha, rule, None)
+                order, crew = _construct(tables, chosen, counts, alpha, rule)
                 pool.append((search.evaluate(order, crew), order, crew))
     pool.sort(key=lambda entry: entry[0])
     best_value, best_order, best_crew = pool[0]

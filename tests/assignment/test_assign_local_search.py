@@ -13,9 +13,14 @@ from planners.assignment.discrete import Discretised, build_result, discretise
 from planners.assignment.dispatch_level import best_dispatch
 from planners.assignment.exhaustive import solve_exhaustive
 from planners.assignment.generate import realistic_instance, small_instance
-from planners.assignment.greedy import earliest_first_schedule, greedy_schedule, makespan_ticks
+from planners.assignment.greedy import (
+    alternatives,
+    earliest_first_schedule,
+    greedy_schedule,
+    makespan_ticks,
+)
 from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
-from planners.assignment.local_search import SearchLimits, alternatives, improved_schedule
+from planners.assignment.local_search import SearchLimits, improved_schedule
 
 LIMITS = SearchLimits(evaluations=1500, seconds=5.0)
 
