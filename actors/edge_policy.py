@@ -20,7 +20,7 @@ from actors.scheme_to_subtasks import offered_skills
 
 # dispatch policy: robot types offered only the skills nobody else has (see offered_skills)
 RESERVED = {"dog": ("rescue", "fixing", "operation")}
-OVERLOAD = 3.0  # queued tasks per holder of a scarce skill before handing work to others
+OVERLOAD = 2.0  # queued tasks per holder of a scarce skill before handing work to others
 FINAL_STATES = ("completed", "failed", "escalated", "cancelled")
 
 
