@@ -85,13 +85,23 @@ def _start_deploy(tmp_path: Path, endpoint: str) -> tuple[Path, subprocess.Popen
     return swarm, subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True)
 
 
-async def _cloud_view(bus: Bus) -> tuple[str, ...]:
-    replies = await bus.get(KEYS.rpc("cloud"), encode(StatusQuery(asker="test")), timeout=1.0)
+async def _cloud_view(bus: Bus, actor: str = "cloud") -> tuple[str, ...]:
+    """The ids `actor` (default the cloud) currently believes alive."""
+    replies = await bus.get(KEYS.rpc(actor), encode(StatusQuery(asker="test")), timeout=1.0)
     for reply in replies:
         status = decode(reply.payload)
         if isinstance(status, ActorStatus):
             return status.alive
     return ()
+
+
+def _view_has(bus: Bus, actor: str, member: str):
+    """A predicate for _until: `actor` reports `member` alive."""
+
+    async def check() -> bool:
+        return member in await _cloud_view(bus, actor)
+
+    return check
 
 
 async def _until(predicate, timeout: float) -> float:
@@ -140,6 +150,10 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
                 e.kind == kind and e.subject == subject and e.source == source for e in events
             )
 
+        # the tokens being visible here does not mean the edge has seen ugv-1's first state yet;
+        # a member it never saw alive cannot be reported lost, so wait for its own view
+        await _until(_view_has(bus, "edge-a", "ugv-1"), 30)
+        await _until(_view_has(bus, "cloud", "edge-b"), 30)
         os.kill(pids["ugv-1"], signal.SIGKILL)
         took = await _until(lambda: reported("robot_failure", "ugv-1", "edge-a"), 5)
         assert took < 2.0
