@@ -32,12 +32,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speedup", type=float, help="simulated s per wall s (default: 12)")
     parser.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
     parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario)")
-    parser.add_argument(
-        "--bodies",
-        choices=("kinematic", "config"),
-        default="kinematic",
-        help="robot bodies: kinematic (in process) or as the swarm config says",
-    )
     parser.add_argument("--llm-endpoint", help="LLM endpoint for subtask generation")
     parser.add_argument("--llm-model", help="LLM model name")
     parser.add_argument(
@@ -70,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
             llm_endpoint=args.llm_endpoint,
             llm_model=args.llm_model,
             duration_s=args.duration,
-            bodies=args.bodies,
+            bodies="kinematic",  # simulated vehicles run under `ltlswarm deploy`
             operator_policy=args.operator,
         )
     except (ValueError, OSError) as error:
@@ -94,6 +88,11 @@ async def main(
     extras, recorder = mission_extras(setup, out)
     observer = DemoObserver(bus, setup)
     setup.restart_clock(time.time() + 0.5)
+    # Watchdog: a run whose event loop stops (it was seen once, under heavy load) must not
+    # hang forever. Past three times its expected wall time plus two minutes, print every
+    # thread's stack and exit 1; a C thread does it, so it works even if Python is stuck.
+    expected_wall = setup.duration_s / max(setup.clock.speedup, 1e-9)
+    faulthandler.dump_traceback_later(3 * expected_wall + 120.0, exit=True)
     run = MissionRun(setup, bus, extras)
     stop = asyncio.Event()
     status = 0
@@ -114,7 +113,8 @@ async def main(
             await fault_task
         report = await recorder.finish(run, observer)
     finally:
-        faulthandler.dump_traceback_later(60.0, exit=False)  # a shutdown that hangs says where
+        # a shutdown that hangs says where, then exits 1 instead of hanging
+        faulthandler.dump_traceback_later(90.0, exit=True)
         try:
             await asyncio.wait_for(run.stop(), 30.0)
         except TimeoutError:
