@@ -218,7 +218,11 @@ class Actor:
         try:
             replies = await future
         except asyncio.CancelledError:
-            if self._stopping:
+            # Teardown cancels pending request futures: their callers get a RequestError.
+            # But when the calling task itself is being cancelled, the cancellation must go
+            # on: a caller that retries on RequestError would otherwise never stop.
+            task = asyncio.current_task()
+            if self._stopping and (task is None or not task.cancelling()):
                 raise RequestError(key, "requester stopped", "stopped") from None
             raise
         finally:

@@ -154,6 +154,47 @@ async def test_request_timeout_and_teardown_fail_pending_requests(buses) -> None
     await sup_b.stop_all(timeout=0.5)
 
 
+class Retrier(Recorder):
+    """Asks a silent key forever in a background loop, retrying on every RequestError."""
+
+    def __init__(self, actor_id: str, journal: list[str]) -> None:
+        super().__init__(actor_id, journal)
+        self.attempts = 0
+
+    async def on_start(self) -> None:
+        await super().on_start()
+
+        async def keep_asking() -> None:
+            while True:
+                self.attempts += 1
+                try:
+                    await self.request(KEYS.rpc("slow"), Ping(nonce=self.attempts), timeout=10.0)
+                except RequestError:
+                    continue
+
+        self.spawn(keep_asking())
+
+
+async def test_a_retrying_background_request_loop_does_not_block_stopping(buses) -> None:
+    """Stopping cancels a spawned loop that retries on RequestError: the stop is prompt."""
+    second = buses[1]
+    journal: list[str] = []
+    sup_a, sup_b = Supervisor(buses[0], KEYS), Supervisor(second, KEYS)
+    sup_b.start("slow", lambda: Recorder("slow", journal, delay=5.0))
+    sup_a.start("retrier", lambda: Retrier("retrier", []))
+    await _until(lambda: "retrier" in sup_a.actors and "slow" in sup_b.actors)
+    second.put(KEYS.heartbeat("tool", "x"), encode(Heartbeat(actor_id="x", role="tool", time=0)))
+    await _until(lambda: "receive heartbeat" in journal)  # "slow" now answers nothing for 5 s
+    retrier = sup_a.actors["retrier"]
+    await _until(lambda: retrier.attempts >= 1)
+    await asyncio.sleep(0.3)
+    before = retrier.attempts  # its current request waits for "slow"
+    await asyncio.wait_for(sup_a.stop("retrier", timeout=2.0), 4.0)
+    assert not sup_a.running("retrier")
+    assert retrier.attempts == before  # the loop ended instead of asking again
+    await sup_b.stop_all(timeout=0.5)
+
+
 async def test_queued_requests_are_answered_stopped_at_teardown(buses) -> None:
     """A request still queued when its target stops gets an ErrorReply("stopped")."""
     second = buses[1]
