@@ -36,6 +36,7 @@ from pathlib import Path
 
 from actors.swarm_config import ConfigError, load_deploy_config, load_swarm_config
 from tools.arg_types import non_negative_seconds
+from tools.stop_signals import record_stop_signals
 
 _PR_SET_PDEATHSIG = 1
 
@@ -176,12 +177,7 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as error:
         print(f"deploy: {error}", file=sys.stderr)
         return 2
-    stop_requested: list[int] = []
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop_requested.append(signum)
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    stop_requested, restore_signals = record_stop_signals()
     deployment = Deployment(Path(args.log_dir) if args.log_dir else None, args.log_level)
     clock_start = time.time()
     status = 0
@@ -225,7 +221,6 @@ def run(args: argparse.Namespace) -> int:
             time.sleep(0.1)
     finally:
         deployment.stop(args.grace)
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        restore_signals()
     print("deploy: stopped", flush=True)
     return status

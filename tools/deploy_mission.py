@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
-import signal
 import sys
 import time
 from pathlib import Path
@@ -29,6 +28,7 @@ from actors.mission_process import (
     with_overrides,
 )
 from actors.swarm_config import ConfigError
+from tools.stop_signals import record_stop_signals
 
 
 def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: Any) -> int:
@@ -60,12 +60,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
     stale = [deploy.report / n for n in (SUMMARY, "report.json", "faults.txt")]
     for path in [*stale, *store_files(deploy.report)]:
         path.unlink(missing_ok=True)
-    stop_requested: list[int] = []
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop_requested.append(signum)
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    stop_requested, restore_signals = record_stop_signals()
     log_dir = Path(args.log_dir) if args.log_dir else None
     deployment = deployment_class(log_dir, args.log_level)
     launched = time.monotonic()
@@ -120,8 +115,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             time.sleep(0.1)
     finally:
         deployment.stop(args.grace)
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        restore_signals()
     summary_path = deploy.report / SUMMARY
     if recorder_done is False:
         print("deploy: stopped before the mission's end; no report written", flush=True)
