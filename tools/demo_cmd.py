@@ -29,7 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", help="scenario TOML (default: plant_<difficulty>.toml)")
     parser.add_argument("--swarm", help="swarm TOML (default: the scenario's)")
     parser.add_argument("--report", default="out", help="directory for report.json, PNGs, HTML")
-    parser.add_argument("--speedup", type=float, help="simulated s per wall s (default: 12)")
+    parser.add_argument(
+        "--speedup", type=float, help="simulated s per wall s (default: the scenario's, 12)"
+    )
     parser.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
     parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario)")
     parser.add_argument("--llm-endpoint", help="LLM endpoint for subtask generation")
@@ -59,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         setup = MissionSetup.load(
             scenario,
             swarm_path=args.swarm,
-            speedup=args.speedup or 12.0,
+            speedup=args.speedup,
             seed=args.seed,
             llm_endpoint=args.llm_endpoint,
             llm_model=args.llm_model,
