@@ -16,6 +16,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "allocate": ("tools.bench.allocate", "tree-search allocation vs the greedy baseline"),
     "llm": ("tools.bench.llm", "scheme validity and stage times of an LLM endpoint (Table 1)"),
     "assign": ("tools.bench.assign", "CP-SAT assignment vs the paper's literal MILP"),
+    "mission": ("tools.bench.mission", "whole demo missions beside the paper's figures (S4)"),
 }
 
 
