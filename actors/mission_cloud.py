@@ -47,12 +47,12 @@ from typing import Any, TypeVar
 from actors import cloud_flow, cloud_intake
 from actors.base import Envelope
 from actors.cloud import CloudActor
-from actors.cloud_allocation import GroupView, TaskToAllocate
 from actors.cloud_restore import restore
 from actors.cloud_state import CloudTask, MissionRun, plan_tasks
 from actors.missions_builder import abbreviation_of
 from actors.store import Store, StoreError
 from actors.swarm_config import SwarmConfig
+from planners.allocation.instance import MIN_SPEED, Group, Task
 from protocols.clock import SimClock
 from protocols.messages import (
     AdaptationEvent,
@@ -348,7 +348,7 @@ class MissionCloud(CloudActor):
         """The group of a robot id ('' if unknown)."""
         return self._group_of_robot.get(robot_id, "")
 
-    def group_views(self, now: float, exclude: set[str] | None = None) -> list[GroupView]:
+    def group_views(self, now: float, exclude: set[str] | None = None) -> list[Group]:
         """Live groups: edge alive, skills of members not lost.
 
         A group starts from its base; it is free once its backlog (tasks allocated but not
@@ -380,8 +380,8 @@ class MissionCloud(CloudActor):
             parallel = self.settings.group_parallelism or max(1, len(members) // 3)
             free_at = max(0.0, now) + backlog / parallel
             where = (float(base[0]), float(base[1]))
-            speed = min(r.speed for r in members)
-            views.append(GroupView(edge.group, frozenset(skills), where, speed, free_at))
+            speed = max(min(r.speed for r in members), MIN_SPEED)
+            views.append(Group(edge.group, frozenset(skills), where, speed, free_at))
         return views
 
     def facts_of(self, msg: TaskInstance) -> tuple[str, str, str, frozenset[str], float]:
@@ -403,9 +403,9 @@ class MissionCloud(CloudActor):
         abbreviation = abbreviation_of(feature.name, category, self.domain)
         return feature.name, category, abbreviation, skills, duration
 
-    def to_allocate(self, task: CloudTask) -> TaskToAllocate:
+    def to_allocate(self, task: CloudTask) -> Task:
         """The allocation view of a task."""
-        return TaskToAllocate(
+        return Task(
             task.task_id, task.proposition, task.site, task.duration, task.skills, task.task_type
         )
 

@@ -8,8 +8,6 @@ import random
 import pytest
 
 from actors.cloud_allocation import (
-    GroupView,
-    TaskToAllocate,
     allocate_batch,
     best_group_for,
     nearest_placements,
@@ -25,6 +23,7 @@ from actors.missions_builder import (
     template_formula,
     type_precedence,
 )
+from planners.allocation import Group, Task
 from planners.ltl import MissionAutomata, Monitor, rposet
 from planners.subtasks.domain import load_domain
 
@@ -127,16 +126,16 @@ def test_proposition_namer_is_unique_and_resumes():
     assert len(namer.used) == len(set(namer.used))
 
 
-def _groups() -> list[GroupView]:
+def _groups() -> list[Group]:
     every = frozenset(DOMAIN.skills)
     return [
-        GroupView("g1", every, (0.0, 0.0), 2.0, 0.0),
-        GroupView("g2", every - {"rescue"}, (500.0, 0.0), 2.0, 10.0),
+        Group("g1", every, (0.0, 0.0), 2.0, 0.0),
+        Group("g2", every - {"rescue"}, (500.0, 0.0), 2.0, 10.0),
     ]
 
 
-def _task(task_id: str, prop: str, x: float, skills: set[str]) -> TaskToAllocate:
-    return TaskToAllocate(task_id, prop, (x, 0.0), 60.0, frozenset(skills))
+def _task(task_id: str, prop: str, x: float, skills: set[str]) -> Task:
+    return Task(task_id, prop, (x, 0.0), 60.0, frozenset(skills))
 
 
 def test_allocation_respects_skills_and_completion_precedence():
@@ -167,6 +166,9 @@ def test_escalation_and_fallback_helpers():
     assert best_group_for(rescue, _groups()[1:]) is None
     near = nearest_placements([rescue, _task("s", "af_1", 480.0, {"operation"})], _groups())
     assert [(p.task_id, p.group_id) for p in near] == [("r", "g1"), ("s", "g2")]
+    # g1 starts at (0, 0) free at 0, g2 at (500, 0) free at 10; speed 2 m/s; 60 s of work
+    assert [(p.travel, p.start, p.end) for p in near] == [
+        (225.0, 225.0, 285.0), (10.0, 20.0, 80.0)]
     assert queue_end([], 5.0, (1.0, 2.0)) == (5.0, (1.0, 2.0))
     assert queue_end([(50.0, (9.0, 9.0)), (20.0, (3.0, 3.0))], 5.0, (1.0, 2.0)) == (
         50.0, (9.0, 9.0))
