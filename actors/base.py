@@ -23,6 +23,7 @@ import structlog
 
 from actors.bus import Bus, BusQuery, BusSample, Declared
 from actors.envelope import ActorMetrics, Crash, Envelope, RequestError
+from actors.outbox import Courier, DeliverySettings
 from protocols.clock import SimClock
 from protocols.codec import decode, encode
 from protocols.keys import KeySpace
@@ -70,6 +71,8 @@ class Actor:
         self._stopping = False
         self.subscribed: list[str] = []  # key expressions given to listen(), in order
         self.served: list[str] = []  # key expressions given to serve(), in order
+        self.delivery = DeliverySettings()  # reliable sends (actors.outbox); set before run
+        self.courier: Courier | None = None  # made in run()
 
     # hooks
     async def on_start(self) -> None:
@@ -113,12 +116,14 @@ class Actor:
             if sample.kind != "put":
                 self._reject(sample.key, MessageError("payload", "delete sample", "not_msgpack"))
                 return
-            try:
-                msg: Message = decode(sample.payload, expected)
-            except MessageError as error:
-                self._reject(sample.key, error)
-                return
-            self._enqueue(Envelope(sample.key, msg), sample.key)
+            released = self.courier.receive(sample, expected) if self.courier else None
+            for got, wanted in [(sample, expected)] if released is None else released:
+                try:
+                    msg: Message = decode(got.payload, wanted)
+                except MessageError as error:
+                    self._reject(got.key, error)
+                    continue
+                self._enqueue(Envelope(got.key, msg), got.key)
 
         self._declared.append(self.bus.subscribe(key_expr, on_sample))
         self.subscribed.append(key_expr)
@@ -153,6 +158,13 @@ class Actor:
     def publish(self, key: str, msg: Message) -> None:
         """Put one message on `key`."""
         self.bus.put(key, encode(msg), droppable=msg.DROPPABLE)
+        self.metrics.sent[msg.TAG] += 1
+
+    def send(self, key: str, msg: Message, to: str) -> None:
+        """Put `msg` on `key` reliably for actor `to`: durable outbox, acknowledged, resent."""
+        if self.courier is None:
+            raise RuntimeError(f"actor {self.actor_id} is not running")
+        self.courier.send(key, msg, to)
         self.metrics.sent[msg.TAG] += 1
 
     def every(self, period: float, tick: Callable[[], Awaitable[None] | None]) -> None:
@@ -257,6 +269,9 @@ class Actor:
         try:
             self._declared.append(bus.declare_token(self.keys.alive(self.role, self.actor_id)))
             self.serve(self.keys.rpc(self.actor_id))
+            self.courier = Courier(self, self.delivery)
+            self._declared.append(bus.subscribe(self.keys.ack(self.actor_id), self.courier.on_ack))
+            self.every(self.delivery.tick_wall_s, self.courier.flush)
             await self.on_start()
             await self._process_inbox()
         except asyncio.CancelledError:
@@ -313,7 +328,7 @@ class Actor:
                 sent=self.metrics.sent_total,
                 rejected=dict(self.metrics.rejected),
                 alive=self.alive_view(),
-                detail=self.status_detail(),
+                detail={**self.status_detail(), **(self.courier.detail() if self.courier else {})},
             )
         return None
 
@@ -334,6 +349,8 @@ class Actor:
             if isinstance(item, Envelope) and item.query is not None:
                 self._answer(item.query, ErrorReply(code="stopped", message="actor stopped"))
         await self._call_quietly(self.on_stop())
+        if self.courier is not None:
+            self.courier.close()
         self._bus = None
         self.log.info("actor.stopped")
 

@@ -99,6 +99,7 @@ class BusSample:
     payload: bytes  # raw payload (empty for deletes)
     kind: Literal["put", "delete"]  # put or delete
     encoding: str  # the encoding the sender declared
+    attachment: bytes | None = None  # the sender's attachment (a reliable send's DeliveryTag)
 
 
 @dataclass(frozen=True)
@@ -202,7 +203,9 @@ class Bus:
         await asyncio.to_thread(self._session.close)
 
     # publishing
-    def put(self, key: str, payload: bytes, *, droppable: bool = False) -> None:
+    def put(
+        self, key: str, payload: bytes, *, droppable: bool = False, attachment: bytes | None = None
+    ) -> None:
         """Publish a msgpack payload on `key`.
 
         `droppable=True` (periodic telemetry) lets Zenoh drop it when its queues are full;
@@ -211,7 +214,9 @@ class Bus:
         if self._closed:
             raise RuntimeError("bus is closed")
         congestion = _DROP if droppable else _BLOCK
-        self._session.put(key, payload, encoding=MSGPACK, congestion_control=congestion)
+        self._session.put(
+            key, payload, encoding=MSGPACK, congestion_control=congestion, attachment=attachment
+        )
 
     def put_raw(
         self, key: str, payload: bytes, encoding: str = MSGPACK_ENCODING, block: bool = False
@@ -390,6 +395,7 @@ def _to_bus_sample(sample: zenoh.Sample) -> BusSample:
         payload=sample.payload.to_bytes(),
         kind=kind,
         encoding=str(sample.encoding),
+        attachment=sample.attachment.to_bytes() if sample.attachment is not None else None,
     )
 
 

@@ -74,6 +74,12 @@ CATALOGUE: tuple[KeyDoc, ...] = (
         "any",
     ),
     KeyDoc("query/robot/<robot>/state", "queryable: latest RobotState", "edge of the robot", "any"),
+    KeyDoc(
+        "ack/<actor>",
+        "DeliveryAck (reliable puts carry a DeliveryTag attachment)",
+        "receiver of a reliable message",
+        "its sender",
+    ),
 )
 
 
@@ -185,6 +191,10 @@ class KeySpace:
     def rpc(self, actor: str) -> str:
         """Queryable of one actor for request/reply."""
         return self._key("rpc", check_chunk(actor, "actor"))
+
+    def ack(self, actor: str) -> str:
+        """Acknowledgements of reliable messages sent by `actor` (protocols.rendezvous)."""
+        return self._key("ack", check_chunk(actor, "actor"))
 
     def robot_state_query(self, robot: str = "*") -> str:
         """Queryable (served by the robot's edge) answering the latest RobotState."""

@@ -30,6 +30,7 @@ from protocols.mission import (
     SenseRequest,
     TaskStatus,
 )
+from protocols.rendezvous import DeliveryAck, DeliveryTag
 from protocols.schema import Message
 from protocols.telemetry import (
     ActorFailure,
@@ -294,5 +295,9 @@ def sample_messages() -> dict[str, Message]:
             effects=("sprayed",),
             resource_id="water-3",
         ),
+        DeliveryTag(
+            sender="edge_g1", to="g1_uav1", epoch="a1b2c3", seq=7, base=5, sent_at=46.0, attempt=2
+        ),
+        DeliveryAck(sender="g1_uav1", to="edge_g1", epoch="a1b2c3", upto=6, time=46.5),
     ]
     return {msg.TAG: msg for msg in samples}
