@@ -28,7 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "assign": ("tools.assign_cmd", "assign subtasks to robots (CP-SAT scheduling model)"),
     "sitl": ("tools.sitl_cmd", "run a simulated MAVLink vehicle (ArduPilot-SITL-like)"),
     "quadruped-sim": ("tools.quadruped_sim_cmd", "run a simulated quadruped behind the TCP bridge"),
-    "bench": ("tools.bench.cli", "benchmarks: bus, ltl, allocate, llm, assign"),
+    "bench": ("tools.bench.cli", "benchmarks: bus, ltl, allocate, llm, assign, mission"),
 }
 
 
