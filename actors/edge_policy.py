@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Any
 
 from actors.edge_parts import EdgeTask
@@ -107,12 +106,8 @@ class EdgePolicy:
 
     def _refresh_positions(self) -> None:
         """Idle robots are where their last state says (they may patrol meanwhile)."""
-        busy = {r for run in self.dispatcher.running.values() for r in run.robots}
-        for robot_id, robot in list(self.dispatcher.robots.items()):
-            state = self.latest.get(robot_id)
-            if state is not None and robot_id not in busy:
-                where = (float(state.position.x), float(state.position.y))
-                self.dispatcher.robots[robot_id] = replace(robot, position=where)
+        seen = {rid: (state.position.x, state.position.y) for rid, state in self.latest.items()}
+        self.dispatcher.relocate_idle(seen)
 
     def _robot_json(self, robot_id: str) -> dict[str, Any]:
         robot_type = self.robot_types[robot_id]

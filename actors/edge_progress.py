@@ -4,7 +4,8 @@
 robots succeeded; the world's `completed` completes the task at once); `subtask_failed`
 retries, abandons the scheme, recognises false detections and exploration timeouts
 (`_exploration_failed` asks the operator: backup scheme, extend or abandon); `_withdraw`
-drops a task's pending subtasks; `_recall` voids a recalled round.
+withdraws a finished or cancelled task from the dispatcher (`withdraw_task`: its pending
+subtasks are never sent); `_recall` voids a recalled round.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Any
 
 from actors.edge_parts import EdgeTask
 from planners.assignment import rolling
+from planners.assignment.rolling import RollingDispatcher
 from protocols.messages import Progress
 
 MAX_ATTEMPTS = 2  # per subtask before its scheme is abandoned
@@ -25,8 +27,9 @@ class EdgeProgress:
     sent: dict[str, tuple[str, str]]
     round: dict[str, set[str]]
     world_done: set[str]
-    dispatcher: Any
+    dispatcher: RollingDispatcher
     tasks: dict[str, EdgeTask]
+    log: Any
 
     async def on_progress(self, progress: Progress) -> None:
         """A member's report on a subtask we dispatched."""
@@ -71,7 +74,7 @@ class EdgeProgress:
             task.state = "failed"
             self.status(task, "failed", f"false detection: {detail}")
             await self.assign(rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
-            self._withdraw(task)
+            self._withdraw(task, "false detection")
             return
         task.failures[subtask_id] += 1
         retry = task.failures[subtask_id] < MAX_ATTEMPTS
@@ -90,6 +93,8 @@ class EdgeProgress:
             f"exploration for {resource} near task {task.task_id} found nothing",
             {"task_id": task.task_id, "resource": resource},
         )
+        if not task.open:
+            return  # finished or cancelled while the operator was asked
         if answer.choice == "abandon":
             self.status(task, "failed", f"exploration for {resource} failed; abandoned")
             task.state = "failed"
@@ -103,12 +108,13 @@ class EdgeProgress:
         if not self.open_schemes(task):  # no backup left in the dispatcher: regenerate
             await self.next_scheme(task, "exploration_timeout")
 
-    def _withdraw(self, task: EdgeTask) -> None:
-        """Drop the task's pending subtasks from the dispatcher (nothing more is sent)."""
-        for spec in self.dispatcher.subtasks.values():
-            if spec.task == task.task_id and self.dispatcher.state[spec.id] == "pending":
-                self.dispatcher.state[spec.id] = "abandoned"
-                self.dispatcher.dropped.add((task.task_id, spec.scheme or ""))
+    def _withdraw(self, task: EdgeTask, reason: str = "") -> None:
+        """Withdraw the task from the dispatcher (nothing more of it is sent); a task with
+        no subtasks there yet (cancelled before its schemes) has nothing to withdraw."""
+        try:
+            self.dispatcher.withdraw_task(task.task_id, reason or task.state)
+        except rolling.RollingError:
+            self.log.debug("edge.withdraw_nothing", task=task.task_id, reason=reason)
 
     def _check_completed(self, subtask_id: str) -> None:
         spec = self.dispatcher.subtasks[subtask_id]
@@ -128,7 +134,7 @@ class EdgeProgress:
                 f"done by {spec.id} (scheme {spec.scheme})",
                 scheme_id=spec.scheme or "",
             )
-            self._withdraw(task)
+            self._withdraw(task, "completed (the world confirms it)")
             return
         if all(self.dispatcher.state[s.id] == "done" for s in mates):
             task.state = "completed"

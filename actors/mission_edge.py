@@ -503,10 +503,8 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             await self.assign(rolling.RobotFailed(max(0.0, self.now()), robot_id), "robot_failure")
         for other in list(self.dispatcher.robots):  # a member is gone: no more reservations
             if self.robot_types.get(other) in self.reserved_skills:
-                self.dispatcher.robots[other] = replace(
-                    self.dispatcher.robots[other],
-                    skills=frozenset(self.domain.robot_types[self.robot_types[other]].skills),
-                )
+                own = self.domain.robot_types[self.robot_types[other]].skills
+                self.dispatcher.set_skills(other, own)
         for task in list(self.tasks.values()):
             if task.open and task.scheme_index >= 0:
                 missing = self._missing_skills(task)

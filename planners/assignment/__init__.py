@@ -21,7 +21,7 @@ from planners.assignment.instance import (
     parse_instance,
 )
 from planners.assignment.rolling import (
-    Dispatch,
+    Decision,
     Recall,
     ResourceMoved,
     RobotFailed,
@@ -32,6 +32,7 @@ from planners.assignment.rolling import (
     SubtaskFailed,
     TaskAdded,
     Tick,
+    Withdrawal,
 )
 
 
@@ -50,7 +51,7 @@ def solve_literal(instance: Instance, **options: Any) -> Result:
 
 
 __all__ = [
-    "Dispatch",
+    "Decision",
     "Instance",
     "InstanceError",
     "Recall",
@@ -68,6 +69,7 @@ __all__ = [
     "TaskAdded",
     "Tick",
     "Unassigned",
+    "Withdrawal",
     "check",
     "parse_instance",
     "solve",

@@ -1,10 +1,14 @@
 """Rolling-horizon dispatch: a pure state machine the edge actor drives with events.
 
-`RollingDispatcher.update(event) -> list[Dispatch | Recall]` applies one event (a task arrived, a
-subtask completed or failed, a robot failed, joined or moved, a resource changed a
-subtask's location, or a plain tick), re-solves the assignment for the current eligibility
-set and returns the subtasks to send to robots now. It does no I/O and keeps no clock: every
-event carries its time.
+`RollingDispatcher.update(event) -> list[ScheduledSubtask | Recall]` applies one event (a
+task arrived, a subtask completed or failed, a robot failed, joined or moved, a resource
+changed a subtask's location, or a plain tick; see `rolling_events`), re-solves the
+assignment for the current eligibility set and returns the subtasks to send to robots now.
+It does no I/O and keeps no clock: every event carries its time. Three calls change state
+without a re-plan (the next event re-plans): `withdraw_task(task, reason)` abandons a
+task's pending subtasks (the caller gave it up: done otherwise, cancelled, a false
+detection), `relocate_idle(positions)` moves idle robots to where they were last seen, and
+`set_skills(robot, skills)` changes what a robot offers.
 
 Life of a subtask: pending -> dispatched -> done, or back to pending (failed with retry, or
 its robot failed), or abandoned (failed without retry; its scheme is dropped and the task
@@ -26,96 +30,44 @@ retry), its dispatched successors are withdrawn first (`Recall`) and planned ane
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import structlog
 
-from planners.assignment.instance import Instance, Result, Robot, Subtask, parse_instance
+from planners.assignment.instance import (
+    Instance,
+    Result,
+    Robot,
+    ScheduledSubtask,
+    Subtask,
+    parse_instance,
+)
+from planners.assignment.rolling_events import (
+    Decision,
+    Event,
+    Recall,
+    ResourceMoved,
+    RobotFailed,
+    RobotJoined,
+    RollingError,
+    SubtaskCompleted,
+    SubtaskFailed,
+    TaskAdded,
+    Tick,
+    Withdrawal,
+)
+
+__all__ = [
+    "Decision", "Event", "Recall", "ResourceMoved", "RobotFailed", "RobotJoined",
+    "RollingDispatcher", "RollingError", "ScheduledSubtask", "Solver", "SubtaskCompleted",
+    "SubtaskFailed", "TaskAdded", "Tick", "Withdrawal",
+]
 
 log = structlog.get_logger(__name__)
 
 Solver = Callable[..., Result]
-
-
-@dataclass(frozen=True)
-class TaskAdded:
-    """New subtasks (a new task with its schemes, as instance JSON objects)."""
-
-    time: float
-    subtasks: tuple[dict[str, Any], ...]
-
-
-@dataclass(frozen=True)
-class SubtaskCompleted:
-    time: float
-    subtask: str
-
-
-@dataclass(frozen=True)
-class SubtaskFailed:
-    """`retry`: run it again (any robots); otherwise abandon it and its scheme."""
-
-    time: float
-    subtask: str
-    retry: bool = True
-
-
-@dataclass(frozen=True)
-class RobotFailed:
-    time: float
-    robot: str
-
-
-@dataclass(frozen=True)
-class RobotJoined:
-    """A robot joins the group, or reports a new position (same id)."""
-
-    time: float
-    robot: dict[str, Any]
-
-
-@dataclass(frozen=True)
-class ResourceMoved:
-    """A (closer) resource was found: these subtasks now happen at `location`."""
-
-    time: float
-    subtasks: tuple[str, ...]
-    location: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class Tick:
-    """Re-plan without any change (e.g. periodically)."""
-
-    time: float
-
-
-Event = (TaskAdded | SubtaskCompleted | SubtaskFailed | RobotFailed | RobotJoined
-         | ResourceMoved | Tick)
-
-
-@dataclass(frozen=True)
-class Dispatch:
-    """Send `subtask` to `robots` now; they start together at `start` (planned)."""
-
-    subtask: str
-    robots: tuple[str, ...]
-    start: float
-    end: float
-
-
-@dataclass(frozen=True)
-class Recall:
-    """Withdraw `subtask` from `robots`: a predecessor must run again, so its plan is void."""
-
-    subtask: str
-    robots: tuple[str, ...]
-
-
-class RollingError(ValueError):
-    """An event names an unknown subtask or robot, or is out of place; or a bad setting."""
 
 
 def _settings_problem(budget: float, seconds: float, horizon: int, workers: int) -> str | None:
@@ -160,13 +112,14 @@ class RollingDispatcher:
         self.commitment: dict[str, str] = {}  # task -> scheme
         self.dropped: set[tuple[str, str]] = set()  # (task, scheme) abandoned
         self.plan: Result | None = None
-        self.history: list[Dispatch] = []
+        self.history: list[ScheduledSubtask] = []
+        self.withdrawals: list[Withdrawal] = []
         self._recalls: list[Recall] = []
         for raw in robots:
             self._add_robot(raw)
 
     # ------------------------------------------------------------------ events
-    def update(self, event: Event) -> list[Dispatch | Recall]:
+    def update(self, event: Event) -> list[Decision]:
         """Apply `event`, re-plan, and return what to withdraw and what to dispatch now."""
         self.now = max(self.now, event.time)
         handler: Callable[[Any], None] = {  # type: ignore[assignment]
@@ -250,6 +203,54 @@ class RollingDispatcher:
         robot = parse_instance({"time": self.now, "robots": [raw], "subtasks": []}).robots[0]
         self.robots[robot.id] = robot
 
+    # ------------------------------------------------------------------ calls without re-plan
+    def withdraw_task(self, task_id: str, reason: str, *, time: float | None = None) -> Withdrawal:
+        """Abandon every pending subtask of `task_id`, drop all its schemes and its
+        commitment: nothing of the task known now is dispatched any more (a running one that
+        fails is not run again). Dispatched subtasks stay with their robots (listed as
+        `running`; their completions and failures are still taken). Subtasks added later for
+        the same task under new schemes are planned as usual (the task starts afresh).
+        Withdrawing twice abandons nothing the second time. An unknown task raises
+        `RollingError`."""
+        mine = [s for s in self.subtasks.values() if s.task == task_id]
+        if not mine:
+            raise RollingError(f"unknown task {task_id!r} (no subtask of it was added)")
+        if time is not None:
+            self.now = max(self.now, time)
+        abandoned = []
+        for spec in mine:
+            self.dropped.add((task_id, spec.scheme or ""))
+            if self.state[spec.id] == "pending":
+                self.state[spec.id] = "abandoned"
+                abandoned.append(spec.id)
+        self.commitment.pop(task_id, None)
+        running = tuple(s.id for s in mine if s.id in self.running)
+        withdrawal = Withdrawal(self.now, task_id, reason, tuple(abandoned), running)
+        self.withdrawals.append(withdrawal)
+        log.info("assignment.rolling.withdrawn", task=task_id, reason=reason,
+                 abandoned=len(abandoned), running=list(running))
+        return withdrawal
+
+    def relocate_idle(self, positions: Mapping[str, tuple[float, float]]) -> tuple[str, ...]:
+        """Idle robots are at the positions given (last seen); busy robots keep the site of
+        their subtask and unknown ids are ignored. Returns the robots moved."""
+        busy = {r for running in self.running.values() for r in running.robots}
+        moved = []
+        for robot_id, where in positions.items():
+            robot = self.robots.get(robot_id)
+            if robot is None or robot_id in busy:
+                continue
+            self.robots[robot_id] = replace(robot, position=(float(where[0]), float(where[1])))
+            moved.append(robot_id)
+        return tuple(moved)
+
+    def set_skills(self, robot_id: str, skills: Iterable[str]) -> None:
+        """Robot `robot_id` offers `skills` from now on (its running subtask is kept)."""
+        robot = self.robots.get(robot_id)
+        if robot is None:
+            raise RollingError(f"unknown robot {robot_id!r}")
+        self.robots[robot_id] = replace(robot, skills=frozenset(skills))
+
     def _running(self, subtask_id: str) -> _Running:
         if subtask_id not in self.subtasks:
             raise RollingError(f"unknown subtask {subtask_id!r}")
@@ -307,21 +308,21 @@ class RollingDispatcher:
             ))
         return Instance(self.now, tuple(robots), tuple(subtasks), self.budget)
 
-    def _replan(self) -> list[Dispatch | Recall]:
+    def _replan(self) -> list[Decision]:
         instance = self.instance()
         if not instance.subtasks:
             return []
         self.plan = self._solve(instance, seconds=self.seconds, workers=self.workers,
                                 seed=self.seed, previous=self.plan)
-        decisions: list[Dispatch | Recall] = list(self._decisions(self.plan))
+        decisions: list[Decision] = list(self._decisions(self.plan))
         log.info("assignment.rolling.replanned", time=self.now, eligible=len(instance.subtasks),
                  status=self.plan.status, dispatched=[d.subtask for d in decisions],
                  seconds=round(self.plan.solve_seconds, 4))
         return decisions
 
-    def _decisions(self, plan: Result) -> list[Dispatch]:
+    def _decisions(self, plan: Result) -> list[ScheduledSubtask]:
         claimed: set[str] = {r for running in self.running.values() for r in running.robots}
-        decisions: list[Dispatch] = []
+        decisions: list[ScheduledSubtask] = []
         for entry in sorted(plan.schedule, key=lambda e: (e.start, e.subtask)):
             ready = all(self.state.get(a) in ("done", "dispatched") for a in
                         self.subtasks[entry.subtask].after)
@@ -333,13 +334,13 @@ class RollingDispatcher:
         return decisions
 
     def _dispatch(self, subtask_id: str, robots: Sequence[str], start: float,
-                  end: float) -> Dispatch:
+                  end: float) -> ScheduledSubtask:
         subtask = self.subtasks[subtask_id]
         self.state[subtask_id] = "dispatched"
         self.running[subtask_id] = _Running(tuple(robots), start, end)
         if subtask.task is not None and subtask.scheme is not None:
             self.commitment[subtask.task] = subtask.scheme
-        decision = Dispatch(subtask_id, tuple(robots), start, end)
+        decision = ScheduledSubtask(subtask_id, tuple(robots), start, end)
         self.history.append(decision)
         return decision
 

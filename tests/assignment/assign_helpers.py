@@ -43,3 +43,16 @@ def by_subtask(result: dict[str, Any]) -> dict[str, dict[str, Any]]:
 
 def reasons(result: dict[str, Any]) -> dict[str, str]:
     return {entry["subtask"]: entry["reason"] for entry in result["unassigned"]}
+
+
+def dispatched_value(raw: dict[str, Any], dispatched: set[str]) -> int:
+    """Dispatched value by the documented rule (task weight = max priority of its subtasks)."""
+    value, tasks = 0, dict[str, int]()
+    for s in raw["subtasks"]:
+        w = max(1, round(s.get("priority", 1.0) * 1000))
+        if s.get("scheme") is not None:
+            tasks[s["task"]] = max(tasks.get(s["task"], 0), w)
+        elif s["id"] in dispatched:
+            value += w
+    touched = {s["task"] for s in raw["subtasks"] if s.get("scheme") and s["id"] in dispatched}
+    return value + sum(tasks[t] for t in touched)

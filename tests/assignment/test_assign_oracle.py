@@ -5,7 +5,7 @@ from __future__ import annotations
 import random
 
 import pytest
-from assign_helpers import solve_checked
+from assign_helpers import dispatched_value, solve_checked
 
 from planners.assignment.checker import check
 from planners.assignment.exhaustive import solve_exhaustive
@@ -21,24 +21,11 @@ def _compare(raw: dict) -> None:
     assert result["status"] in ("optimal", "infeasible") and result["proven"]
     assert ours == oracle.makespan_ticks, (ours, oracle)
     dispatched = {e["subtask"] for e in result["schedule"]}
-    weight = _value(raw, dispatched)
+    weight = dispatched_value(raw, dispatched)
     assert weight == oracle.value, (dispatched, oracle)
     literal = solve_literal(parse_instance(raw), seconds=20).to_json()
     assert check(raw, literal) == []
     assert round((literal["makespan"] - raw["time"]) * TICKS_PER_SECOND) == oracle.makespan_ticks
-
-
-def _value(raw: dict, dispatched: set[str]) -> int:
-    """Dispatched value by the documented rule (task weight = max priority of its subtasks)."""
-    value, tasks = 0, dict[str, int]()
-    for s in raw["subtasks"]:
-        w = max(1, round(s.get("priority", 1.0) * 1000))
-        if s.get("scheme") is not None:
-            tasks[s["task"]] = max(tasks.get(s["task"], 0), w)
-        elif s["id"] in dispatched:
-            value += w
-    touched = {s["task"] for s in raw["subtasks"] if s.get("scheme") and s["id"] in dispatched}
-    return value + sum(tasks[t] for t in touched)
 
 
 @pytest.mark.parametrize("seed", range(100))

@@ -12,13 +12,13 @@ from planners.assignment.checker import check
 from planners.assignment.cpsat_model import solve
 from planners.assignment.generate import realistic_instance
 from planners.assignment.rolling import (
-    Dispatch,
     Recall,
     ResourceMoved,
     RobotFailed,
     RobotJoined,
     RollingDispatcher,
     RollingError,
+    ScheduledSubtask,
     SubtaskCompleted,
     TaskAdded,
     Tick,
@@ -88,7 +88,7 @@ def test_robot_failure_reassigns_its_subtask_and_the_robot_gets_nothing_more() -
     again = dispatcher.update(RobotFailed(2.0, victim))
     assert again == [] and dispatcher.state["s1"] == "pending"  # the other robot is busy
     other = next(d for d in first if d.subtask == "s2")
-    assert isinstance(other, Dispatch)
+    assert isinstance(other, ScheduledSubtask)
     later = dispatcher.update(SubtaskCompleted(other.end, "s2"))
     assert [(d.subtask, d.robots) for d in later] == [("s1", other.robots)]
     assert all(victim not in d.robots for d in dispatcher.history[2:])
@@ -105,7 +105,8 @@ def test_robot_failure_recalls_dispatched_successors_and_the_trace_stays_valid()
     doer = next(d for d in decisions if d.subtask == "first").robots[0]
     after_failure = dispatcher.update(RobotFailed(5.0, doer))
     assert Recall("then", ("b",)) in after_failure
-    redo = next(d for d in after_failure if isinstance(d, Dispatch) and d.subtask == "first")
+    redo = next(d for d in after_failure
+                if isinstance(d, ScheduledSubtask) and d.subtask == "first")
     assert doer not in redo.robots and redo.start >= 5.0
     arrivals = [(0.0, jobs)]
     trace = run(_dispatcher(robots), arrivals, interrupts=[(5.0, RobotFailed(5.0, "a"))])
@@ -161,7 +162,7 @@ def test_resource_moved_changes_where_the_robot_goes() -> None:
     dispatcher.update(TaskAdded(0.0, tuple(jobs)))
     dispatcher.update(ResourceMoved(1.0, ("fetch",), (5.0, 0.0)))
     (decision,) = dispatcher.update(SubtaskCompleted(10.0, "busy"))
-    assert isinstance(decision, Dispatch) and decision.start == pytest.approx(15.0)
+    assert isinstance(decision, ScheduledSubtask) and decision.start == pytest.approx(15.0)
 
 
 def test_new_robot_joins_and_is_used() -> None:

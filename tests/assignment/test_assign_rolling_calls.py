@@ -1,0 +1,218 @@
+"""Rolling dispatcher calls without a re-plan: `withdraw_task` (against the exhaustive oracle
+and the checker), `relocate_idle`, `set_skills`."""
+
+from __future__ import annotations
+
+import random
+from typing import Any
+
+import pytest
+from assign_helpers import dispatched_value, robot, subtask
+
+from planners.assignment.checker import check
+from planners.assignment.cpsat_model import solve
+from planners.assignment.exhaustive import solve_exhaustive
+from planners.assignment.generate import realistic_instance, small_instance
+from planners.assignment.instance import TICKS_PER_SECOND, Instance, Result
+from planners.assignment.rolling import (
+    RollingDispatcher,
+    RollingError,
+    ScheduledSubtask,
+    SubtaskCompleted,
+    SubtaskFailed,
+    TaskAdded,
+    Tick,
+    Withdrawal,
+)
+from planners.assignment.simulate import run
+
+
+def _dispatcher(robots: list[dict[str, Any]], **options: Any) -> RollingDispatcher:
+    options.setdefault("seconds", 2.0)
+    return RollingDispatcher(robots, uncertainty_budget=options.pop("budget", 100.0),
+                             seed=7, **options)
+
+
+def _two_tasks() -> list[dict[str, Any]]:
+    return [subtask("a1", "x", 4.0, task="t", scheme="A"),
+            subtask("a2", "x", 4.0, task="t", scheme="A", after=["a1"]),
+            subtask("b1", "x", 9.0, task="t", scheme="B"),
+            subtask("u1", "x", 2.0, task="u", scheme="U", at=(3.0, 0.0))]
+
+
+def test_withdraw_abandons_pending_subtasks_and_keeps_the_running_one() -> None:
+    """Pending subtasks of the task are abandoned and never sent; the running one finishes."""
+    dispatcher = _dispatcher([robot("r", ["x"])])
+    (first,) = dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
+    assert first.subtask == "a1"
+    withdrawal = dispatcher.withdraw_task("t", "cancelled by the cloud", time=1.0)
+    assert withdrawal == Withdrawal(1.0, "t", "cancelled by the cloud", ("a2", "b1"), ("a1",))
+    assert dispatcher.withdrawals == [withdrawal]
+    assert {("t", "A"), ("t", "B")} <= dispatcher.dropped
+    assert [s.id for s in dispatcher.eligible()] == ["u1"]
+    (after,) = dispatcher.update(SubtaskCompleted(first.end, "a1"))
+    assert isinstance(after, ScheduledSubtask) and after.subtask == "u1"
+    dispatcher.update(SubtaskCompleted(after.end, "u1"))
+    assert dispatcher.state == {"a1": "done", "a2": "abandoned", "b1": "abandoned", "u1": "done"}
+    assert [d.subtask for d in dispatcher.history] == ["a1", "u1"]
+
+
+def test_a_running_subtask_of_a_withdrawn_task_that_fails_is_not_run_again() -> None:
+    """Its failure with retry is taken, but the withdrawn task gets no robot again."""
+    dispatcher = _dispatcher([robot("r", ["x"])])
+    (first,) = dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
+    dispatcher.withdraw_task("t", "false detection")
+    (other,) = dispatcher.update(SubtaskFailed(2.0, first.subtask, retry=True))
+    assert other.subtask == "u1" and dispatcher.commitment == {"u": "U"}
+    dispatcher.update(SubtaskCompleted(other.end, "u1"))
+    assert [d.subtask for d in dispatcher.history] == ["a1", "u1"] and not dispatcher.running
+
+
+def test_withdraw_twice_abandons_nothing_more_and_unknown_tasks_are_refused() -> None:
+    """A second withdrawal is empty; a task with no subtasks raises RollingError naming it."""
+    dispatcher = _dispatcher([robot("r", ["x"])])
+    dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
+    dispatcher.withdraw_task("t", "first")
+    again = dispatcher.withdraw_task("t", "second")
+    assert again.abandoned == () and again.running == ("a1",)
+    with pytest.raises(RollingError, match="unknown task 'nope'"):
+        dispatcher.withdraw_task("nope", "typo")
+    assert dispatcher.state["u1"] == "pending"
+
+
+def test_withdraw_does_not_replan_and_a_task_added_again_is_planned() -> None:
+    """withdraw_task calls no solver; later subtasks of the same task are dispatched as usual."""
+    calls: list[Instance] = []
+
+    def spy(instance: Instance, **options: Any) -> Result:
+        calls.append(instance)
+        return solve(instance, **options)
+
+    dispatcher = _dispatcher([robot("r", ["x"])], solver=spy)
+    dispatcher.update(TaskAdded(0.0, (subtask("t1", "x", 1.0, task="t", scheme="A"),
+                                      subtask("t2", "x", 1.0, task="t", scheme="A"))))
+    solves = len(calls)
+    dispatcher.withdraw_task("t", "done otherwise")
+    assert len(calls) == solves
+    running = next(iter(dispatcher.running))
+    dispatcher.update(SubtaskCompleted(1.0, running))
+    (fresh,) = dispatcher.update(TaskAdded(2.0, (subtask("t3", "x", 1.0, task="t", scheme="C"),)))
+    assert fresh.subtask == "t3"
+
+
+def _with_task(seed: int) -> dict[str, Any]:
+    """A small random instance (7 subtasks, 3 robots) in which task T has subtasks."""
+    rng = random.Random(seed)
+    while True:
+        raw = small_instance(rng, subtasks=7, robots=3)
+        if any(s.get("task") == "T" for s in raw["subtasks"]):
+            return raw
+
+
+def _nothing(instance: Instance, **options: Any) -> Result:
+    """A solver that plans nothing (so the first event dispatches nothing)."""
+    return Result("infeasible", instance.time, (), ())
+
+
+class _FirstPlansNothing:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def __call__(self, instance: Instance, **options: Any) -> Result:
+        self.calls += 1
+        return _nothing(instance) if self.calls == 1 else solve(instance, **options)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_withdrawing_before_dispatch_is_never_adding_it_and_the_plan_is_optimal(
+        seed: int) -> None:
+    """Oracle: after withdrawing T the dispatcher solves exactly the instance of a dispatcher
+    that never saw T, and its plan has the exhaustive optimum's value and makespan."""
+    raw = _with_task(seed)
+    kept = [s for s in raw["subtasks"] if s.get("task") != "T"]
+    budget = raw["uncertainty_budget"]
+    withdrawn = RollingDispatcher(raw["robots"], uncertainty_budget=budget, seconds=10.0,
+                                  seed=7, solver=_FirstPlansNothing())
+    assert withdrawn.update(TaskAdded(0.0, tuple(raw["subtasks"]))) == []
+    withdrawal = withdrawn.withdraw_task("T", "oracle")
+    assert set(withdrawal.abandoned) == {s["id"] for s in raw["subtasks"] if s.get("task") == "T"}
+    never = RollingDispatcher(raw["robots"], uncertainty_budget=budget, solver=_nothing)
+    never.update(TaskAdded(0.0, tuple(kept)))
+    assert withdrawn.instance() == never.instance()
+    instance_json = withdrawn.instance().to_json()
+    withdrawn.update(Tick(0.0))
+    plan = withdrawn.plan
+    assert plan is not None
+    if not instance_json["subtasks"]:
+        return
+    result = plan.to_json()
+    assert check(instance_json, result) == []
+    oracle = solve_exhaustive(instance_json)
+    assert round((plan.makespan - instance_json["time"]) * TICKS_PER_SECOND) == (
+        oracle.makespan_ticks)
+    assert dispatched_value(instance_json, {e.subtask for e in plan.schedule}) == oracle.value
+    assert {e.subtask for e in plan.schedule}.isdisjoint(withdrawal.abandoned)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_missions_with_withdrawals_leave_a_valid_trace(seed: int) -> None:
+    """Tasks withdrawn mid-mission: nothing abandoned is ever dispatched, every other task is
+    done with one scheme, and the executed rest passes the independent checker."""
+    rng = random.Random(seed)
+    raw = realistic_instance(rng, tasks=6, robots=6, steps=4, schemes=2)
+    batches: dict[int, list[dict[str, Any]]] = {}
+    for s in raw["subtasks"]:
+        batches.setdefault(int(s["id"][1:].split(".")[0]), []).append(s)
+    arrivals = [(40.0 * t, batch) for t, batch in sorted(batches.items())]
+    tasks = sorted({s["task"] for s in raw["subtasks"]})
+    victims = rng.sample(tasks, 2)
+    times = {victims[0]: 0.0, victims[1]: 90.0}
+    for task in victims:  # withdraw each after it arrived
+        arrived = next(t for t, batch in arrivals if batch[0]["task"] == task)
+        times[task] += arrived + 5.0
+    dispatcher = _dispatcher(raw["robots"])
+    trace = run(dispatcher, arrivals, withdrawals=[(times[t], t) for t in victims])
+    assert [w.task for w in trace.withdrawals] == sorted(victims, key=times.__getitem__)
+    abandoned = {sid for w in trace.withdrawals for sid in w.abandoned}
+    assert abandoned.isdisjoint(d.subtask for d in dispatcher.history)
+    for task in set(tasks) - set(victims):
+        scheme = dispatcher.commitment[task]
+        members = [s["id"] for s in raw["subtasks"] if (s["task"], s["scheme"]) == (task, scheme)]
+        assert all(dispatcher.state[m] == "done" for m in members)
+    for task in victims:
+        states = {dispatcher.state[s["id"]] for s in raw["subtasks"] if s["task"] == task}
+        assert states <= {"done", "abandoned"}
+    rest = [s for s in raw["subtasks"] if s["task"] not in victims]
+    released = {s["id"]: t for t, batch in arrivals for s in batch}
+    instance_json = {"time": 0.0, "robots": raw["robots"], "uncertainty_budget": 100.0,
+                     "subtasks": [{**s, "release": max(released[s["id"]], s.get("release", 0.0))}
+                                  for s in rest]}
+    executed = [e for e in trace.executed.values() if e.subtask in {s["id"] for s in rest}]
+    result = {"status": "feasible", "makespan": max((e.end for e in executed), default=0.0),
+              "schedule": [{"subtask": e.subtask, "robots": list(e.robots), "start": e.start,
+                            "end": e.end} for e in executed],
+              "unassigned": [{"subtask": s["id"], "reason": "not run"} for s in rest
+                             if s["id"] not in {e.subtask for e in executed}]}
+    assert check(instance_json, result) == []
+
+
+def test_relocate_idle_moves_idle_robots_only_and_ignores_unknown_ids() -> None:
+    """An idle robot takes the position given; a busy one keeps its subtask's site."""
+    dispatcher = _dispatcher([robot("busy", ["x"]), robot("idle", ["y"])])
+    dispatcher.update(TaskAdded(0.0, (subtask("s", "x", 50.0, at=(10.0, 0.0)),)))
+    moved = dispatcher.relocate_idle({"busy": (7, 7), "idle": (3, 4), "ghost": (1, 1)})
+    assert moved == ("idle",)
+    assert dispatcher.robots["idle"].position == (3.0, 4.0)
+    assert dispatcher.robots["busy"].position == (0.0, 0.0)
+    assert "ghost" not in dispatcher.robots
+
+
+def test_set_skills_changes_what_the_next_plan_may_use() -> None:
+    """A robot offered a new skill gets that work at the next event; unknown robots raise."""
+    dispatcher = _dispatcher([robot("r", ["x"])])
+    assert dispatcher.update(TaskAdded(0.0, (subtask("s", "y", 1.0),))) == []
+    dispatcher.set_skills("r", ["x", "y"])
+    (decision,) = dispatcher.update(Tick(1.0))
+    assert decision.subtask == "s" and decision.robots == ("r",)
+    with pytest.raises(RollingError, match="unknown robot 'zz'"):
+        dispatcher.set_skills("zz", ["x"])
