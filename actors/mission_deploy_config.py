@@ -9,12 +9,11 @@ command-line options; `is_mission_config(path)` tells a mission config from a sw
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from actors.swarm_config import ConfigError
+from actors.swarm_config import ConfigError, only_fields, positive_number, read_toml, router_fields
 
 DEPLOY_FIELDS = {"router", "start_router", "mission"}
 MISSION_FIELDS = {
@@ -54,25 +53,14 @@ def is_mission_config(path: str | Path) -> bool:
 def load_mission_deploy(path: str | Path) -> MissionDeploy:
     """Read a mission deploy TOML; paths in it are relative to the file. ConfigError names
     the field that is wrong."""
-    try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except FileNotFoundError as error:
-        raise ConfigError(f"{path}: no such file") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from error
-    _only(data, DEPLOY_FIELDS, "")
+    data = read_toml(path)
+    only_fields(data, DEPLOY_FIELDS, "")
     mission = data.get("mission")
     if not isinstance(mission, dict):
         raise ConfigError("mission: expected a table")
-    _only(mission, MISSION_FIELDS, "mission.")
+    only_fields(mission, MISSION_FIELDS, "mission.")
     base = Path(path).resolve().parent
-    router = data.get("router", "tcp/127.0.0.1:7447")
-    if not isinstance(router, str) or "/" not in router:
-        raise ConfigError(f"router: expected an endpoint like tcp/127.0.0.1:7447, got {router!r}")
-    start_router = data.get("start_router", True)
-    if not isinstance(start_router, bool):
-        raise ConfigError("start_router: expected true or false")
+    router, start_router = router_fields(data)
     scenario = _path(mission.get("scenario"), base, "mission.scenario")
     if scenario is None or not scenario.is_file():
         raise ConfigError(f"mission.scenario: no scenario file at {scenario}")
@@ -94,14 +82,14 @@ def load_mission_deploy(path: str | Path) -> MissionDeploy:
         start_router=start_router,
         scenario=scenario,
         swarm=swarm,
-        speedup=_positive(mission.get("speedup", 12.0), "mission.speedup"),
+        speedup=positive_number(mission.get("speedup", 12.0), "mission.speedup"),
         seed=seed,
         duration_s=(
             None
             if mission.get("duration_s") is None
-            else _positive(mission["duration_s"], "mission.duration_s")
+            else positive_number(mission["duration_s"], "mission.duration_s")
         ),
-        startup_s=_positive(
+        startup_s=positive_number(
             mission.get("startup_s", 30.0 if mission.get("vehicles") == "simulated" else 20.0),
             "mission.startup_s",
         ),
@@ -113,24 +101,12 @@ def load_mission_deploy(path: str | Path) -> MissionDeploy:
     )
 
 
-def _only(data: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown field; known: {sorted(allowed)}")
-
-
 def _path(value: Any, base: Path, name: str) -> Path | None:
     if value is None:
         return None
     if not isinstance(value, str) or not value:
         raise ConfigError(f"{name}: expected a path, got {value!r}")
     return (base / value).resolve()
-
-
-def _positive(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-        raise ConfigError(f"{name}: expected a number > 0, got {value!r}")
-    return float(value)
 
 
 def _port(value: Any, name: str) -> int:

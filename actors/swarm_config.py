@@ -93,28 +93,29 @@ class DeployConfig:
 
 def load_swarm_config(path: str | Path) -> SwarmConfig:
     """Read and check a swarm TOML file."""
-    data = _read_toml(path)
+    data = read_toml(path)
     return parse_swarm_config(data)
 
 
 def parse_swarm_config(data: dict[str, Any]) -> SwarmConfig:
     """Check a swarm config already parsed into plain values."""
-    _only(data, {"deployment", "state_hz", "status_hz", "clock", "cloud", "edges", "robots"}, "")
+    known = {"deployment", "state_hz", "status_hz", "clock", "cloud", "edges", "robots"}
+    only_fields(data, known, "")
     deployment = _id(data.get("deployment", "default"), "deployment")
     cloud = _table(data.get("cloud", {}), "cloud")
-    _only(cloud, {"id"}, "cloud.")
+    only_fields(cloud, {"id"}, "cloud.")
     edges = tuple(_edge(item, i) for i, item in enumerate(_list(data.get("edges"), "edges")))
     robots = tuple(_robot(item, i) for i, item in enumerate(_list(data.get("robots"), "robots")))
     clock = _table(data.get("clock", {}), "clock")
-    _only(clock, {"speedup"}, "clock.")
+    only_fields(clock, {"speedup"}, "clock.")
     config = SwarmConfig(
         deployment=deployment,
         cloud_id=_id(cloud.get("id", "cloud"), "cloud.id"),
         edges=edges,
         robots=robots,
-        state_hz=_positive(data.get("state_hz", 10.0), "state_hz"),
-        status_hz=_positive(data.get("status_hz", 1.0), "status_hz"),
-        speedup=_positive(clock.get("speedup", 1.0), "clock.speedup"),
+        state_hz=positive_number(data.get("state_hz", 10.0), "state_hz"),
+        status_hz=positive_number(data.get("status_hz", 1.0), "status_hz"),
+        speedup=positive_number(clock.get("speedup", 1.0), "clock.speedup"),
     )
     ids = config.actor_ids
     duplicates = sorted({i for i in ids if ids.count(i) > 1})
@@ -131,17 +132,12 @@ def parse_swarm_config(data: dict[str, Any]) -> SwarmConfig:
 
 def load_deploy_config(path: str | Path) -> DeployConfig:
     """Read a deployment TOML file; `swarm` is resolved relative to it."""
-    data = _read_toml(path)
-    _only(data, {"swarm", "router", "start_router"}, "")
+    data = read_toml(path)
+    only_fields(data, {"swarm", "router", "start_router"}, "")
     swarm = data.get("swarm")
     if not isinstance(swarm, str):
         raise ConfigError("swarm: expected the path of a swarm config")
-    router = data.get("router", "tcp/127.0.0.1:7447")
-    if not isinstance(router, str) or "/" not in router:
-        raise ConfigError(f"router: expected an endpoint like tcp/127.0.0.1:7447, got {router!r}")
-    start_router = data.get("start_router", True)
-    if not isinstance(start_router, bool):
-        raise ConfigError("start_router: expected true or false")
+    router, start_router = router_fields(data)
     swarm_path = (Path(path).resolve().parent / swarm).resolve()
     load_swarm_config(swarm_path)  # fail early, naming the field
     return DeployConfig(swarm_path=swarm_path, router=router, start_router=start_router)
@@ -172,8 +168,20 @@ def build_actor(
     return chosen["robot"](robot, config=config, clock=clock)
 
 
-# field checks
-def _read_toml(path: str | Path) -> dict[str, Any]:
+# field checks (also used by actors.mission_deploy_config)
+def router_fields(data: Mapping[str, Any]) -> tuple[str, bool]:
+    """The deploy file's `router` endpoint and `start_router` flag, checked."""
+    router = data.get("router", "tcp/127.0.0.1:7447")
+    if not isinstance(router, str) or "/" not in router:
+        raise ConfigError(f"router: expected an endpoint like tcp/127.0.0.1:7447, got {router!r}")
+    start_router = data.get("start_router", True)
+    if not isinstance(start_router, bool):
+        raise ConfigError("start_router: expected true or false")
+    return router, start_router
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """A TOML file's tables; ConfigError when it is missing or not TOML."""
     try:
         with open(path, "rb") as handle:
             return tomllib.load(handle)
@@ -183,10 +191,11 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid TOML ({error})") from None
 
 
-def _only(table: dict[str, Any], allowed: set[str], prefix: str) -> None:
+def only_fields(table: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
+    """ConfigError naming the first field of `table` not in `allowed`."""
     unknown = sorted(set(table) - allowed)
     if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown field")
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown field; known: {sorted(allowed)}")
 
 
 def _table(value: Any, field: str) -> dict[str, Any]:
@@ -208,7 +217,8 @@ def _id(value: Any, field: str) -> str:
         raise ConfigError(f"{field}: {error}") from None
 
 
-def _positive(value: Any, field: str) -> float:
+def positive_number(value: Any, field: str) -> float:
+    """`value` as a float > 0 (not a bool), else ConfigError naming `field`."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
         raise ConfigError(f"{field}: expected a positive number, got {value!r}")
     return float(value)
@@ -216,7 +226,7 @@ def _positive(value: Any, field: str) -> float:
 
 def _edge(item: Any, index: int) -> EdgeSpec:
     table = _table(item, f"edges[{index}]")
-    _only(table, {"id", "group"}, f"edges[{index}].")
+    only_fields(table, {"id", "group"}, f"edges[{index}].")
     return EdgeSpec(
         edge_id=_id(table.get("id"), f"edges[{index}].id"),
         group=_id(table.get("group"), f"edges[{index}].group"),
@@ -226,7 +236,7 @@ def _edge(item: Any, index: int) -> EdgeSpec:
 def _robot(item: Any, index: int) -> RobotSpec:
     where = f"robots[{index}]"
     table = _table(item, where)
-    _only(table, {"id", "type", "group", "position", "speed"}, f"{where}.")
+    only_fields(table, {"id", "type", "group", "position", "speed"}, f"{where}.")
     robot_type = table.get("type")
     if robot_type not in ROBOT_TYPES:
         raise ConfigError(f"{where}.type: {robot_type!r} is not one of {list(ROBOT_TYPES)}")
@@ -242,5 +252,5 @@ def _robot(item: Any, index: int) -> RobotSpec:
         robot_type=robot_type,
         group=_id(table.get("group"), f"{where}.group"),
         position=(float(position[0]), float(position[1]), float(position[2])),
-        speed=_positive(table.get("speed", 1.0), f"{where}.speed"),
+        speed=positive_number(table.get("speed", 1.0), f"{where}.speed"),
     )
