@@ -6,8 +6,12 @@ liveliness tokens, publishes `GroupStatus` and a `Heartbeat` at `status_hz`, and
 
 A member is healthy while its liveliness token is present AND its state samples are fresh
 (the last one less than `stale_after` wall seconds old, 2 s at 10 Hz). Losing health raises
-`AdaptationEvent(robot_failure)` — at once when the process dies (its token vanishes), within
-`stale_after` when it hangs or its samples stop — and regaining it raises `robot_recovered`.
+`AdaptationEvent(robot_failure)` — at once when the process dies (its token vanishes) — and
+regaining it raises `robot_recovered`. A member whose token is present but whose samples
+stop may just be out of radio range: it becomes `unreachable` (not failed) and the edge
+plans a rendezvous (`protocols.rendezvous.return_to_base_contact`: it finishes its subtask
+and returns to its base); only when that contact time plus `contact_grace_s` passes without
+a sample is it declared failed (docs/runtime.md, "Degraded communication").
 
 Extension points for later capabilities (subtask generation, assignment):
 `on_member_lost(robot_id)`, `on_member_back(robot_id)`, `on_state(state)`, and
@@ -24,6 +28,7 @@ from actors.swarm_config import EdgeSpec, SwarmConfig
 from protocols.clock import SimClock
 from protocols.keys import KeySpaceError
 from protocols.messages import AdaptationEvent
+from protocols.rendezvous import Contact, return_to_base_contact
 from protocols.schema import Message
 from protocols.telemetry import ErrorReply, GroupStatus, MemberStatus, RobotState
 
@@ -46,6 +51,9 @@ class EdgeActor(Actor):
         self.lost: set[str] = set()  # members seen healthy, then not
         self.stale_after = max(2.0, 20.0 / config.state_hz)  # wall seconds without a sample
         self._last_sample: dict[str, float] = {}  # robot id -> wall monotonic time
+        self.unreachable: dict[str, Contact] = {}  # silent members -> the contact expected
+        self.contacts_made = 0  # unreachable members heard again
+        self.contact_grace_s = 60.0  # simulated seconds past the planned contact
         self._event_seq = 0
 
     async def on_start(self) -> None:
@@ -65,6 +73,9 @@ class EdgeActor(Actor):
                 self.latest[msg.robot_id] = msg
                 self.samples[msg.robot_id] += 1
                 self._last_sample[msg.robot_id] = time.monotonic()
+                if self.unreachable.pop(msg.robot_id, None) is not None:
+                    self.contacts_made += 1
+                    self.log.info("edge.member_contact", robot_id=msg.robot_id, group=self.group)
                 if msg.robot_id not in self.healthy:
                     await self._evaluate(msg.robot_id)
                 await self.on_state(msg)
@@ -120,12 +131,39 @@ class EdgeActor(Actor):
             else:
                 self.log.info("edge.member_joined", robot_id=robot_id, group=self.group)
         elif not healthy and robot_id in self.healthy:
+            if token and self._expected_back(robot_id):
+                return
+            self.unreachable.pop(robot_id, None)
             self.healthy.discard(robot_id)
             self.lost.add(robot_id)
             why = "liveliness token vanished" if not token else f"no state for {age:.1f} s"
             self.log.warning("edge.member_lost", robot_id=robot_id, group=self.group, why=why)
             self._event("robot_failure", robot_id, why)
             await self.on_member_lost(robot_id)
+
+    def expected_busy_s(self, robot_id: str) -> float:
+        """Simulated seconds the member may still be busy with its subtask (hook)."""
+        return 0.0
+
+    def _expected_back(self, robot_id: str) -> bool:
+        """A silent member with its token: plan its rendezvous once; True until it is late."""
+        now = max(0.0, self.now())
+        contact = self.unreachable.get(robot_id)
+        if contact is None:
+            spec = next(r for r in self.config.robots if r.robot_id == robot_id)
+            state = self.latest.get(robot_id)
+            where = (state.position.x, state.position.y) if state else spec.position[:2]
+            busy = self.expected_busy_s(robot_id)
+            contact = return_to_base_contact(
+                robot_id, self.actor_id, now, where, spec.position[:2], spec.speed, busy
+            )
+            self.unreachable[robot_id] = contact
+            self.delivery.plan.add(contact)
+            self.log.warning(
+                "edge.member_unreachable", robot_id=robot_id, group=self.group,
+                contact_at=round(contact.time, 1), place=contact.place,
+            )
+        return now <= contact.time + self.contact_grace_s
 
     def group_status(self) -> GroupStatus:
         """The aggregate of the group now."""

@@ -291,7 +291,8 @@ class MissionCloud(CloudActor):
     def publish_status(self, task: CloudTask, state: str, detail: str) -> None:
         """Put a TaskStatus for `task` on its group's key (withdrawals, failures)."""
         group = task.group or task.source_group or self.default_group()
-        self.publish(
+        self.send_to_group(
+            group,
             self.keys.task_status(group),
             TaskStatus(
                 task_id=task.task_id,
@@ -302,6 +303,14 @@ class MissionCloud(CloudActor):
                 detail=detail[:2000],
             ),
         )
+
+    def send_to_group(self, group: str, key: str, msg: Message) -> None:
+        """Reliably to the group's edge (durable outbox, acknowledged); else a plain put."""
+        edge = next((e.edge_id for e in self.config.edges if e.group == group), None)
+        if edge is None:
+            self.publish(key, msg)
+        else:
+            self.send(key, msg, to=edge)
 
     def publish_mission(self, run: MissionRun, detail: str = "") -> None:
         """Put the MissionStatus of one mission."""
@@ -326,7 +335,8 @@ class MissionCloud(CloudActor):
             planned = plan_tasks(self.tasks.values(), group)
             missions = [self.tasks[p.task_id].mission for p in planned]
             mission_id = next((m for m in reversed(missions) if m), None) or "none"
-            self.publish(
+            self.send_to_group(
+                group,
                 self.keys.group_plan(group),
                 GroupPlan(
                     plan_id=f"{group}.r{revision}",

@@ -232,7 +232,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         )
         self.instances.setdefault(instance.task_id, instance)
         self.published.add(instance.task_id)
-        self.publish(self.keys.tasks(), instance)
+        self.send(self.keys.tasks(), instance, to=self.config.cloud_id)
         self.modules.record("detection", time.perf_counter() - started, "observation")
 
     async def _on_resource(self, finding: Finding) -> None:
@@ -467,7 +467,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             self._dispatch_seq += 1
             dispatch_id = f"{self.actor_id}.d{self._dispatch_seq}"
             self.sent[dispatch_id] = (spec.id, robot)
-            self.publish(
+            self.send(
                 self.keys.dispatch(self.group, robot),
                 Dispatch(
                     dispatch_id=dispatch_id,
@@ -478,6 +478,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                     partners=tuple(r for r in decision.robots if r != robot),
                     issued_at=max(0.0, self.now()),
                 ),
+                to=robot,
             )
         task = self.tasks.get(spec.task or "")
         if task is not None and task.state == "scheduled":
@@ -510,6 +511,14 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 missing = self._missing_skills(task)
                 if missing:
                     self.job(self.infeasible(task, f"{robot_id} lost", missing), "infeasible")
+
+    def expected_busy_s(self, robot_id: str) -> float:
+        """The longest subtask dispatched to the member and not reported back yet."""
+        specs = self.dispatcher.subtasks
+        return max(
+            (specs[s].duration for s, r in self.sent.values() if r == robot_id and s in specs),
+            default=0.0,
+        )
 
     async def on_member_back(self, robot_id: str) -> None:
         await self.assign(
@@ -570,7 +579,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         if task.state not in ("completed", "failed", "escalated") or state == task.state:
             task.state = state
         self.task_states[task.task_id] = state
-        self.publish(
+        self.send(
             self.keys.task_status(self.group),
             TaskStatus(
                 task_id=task.task_id,
@@ -582,6 +591,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 detail=detail[:500],
                 missing_skills=missing_skills,
             ),
+            to=self.config.cloud_id,
         )
 
     def _publish_timing(self, module: str, seconds: float, trigger: str) -> None:

@@ -7,7 +7,13 @@
   working); its liveliness token vanishes mid-subtask;
 - `kill_robot = [{ id = "g2_uav1", at_s = T }]`: stop that robot at T;
 - `malformed_observation_at_s = T`: put undecodable bytes and a schema-invalid
-  observation on a robot's observation key (the edges must reject both and carry on).
+  observation on a robot's observation key (the edges must reject both and carry on);
+- `link_down = [{ group = "g3", from_s = T1, to_s = T2, base_range_m = 60 }]`: the radio
+  link between the group's edge and its robots is down over [T1, T2) (every message
+  between them dropped, telemetry too), except for a robot within `base_range_m` of its
+  base; with `peer = "cloud"` the cloud <-> edge link is down instead, and
+  `contact_every_s` / `contact_s` plan backhaul contacts (windows the link works in, also
+  in the actors' RendezvousPlan). Messages wait in the outboxes meanwhile.
 
 Unknown keys raise `ValueError` naming them, before anything starts.
 """
@@ -19,12 +25,17 @@ from typing import Any
 
 import msgpack
 
+from protocols.links import Outage
+from protocols.rendezvous import Contact
+
 KNOWN = {
     "kill_busy_robot_at_s",
     "kill_busy_robot_types",
     "kill_robot",
     "malformed_observation_at_s",
+    "link_down",
 }
+LINK_FIELDS = {"group", "peer", "from_s", "to_s", "base_range_m", "contact_every_s", "contact_s"}
 Action = Callable[[], Awaitable[str]]
 
 
@@ -49,8 +60,72 @@ def fault_schedule(table: Mapping[str, Any], run: Any) -> list[tuple[float, str,
     if "malformed_observation_at_s" in table:
         at = _time(table["malformed_observation_at_s"], "malformed_observation_at_s")
         schedule.append((at, "malformed_observation", lambda: malformed_observation(run)))
+    for index, spec in enumerate(table.get("link_down", [])):
+        outage = link_outage(spec, run.setup.config, f"link_down[{index}]")
+        schedule.append((outage.start, outage.name, _bind_outage(run, outage)))
     schedule.sort(key=lambda item: item[0])
     return schedule
+
+
+def link_outage(spec: Any, config: Any, where: str) -> Outage:
+    """One `[[faults.link_down]]` entry as an Outage (ValueError naming what is wrong)."""
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"[faults].{where}: must be a table")
+    unknown = set(spec) - LINK_FIELDS
+    if unknown:
+        raise ValueError(f"[faults].{where}: unknown fields {sorted(unknown)}")
+    group = spec.get("group")
+    edges = {e.group: e.edge_id for e in config.edges}
+    if group not in edges:
+        raise ValueError(f"[faults].{where}.group: {group!r} is not one of {sorted(edges)}")
+    start = _time(spec.get("from_s"), f"{where}.from_s")
+    end = _time(spec.get("to_s"), f"{where}.to_s")
+    if end <= start:
+        raise ValueError(f"[faults].{where}: to_s must be after from_s")
+    peer = spec.get("peer", "robots")
+    if peer == "cloud":
+        side_a, side_b = frozenset({config.cloud_id}), frozenset({edges[group]})
+        bases: dict[str, tuple[float, float]] = {}
+    elif peer == "robots":
+        robots = [r for r in config.robots if r.group == group]
+        side_a, side_b = frozenset({edges[group]}), frozenset(r.robot_id for r in robots)
+        bases = {r.robot_id: (r.position[0], r.position[1]) for r in robots}
+    else:
+        raise ValueError(f"[faults].{where}.peer: {peer!r} is neither 'robots' nor 'cloud'")
+    windows: tuple[tuple[float, float], ...] = ()
+    if "contact_every_s" in spec:
+        every = _time(spec["contact_every_s"], f"{where}.contact_every_s")
+        length = _time(spec.get("contact_s", 5.0), f"{where}.contact_s")
+        if every <= 0 or not 0 < length < every:
+            raise ValueError(f"[faults].{where}: need 0 < contact_s < contact_every_s")
+        count = int((end - start) // every)
+        windows = tuple(
+            (start + k * every, start + k * every + length) for k in range(1, count + 1)
+        )
+    return Outage(
+        side_a,
+        side_b,
+        start,
+        end,
+        bases=bases,
+        base_range_m=float(_time(spec.get("base_range_m", 0.0), f"{where}.base_range_m")),
+        windows=windows,
+        name=f"link_down {group}-{peer}",
+    )
+
+
+def _bind_outage(run: Any, outage: Outage) -> Action:
+    async def take_down() -> str:
+        run.links.add(outage)
+        who = frozenset(outage.side_a | outage.side_b)
+        for lo, hi in outage.windows:
+            run.plan.add(Contact(lo, who, duration=hi - lo, note=outage.name))
+        return (
+            f"{sorted(outage.side_a)} <-> {len(outage.side_b)} actors down until "
+            f"{outage.end:g} s; {len(outage.windows)} planned contacts"
+        )
+
+    return take_down
 
 
 def _time(value: Any, field: str) -> float:

@@ -209,8 +209,10 @@ class ReportSink:
         }
         if actor is not None and hasattr(actor, "finish"):
             try:
-                await actor.finish(self.out_dir, world=snapshot, **meta)
-                return {"summary": self._summary(observer, snapshot)}
+                data = await actor.finish(self.out_dir, world=snapshot, **meta)
+                summary = self._summary(observer, snapshot)
+                summary["delivery"] = dict(data.meta.get("delivery", {}))
+                return {"summary": summary}
             except Exception:
                 log.exception("demo.recorder_failed; using the fallback recorder")
         for actor_id in list(run.supervisor.actors):
@@ -283,6 +285,11 @@ def _resolutions(run: Any) -> list[Any]:
 def mission_extras(setup: Any, out_dir: Path) -> tuple[dict[str, Any], ReportSink]:
     """Factories for cloud, operator and recorder (see module docstring)."""
     extras: dict[str, Any] = {}
+    outboxes = out_dir / "outbox"  # the actors' durable outboxes: a new run starts empty
+    if outboxes.is_dir():
+        for leftover in outboxes.glob("*.sqlite*"):
+            leftover.unlink(missing_ok=True)
+    setup.options.setdefault("outbox_dir", str(outboxes))
     cloud_module = _optional("actors.mission_cloud")
     if cloud_module is not None:
         store = out_dir / "cloud.sqlite"

@@ -5,6 +5,8 @@
 - **Sensing**: every `sense_period_s` simulated seconds it asks the world
   (`SenseRequest` on `rpc/<world>`) what it sees and publishes an `Observation` for each
   feature it has not reported before (or now sees as another type).
+- **Rendezvous**: while idle and cut off from its edge (`edge_silent()`), it goes back to
+  its start position, its group's base, where the edge expects it (docs/runtime.md).
 - **Execution** of a `Dispatch`: travel to the subtask's location, wait for `start_at`
   (kinematic body at the robot type's speed), then
   - an exploration subtask (skill `*_exploration`, `resource` set) visits the
@@ -81,11 +83,18 @@ class MissionRobot(RobotActor):
     def _patrol_step(self) -> None:
         wall = time.monotonic()
         last, self._patrol_wall = self._patrol_wall, wall
-        if not self.patrol or self.current is not None or last is None:
+        route = self.patrol
+        if self.edge_silent():  # rendezvous: an idle robot that lost its edge goes home
+            route = (self.spec.position[:2],)
+            if math.dist(route[0], (self.position.x, self.position.y)) < 1.0:
+                if self.current is None:
+                    self.mode, self.speed = "idle", 0.0
+                return
+        if not route or self.current is not None or last is None:
             return
         step = self.spec.speed * self.clock.sim_duration(wall - last)
         while step > 0.0:
-            tx, ty = self.patrol[self._waypoint % len(self.patrol)]
+            tx, ty = route[self._waypoint % len(route)]
             dx, dy = tx - self.position.x, ty - self.position.y
             gap = math.hypot(dx, dy)
             if gap <= step:

@@ -16,6 +16,11 @@ factories instead (the tests' scripted cloud).
     kill_busy_robot_at_s = 200.0     # stop a robot that is executing a subtask
     kill_robot = [{ id = "g2_uav1", at_s = 300.0 }]
     malformed_observation_at_s = 60.0   # garbage + a schema-invalid observation
+    link_down = [{ group = "g3", from_s = 150.0, to_s = 300.0, base_range_m = 60.0 }]
+
+Every actor gets the run's `DeliverySettings` (actors.outbox): durable outboxes in
+`options["outbox_dir"]` (in memory without it), the run's `LinkModel` (`run.links`, where
+link faults go) and `RendezvousPlan` (`run.plan`).
 """
 
 from __future__ import annotations
@@ -32,11 +37,14 @@ import structlog
 
 from actors.base import Actor
 from actors.bus import Bus
+from actors.outbox import DeliverySettings, sender_from_key
 from actors.supervisor import RestartPolicy, Supervisor
 from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
 from actors.world import ScenarioConfig, World, load_scenario, load_swarm
 from actors.world import SwarmConfig as WorldSwarm
 from protocols.clock import SimClock
+from protocols.links import LinkModel
+from protocols.rendezvous import RendezvousPlan
 
 log = structlog.get_logger("ltlswarm.mission")
 ROOT = Path(__file__).resolve().parent.parent
@@ -191,6 +199,15 @@ class MissionSetup:
         return result
 
 
+def _with_delivery(factory: Factory, delivery: DeliverySettings) -> Factory:
+    def build() -> Actor:
+        actor = factory()
+        actor.delivery = delivery
+        return actor
+
+    return build
+
+
 def _bind(method: Callable[[Any], Actor], argument: Any) -> Factory:
     return lambda: method(argument)
 
@@ -248,8 +265,23 @@ class MissionRun:
         self.setup = setup
         self.bus = bus
         self.supervisor = Supervisor(bus, setup.config.keys, RestartPolicy(max_restarts=3))
-        self.factories = setup.factories(extra)
+        self.links, self.plan = LinkModel(), RendezvousPlan()
+        self.delivery = DeliverySettings(
+            store_dir=setup.options.get("outbox_dir"),
+            plan=self.plan,
+            links=self.links,
+            sender_of=sender_from_key(setup.config.keys, setup.config),
+            position_of=self._position_of,
+        )
+        self.factories = {
+            actor_id: _with_delivery(factory, self.delivery)
+            for actor_id, factory in setup.factories(extra).items()
+        }
         self.faults_done: list[str] = []
+
+    def _position_of(self, robot_id: str) -> tuple[float, float] | None:
+        position = getattr(self.actor(robot_id), "position", None)
+        return None if position is None else (position.x, position.y)
 
     def start(self) -> None:
         """Start every actor (world first, robots last)."""

@@ -125,7 +125,9 @@ class Courier:
         self.settings = settings
         speedup = getattr(actor.clock, "speedup", 1.0) or 1.0
         first, cap = settings.retry_wall_s
-        policy = RetryPolicy(first * speedup, 2.0, max(cap, first) * speedup, settings.suspect_after)
+        policy = RetryPolicy(
+            first * speedup, 2.0, max(cap, first) * speedup, settings.suspect_after
+        )
         self.store: OutboxStore | None = None
         if settings.store_dir is not None:
             self.store = OutboxStore(Path(settings.store_dir) / f"{actor.actor_id}.sqlite")
@@ -192,8 +194,9 @@ class Courier:
         released, upto = self.inbox.accept(tag, (sample, expected), self._now())
         bus = self.actor._bus
         if bus is not None:
-            ack = DeliveryAck(sender=me, to=tag.sender, epoch=tag.epoch, upto=upto,
-                              time=max(0.0, self._now()))
+            ack = DeliveryAck(
+                sender=me, to=tag.sender, epoch=tag.epoch, upto=upto, time=max(0.0, self._now())
+            )
             bus.put(self.actor.keys.ack(tag.sender), encode(ack))
         return released
 
@@ -239,3 +242,24 @@ class Courier:
     def _now(self) -> float:
         now = self.actor.clock.now(time.time())
         return now if math.isfinite(now) else 0.0
+
+
+def sender_from_key(keys: Any, config: Any) -> Callable[[str], str | None]:
+    """Who put an untagged sample, from its key: `robot/<id>/...` -> the robot,
+    `heartbeat/<role>/<id>` -> that actor, `group/<g>/...` -> the group's edge."""
+    edges = {e.group: e.edge_id for e in config.edges}
+    head = keys.prefix + "/"
+
+    def sender_of(key: str) -> str | None:
+        if not key.startswith(head):
+            return None
+        parts = key[len(head) :].split("/")
+        if len(parts) >= 3 and parts[0] == "robot":
+            return parts[1]
+        if len(parts) == 3 and parts[0] == "heartbeat":
+            return parts[2]
+        if len(parts) >= 3 and parts[0] == "group":
+            return edges.get(parts[1])
+        return None
+
+    return sender_of

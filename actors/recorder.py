@@ -52,6 +52,32 @@ from protocols.telemetry import ActorFailure, ActorStatus, RobotState, StatusQue
 from tools.report import ReportData, RunRecorder, write_report
 
 
+def delivery_totals(statuses: Any) -> dict[str, Any]:
+    """Reliable-delivery counters of every actor (ActorStatus detail `delivery.*`), summed;
+    latencies as the maximum; `by_actor` keeps the actors that queued or resent anything."""
+    totals: dict[str, Any] = {}
+    by_actor: dict[str, dict[str, float]] = {}
+    for status in statuses:
+        mine: dict[str, float] = {}
+        for name, text in status.detail.items():
+            if not name.startswith("delivery.") or text == "":
+                continue
+            field = name.removeprefix("delivery.")
+            try:
+                value = float(text)
+            except ValueError:
+                continue
+            mine[field] = value
+            if field.endswith("_s"):
+                totals[field] = round(max(totals.get(field, 0.0), value), 3)
+            else:
+                totals[field] = int(totals.get(field, 0) + value)
+        if mine.get("resent") or mine.get("duplicates_dropped") or mine.get("pending"):
+            by_actor[status.actor_id] = mine
+    totals["by_actor"] = by_actor
+    return totals
+
+
 class RecorderActor(Actor):
     """Listens to one deployment and keeps its `RunRecorder` (see the module docstring)."""
 
@@ -272,6 +298,7 @@ class RecorderActor(Actor):
             self.recorder.message_sent(status.role, status.sent)
             for reason, n in status.rejected.items():
                 self.recorder.message_rejected(reason, n)
+        self.recorder.set_meta(delivery=delivery_totals(self.statuses.values()))
 
     async def drain(self, timeout_s: float = 10.0) -> int:
         """Wait until every message already received is recorded; returns what is left."""

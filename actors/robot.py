@@ -6,6 +6,9 @@ Extension points for later capabilities (drivers, perception):
   for the subtask's duration). A driver-backed robot overrides it.
 - `state()` builds the published `RobotState`; `report_observation(...)` publishes a
   perceived feature.
+- `Progress` goes to the group's edge reliably (`Actor.send`); `edge_silent()` says when
+  the edge has not been heard (no heartbeat for `edge_silence_s` wall seconds, or our
+  outbox to it unanswered): the robot should then return to its base (a rendezvous).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from actors.swarm_config import RobotSpec, SwarmConfig
 from protocols.clock import SimClock
 from protocols.messages import Dispatch, Position, Progress
 from protocols.schema import Message
-from protocols.telemetry import Observation, RobotMode, RobotState
+from protocols.telemetry import Heartbeat, Observation, RobotMode, RobotState
 
 
 class RobotActor(Actor):
@@ -39,16 +42,33 @@ class RobotActor(Actor):
         self.completed: list[str] = []  # subtask ids finished, in order
         self._seq = 0
         self._execution: asyncio.Task[None] | None = None
+        edges = [e.edge_id for e in config.edges if e.group == spec.group]
+        self.edge_id = edges[0] if edges else None  # Progress goes to it reliably
+        self.edge_silence_s = 3.0  # wall seconds without the edge's heartbeat: link lost
+        self._edge_heard: float | None = None  # wall monotonic time of its last heartbeat
 
     async def on_start(self) -> None:
         self.listen(self.keys.dispatch_to(self.actor_id), Dispatch)
+        if self.edge_id is not None:
+            self.listen(self.keys.heartbeat("edge", self.edge_id), Heartbeat)
         self.every(1.0 / self.config.state_hz, self.publish_state)
 
     async def on_receive(self, envelope: Envelope) -> Message | None:
         msg = envelope.message
         if isinstance(msg, Dispatch) and msg.robot_id == self.actor_id:
             self.accept(msg)
+        elif isinstance(msg, Heartbeat):
+            self._edge_heard = time.monotonic()
         return None
+
+    def edge_silent(self) -> bool:
+        """True when the link to our edge looks lost (see the module docstring)."""
+        if self.edge_id is None:
+            return False
+        if self.courier is not None and self.courier.link_down(self.edge_id):
+            return True
+        heard = self._edge_heard
+        return heard is not None and time.monotonic() - heard > self.edge_silence_s
 
     def accept(self, dispatch: Dispatch) -> None:
         """Take a new order; a running one is cancelled and reported as such."""
@@ -136,16 +156,18 @@ class RobotActor(Actor):
         return {"mode": self.mode, "completed": str(len(self.completed)), "group": self.spec.group}
 
     def _progress(self, dispatch: Dispatch, state, fraction: float, detail: str) -> None:
-        self.publish(
-            self.keys.robot_progress(self.actor_id),
-            Progress(
-                robot_id=self.actor_id,
-                subtask_id=dispatch.subtask.subtask_id,
-                task_id=dispatch.subtask.task_id,
-                state=state,
-                fraction=fraction,
-                time=max(0.0, self.now()),
-                dispatch_id=dispatch.dispatch_id,
-                detail=detail,
-            ),
+        key = self.keys.robot_progress(self.actor_id)
+        report = Progress(
+            robot_id=self.actor_id,
+            subtask_id=dispatch.subtask.subtask_id,
+            task_id=dispatch.subtask.task_id,
+            state=state,
+            fraction=fraction,
+            time=max(0.0, self.now()),
+            dispatch_id=dispatch.dispatch_id,
+            detail=detail,
         )
+        if self.edge_id is None:
+            self.publish(key, report)
+        else:
+            self.send(key, report, to=self.edge_id)

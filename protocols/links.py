@@ -40,7 +40,9 @@ class Outage:
         if not self.side_a or not self.side_b:
             raise ValueError(f"outage {self.name}: both sides need at least one actor")
         if not (0.0 <= self.start < self.end):
-            raise ValueError(f"outage {self.name}: need 0 <= start < end, got {self.start}, {self.end}")
+            raise ValueError(
+                f"outage {self.name}: need 0 <= start < end, got {self.start}, {self.end}"
+            )
         if self.base_range_m < 0:
             raise ValueError(f"outage {self.name}: base_range_m must be >= 0")
         for lo, hi in self.windows:
@@ -61,9 +63,8 @@ class Outage:
             for robot in (a, b):
                 base = self.bases.get(robot)
                 where = position_of(robot) if base is not None else None
-                if base is not None and where is not None:
-                    if math.dist(where, base) <= self.base_range_m:
-                        return False
+                if base and where and math.dist(where, base) <= self.base_range_m:
+                    return False
         return True
 
 

@@ -16,7 +16,8 @@ Protocol, per channel (sender -> peer):
   (the sender lost its store) starts the channel afresh;
 - the `Outbox` resends an unacknowledged message with a bounded exponential back-off
   (`RetryPolicy`). After `suspect_after` unanswered attempts it takes the link as DOWN: then
-  only the oldest pending message is resent, as a probe, every `max_s`; the rest wait. An
+  only the oldest pending message is resent, as a probe, every `max_s`; a new message goes
+  out once when offered (overhearing readers see it at once), then waits with the rest. An
   acknowledgement brings the link UP and makes everything pending due at once; so does a
   planned contact of the `RendezvousPlan` with that peer (both ends know the plan).
 - Latency bound: a message offered at t reaches its peer by the first of (the link's return
@@ -53,7 +54,9 @@ class DeliveryTag(Message):
 
     def check(self) -> None:
         if self.seq < 1 or self.base < 1 or self.base > self.seq:
-            raise MessageError("base", f"need 1 <= base <= seq, got base={self.base} seq={self.seq}")
+            raise MessageError(
+                "base", f"need 1 <= base <= seq, got base={self.base} seq={self.seq}"
+            )
         if self.attempt < 1:
             raise MessageError("attempt", "must be >= 1")
 
@@ -154,7 +157,7 @@ class RendezvousPlan:
         if period <= 0:
             raise ValueError(f"rendezvous period must be > 0, got {period}")
         who = frozenset(participants)
-        count = int(math.floor((until - start) / period)) + 1 if until >= start else 0
+        count = math.floor((until - start) / period) + 1 if until >= start else 0
         return cls(Contact(start + k * period, who, place, duration) for k in range(count))
 
 
@@ -239,9 +242,8 @@ class Outbox:
         channel.next_seq += 1
         channel.pending[entry.seq] = entry
         self.stats.queued += 1
-        if channel.down:
+        if channel.down:  # it goes out once now, then waits for the link or a contact
             self.stats.held_while_down += 1
-            entry.next_at = math.inf  # waits for the link, a probe's answer or a contact
         return entry
 
     def restore(self, entries: Iterable[Pending], next_seq: dict[str, int]) -> None:
@@ -266,10 +268,10 @@ class Outbox:
                 for entry in channel.pending.values():
                     entry.next_at = now
             if channel.down and contact is None:
-                probe = next(iter(channel.pending.values()))
+                probe, *rest = channel.pending.values()
                 if probe.next_at == math.inf:
                     probe.next_at = now
-                candidates = [probe]
+                candidates = [probe, *(e for e in rest if e.attempts == 0)]
             else:
                 candidates = list(channel.pending.values())
                 for entry in candidates:
@@ -279,6 +281,8 @@ class Outbox:
                 if entry.next_at <= now:
                     self._sent(entry, now)
                     out.append(entry)
+                    if channel.down and contact is None and entry is not candidates[0]:
+                        entry.next_at = math.inf  # sent once; waits for the link or a contact
             oldest = next(iter(channel.pending.values()))
             if oldest.attempts >= self.policy.suspect_after and not channel.down:
                 channel.down = True
@@ -364,7 +368,7 @@ class Inbox:
         self.owner = owner
         self.channels: dict[str, _InChannel] = {}
         self.stats = InboxStats()
-        self._seen: OrderedDict[tuple[str, str, int], None] = OrderedDict()
+        self._seen: OrderedDict[tuple[str, str, str, int], None] = OrderedDict()
         self._memory = overheard_memory
 
     def accept(self, tag: DeliveryTag, item: Any, now: float) -> tuple[list[Any], int]:
@@ -394,7 +398,7 @@ class Inbox:
 
     def overheard(self, tag: DeliveryTag) -> bool:
         """A message for someone else: True the first time this copy is seen (deliver it)."""
-        key = (tag.sender, tag.epoch, tag.seq)
+        key = (tag.sender, tag.to, tag.epoch, tag.seq)
         if key in self._seen:
             self._seen.move_to_end(key)
             self.stats.overheard_duplicates += 1

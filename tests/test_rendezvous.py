@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -73,7 +74,9 @@ OPS = st.lists(
         st.tuples(st.just("offer"), st.just(0)),
         st.tuples(st.just("advance"), st.integers(0, 6)),
         st.tuples(st.just("transmit"), st.just(0)),
-        st.tuples(st.sampled_from(["deliver", "drop", "dup", "ack", "ack_drop"]), st.integers(0, 50)),
+        st.tuples(
+            st.sampled_from(["deliver", "drop", "dup", "ack", "ack_drop"]), st.integers(0, 50)
+        ),
     ),
     max_size=80,
 )
@@ -150,11 +153,12 @@ def test_backoff_is_bounded_and_link_is_suspected_after_unanswered_attempts() ->
                 times.append(net.now)
             else:
                 assert not was_down  # once down, only the oldest goes (a probe)
-    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    gaps = [b - a for a, b in itertools.pairwise(times)]
     assert gaps[:3] == [1.0, 2.0, 4.0] and all(g == 4.0 for g in gaps[3:])
     assert net.out.link_down("b")
-    net.offer()  # offered while down: waits
-    assert [e.seq for e in net.out.due(net.now + 0.01)] == []
+    net.offer()  # offered while down: sent once, then waits
+    assert [e.seq for e in net.out.due(net.now + 0.01)] == [4]  # once, then it waits
+    assert [e.seq for e in net.out.due(net.now + 0.02)] == []
     net.out.ack("b", "e1", 0, net.now)  # an answer (even acknowledging nothing) = link up
     assert not net.out.link_down("b")
     assert [e.seq for e in net.out.due(net.now)] == [1, 2, 3, 4]
@@ -231,6 +235,8 @@ def test_overheard_copies_are_deduplicated_and_addressing_is_checked() -> None:
     inbox = Inbox("c")
     tag = DeliveryTag(sender="a", to="b", epoch="e1", seq=3, base=1, sent_at=0.0)
     assert inbox.overheard(tag) and not inbox.overheard(tag)
+    other = DeliveryTag(sender="a", to="d", epoch="e1", seq=3, base=1, sent_at=0.0)
+    assert inbox.overheard(other)  # same seq on another channel is another message
     with pytest.raises(ValueError, match="addressed to b"):
         inbox.accept(tag, "x", 0.0)
 
@@ -257,7 +263,9 @@ def test_periodic_plan_and_return_to_base_contact() -> None:
     assert plan.next_contact("edge_g1", "cloud", 101.0).time == 100.0  # still open
     assert plan.next_contact("edge_g1", "cloud", 106.0).time == 160.0
     assert plan.in_contact("cloud", "edge_g1", 163.0) and not plan.in_contact("cloud", "x", 163.0)
-    contact = return_to_base_contact("r1", "edge_g1", 50.0, (300.0, 0.0), (0.0, 0.0), 5.0, 20.0, 10.0)
+    contact = return_to_base_contact(
+        "r1", "edge_g1", 50.0, (300.0, 0.0), (0.0, 0.0), 5.0, 20.0, 10.0
+    )
     assert contact.time == pytest.approx(50.0 + 20.0 + 60.0 + 10.0)
     assert contact.place == (0.0, 0.0) and contact.participants == {"r1", "edge_g1"}
 
@@ -277,7 +285,9 @@ def test_link_model_base_range_and_windows() -> None:
     model = LinkModel([outage])
     where = {"r1": (100.0, 0.0), "r2": (30.0, 0.0)}
     assert model.up("edge", "r1", 5.0, where.get)
-    assert not model.up("edge", "r1", 10.0, where.get) and not model.up("r1", "edge", 49.9, where.get)
+    assert not model.up("edge", "r1", 10.0, where.get) and not model.up(
+        "r1", "edge", 49.9, where.get
+    )
     assert model.up("edge", "r2", 30.0, where.get)  # within the base range
     assert model.up("edge", "r1", 22.0, where.get)  # planned window
     assert model.up("edge", "r1", 50.0, where.get) and model.up("r1", "r2", 30.0, where.get)

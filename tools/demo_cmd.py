@@ -145,6 +145,14 @@ def _summary_text(summary: dict[str, Any], run: MissionRun, out: Path) -> str:
         f"wall {summary.get('wall_s')} s",
         f"demo: events {summary.get('events')}",
     ]
+    if delivery := summary.get("delivery"):
+        lines.append(
+            f"demo: delivery queued {delivery.get('queued', 0)}, resent "
+            f"{delivery.get('resent', 0)}, duplicates dropped "
+            f"{delivery.get('duplicates_dropped', 0)}, dropped by links "
+            f"{delivery.get('dropped_by_link', 0)}, pending at end {delivery.get('pending', 0)}, "
+            f"max latency {delivery.get('max_latency_s', 0.0)} s"
+        )
     lines += [f"demo: fault {line}" for line in run.faults_done]
     lines += [f"demo: actor failure {f.actor_id}: {f.error}" for f in run.supervisor.failures]
     lines.append(f"demo: report in {out}/report.json and {out}/report.html")

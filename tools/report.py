@@ -301,6 +301,9 @@ def summarize(data: ReportData) -> dict[str, Any]:
             "sent_by_kind": dict(data.messages_sent),
             "rejected": sum(data.messages_rejected.values()),
             "rejected_by_reason": dict(data.messages_rejected),
+            # reliable delivery (actors.outbox): queued, resent, duplicates_dropped,
+            # pending at the end, max_latency_s, dropped_by_link, ... summed over actors
+            "delivery": dict(data.meta.get("delivery", {})),
         },
         "automata": {m: [list(p) for p in points] for m, points in data.automata.items()},
         "world": {k: v for k, v in data.world.items() if k not in ("features", "applications")},
@@ -364,6 +367,9 @@ def _html(summary: dict[str, Any], pictures: Mapping[str, Path]) -> str:
         "answered by": ops["by"],
         "messages sent": msgs["sent"],
         "messages rejected": msgs["rejected"],
+        "reliable delivery": {
+            k: v for k, v in msgs.get("delivery", {}).items() if k != "by_actor"
+        },
         "rejections": msgs["rejected_by_reason"],
     }
     modules = "".join(

@@ -1,0 +1,252 @@
+"""Reliable delivery over a real Zenoh session (loopback): link windows, restarts, rendezvous."""
+
+from __future__ import annotations
+
+import asyncio
+import sqlite3
+import time
+from typing import Any
+
+import pytest
+
+from actors.base import Actor, Envelope
+from actors.bus import Bus, loopback_peer
+from actors.edge import EdgeActor
+from actors.outbox import DeliverySettings
+from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from protocols.clock import SimClock
+from protocols.keys import KeySpace
+from protocols.links import LinkModel, Outage
+from protocols.schema import Message
+from protocols.telemetry import Ping
+
+KEYS = KeySpace("outboxtest")
+
+
+class Receiver(Actor):
+    """Records the nonces of the Pings it handles, in order."""
+
+    def __init__(self, clock: SimClock, delivery: DeliverySettings) -> None:
+        super().__init__("rx", keys=KEYS, clock=clock)
+        self.delivery = delivery
+        self.got: list[int] = []
+
+    async def on_start(self) -> None:
+        self.listen(KEYS.event("ping"), Ping)
+
+    async def on_receive(self, envelope: Envelope) -> Message | None:
+        self.got.append(envelope.message.nonce)
+        return None
+
+
+class Sender(Actor):
+    """Sends Pings reliably to rx when asked."""
+
+    def __init__(self, clock: SimClock, delivery: DeliverySettings) -> None:
+        super().__init__("tx", keys=KEYS, clock=clock)
+        self.delivery = delivery
+
+    def ping(self, nonce: int) -> None:
+        self.send(KEYS.event("ping"), Ping(nonce=nonce, sent_at=0.0), to="rx")
+
+
+async def _until(check, timeout: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not check():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not reached in time")
+        await asyncio.sleep(0.05)
+
+
+async def _start(actor: Actor, bus: Bus) -> asyncio.Task[None]:
+    task = asyncio.ensure_future(actor.run(bus))
+    await asyncio.sleep(0.3)
+    return task
+
+
+async def _stop(*pairs: tuple[Actor, asyncio.Task[None]]) -> None:
+    for actor, task in pairs:
+        await actor.stop()
+        await asyncio.wait_for(task, 10.0)
+
+
+def _settings(**extra) -> DeliverySettings:
+    return DeliverySettings(retry_wall_s=(0.2, 0.4), tick_wall_s=0.05, **extra)
+
+
+async def test_messages_sent_while_the_link_is_down_arrive_once_in_order(tmp_path) -> None:
+    """Pings put during a link window are dropped by the link model, resent, and handled
+    exactly once, in order, after the link returns; the counters say so."""
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    links = LinkModel()
+    settings = _settings(links=links)
+    async with await Bus.open(loopback_peer()) as bus:
+        rx, tx = Receiver(clock, settings), Sender(clock, settings)
+        rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
+        try:
+            tx.ping(1)
+            await _until(lambda: rx.got == [1])
+            now = clock.now(time.time())
+            links.add(Outage(frozenset({"tx"}), frozenset({"rx"}), now, now + 1.5))
+            for nonce in (2, 3, 4):
+                tx.ping(nonce)
+            await asyncio.sleep(0.5)
+            assert rx.got == [1]  # nothing passes while down
+            await _until(lambda: rx.got == [1, 2, 3, 4])
+            await _until(lambda: tx.courier.detail()["delivery.pending"] == "0")
+            await asyncio.sleep(0.5)
+            assert rx.got == [1, 2, 3, 4]
+            sent, got = tx.courier.detail(), rx.courier.detail()
+            assert int(sent["delivery.resent"]) >= 1 and int(got["delivery.dropped_by_link"]) >= 3
+            assert float(got["delivery.max_latency_s"]) >= 1.0
+        finally:
+            await _stop((tx, tx_task), (rx, rx_task))
+
+
+async def test_a_restarted_sender_resends_its_pending_outbox(tmp_path) -> None:
+    """Pings to an absent receiver wait in tx's SQLite outbox; a new tx on the same store
+    resends them at start and the receiver gets each once."""
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    settings = _settings(store_dir=tmp_path)
+    async with await Bus.open(loopback_peer()) as bus:
+        tx = Sender(clock, settings)
+        tx_task = await _start(tx, bus)
+        for nonce in (7, 8, 9):
+            tx.ping(nonce)
+        await asyncio.sleep(0.3)
+        await _stop((tx, tx_task))
+        with sqlite3.connect(tmp_path / "tx.sqlite") as db:
+            assert [r[0] for r in db.execute("SELECT seq FROM pending ORDER BY seq")] == [1, 2, 3]
+        rx = Receiver(clock, settings)
+        rx_task = await _start(rx, bus)
+        again = Sender(clock, settings)
+        again_task = await _start(again, bus)
+        try:
+            await _until(lambda: rx.got == [7, 8, 9])
+            await _until(lambda: again.courier.detail()["delivery.pending"] == "0")
+            again.ping(10)
+            await _until(lambda: rx.got == [7, 8, 9, 10])
+            assert again.courier.detail()["delivery.restored"] == "3"
+        finally:
+            await _stop((again, again_task), (rx, rx_task))
+        with sqlite3.connect(tmp_path / "tx.sqlite") as db:
+            assert db.execute("SELECT COUNT(*) FROM pending").fetchone()[0] == 0
+
+
+async def test_a_bad_delivery_tag_is_rejected_and_the_actor_carries_on(tmp_path) -> None:
+    """A sample whose attachment is not a DeliveryTag is rejected (counted), not handled."""
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    settings = _settings()
+    async with await Bus.open(loopback_peer()) as bus:
+        rx, tx = Receiver(clock, settings), Sender(clock, settings)
+        rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
+        try:
+            from protocols.codec import encode
+
+            bus.put(KEYS.event("ping"), encode(Ping(nonce=99, sent_at=0.0)), attachment=b"\xc1")
+            tx.ping(5)
+            await _until(lambda: rx.got == [5])
+            assert rx.metrics.rejected["not_msgpack"] == 1
+        finally:
+            await _stop((tx, tx_task), (rx, rx_task))
+
+
+def _edge_with_one_robot(clock: SimClock) -> tuple[EdgeActor, list[tuple[str, str]]]:
+    config = SwarmConfig(
+        deployment="outboxtest",
+        cloud_id="cloud",
+        edges=(EdgeSpec(edge_id="edge_g1", group="g1"),),
+        robots=(
+            RobotSpec(
+                robot_id="r1", robot_type="ugv", group="g1", position=(0.0, 0.0, 0.0), speed=5.0
+            ),
+        ),
+        state_hz=4.0,
+        status_hz=1.0,
+    )
+    edge = EdgeActor(config.edges[0], config=config, clock=clock)
+    events: list[tuple[str, str]] = []
+    edge._event = lambda kind, subject, detail: events.append((kind, subject))  # type: ignore[method-assign]
+    return edge, events
+
+
+async def test_a_silent_member_is_unreachable_until_its_rendezvous_then_failed() -> None:
+    """Token present, samples stopped: the edge plans a return-to-base contact and raises
+    no robot_failure until that contact plus the grace has passed; then it does."""
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    edge, events = _edge_with_one_robot(clock)
+    edge.contact_grace_s = 0.0
+    edge.alive.add("r1")
+    edge.healthy.add("r1")
+    edge._last_sample["r1"] = time.monotonic() - 60.0  # samples stopped a while ago
+    await edge._evaluate("r1")
+    contact = edge.unreachable["r1"]
+    assert "r1" in edge.healthy and events == []
+    assert contact.place == (0.0, 0.0) and contact in edge.delivery.plan.contacts
+    edge.clock = SimClock(wall_start=time.time() - contact.time - 1.0, speedup=1.0)
+    await edge._evaluate("r1")
+    assert events == [("robot_failure", "r1")] and "r1" not in edge.healthy
+
+
+async def test_a_vanished_token_is_a_failure_at_once_even_while_unreachable() -> None:
+    """Liveliness lost (the process died) is a robot_failure at once, rendezvous or not."""
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    edge, events = _edge_with_one_robot(clock)
+    edge.alive.add("r1")
+    edge.healthy.add("r1")
+    edge._last_sample["r1"] = time.monotonic() - 60.0
+    await edge._evaluate("r1")
+    assert events == []
+    edge.alive.discard("r1")
+    await edge._evaluate("r1")
+    assert events == [("robot_failure", "r1")] and "r1" not in edge.unreachable
+
+
+@pytest.mark.slow
+async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(tmp_path) -> None:
+    """g1's edge <-> robots link goes down as the task is planned, for 60 simulated s:
+    dispatches wait and go when it returns, each robot works its subtask once, Progress
+    reaches the edge, the task completes, and no robot is taken for failed."""
+    from actors.mission_runtime import MissionSetup
+    from tests.system.mission_helpers import (
+        AnsweringOperator,
+        ScriptedCloud,
+        feature,
+        run_mission,
+        small_scenario,
+    )
+
+    features = feature("f003", "trapped_person", 120, 180)
+    setup = MissionSetup.load(small_scenario(tmp_path, features), speedup=20.0)
+    setup.options["outbox_dir"] = str(tmp_path / "outbox")
+    cloud = ScriptedCloud(setup)
+    operator = AnsweringOperator(setup)
+    window: dict[str, float] = {}
+    robots: dict[str, Any] = {}
+
+    def until(run) -> bool:
+        for spec in setup.config.robots:
+            if (actor := run.actor(spec.robot_id)) is not None:
+                robots[spec.robot_id] = actor
+        if "start" not in window and "f003" in cloud.instances:  # reported: not yet dispatched
+            now = setup.clock.now(time.time())
+            window.update(start=now, end=now + 60.0)
+            members = frozenset(r.robot_id for r in setup.config.robots)
+            run.links.add(Outage(frozenset({"edge_g1"}), members, now, now + 60.0))
+        return cloud.states().get("f003") == "completed"
+
+    run = await run_mission(
+        setup, {"cloud": lambda: cloud, "operator": lambda: operator}, until, wall_limit=60.0
+    )
+    assert "start" in window, "the task was never reported"
+    assert cloud.states().get("f003") == "completed", cloud.states()
+    applied = [a for a in setup.world.applications() if a.feature_id == "f003"]
+    done = [(rid, sid) for rid, robot in robots.items() for sid in robot.completed]
+    assert done and len(done) == len(set(done)), done  # no robot ran a subtask twice
+    assert len(applied) == len(done)  # one world action per executed subtask: no duplicate
+    assert not run.supervisor.failures
+    assert run.links.dropped > 0
+    failures = [e for e in cloud.events if e.kind == "robot_failure"]
+    assert not failures, failures
+    completed = [s for s in cloud.statuses if s.task_id == "f003" and s.state == "completed"]
+    assert len(completed) == 1 and completed[0].time >= window["end"] - 1.0
