@@ -41,6 +41,8 @@ class CloudActor(Actor):
         self._tokens: set[str] = set()  # ids whose liveliness token is present
         self._roles: dict[str, str] = {}  # id -> role, from its token key
         self._last_beat: dict[str, float] = {}  # edge id -> wall monotonic time
+        self.unreachable: dict[str, float] = {}  # silent edge (token present) -> expected by
+        self.contact_grace_s = 30.0  # simulated seconds past a planned contact's end
         self._event_seq = 0
 
     async def on_start(self) -> None:
@@ -96,6 +98,10 @@ class CloudActor(Actor):
         last = self._last_beat.get(actor_id)
         age = float("inf") if last is None else time.monotonic() - last
         alive = token and (role != "edge" or age <= self.stale_after)
+        if alive:
+            self.unreachable.pop(actor_id, None)
+        elif token and actor_id in self.alive and self._expected_back(actor_id):
+            return  # out of reach, not failed: a planned contact is still to come
         if alive and actor_id not in self.alive:
             self.alive[actor_id] = role
             if self.lost.pop(actor_id, None) is not None:
@@ -113,6 +119,20 @@ class CloudActor(Actor):
             if role == "edge":
                 self._event("edge_failure", actor_id, why)
             await self.on_member_lost(role, actor_id)
+
+    def _expected_back(self, edge_id: str) -> bool:
+        """A silent edge whose token is present is expected at its next planned contact
+        (the RendezvousPlan: e.g. backhaul passes); True until that contact is missed."""
+        now = max(0.0, self.now())
+        due = self.unreachable.get(edge_id)
+        if due is None:
+            contact = self.delivery.plan.next_contact(self.actor_id, edge_id, now)
+            if contact is None:
+                return False
+            due = contact.time + contact.duration + self.contact_grace_s
+            self.unreachable[edge_id] = due
+            self.log.warning("cloud.edge_unreachable", edge=edge_id, expected_by=round(due, 1))
+        return now <= due
 
     def alive_view(self) -> tuple[str, ...]:
         return tuple(sorted(self.alive))
