@@ -59,12 +59,6 @@ from planners.assignment.rolling_events import (
     Withdrawal,
 )
 
-__all__ = [
-    "Decision", "Event", "Recall", "ResourceMoved", "RobotFailed", "RobotJoined",
-    "RollingDispatcher", "RollingError", "ScheduledSubtask", "Solver", "SubtaskCompleted",
-    "SubtaskFailed", "TaskAdded", "Tick", "Withdrawal",
-]
-
 log = structlog.get_logger(__name__)
 
 Solver = Callable[..., Result]
