@@ -7,6 +7,7 @@ from typing import Any
 from planners.assignment.checker import check
 from planners.assignment.cpsat_model import solve
 from planners.assignment.instance import parse_instance
+from planners.assignment.rolling import RollingDispatcher
 
 SEED = 7
 WORKERS = 2
@@ -56,3 +57,10 @@ def dispatched_value(raw: dict[str, Any], dispatched: set[str]) -> int:
             value += w
     touched = {s["task"] for s in raw["subtasks"] if s.get("scheme") and s["id"] in dispatched}
     return value + sum(tasks[t] for t in touched)
+
+
+def rolling_dispatcher(robots: list[dict[str, Any]], **options: Any) -> RollingDispatcher:
+    """A dispatcher with the tests' defaults (2 s per solve, budget 100, seed 7)."""
+    options.setdefault("seconds", 2.0)
+    return RollingDispatcher(robots, uncertainty_budget=options.pop("budget", 100.0),
+                             seed=7, **options)

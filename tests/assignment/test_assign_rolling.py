@@ -6,7 +6,7 @@ import random
 from typing import Any
 
 import pytest
-from assign_helpers import robot, subtask
+from assign_helpers import robot, rolling_dispatcher, subtask
 
 from planners.assignment.checker import check
 from planners.assignment.cpsat_model import solve
@@ -16,7 +16,6 @@ from planners.assignment.rolling import (
     ResourceMoved,
     RobotFailed,
     RobotJoined,
-    RollingDispatcher,
     RollingError,
     ScheduledSubtask,
     SubtaskCompleted,
@@ -24,12 +23,6 @@ from planners.assignment.rolling import (
     Tick,
 )
 from planners.assignment.simulate import run
-
-
-def _dispatcher(robots: list[dict[str, Any]], **options: Any) -> RollingDispatcher:
-    options.setdefault("seconds", 2.0)
-    return RollingDispatcher(robots, uncertainty_budget=options.pop("budget", 100.0),
-                             seed=7, **options)
 
 
 def _trace_is_valid(robots, arrivals, trace, dropped=()) -> None:
@@ -64,7 +57,7 @@ def _mission(seed: int, tasks: int = 6, robots: int = 6, schemes: int = 2):
 def test_a_whole_mission_runs_to_the_end_and_the_trace_is_valid(seed: int) -> None:
     """Tasks arrive over time; every task is done with one scheme; the trace is valid."""
     robots, arrivals = _mission(seed)
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     trace = run(dispatcher, arrivals)
     _trace_is_valid(robots, arrivals, trace)
     tasks = {s["task"] for _, batch in arrivals for s in batch}
@@ -81,7 +74,7 @@ def test_robot_failure_reassigns_its_subtask_and_the_robot_gets_nothing_more() -
     """A failed robot's running subtask goes to another capable robot."""
     robots = [robot("a", ["x"], 0, 0), robot("b", ["x"], 5, 0)]
     jobs = [subtask("s1", "x", 10.0, at=(0, 1)), subtask("s2", "x", 10.0, at=(5, 1))]
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     first = dispatcher.update(TaskAdded(0.0, tuple(jobs)))
     assert {d.subtask for d in first} == {"s1", "s2"}
     victim = next(d for d in first if d.subtask == "s1").robots[0]
@@ -99,7 +92,7 @@ def test_robot_failure_recalls_dispatched_successors_and_the_trace_stays_valid()
     robots = [robot("a", ["x"], 0, 0), robot("b", ["y"], 0, 0), robot("c", ["x"], 9, 0)]
     jobs = [subtask("first", "x", 10.0, at=(1, 0)),
             subtask("then", "y", 2.0, at=(1, 0), after=["first"])]
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     decisions = dispatcher.update(TaskAdded(0.0, tuple(jobs)))
     assert {d.subtask for d in decisions} == {"first", "then"}
     doer = next(d for d in decisions if d.subtask == "first").robots[0]
@@ -109,7 +102,7 @@ def test_robot_failure_recalls_dispatched_successors_and_the_trace_stays_valid()
                 if isinstance(d, ScheduledSubtask) and d.subtask == "first")
     assert doer not in redo.robots and redo.start >= 5.0
     arrivals = [(0.0, jobs)]
-    trace = run(_dispatcher(robots), arrivals, interrupts=[(5.0, RobotFailed(5.0, "a"))])
+    trace = run(rolling_dispatcher(robots), arrivals, interrupts=[(5.0, RobotFailed(5.0, "a"))])
     _trace_is_valid(robots, arrivals, trace)
     assert trace.executed["then"].start >= trace.executed["first"].end
 
@@ -117,7 +110,7 @@ def test_robot_failure_recalls_dispatched_successors_and_the_trace_stays_valid()
 def test_busy_robots_keep_their_subtask_and_become_available_at_its_end() -> None:
     """A new task does not take a running subtask away; the busy robot is planned after."""
     robots = [robot("a", ["x"], 0, 0)]
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     (first,) = dispatcher.update(TaskAdded(0.0, (subtask("long", "x", 30.0),)))
     assert dispatcher.update(TaskAdded(5.0, (subtask("short", "x", 1.0),))) == []
     instance = dispatcher.instance()
@@ -132,7 +125,7 @@ def test_scheme_failure_switches_the_task_to_its_other_scheme() -> None:
     jobs = [subtask("a1", "x", 1.0, task="t", scheme="A"),
             subtask("a2", "y", 1.0, task="t", scheme="A", after=["a1"]),
             subtask("b1", "x", 5.0, task="t", scheme="B")]
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     trace = run(dispatcher, [(0.0, jobs)], fails=lambda d: d.subtask == "a1", retry=False)
     assert trace.failed == ["a1"]
     assert dispatcher.state == {"a1": "abandoned", "a2": "abandoned", "b1": "done"}
@@ -142,7 +135,7 @@ def test_scheme_failure_switches_the_task_to_its_other_scheme() -> None:
 def test_failed_subtask_with_retry_runs_again() -> None:
     """A failure with retry puts the subtask back; it completes on the second attempt."""
     robots = [robot("a", ["x"])]
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     attempts: list[str] = []
 
     def first_fails(decision) -> bool:
@@ -158,7 +151,7 @@ def test_resource_moved_changes_where_the_robot_goes() -> None:
     """A closer resource moves the pending subtask; the re-plan uses the new site."""
     robots = [robot("a", ["x"], 0, 0)]
     jobs = [subtask("busy", "x", 10.0), subtask("fetch", "x", 1.0, at=(100, 0), after=["busy"])]
-    dispatcher = _dispatcher(robots)
+    dispatcher = rolling_dispatcher(robots)
     dispatcher.update(TaskAdded(0.0, tuple(jobs)))
     dispatcher.update(ResourceMoved(1.0, ("fetch",), (5.0, 0.0)))
     (decision,) = dispatcher.update(SubtaskCompleted(10.0, "busy"))
@@ -167,7 +160,7 @@ def test_resource_moved_changes_where_the_robot_goes() -> None:
 
 def test_new_robot_joins_and_is_used() -> None:
     """A robot that joins mid-mission gets work at once."""
-    dispatcher = _dispatcher([robot("a", ["x"])])
+    dispatcher = rolling_dispatcher([robot("a", ["x"])])
     dispatcher.update(TaskAdded(0.0, (subtask("s1", "x", 50.0), subtask("s2", "x", 50.0))))
     (decision,) = dispatcher.update(RobotJoined(1.0, robot("b", ["x"])))
     assert decision.robots == ("b",)
@@ -181,7 +174,7 @@ def test_warm_start_passes_the_previous_plan_to_the_solver() -> None:
         seen.append(options["previous"])
         return solve(instance, **options)
 
-    dispatcher = _dispatcher([robot("a", ["x"])], solver=spy)
+    dispatcher = rolling_dispatcher([robot("a", ["x"])], solver=spy)
     dispatcher.update(TaskAdded(0.0, (subtask("s1", "x", 5.0), subtask("s2", "x", 5.0))))
     dispatcher.update(Tick(1.0))
     assert seen[0] is None and seen[1] is not None
@@ -191,7 +184,7 @@ def test_warm_start_passes_the_previous_plan_to_the_solver() -> None:
 def test_horizon_caps_the_eligibility_set_by_layers() -> None:
     """At most `horizon` subtasks per solve, predecessors before successors."""
     chain = [subtask(f"c{i}", "x", 1.0, after=[f"c{i - 1}"] if i else []) for i in range(10)]
-    dispatcher = _dispatcher([robot("a", ["x"])], horizon=4)
+    dispatcher = rolling_dispatcher([robot("a", ["x"])], horizon=4)
     dispatcher.update(TaskAdded(0.0, tuple(chain)))
     assert [s.id for s in dispatcher.instance().subtasks] == ["c1", "c2", "c3", "c4"]
 
@@ -199,7 +192,7 @@ def test_horizon_caps_the_eligibility_set_by_layers() -> None:
 def test_tight_time_bound_still_dispatches_valid_work() -> None:
     """With a 0.02 s bound per solve a whole mission still completes with a valid trace."""
     robots, arrivals = _mission(11, tasks=5, robots=8)
-    dispatcher = _dispatcher(robots, seconds=0.02)
+    dispatcher = rolling_dispatcher(robots, seconds=0.02)
     trace = run(dispatcher, arrivals)
     _trace_is_valid(robots, arrivals, trace)
     assert all(status in ("optimal", "feasible") for _, status, _, _ in trace.solves)
@@ -207,7 +200,7 @@ def test_tight_time_bound_still_dispatches_valid_work() -> None:
 
 def test_bad_events_are_rejected_with_the_name() -> None:
     """Unknown subtasks or robots, double completion and duplicate ids raise RollingError."""
-    dispatcher = _dispatcher([robot("a", ["x"])])
+    dispatcher = rolling_dispatcher([robot("a", ["x"])])
     dispatcher.update(TaskAdded(0.0, (subtask("s", "x", 1.0),)))
     with pytest.raises(RollingError, match="unknown subtask 'nope'"):
         dispatcher.update(SubtaskCompleted(1.0, "nope"))
@@ -224,7 +217,7 @@ def test_blocked_names_abandoned_and_unknown_predecessors() -> None:
     """Subtasks behind an abandoned or a never-seen predecessor are listed with the reason."""
     from planners.assignment.rolling import SubtaskFailed
 
-    dispatcher = _dispatcher([robot("a", ["x"])])
+    dispatcher = rolling_dispatcher([robot("a", ["x"])])
     (first,) = dispatcher.update(TaskAdded(0.0, (
         subtask("p", "x", 1.0), subtask("q", "x", 1.0, after=["p"]),
         subtask("w", "x", 1.0, after=["later"]))))
@@ -242,4 +235,4 @@ def test_bad_settings_are_refused_at_construction(setting: str, value: float) ->
     """A NaN or negative budget/time bound, horizon < 1 or workers < 0 raise naming it."""
     name = "uncertainty_budget" if setting == "budget" else setting
     with pytest.raises(RollingError, match=name):
-        _dispatcher([robot("a", ["x"])], **{setting: value})
+        rolling_dispatcher([robot("a", ["x"])], **{setting: value})

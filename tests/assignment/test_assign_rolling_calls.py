@@ -7,7 +7,7 @@ import random
 from typing import Any
 
 import pytest
-from assign_helpers import dispatched_value, robot, subtask
+from assign_helpers import dispatched_value, robot, rolling_dispatcher, subtask
 
 from planners.assignment.checker import check
 from planners.assignment.cpsat_model import solve
@@ -27,12 +27,6 @@ from planners.assignment.rolling import (
 from planners.assignment.simulate import run
 
 
-def _dispatcher(robots: list[dict[str, Any]], **options: Any) -> RollingDispatcher:
-    options.setdefault("seconds", 2.0)
-    return RollingDispatcher(robots, uncertainty_budget=options.pop("budget", 100.0),
-                             seed=7, **options)
-
-
 def _two_tasks() -> list[dict[str, Any]]:
     return [subtask("a1", "x", 4.0, task="t", scheme="A"),
             subtask("a2", "x", 4.0, task="t", scheme="A", after=["a1"]),
@@ -42,7 +36,7 @@ def _two_tasks() -> list[dict[str, Any]]:
 
 def test_withdraw_abandons_pending_subtasks_and_keeps_the_running_one() -> None:
     """Pending subtasks of the task are abandoned and never sent; the running one finishes."""
-    dispatcher = _dispatcher([robot("r", ["x"])])
+    dispatcher = rolling_dispatcher([robot("r", ["x"])])
     (first,) = dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
     assert first.subtask == "a1"
     withdrawal = dispatcher.withdraw_task("t", "cancelled by the cloud", time=1.0)
@@ -59,7 +53,7 @@ def test_withdraw_abandons_pending_subtasks_and_keeps_the_running_one() -> None:
 
 def test_a_running_subtask_of_a_withdrawn_task_that_fails_is_not_run_again() -> None:
     """Its failure with retry is taken, but the withdrawn task gets no robot again."""
-    dispatcher = _dispatcher([robot("r", ["x"])])
+    dispatcher = rolling_dispatcher([robot("r", ["x"])])
     (first,) = dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
     dispatcher.withdraw_task("t", "false detection")
     (other,) = dispatcher.update(SubtaskFailed(2.0, first.subtask, retry=True))
@@ -70,7 +64,7 @@ def test_a_running_subtask_of_a_withdrawn_task_that_fails_is_not_run_again() -> 
 
 def test_withdraw_twice_abandons_nothing_more_and_unknown_tasks_are_refused() -> None:
     """A second withdrawal is empty; a task with no subtasks raises RollingError naming it."""
-    dispatcher = _dispatcher([robot("r", ["x"])])
+    dispatcher = rolling_dispatcher([robot("r", ["x"])])
     dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
     dispatcher.withdraw_task("t", "first")
     again = dispatcher.withdraw_task("t", "second")
@@ -88,7 +82,7 @@ def test_withdraw_does_not_replan_and_a_task_added_again_is_planned() -> None:
         calls.append(instance)
         return solve(instance, **options)
 
-    dispatcher = _dispatcher([robot("r", ["x"])], solver=spy)
+    dispatcher = rolling_dispatcher([robot("r", ["x"])], solver=spy)
     dispatcher.update(TaskAdded(0.0, (subtask("t1", "x", 1.0, task="t", scheme="A"),
                                       subtask("t2", "x", 1.0, task="t", scheme="A"))))
     solves = len(calls)
@@ -170,7 +164,7 @@ def test_missions_with_withdrawals_leave_a_valid_trace(seed: int) -> None:
     for task in victims:  # withdraw each after it arrived
         arrived = next(t for t, batch in arrivals if batch[0]["task"] == task)
         times[task] += arrived + 5.0
-    dispatcher = _dispatcher(raw["robots"])
+    dispatcher = rolling_dispatcher(raw["robots"])
     trace = run(dispatcher, arrivals, withdrawals=[(times[t], t) for t in victims])
     assert [w.task for w in trace.withdrawals] == sorted(victims, key=times.__getitem__)
     abandoned = {sid for w in trace.withdrawals for sid in w.abandoned}
@@ -198,7 +192,7 @@ def test_missions_with_withdrawals_leave_a_valid_trace(seed: int) -> None:
 
 def test_relocate_idle_moves_idle_robots_only_and_ignores_unknown_ids() -> None:
     """An idle robot takes the position given; a busy one keeps its subtask's site."""
-    dispatcher = _dispatcher([robot("busy", ["x"]), robot("idle", ["y"])])
+    dispatcher = rolling_dispatcher([robot("busy", ["x"]), robot("idle", ["y"])])
     dispatcher.update(TaskAdded(0.0, (subtask("s", "x", 50.0, at=(10.0, 0.0)),)))
     moved = dispatcher.relocate_idle({"busy": (7, 7), "idle": (3, 4), "ghost": (1, 1)})
     assert moved == ("idle",)
@@ -209,7 +203,7 @@ def test_relocate_idle_moves_idle_robots_only_and_ignores_unknown_ids() -> None:
 
 def test_set_skills_changes_what_the_next_plan_may_use() -> None:
     """A robot offered a new skill gets that work at the next event; unknown robots raise."""
-    dispatcher = _dispatcher([robot("r", ["x"])])
+    dispatcher = rolling_dispatcher([robot("r", ["x"])])
     assert dispatcher.update(TaskAdded(0.0, (subtask("s", "y", 1.0),))) == []
     dispatcher.set_skills("r", ["x", "y"])
     (decision,) = dispatcher.update(Tick(1.0))
