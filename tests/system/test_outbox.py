@@ -250,3 +250,27 @@ async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(tmp_path
     assert not failures, failures
     completed = [s for s in cloud.statuses if s.task_id == "f003" and s.state == "completed"]
     assert len(completed) == 1 and completed[0].time >= window["end"] - 1.0
+
+
+async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed() -> None:
+    """The cloud keeps an edge whose heartbeat stopped (token present) alive while a planned
+    contact is ahead; past the contact's end plus the grace it is lost (edge_failure)."""
+    from actors.cloud import CloudActor
+    from protocols.rendezvous import Contact
+
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    edge, _ = _edge_with_one_robot(clock)
+    cloud = CloudActor("cloud", config=edge.config, clock=clock)
+    events: list[tuple[str, str]] = []
+    cloud._event = lambda kind, subject, detail: events.append((kind, subject))  # type: ignore[method-assign]
+    cloud.delivery.plan.add(Contact(40.0, frozenset({"cloud", "edge_g1"}), duration=10.0))
+    cloud._roles["edge_g1"] = "edge"
+    cloud._tokens.add("edge_g1")
+    cloud.alive["edge_g1"] = "edge"
+    cloud._last_beat["edge_g1"] = time.monotonic() - 60.0
+    await cloud._evaluate("edge_g1")
+    assert "edge_g1" in cloud.alive and events == []
+    assert cloud.unreachable["edge_g1"] == 40.0 + 10.0 + cloud.contact_grace_s
+    cloud.clock = SimClock(wall_start=time.time() - 81.0, speedup=1.0)
+    await cloud._evaluate("edge_g1")
+    assert events == [("edge_failure", "edge_g1")] and "edge_g1" not in cloud.alive
