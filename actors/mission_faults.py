@@ -20,7 +20,9 @@ Unknown keys raise `ValueError` naming them, before anything starts.
 
 from __future__ import annotations
 
-from collections.abc import Awaitable, Callable, Mapping
+import asyncio
+import time
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
 
 import msgpack
@@ -65,6 +67,35 @@ def fault_schedule(table: Mapping[str, Any], run: Any) -> list[tuple[float, str,
         schedule.append((outage.start, outage.name, _bind_outage(run, outage)))
     schedule.sort(key=lambda item: item[0])
     return schedule
+
+
+async def sleep_until(clock: Any, at: float, stop: asyncio.Event) -> bool:
+    """Wait until simulated time `at` on `clock`; True when `stop` was set first."""
+    try:
+        await asyncio.wait_for(stop.wait(), max(0.0, clock.wall_at(at) - time.time()))
+        return True
+    except TimeoutError:
+        return False
+
+
+async def apply_faults(
+    schedule: Sequence[tuple[float, str, Action]],
+    clock: Any,
+    stop: asyncio.Event,
+    record: Callable[[str, float, str], None],
+) -> None:
+    """Apply each fault of `schedule` at its simulated time until `stop` is set, and
+    `record(name, at, detail)` what it did. A fault that raises is recorded as "could not
+    apply: ..."; an empty detail (another process applied it) is not recorded."""
+    for at, name, action in schedule:
+        if await sleep_until(clock, at, stop):
+            return
+        try:
+            detail = await action()
+        except Exception as error:  # a fault that cannot be applied is reported
+            detail = f"could not apply: {error!r}"
+        if detail:
+            record(name, at, detail)
 
 
 def link_outage(spec: Any, config: Any, where: str) -> Outage:

@@ -157,7 +157,7 @@ class ProcessRun:
 
     async def run_faults(self, table: Mapping[str, Any], stop: asyncio.Event) -> None:
         """Apply `table`'s faults at their simulated times; log each to faults.txt."""
-        from actors.mission_faults import fault_schedule
+        from actors.mission_faults import apply_faults, fault_schedule
 
         schedule = fault_schedule(table, self)
         if "kill_busy_robot_at_s" in table:
@@ -168,24 +168,15 @@ class ProcessRun:
                  else action)
                 for at, name, action in schedule
             ]
-        for at, name, action in schedule:
-            delay = self.setup.clock.wall_at(at) - time.time()
-            try:
-                await asyncio.wait_for(stop.wait(), max(0.0, delay))
-                return
-            except TimeoutError:
-                pass
-            try:
-                detail = await action()
-            except Exception as error:  # a fault that cannot be applied is reported
-                detail = f"could not apply: {error!r}"
-            if not detail:  # applied by another process
-                continue
+
+        def record(name: str, at: float, detail: str) -> None:
             line = f"{name} at {at:g} s: {detail}"
             self.faults_done.append(line)
             with open(self.run_dir / FAULTS_LOG, "a", encoding="utf-8") as handle:
                 handle.write(line + "\n")
             log.info("mission.fault", fault=name, at=at, detail=detail)
+
+        await apply_faults(schedule, self.setup.clock, stop, record)
 
 
     def _watch_states(self) -> None:
@@ -348,13 +339,11 @@ def _drive(setup: Any, factories: dict[str, Any], hosted: list[str], base_port: 
 
 async def _snapshot_at_end(run: ProcessRun, stop: asyncio.Event) -> None:
     """World process: write the ground truth once simulated time reaches the end."""
+    from actors.mission_faults import sleep_until
+
     setup = run.setup
-    delay = setup.clock.wall_at(setup.duration_s) - time.time()
-    try:
-        await asyncio.wait_for(stop.wait(), max(0.0, delay))
+    if await sleep_until(setup.clock, setup.duration_s, stop):
         return
-    except TimeoutError:
-        pass
     world = run.actor("world")
     snapshot = world.snapshot() if world is not None else setup.world.snapshot()
     target = run.run_dir / WORLD_SNAPSHOT

@@ -294,21 +294,14 @@ class MissionRun:
 
     async def run_faults(self, stop: asyncio.Event) -> None:
         """Apply the scenario's `[faults]` at their simulated times."""
-        from actors.mission_faults import fault_schedule
+        from actors.mission_faults import apply_faults, fault_schedule
 
-        for at, name, action in fault_schedule(self.setup.faults, self):
-            delay = self.setup.clock.wall_at(at) - time.time()
-            try:
-                await asyncio.wait_for(stop.wait(), max(0.0, delay))
-                return
-            except TimeoutError:
-                pass
-            try:
-                detail = await action()
-            except Exception as error:  # a fault that cannot be applied is reported
-                detail = f"could not apply: {error!r}"
+        def record(name: str, at: float, detail: str) -> None:
             self.faults_done.append(f"{name} at {at:g} s: {detail}")
             log.info("mission.fault", fault=name, at=at, detail=detail)
+
+        schedule = fault_schedule(self.setup.faults, self)
+        await apply_faults(schedule, self.setup.clock, stop, record)
 
     async def stop(self) -> None:
         """Stop every actor."""
