@@ -301,9 +301,9 @@ def summarize(data: ReportData) -> dict[str, Any]:
             "sent_by_kind": dict(data.messages_sent),
             "rejected": sum(data.messages_rejected.values()),
             "rejected_by_reason": dict(data.messages_rejected),
-            # reliable delivery (actors.outbox): queued, resent, duplicates_dropped,
-            # pending at the end, max_latency_s, dropped_by_link, ... summed over actors
-            "delivery": dict(data.meta.get("delivery", {})),
+            # reliable delivery (actors.outbox), when recorded: queued, resent,
+            # duplicates_dropped, pending at the end, max_latency_s, dropped_by_link, ...
+            **({"delivery": dict(data.meta["delivery"])} if data.meta.get("delivery") else {}),
         },
         "automata": {m: [list(p) for p in points] for m, points in data.automata.items()},
         "world": {k: v for k, v in data.world.items() if k not in ("features", "applications")},

@@ -274,3 +274,43 @@ async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed(
     cloud.clock = SimClock(wall_start=time.time() - 81.0, speedup=1.0)
     await cloud._evaluate("edge_g1")
     assert events == [("edge_failure", "edge_g1")] and "edge_g1" not in cloud.alive
+
+
+def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
+    """A link_down entry becomes an Outage (sides, base ranges, contact windows); an unknown
+    group, peer or field, or an empty window, is refused naming it."""
+    from actors.mission_faults import link_outage
+
+    edge, _ = _edge_with_one_robot(SimClock(wall_start=time.time()))
+    config = edge.config
+    robots = link_outage(
+        {"group": "g1", "from_s": 10, "to_s": 50, "base_range_m": 30}, config, "link_down[0]"
+    )
+    assert robots.side_a == {"edge_g1"} and robots.side_b == {"r1"}
+    assert robots.bases == {"r1": (0.0, 0.0)} and robots.base_range_m == 30.0
+    cloud = link_outage(
+        {
+            "group": "g1",
+            "peer": "cloud",
+            "from_s": 0,
+            "to_s": 100,
+            "contact_every_s": 30,
+            "contact_s": 5,
+        },
+        config,
+        "link_down[1]",
+    )
+    assert cloud.side_a == {"cloud"} and cloud.windows == ((30.0, 35.0), (60.0, 65.0), (90.0, 95.0))
+    bad = [
+        ({"group": "g7", "from_s": 0, "to_s": 1}, "group"),
+        ({"group": "g1", "peer": "moon", "from_s": 0, "to_s": 1}, "peer"),
+        ({"group": "g1", "from_s": 5, "to_s": 1}, "after from_s"),
+        ({"group": "g1", "from_s": 0, "to_s": 9, "colour": "red"}, "unknown fields"),
+        (
+            {"group": "g1", "from_s": 0, "to_s": 9, "contact_every_s": 2, "contact_s": 3},
+            "contact_s",
+        ),
+    ]
+    for spec, words in bad:
+        with pytest.raises(ValueError, match=words):
+            link_outage(spec, config, "link_down[9]")
