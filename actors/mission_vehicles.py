@@ -7,14 +7,20 @@ deploy; wheeled and tracked ground robots keep their kinematic body.
 
 - `vehicle_plan(setup, base_port)` -> one `Vehicle` per simulated robot: its simulator's
   command line (port `base_port + k` for the k-th such robot in swarm order, home at the
-  robot's start, the robot type's cruise speed, the mission's speed-up) and the
-  `drivers.config.make_driver` config the robot uses to reach it. Deploy and the robots
-  processes compute the same plan from the same setup.
+  robot's start, the robot type's cruise speed as the vehicle's speed limit, the mission's
+  speed-up; a copter's battery sized by `drivers.sitl.vehicle.battery_for` to fly at
+  cruise speed from the robots' start to the mission's end with a 1.5 margin, as the
+  demo's kinematic bodies never run flat) and the `drivers.config.make_driver` config the
+  robot uses to reach it. Deploy and the robots processes compute the same plan from the
+  same setup.
 - `DrivenMissionRobot`: a `MissionRobot` whose travel (`_travel_to`) and idle patrol go
   through the driver; its published position is the vehicle's (x, y) from the driver's
-  state stream. A lost link (simulator gone) fails the subtask in progress with the
-  driver's reason, and the robot stops itself so that its liveliness token vanishes like
-  any robot failure.
+  state stream. A goto the vehicle refuses or does not finish (battery empty, mode
+  change refused, timeout) is tried `TRAVEL_ATTEMPTS` times, then the subtask fails with
+  the driver's reason (`travel failed: ...`) — the robot never claims to be where it is
+  not. A lost link (simulator gone) fails the subtask in progress with the driver's
+  reason, and the robot stops itself so that its liveliness token vanishes like any
+  robot failure.
 """
 
 from __future__ import annotations
@@ -25,10 +31,16 @@ from dataclasses import dataclass
 from typing import Any
 
 from actors.mission_robot import MissionRobot
-from protocols.messages import Position
+from protocols.messages import Dispatch, Position
 
 SIMULATORS = {"uheli": "copter", "uav": "copter", "dog": "quadruped"}
 DEFAULT_BASE_PORT = 15760
+TRAVEL_ATTEMPTS = 3
+BATTERY_MARGIN = 1.5
+
+
+class TravelFailed(Exception):
+    """The vehicle did not get to a subtask's location; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -44,10 +56,13 @@ class Vehicle:
 
 def vehicle_plan(setup: Any, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle]:
     """The simulated vehicles of a setup (see module docstring)."""
+    from actors.mission_process import start_lead_s
     from drivers.geo import offset
     from drivers.sitl.server import DEFAULT_HOME
+    from drivers.sitl.vehicle import battery_for
 
     speedup = setup.clock.speedup
+    flight_s = setup.duration_s + start_lead_s("robots-", "simulated") * speedup
     origin = {"lat": DEFAULT_HOME.lat, "lon": DEFAULT_HOME.lon, "alt": DEFAULT_HOME.alt}
     plan: list[Vehicle] = []
     for robot in setup.config.robots:
@@ -62,15 +77,17 @@ def vehicle_plan(setup: Any, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle
             home = offset(DEFAULT_HOME, y, x)
             argv = ("sitl", "--type", "copter", "--port", str(port), "--sysid",
                     str(len(plan) % 254 + 1), "--speed", repr(robot.speed), "--speedup",
-                    repr(speedup), f"--home={home.lat!r},{home.lon!r},{home.alt!r}")
+                    repr(speedup), f"--home={home.lat!r},{home.lon!r},{home.alt!r}",
+                    "--battery-mah",
+                    repr(round(battery_for("copter", robot.speed, flight_s, BATTERY_MARGIN))))
             driver = {"id": robot.robot_id, "driver": "mavlink", "vehicle_type": "copter",
                       "connection": f"tcp:127.0.0.1:{port}", "max_speed": robot.speed,
                       "origin": origin, "time_scale": speedup}
         else:
             argv = ("quadruped-sim", "--port", str(port), "--speedup", repr(speedup),
-                    f"--x={x!r}", f"--y={y!r}")
+                    f"--x={x!r}", f"--y={y!r}", "--max-speed", repr(robot.speed))
             driver = {"id": robot.robot_id, "driver": "quadruped", "port": port,
-                      "time_scale": speedup}
+                      "time_scale": speedup, "max_speed": robot.speed}
         plan.append(Vehicle(robot.robot_id, simulator, port, argv, driver))
     return plan
 
@@ -124,13 +141,40 @@ class DrivenMissionRobot(MissionRobot):
         async for state in self.driver.states():
             self.position = Position(x=state.x, y=state.y, z=self.position.z)
 
+    async def execute(self, dispatch: Dispatch) -> None:
+        """The mission robot's execution; a travel the vehicle did not make fails it."""
+        try:
+            await super().execute(dispatch)
+        except TravelFailed as error:
+            self.log.warning("robot.travel_failed", subtask=dispatch.subtask.subtask_id,
+                             reason=str(error))
+            self._progress(dispatch, "failed", 0.0, f"travel failed: {error}")
+
+    async def _apply(self, dispatch: Dispatch) -> tuple[str, str]:
+        state, detail = await super()._apply(dispatch)
+        if state == "failed" and " m from " in detail:  # where were we, by whose account?
+            location = dispatch.subtask.location
+            vehicle = self.driver.state
+            self.log.warning("robot.apply_out_of_range", detail=detail,
+                             position=(round(self.position.x), round(self.position.y)),
+                             vehicle=(round(vehicle.x), round(vehicle.y)),
+                             location=location and (round(location.x), round(location.y)))
+        return state, detail
+
     async def _travel_to(self, target: Position) -> None:
         from drivers.base import Site
 
-        outcome = await self.driver.goto(Site(target.x, target.y), speed=self.spec.speed,
-                                         tolerance=2.0)
-        if not outcome.ok and self.driver.failed.is_set():
-            raise RuntimeError(f"vehicle lost: {self.driver.failure_reason}")
+        outcome = None
+        for _attempt in range(TRAVEL_ATTEMPTS):
+            outcome = await self.driver.goto(Site(target.x, target.y), speed=self.spec.speed,
+                                             tolerance=2.0)
+            if outcome.ok:
+                return
+            if self.driver.failed.is_set():
+                raise RuntimeError(f"vehicle lost: {self.driver.failure_reason}")
+            await asyncio.sleep(0.2)
+        assert outcome is not None
+        raise TravelFailed(f"{outcome.status}: {outcome.reason}")
 
     async def _patrol_loop(self) -> None:
         """While idle, fly the patrol loop through the driver (a dispatch supersedes it)."""

@@ -4,7 +4,7 @@
 
     {"id": "uav1", "driver": "mavlink", "connection": "tcp:127.0.0.1:5770",
      "vehicle_type": "copter", "origin": "-35.363261,149.165230,584", "time_scale": 10}
-    {"id": "dog1", "driver": "quadruped", "host": "127.0.0.1", "port": 9100}
+    {"id": "dog1", "driver": "quadruped", "host": "127.0.0.1", "port": 9100, "max_speed": 2.0}
     {"id": "ugv9", "driver": "kinematic", "start": [0, 0, 0], "max_speed": 2.0}
 
 Unknown keys are an error naming them. `spawn_sitl` / `spawn_quadruped_sim` start
@@ -14,8 +14,10 @@ construct `SitlServer` / `QuadrupedServer` and `await server.start()`).
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
+from dataclasses import replace
 from typing import Any
 
 from drivers.base import Driver, Site
@@ -28,7 +30,7 @@ ALLOWED = {
                          "command_retries", "connect_timeout", "source_system",
                          "local_origin", "position_timeout"},
     "quadruped": COMMON | {"host", "port", "control_period", "reply_timeout", "retries",
-                           "max_silent"},
+                           "max_silent", "max_speed"},
     "kinematic": COMMON | {"start", "max_speed", "aerial", "legged", "period", "endurance_s"},
 }
 
@@ -66,8 +68,14 @@ def make_driver(config: dict[str, Any]) -> Driver:
             options["local_origin"] = _origin(options["local_origin"])
         return MavlinkDriver(robot_id, connection, **options)
     if kind == "quadruped":
+        from drivers.quadruped.codec import DEFAULT_LIMITS
         from drivers.quadruped.driver import QuadrupedDriver
 
+        if "max_speed" in options:  # the robot's forward limit (its simulator's --max-speed)
+            top = float(options.pop("max_speed"))
+            if not math.isfinite(top) or top <= 0:
+                raise ValueError(f"quadruped max_speed must be positive m/s, got {top!r}")
+            options["limits"] = replace(DEFAULT_LIMITS, vx=top)
         return QuadrupedDriver(robot_id, **options)
     from drivers.kinematic import KinematicDriver
 

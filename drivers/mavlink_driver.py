@@ -9,9 +9,11 @@ STATUSTEXT reason. Motion: GUIDED mode and SET_POSITION_TARGET_GLOBAL_INT while 
 vehicle has a fresh global fix, SET_POSITION_TARGET_LOCAL_NED otherwise, re-sent each
 second until within tolerance; routes: see `drivers.mavlink_actions`.
 
-Telemetry (`drivers.mavlink_telemetry`, the base class): GLOBAL_POSITION_INT and
-LOCAL_POSITION_NED are combined by `drivers.mavlink_position.PositionTracker` (global
-while fresh, else local NED; invalid values are ignored and logged with the reason).
+Telemetry (`drivers.mavlink_telemetry`, the base class): the driver requests only the
+streams it reads (`STREAM_RATES_HZ`: positions 4 Hz, status and attitude 1 Hz, VFR_HUD
+off). GLOBAL_POSITION_INT and LOCAL_POSITION_NED are combined by
+`drivers.mavlink_position.PositionTracker` (global while fresh, else local NED; invalid
+values are ignored and logged with the reason).
 Either message is enough to connect.
 
 Coordinates: sites are world ENU metres around `origin` (a GeoPoint; default the
@@ -40,6 +42,14 @@ log = structlog.get_logger(__name__)
 
 MAV_RESULT = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
 TARGET_MASK_POSITION = 0b0000_1111_1111_1000  # use x/y/z only
+# Position at 4 Hz (GLOBAL_POSITION_INT, LOCAL_POSITION_NED), battery and attitude at 1 Hz,
+# no VFR_HUD (EXTRA2: nothing we read). 0 stops a stream.
+STREAM_RATES_HZ = {
+    mavlink.MAV_DATA_STREAM_POSITION: 4,
+    mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: 1,
+    mavlink.MAV_DATA_STREAM_EXTRA1: 1,
+    mavlink.MAV_DATA_STREAM_EXTRA2: 0,
+}
 
 
 class CommandRefused(Exception):
@@ -131,8 +141,11 @@ class MavlinkDriver(MavlinkTelemetry):
         self._tasks.append(asyncio.get_running_loop().create_task(coro))
 
     def _request_streams(self) -> None:
+        """Ask for the telemetry we use, at the rates we need (per link, as ArduPilot's SRn
+        parameters): every stream we do not read costs decoding time on a loaded host."""
         assert self.target is not None
-        self.link.send("request_data_stream", *self.target, mavlink.MAV_DATA_STREAM_ALL, 4, 1)
+        for stream, rate in STREAM_RATES_HZ.items():
+            self.link.send("request_data_stream", *self.target, stream, rate, 1 if rate else 0)
 
     async def _watch_heartbeat(self) -> None:
         loop = asyncio.get_running_loop()
@@ -255,6 +268,10 @@ class MavlinkDriver(MavlinkTelemetry):
             await self._airborne(self._site_height(site))
             if speed is not None:
                 await self.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, speed, -1)
+            # Always command the site, even when we seem to be there already: the target
+            # of a superseded goto stays in force on the vehicle, and our position may be a
+            # telemetry period old.
+            self._send_site_target(site, self._site_height(site))
             while not self._arrived(site, self._site_height(site), tolerance):
                 height = self._site_height(site)  # the frame may change (global fix lost)
                 if not self.armed or self.mode != "GUIDED":  # e.g. auto-disarmed, pilot took over

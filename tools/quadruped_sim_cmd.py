@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import sys
+from dataclasses import replace
 
 from actors.logs import configure_logging
+from drivers.quadruped.codec import DEFAULT_LIMITS
 from drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
 from tools.stop_signals import until_stop_signal
 
@@ -22,11 +25,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--x", type=float, default=0.0, help="start east, metres")
     parser.add_argument("--y", type=float, default=0.0, help="start north, metres")
     parser.add_argument("--yaw", type=float, default=0.0, help="start yaw, rad CCW from east")
+    parser.add_argument("--max-speed", type=float, default=DEFAULT_LIMITS.vx,
+                        help=f"forward speed limit, m/s (default {DEFAULT_LIMITS.vx:g}, table S2)")
 
 
 async def serve(args: argparse.Namespace) -> None:
     server = QuadrupedServer(host=args.host, port=args.port, speedup=args.speedup,
-                             x=args.x, y=args.y, yaw=args.yaw)
+                             x=args.x, y=args.y, yaw=args.yaw,
+                             limits=replace(DEFAULT_LIMITS, vx=args.max_speed))
     await server.start()
     print(f"quadruped-sim listening on {args.host}:{server.port} (speedup {args.speedup})",
           flush=True)
@@ -39,6 +45,8 @@ async def serve(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         configure_logging(args.log_level)
+        if not math.isfinite(args.max_speed) or args.max_speed <= 0:
+            raise ValueError(f"--max-speed must be a positive number, got {args.max_speed!r}")
         asyncio.run(serve(args))
     except (ValueError, OSError) as exc:
         print(f"ltlswarm quadruped-sim: {exc}", file=sys.stderr)

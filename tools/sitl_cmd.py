@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="maximum ground speed in m/s (table S2: 2.0)")
     parser.add_argument("--speedup", "--time-scale", dest="speedup", type=float, default=1.0,
                         help="simulated seconds per wall second (default 1)")
+    parser.add_argument("--battery-mah", type=float, default=10_000.0,
+                        help="battery capacity in mAh (default 10000: a copter flies ~10 "
+                             "simulated minutes at 15 m/s)")
     parser.add_argument("--log-level", default="info",
                         help="debug, info, warning or error (JSON lines on stderr)")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
@@ -44,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 async def serve(args: argparse.Namespace) -> None:
     home = parse_geo(args.home) if args.home else DEFAULT_HOME
     server = SitlServer(args.type, args.instance, home=home, speed=args.speed,
-                        speedup=args.speedup, host=args.host, port=args.port, sysid=args.sysid)
+                        speedup=args.speedup, host=args.host, port=args.port, sysid=args.sysid,
+                        battery_mah=args.battery_mah)
     await server.start()
     for endpoint in args.udp_out:
         await server.add_udp(endpoint, listen=False)
@@ -65,8 +69,8 @@ def run(args: argparse.Namespace) -> int:
             instance_port(args.instance)
         if args.home:
             parse_geo(args.home)
-        if not args.speed > 0 or not args.speedup > 0:
-            raise ValueError("--speed and --speedup must be positive")
+        if not args.speed > 0 or not args.speedup > 0 or not args.battery_mah > 0:
+            raise ValueError("--speed, --speedup and --battery-mah must be positive")
         asyncio.run(serve(args))
     except (ValueError, OSError) as exc:
         print(f"ltlswarm sitl: {exc}", file=sys.stderr)

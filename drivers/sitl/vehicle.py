@@ -76,6 +76,27 @@ class Battery:
         self.used_mah = min(self.capacity_mah, self.used_mah + current_a * dt * 1000.0 / 3600.0)
 
 
+def draw_amps(vehicle_type: str, armed: bool, landed: bool, ground_speed: float) -> float:
+    """Current the vehicle draws (A): idle, armed on the ground, or moving at a speed."""
+    if not armed:
+        return 0.5
+    if vehicle_type == "copter":
+        return 2.0 if landed else 15.0 + 3.0 * ground_speed
+    return 1.0 + 2.0 * ground_speed
+
+
+def battery_for(vehicle_type: str, speed: float, seconds: float, margin: float = 1.5) -> float:
+    """Capacity (mAh) that keeps a vehicle moving at `speed` m/s (a copter: flying) for
+    `seconds` simulated seconds, times `margin`."""
+    if vehicle_type not in MODES:
+        raise ValueError(f"vehicle_type must be copter or rover, got {vehicle_type!r}")
+    for name, value in (("speed", speed), ("seconds", seconds), ("margin", margin)):
+        if not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{name} must be a positive number, got {value!r}")
+    amps = draw_amps(vehicle_type, True, False, speed)
+    return amps * seconds * 1000.0 / 3600.0 * margin
+
+
 @dataclass
 class SimVehicle:
     """An ArduPilot-like copter or rover. Units: metres, seconds, m/s, NED."""
@@ -250,12 +271,7 @@ class SimVehicle:
         self._auto_disarm()
 
     def _drain(self, dt: float) -> None:
-        if not self.armed:
-            current = 0.5
-        elif self.is_copter:
-            current = 2.0 if self.landed else 15.0 + 3.0 * self.ground_speed
-        else:
-            current = 1.0 + 2.0 * self.ground_speed
+        current = draw_amps(self.vehicle_type, self.armed, self.landed, self.ground_speed)
         self.battery.drain(current, dt)
 
     def _move(self, dt: float) -> None:

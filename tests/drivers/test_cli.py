@@ -34,6 +34,9 @@ def keep_logging_config() -> Iterator[None]:
     (["quadruped-sim", "--port", "-1"], "port must be in 0..65535"),
     (["quadruped-sim", "--x", "nan"], "start x must be a finite number"),
     (["quadruped-sim", "--yaw", "inf"], "start yaw must be a finite number"),
+    (["sitl", "--battery-mah", "0"], "--battery-mah must be positive"),
+    (["quadruped-sim", "--max-speed", "0"], "--max-speed must be a positive number"),
+    (["quadruped-sim", "--max-speed", "nan"], "--max-speed must be a positive number"),
 ])
 def test_bad_options_exit_2_with_reason(argv: list[str], message: str,
                                         capsys: pytest.CaptureFixture[str]) -> None:

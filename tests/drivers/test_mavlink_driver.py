@@ -131,6 +131,23 @@ async def test_stop_cancels_goto_and_holds(copter: SitlServer) -> None:
     await driver.close()
 
 
+async def test_goto_where_we_seem_to_be_overrides_a_superseded_target(copter: SitlServer) -> None:
+    """A goto to the reported position, superseding a goto far away, stops the vehicle there
+    (the old target must not stay in force because the site looked reached)."""
+    driver = await connected(copter)
+    assert (await driver.goto(Site(0.0, 0.0, 10.0))).ok  # airborne first
+    far = Site(400.0, 0.0, 10.0)
+    task = asyncio.create_task(driver.goto(far))
+    await driver.wait_for_state(lambda s: s.x > 5, 20.0)
+    here = Site(driver.state.x, driver.state.y)
+    result = await driver.goto(here, tolerance=50.0)  # "arrived" at once by telemetry
+    assert result.ok, result
+    assert (await task).status is OutcomeStatus.CANCELLED
+    await asyncio.sleep(3.0)  # 30 simulated seconds: the old target is 400 m away
+    assert true_distance(copter, driver, here) <= 10.0
+    await driver.close()
+
+
 async def test_silent_vehicle_is_link_lost_after_five_heartbeats(copter: SitlServer) -> None:
     """When HEARTBEATs stop (link up, telemetry flowing), link-lost fires after 5 periods."""
     driver = await connected(copter)

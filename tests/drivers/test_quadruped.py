@@ -18,6 +18,7 @@ from drivers.quadruped.codec import (
     MAX_FRAME,
     FrameDecoder,
     FrameTooLarge,
+    Limits,
     ProtocolError,
     decode_body,
     encode_frame,
@@ -228,6 +229,35 @@ async def test_driver_goto_over_the_bridge(quadruped: QuadrupedServer) -> None:
         assert robot.velocity == (0.0, 0.0, 0.0)
     assert quadruped.robot.watchdog_stops == 0  # the loop never let the watchdog fire
     await driver.close()
+
+
+async def test_configured_speed_limit_is_used_by_robot_and_driver() -> None:
+    """A faster robot (--max-speed 4.5, driver max_speed 4.5) walks a straight leg at about
+    4.5 m/s of simulated time; the table S2 default caps it at 2 m/s."""
+    from drivers.config import make_driver
+
+    times = {}
+    for top in (2.0, 4.5):
+        server = QuadrupedServer(port=0, speedup=10.0, limits=Limits(vx=top))
+        await server.start()
+        driver = make_driver({"id": "dog", "driver": "quadruped", "port": server.port,
+                              "time_scale": 10.0, "max_speed": top})
+        assert (await driver.connect()).ok
+        start = server.robot.time_s
+        assert (await driver.goto(Site(120.0, 0.0), tolerance=2.0)).ok
+        times[top] = server.robot.time_s - start
+        await driver.close()
+        await server.close()
+    assert 120.0 / 2.0 <= times[2.0] <= 120.0 / 2.0 + 15.0
+    assert 120.0 / 4.5 <= times[4.5] <= 120.0 / 4.5 + 15.0
+
+
+def test_driver_config_refuses_a_bad_speed_limit() -> None:
+    """make_driver names a non-positive quadruped max_speed."""
+    from drivers.config import make_driver
+
+    with pytest.raises(ValueError, match="max_speed must be positive"):
+        make_driver({"id": "dog", "driver": "quadruped", "max_speed": -1})
 
 
 async def test_driver_skills_and_refusals(quadruped: QuadrupedServer) -> None:

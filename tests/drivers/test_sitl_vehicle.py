@@ -7,7 +7,15 @@ import math
 import pytest
 
 from drivers.geo import GeoPoint, displacement, offset
-from drivers.sitl.vehicle import NAV_TAKEOFF, NAV_WAYPOINT, MissionItem, Refusal, SimVehicle
+from drivers.sitl.vehicle import (
+    NAV_TAKEOFF,
+    NAV_WAYPOINT,
+    Battery,
+    MissionItem,
+    Refusal,
+    SimVehicle,
+    battery_for,
+)
 
 HOME = GeoPoint(-35.363261, 149.165230, 584.0)
 
@@ -113,6 +121,40 @@ def test_empty_battery_lands_copter() -> None:
     run(vehicle, 15)
     assert vehicle.mode == "LAND"
     assert vehicle.landed
+
+
+@pytest.mark.parametrize(("vehicle_type", "speed"), [("copter", 15.0), ("copter", 10.0),
+                                                     ("rover", 4.0)])
+def test_battery_for_lasts_the_asked_flight_and_not_much_longer(vehicle_type: str,
+                                                                 speed: float) -> None:
+    """A vehicle with `battery_for(speed, T, margin=1)` moving at `speed` runs flat at T
+    (a copter a little later: its climb draws less): simulated until empty."""
+    seconds = 300.0
+    vehicle = SimVehicle(vehicle_type, HOME, max_speed=speed,
+                         battery=Battery(capacity_mah=battery_for(vehicle_type, speed, seconds,
+                                                                  margin=1.0)))
+    vehicle.set_mode("GUIDED")
+    vehicle.arm()
+    if vehicle_type == "copter":
+        vehicle.takeoff(10.0)
+        run(vehicle, 10)  # the climb draws the hover current only
+    vehicle.set_position_target(1e6, 0.0, -10.0 if vehicle_type == "copter" else None)
+    flown = 10.0 if vehicle_type == "copter" else 0.0
+    while vehicle.battery.remaining > 0 and flown < 2 * seconds:
+        vehicle.step(0.1)
+        flown += 0.1
+    assert seconds - 1.0 <= flown <= seconds + 10.0
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("copter", 10.0, 0.0), "seconds must be a positive"),
+    (("copter", float("nan"), 60.0), "speed must be a positive"),
+    (("boat", 10.0, 60.0), "vehicle_type must be"),
+])
+def test_battery_for_refuses_bad_input(args: tuple, message: str) -> None:
+    """Non-positive or non-finite figures and unknown vehicle types are refused by name."""
+    with pytest.raises(ValueError, match=message):
+        battery_for(*args)
 
 
 def test_mission_flown_in_order() -> None:
