@@ -13,9 +13,10 @@ deploy; wheeled and tracked ground robots keep their kinematic body.
   demo's kinematic bodies never run flat) and the `drivers.config.make_driver` config the
   robot uses to reach it. Deploy and the robots processes compute the same plan from the
   same setup.
-- `DrivenMissionRobot`: a `MissionRobot` whose travel (`_travel_to`) and idle patrol go
-  through the driver; its published position is the vehicle's (x, y) from the driver's
-  state stream. A goto the vehicle refuses or does not finish (battery empty, mode
+- `DrivenMissionRobot`: a `MissionRobot` whose travel (`_travel_to`) and idle moves go
+  through the driver (`_idle_loop`: the patrol loop, or back to base while its edge is
+  silent, as MissionRobot's rendezvous); its published position is the vehicle's (x, y)
+  from the driver's state stream. A goto the vehicle refuses or does not finish (battery empty, mode
   change refused, timeout) is tried `TRAVEL_ATTEMPTS` times, then the subtask fails with
   the driver's reason (`travel failed: ...`) — the robot never claims to be where it is
   not. A lost link (simulator gone) fails the subtask in progress with the driver's
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +38,7 @@ from protocols.messages import Dispatch, Position
 SIMULATORS = {"uheli": "copter", "uav": "copter", "dog": "quadruped"}
 DEFAULT_BASE_PORT = 15760
 TRAVEL_ATTEMPTS = 3
+IDLE_TOLERANCE_M = 3.0  # patrol waypoints and the base count as reached this close
 BATTERY_MARGIN = 1.5
 
 
@@ -112,7 +115,7 @@ class DrivenMissionRobot(MissionRobot):
         self.driver_config = dict(driver_config)
         self.driver: Any = None
         self._route = self.patrol
-        self.patrol = ()  # MissionRobot's kinematic patrol is replaced by _patrol_loop
+        self.patrol = ()  # MissionRobot's kinematic patrol is replaced by _idle_loop
 
     async def on_start(self) -> None:
         from drivers.config import make_driver
@@ -127,8 +130,7 @@ class DrivenMissionRobot(MissionRobot):
         if outcome is None or not outcome.ok:
             raise RuntimeError(f"{self.actor_id}: no vehicle ({outcome and outcome.reason})")
         self.spawn(self._follow_states())
-        if self._route:
-            self.spawn(self._patrol_loop())
+        self.spawn(self._idle_loop())
         await super().on_start()
 
     async def on_stop(self) -> None:
@@ -176,19 +178,47 @@ class DrivenMissionRobot(MissionRobot):
         assert outcome is not None
         raise TravelFailed(f"{outcome.status}: {outcome.reason}")
 
-    async def _patrol_loop(self) -> None:
-        """While idle, fly the patrol loop through the driver (a dispatch supersedes it)."""
+    def _patrol_step(self) -> None:
+        """The kinematic patrol and return-to-base of MissionRobot move `position` by
+        themselves; here the vehicle moves (`_idle_loop`) and the driver tells us where."""
+
+    def _idle_goal(self, waypoint: int) -> tuple[float, float, bool] | None:
+        """Where an idle robot goes: (x, y, returning) — its base while the edge is silent
+        (the rendezvous of MissionRobot), else the patrol's next waypoint; None: stay."""
+        if self.edge_silent():
+            x, y = self.spec.position[0], self.spec.position[1]
+            if math.dist((x, y), (self.position.x, self.position.y)) < IDLE_TOLERANCE_M:
+                return None
+            return x, y, True
+        if not self._route:
+            return None
+        x, y = self._route[waypoint % len(self._route)]
+        return x, y, False
+
+    async def _idle_loop(self) -> None:
+        """While idle, go where `_idle_goal` says through the driver; a dispatch supersedes
+        it, and so does a change of goal (the edge heard again, or lost)."""
         from drivers.base import Site
 
         waypoint = 0
         while not self.driver.failed.is_set():
-            if self.current is not None:
+            goal = None if self.current is not None else self._idle_goal(waypoint)
+            if goal is None:
+                if self.current is None:
+                    self.mode, self.speed = "idle", 0.0
                 await asyncio.sleep(0.2)
                 continue
-            x, y = self._route[waypoint % len(self._route)]
+            x, y, returning = goal
             self.mode, self.speed = "moving", self.spec.speed
-            outcome = await self.driver.goto(Site(x, y), speed=self.spec.speed, tolerance=3.0)
-            if outcome.ok:
+            trip = asyncio.ensure_future(
+                self.driver.goto(Site(x, y), speed=self.spec.speed, tolerance=IDLE_TOLERANCE_M))
+            while not trip.done():
+                await asyncio.wait({trip}, timeout=0.2)
+                if not trip.done() and self.current is None and self.edge_silent() != returning:
+                    trip.cancel()  # the goal changed; the next goto supersedes this one
+            if trip.cancelled():
+                continue
+            if trip.result().ok and not returning:
                 waypoint += 1
-            else:
+            elif not trip.result().ok:
                 await asyncio.sleep(0.2)

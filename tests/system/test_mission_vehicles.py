@@ -118,3 +118,69 @@ async def test_lost_link_during_travel_stops_the_robot(setup) -> None:  # type: 
     with pytest.raises(RuntimeError, match="vehicle lost: no HEARTBEAT"):
         await robot.execute(_dispatch(robot))
     assert driver.calls == 1
+
+
+class _MovingDriver(_Driver):
+    """Gotos take a moment and move the robot there (its position follows, as from states)."""
+
+    def __init__(self, robot_holder: list[DrivenMissionRobot]) -> None:
+        super().__init__([])
+        self.sites: list[tuple[float, float]] = []
+        self.holder = robot_holder
+
+    async def goto(self, site: Any, **_options: Any) -> Outcome:
+        import asyncio
+
+        self.sites.append((site.x, site.y))
+        await asyncio.sleep(0.05)
+        robot = self.holder[0]
+        robot.position = Position(x=site.x, y=site.y, z=robot.position.z)
+        return Outcome.success("goto")
+
+
+async def _idle_sites(setup, robot_type: str, silent: bool, seconds: float = 0.6):  # type: ignore[no-untyped-def]
+    import asyncio
+
+    spec = next(r for r in setup.config.robots if r.robot_type == robot_type)
+    robot = DrivenMissionRobot.adopt(setup.robot(spec), {"driver": "mavlink"})
+    holder = [robot]
+    driver = _MovingDriver(holder)
+    robot.driver = driver
+    robot.position = Position(x=spec.position[0] + 100.0, y=spec.position[1], z=0.0)
+    robot.edge_silent = lambda: silent  # type: ignore[method-assign]
+    loop = asyncio.ensure_future(robot._idle_loop())
+    await asyncio.sleep(seconds)
+    loop.cancel()
+    return spec, robot, driver.sites
+
+
+async def test_idle_aircraft_patrols_and_goes_home_when_its_edge_is_silent(setup) -> None:  # type: ignore[no-untyped-def]
+    """An idle driven aircraft flies its patrol waypoints in turn; while its edge is silent it
+    flies to its base instead and stays there (the rendezvous of MissionRobot)."""
+    spec, robot, sites = await _idle_sites(setup, "uav", silent=False)
+    route = robot._route
+    assert len(sites) >= 4 and sites[:4] == [tuple(p) for p in route[:4]]
+    spec, robot, sites = await _idle_sites(setup, "uav", silent=True)
+    assert sites == [(spec.position[0], spec.position[1])]
+    assert robot.mode == "idle"
+
+
+async def test_idle_quadruped_waits_and_walks_home_when_its_edge_is_silent(setup) -> None:  # type: ignore[no-untyped-def]
+    """A driven legged robot has no patrol: idle, it stays put; cut off, it walks home."""
+    _spec, _robot, sites = await _idle_sites(setup, "dog", silent=False)
+    assert sites == []
+    spec, _robot, sites = await _idle_sites(setup, "dog", silent=True)
+    assert sites == [(spec.position[0], spec.position[1])]
+
+
+def test_driven_robot_never_moves_its_position_by_itself(setup) -> None:  # type: ignore[no-untyped-def]
+    """MissionRobot's kinematic patrol / return-to-base step is off for a driven robot: only
+    the driver's states move it."""
+    spec = next(r for r in setup.config.robots if r.robot_type == "uav")
+    robot = DrivenMissionRobot.adopt(setup.robot(spec), {"driver": "mavlink"})
+    robot.position = Position(x=500.0, y=500.0, z=0.0)
+    robot.edge_silent = lambda: True  # type: ignore[method-assign]
+    for _ in range(3):
+        robot._patrol_step()
+        time.sleep(0.05)
+    assert (robot.position.x, robot.position.y) == (500.0, 500.0)
