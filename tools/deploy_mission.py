@@ -17,6 +17,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from actors.mission_process import (
@@ -47,7 +48,8 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         if deploy.faults:
             from actors.mission_faults import fault_schedule
 
-            fault_schedule(setup.faults, None)  # a bad [faults] table is refused here
+            # a bad [faults] table is refused here (link faults read the swarm from the run)
+            fault_schedule(setup.faults, SimpleNamespace(setup=setup))
         vehicles = []
         if deploy.vehicles == "simulated":
             from actors.mission_vehicles import vehicle_plan

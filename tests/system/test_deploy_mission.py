@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -45,12 +46,14 @@ def setup():  # type: ignore[no-untyped-def]
 
 
 def test_shipped_configs_load() -> None:
-    """plant.toml and its easy/medium variants load and name existing scenarios."""
+    """plant.toml and its easy/medium variants load and name existing scenarios; the shipped
+    plant.toml flies and walks simulated vehicles."""
     for name in ("plant", "plant_easy", "plant_medium"):
         path = ROOT / "configs" / "deploy" / f"{name}.toml"
         assert is_mission_config(path)
         deploy = load_mission_deploy(path)
         assert deploy.scenario.is_file() and deploy.speedup > 0
+    assert load_mission_deploy(ROOT / "configs" / "deploy" / "plant.toml").vehicles == "simulated"
     assert not is_mission_config(ROOT / "configs" / "deploy" / "local.toml")
 
 
@@ -293,17 +296,35 @@ def _assert_nothing_left(pids: dict[str, int]) -> None:
     assert _group_members(group) == []
 
 
+def _simulated(setup) -> tuple[list[Any], str]:  # type: ignore[no-untyped-def]
+    """The vehicle plan on free ports, and the config lines that select it."""
+    from actors.mission_vehicles import vehicle_plan
+
+    plan = vehicle_plan(setup, free_port() // 2 + 20000)
+    return plan, f'vehicles = "simulated"\nsim_base_port = {plan[0].port}\n'
+
+
 @pytest.mark.slow
-@pytest.mark.timeout(240)
-def test_deployment_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
-    """A shortened hard mission deployed as 14 processes: the recorder's report has the
-    demo's tasks found, completed share and violations within noise; nothing is left."""
+@pytest.mark.timeout(260)
+def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
+    """A shortened hard mission deployed as the shipped plant.toml runs it: 14 mission
+    processes plus one MAVLink copter sim per aircraft and one quadruped sim per legged
+    robot. Every driven robot connects, the report has the demo's tasks found, completed
+    share and violations within noise, and every process (simulators too) is gone."""
+    plan, extra = _simulated(setup)
+    types = {r.robot_id: r.robot_type for r in setup.config.robots}
+    assert {types[v.robot_id] for v in plan} == {"uheli", "uav", "dog"}
+    assert len(plan) == sum(t in ("uheli", "uav", "dog") for t in types.values())
     run_dir = tmp_path / "deploy"
-    deploy = _start(tmp_path, free_port(), run_dir, DURATION)
-    pids = _read_pids(deploy, 1 + len(process_names(setup)))
-    out, _ = deploy.communicate(timeout=180)
+    deploy = _start(tmp_path, free_port(), run_dir, DURATION, extra, startup=30.0)
+    pids = _read_pids(deploy, 1 + len(plan) + len(process_names(setup)))
+    assert sorted(n for n in pids if n.startswith("sim-")) == sorted(
+        f"sim-{v.robot_id}" for v in plan)
+    out, _ = deploy.communicate(timeout=200)
     assert deploy.returncode == 0, out
     _assert_nothing_left(pids)
+    robot_logs = "".join(p.read_text() for p in (run_dir / "logs").glob("robots-*.log"))
+    assert "no vehicle" not in robot_logs and "mavlink_connected" in robot_logs
     demo_dir = tmp_path / "demo"
     demo = subprocess.run(
         [sys.executable, "-m", "tools.cli", "demo", "--scenario", str(SCENARIO), "--speedup",
@@ -316,6 +337,8 @@ def test_deployment_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ig
     report = json.loads((run_dir / "report.json").read_text())
     assert report["meta"]["scenario"] == "plant_hard"
     assert report["world"], "the world's ground truth reached the report"
+    assert (ours["found"], ours["completed"]) == (
+        report["tasks"]["found"], report["tasks"]["completed"])  # counted at the end
     assert ours["found"] > 0 and theirs["found"] > 0
     assert abs(ours["found"] - theirs["found"]) <= max(3, 0.25 * theirs["found"])
     assert abs(ours["success_rate"] - theirs["success_rate"]) <= 0.3
@@ -326,12 +349,13 @@ def test_deployment_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ig
 @pytest.mark.slow
 @pytest.mark.timeout(180)
 def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
-    """zenoh-cli decodes the deployment's traffic; SIGINT to deploy stops all 15 processes
-    (router included) and empties their process group."""
+    """zenoh-cli decodes the deployment's traffic; SIGINT to deploy stops all 35 processes
+    (router and vehicle simulators included) and empties their process group."""
     port = free_port()
-    deploy = _start(tmp_path, port, tmp_path / "run", 3600.0)
+    plan, extra = _simulated(setup)
+    deploy = _start(tmp_path, port, tmp_path / "run", 3600.0, extra)
     try:
-        pids = _read_pids(deploy, 1 + len(process_names(setup)))
+        pids = _read_pids(deploy, 1 + len(plan) + len(process_names(setup)))
         watcher = subprocess.Popen(
             [str(ZENOH_CLI), "--connect", f"tcp/127.0.0.1:{port}", "--cfg",
              "scouting/multicast/enabled:false", "subscribe", "-k", "ltlswarm/**",
@@ -366,27 +390,15 @@ def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, set
 
 @pytest.mark.slow
 @pytest.mark.timeout(200)
-def test_simulated_vehicles_fly_and_walk_the_mission(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
-    """vehicles = "simulated": one MAVLink copter sim per aircraft and one quadruped sim per
-    legged robot, each its own process; every driven robot connects, the mission reports
-    tasks, and every process (simulators too) is gone at the end."""
-    from actors.mission_vehicles import vehicle_plan
-
-    plan = vehicle_plan(setup, free_port() // 2 + 20000)
-    types = {r.robot_id: r.robot_type for r in setup.config.robots}
-    assert {types[v.robot_id] for v in plan} == {"uheli", "uav", "dog"}
-    assert len(plan) == sum(t in ("uheli", "uav", "dog") for t in types.values())
+def test_kinematic_bodies_deploy_the_mission(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
+    """vehicles = "kinematic": the 15 processes alone (no simulators) run a short mission to
+    its report, with no violation, and leave nothing behind."""
     run_dir = tmp_path / "run"
-    base = plan[0].port
-    deploy = _start(tmp_path, free_port(), run_dir, 120.0,
-                    f'vehicles = "simulated"\nsim_base_port = {base}\n', startup=30.0)
-    pids = _read_pids(deploy, 1 + len(plan) + len(process_names(setup)))
-    assert sorted(n for n in pids if n.startswith("sim-")) == sorted(
-        f"sim-{v.robot_id}" for v in plan)
+    deploy = _start(tmp_path, free_port(), run_dir, 120.0, 'vehicles = "kinematic"\n')
+    pids = _read_pids(deploy, 1 + len(process_names(setup)))
+    assert not any(n.startswith("sim-") for n in pids)
     out, _ = deploy.communicate(timeout=150)
     assert deploy.returncode == 0, out
     _assert_nothing_left(pids)
-    robot_logs = "".join(p.read_text() for p in (run_dir / "logs").glob("robots-*.log"))
-    assert "no vehicle" not in robot_logs
     summary = json.loads((run_dir / "run_summary.json").read_text())
     assert summary["found"] > 0 and summary["violations"] == 0
