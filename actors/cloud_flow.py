@@ -146,7 +146,9 @@ async def on_task_status(cloud: MissionCloud, msg: TaskStatus) -> None:
     elif msg.state in ("failed", "cancelled"):
         await drop_task(cloud, task, msg.state, msg.detail or f"{msg.state} by {msg.group_id}")
     elif msg.state == "escalated":
-        await escalate(cloud, task, msg.group_id, msg.missing_skills, msg.detail)
+        await escalate(
+            cloud, task, msg.group_id, msg.missing_skills, msg.detail, prefer=msg.prefer_group
+        )
     elif msg.state == "running":
         task.state = "executing"
         await persist(cloud, "task_status", [task])
@@ -262,13 +264,17 @@ async def drop_task(cloud: MissionCloud, task: CloudTask, state: str, cause: str
 
 
 async def escalate(cloud: MissionCloud, task: CloudTask, from_group: str,
-                   missing: tuple[str, ...], detail: str) -> None:
-    """Re-allocate a task its group cannot do to another capable group, else fail it."""
+                   missing: tuple[str, ...], detail: str, prefer: str = "") -> None:
+    """Re-allocate a task its group cannot do to another capable group, else fail it.
+    `prefer`: the group the reporting edge expects to start it soonest (it sees every
+    group's queue of scarce skills, which the cloud's per-group queue does not); used when
+    that group is live, untried and capable, else the search picks among all of them."""
     now = max(0.0, cloud.now())
     tried = tuple(dict.fromkeys((*task.tried, from_group)))
     skills = task.skills | frozenset(missing)
     views = cloud.group_views(now, exclude=set(tried))
     wanted = replace(cloud.to_allocate(task), skills=skills)
+    views = [v for v in views if v.id == prefer and v.can_do(wanted)] or views
     search = functools.partial(best_group_for, budget_s=cloud.settings.escalation_budget_s)
     placement = await cloud.timed("task_reasoning", "escalated", search, wanted, views)
     task.tried, task.skills = tried, skills

@@ -1,7 +1,8 @@
 """Policy helpers of the mission edge (a mixin of `MissionEdge`; no state of its own).
 
 - load balancing: `overload(task)` (a scarce skill queued too deep here while another
-  group is lighter), `_holders`, `_load` (from every group's task_status);
+  group would start the task clearly sooner, its holders' walk included), `_holders`,
+  `_load` (from every group's task_status), `_expected_start`;
 - resources: `_blocked(task)` (searched in vain and known nowhere usable),
   `open_schemes(task)` (scheme ids still open in the dispatcher), `_waiting_on`;
 - robots: `_robot_json` (the dispatcher's view of a member: reserved skills, position),
@@ -20,6 +21,8 @@ from actors.scheme_to_subtasks import offered_skills
 # dispatch policy: robot types offered only the skills nobody else has (see offered_skills)
 RESERVED = {"dog": ("rescue", "fixing", "operation")}
 OVERLOAD = 2.0  # queued tasks per holder of a scarce skill before handing work to others
+HOLDER_TASK_S = 100.0  # a holder's time per queued task: a 40 s rescue + ~250 m at 4.5 m/s
+HANDOFF_MARGIN_S = 100.0  # another group must start that much sooner (one task) to hand off
 FINAL_STATES = ("completed", "failed", "escalated", "cancelled")
 
 
@@ -45,27 +48,63 @@ class EdgePolicy:
     def group_profile(self) -> Any:
         raise NotImplementedError
 
-    def overload(self, task: EdgeTask) -> str:
+    def overload(self, task: EdgeTask) -> tuple[str, str]:
         """Why this group should hand `task` to another: a skill it needs is held by few
-        robots here, queued by at least `OVERLOAD` tasks per holder, and some other group
-        with that skill is at least two tasks per holder lighter; else ""."""
+        robots here and queued by at least `OVERLOAD` tasks per holder, and some other
+        group would start the task at least `HANDOFF_MARGIN_S` sooner (`_task_start`:
+        every needed skill's queue and its holders' travel): (why, that group); else
+        ("", "")."""
         needed = [s for s, _ in self.domain.feature_types[task.task_type].required_skills]
-        for skill in needed:
-            mine = self._load(self.group, skill, exclude=task.task_id) + 1
-            holders = self._holders(self.group, skill)
-            if holders == 0 or mine / holders < OVERLOAD:
-                continue
-            others = [
-                self._load(g, skill) / h
-                for g in {r.group for r in self.config.robots} - {self.group}
-                if (h := self._holders(g, skill)) > 0
-            ]
-            if others and mine / holders - min(others) >= 2.0:
-                return (
-                    f"overloaded: {mine} tasks need {skill} and {holders} robot(s) here have "
-                    f"it; another group has {min(others):.1f} per robot"
-                )
-        return ""
+        deep = [
+            skill
+            for skill in needed
+            if (holders := self._holders(self.group, skill)) > 0
+            and (self._load(self.group, skill, exclude=task.task_id) + 1) / holders >= OVERLOAD
+        ]
+        if not deep:
+            return "", ""
+        here = self._task_start(self.group, needed, task)
+        others = {
+            g: self._task_start(g, needed, task)
+            for g in sorted({r.group for r in self.config.robots} - {self.group})
+        }
+        best = min(others, key=lambda g: others[g], default=None)
+        if best is None or here - others[best] < HANDOFF_MARGIN_S:
+            return "", ""
+        skill = deep[0]
+        why = (
+            f"overloaded: {self._load(self.group, skill, exclude=task.task_id) + 1} tasks need "
+            f"{skill} and {self._holders(self.group, skill)} robot(s) here have it (start in "
+            f"~{here:.0f} s); {best} would start in ~{others[best]:.0f} s"
+        )
+        return why, best
+
+    def _task_start(self, group: str, skills: list[str], task: EdgeTask) -> float:
+        """Rough seconds until `group` could start `task`: the latest over its skills of
+        `_expected_start` with the group's queue for that skill plus this task."""
+        exclude = task.task_id if group == self.group else ""
+        return max(
+            self._expected_start(group, s, self._load(group, s, exclude=exclude) + 1, task.position)
+            for s in skills
+        )
+
+    def _expected_start(
+        self, group: str, skill: str, queued: int, where: tuple[float, float]
+    ) -> float:
+        """Rough seconds until a holder of `skill` in `group` could start a task at `where`
+        with `queued` tasks (this one included) needing it: queue per holder times
+        `HOLDER_TASK_S`, plus the nearest holder's travel from its start (its group's base)."""
+        holders = [
+            r
+            for r in self.config.robots
+            if r.group == group
+            and skill in self.domain.robot_types[r.robot_type].skills
+            and (group != self.group or r.robot_id in self.healthy)
+        ]
+        if not holders:
+            return math.inf
+        travel = min(math.dist(r.position[:2], where) / max(r.speed, 0.1) for r in holders)
+        return (queued - 1) / len(holders) * HOLDER_TASK_S + travel
 
     def _holders(self, group: str, skill: str) -> int:
         robots = [r for r in self.config.robots if r.group == group]
@@ -74,6 +113,9 @@ class EdgePolicy:
         return sum(skill in self.domain.robot_types[r.robot_type].skills for r in robots)
 
     def _load(self, group: str, skill: str, exclude: str = "") -> int:
+        """Open tasks of `group` that need `skill` — or, for a reserved skill (a dog's),
+        any skill of the same reserved family: one dog does them all, one at a time."""
+        family = next((set(v) for v in self.reserved_skills.values() if skill in v), {skill})
         count = 0
         for task_id, (holder, state) in self.task_groups.items():
             if holder != group or task_id == exclude or state in FINAL_STATES:
@@ -81,7 +123,7 @@ class EdgePolicy:
             instance = self.instances.get(task_id)
             kind = instance and self.domain.canonical_feature(instance.task_type)
             if kind in self.domain.feature_types and any(
-                s == skill for s, _ in self.domain.feature_types[kind].required_skills
+                s in family for s, _ in self.domain.feature_types[kind].required_skills
             ):
                 count += 1
         return count
@@ -117,10 +159,32 @@ class EdgePolicy:
         own = sorted(self.domain.robot_types[robot_type].skills)
         return {
             "id": robot_id,
-            "skills": offered_skills(robot_type, own, {} if self.lost else self.reserved_skills),
+            "skills": offered_skills(robot_type, own, self.reserved_skills, self.covered_skills()),
             "position": [float(where[0]), float(where[1])],
             "speed": spec.speed,
         }
+
+    def covered_skills(self) -> set[str]:
+        """Skills the alive members of unreserved types have (what reserved robots, such as
+        the dogs, need not be offered)."""
+        return {
+            skill
+            for robot_id in self.healthy
+            if (kind := self.robot_types.get(robot_id)) and kind not in self.reserved_skills
+            for skill in self.domain.robot_types[kind].skills
+        }
+
+    def _refresh_reservations(self) -> None:
+        """Re-offer the reserved robots (dogs) their skills after the membership changed:
+        a skill only they still have in the group becomes theirs to do."""
+        covered = self.covered_skills()
+        for robot_id in list(self.dispatcher.robots):
+            kind = self.robot_types.get(robot_id)
+            if kind in self.reserved_skills:
+                own = sorted(self.domain.robot_types[kind].skills)
+                offered = offered_skills(kind, own, self.reserved_skills, covered)
+                if set(offered) != set(self.dispatcher.robots[robot_id].skills):
+                    self.dispatcher.set_skills(robot_id, offered)
 
     def _missing_skills(self, task: EdgeTask) -> tuple[str, ...]:
         """Skills no open scheme of the task can staff with the alive robots (() if one can)."""

@@ -344,8 +344,8 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         """Generate and confirm schemes for `task`, then hand them to the dispatcher."""
         from planners.subtasks import TaskRequest
 
-        if trigger == "group_plan" and (busy := self.overload(task)):
-            await self.infeasible(task, busy, ())
+        if trigger == "group_plan" and (handoff := self.overload(task))[0]:
+            await self.infeasible(task, handoff[0], (), prefer=handoff[1])
             if not task.open:
                 return
         task.generation_round += 1
@@ -494,18 +494,16 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         if robot_id in self.healthy and robot_id not in self.dispatcher.robots:
             joined = rolling.RobotJoined(max(0.0, self.now()), self._robot_json(robot_id))
             await self.assign(joined, "robot_joined")
+            self._refresh_reservations()
 
     async def on_member_lost(self, robot_id: str) -> None:
         for subtask_id, waiting in list(self.round.items()):
             running = self.dispatcher.running.get(subtask_id)
             if robot_id in waiting or (running is not None and robot_id in running.robots):
                 del self.round[subtask_id]
+        self._refresh_reservations()  # a member is gone: reserved robots take what is left
         if robot_id in self.dispatcher.robots:
             await self.assign(rolling.RobotFailed(max(0.0, self.now()), robot_id), "robot_failure")
-        for other in list(self.dispatcher.robots):  # a member is gone: no more reservations
-            if self.robot_types.get(other) in self.reserved_skills:
-                own = self.domain.robot_types[self.robot_types[other]].skills
-                self.dispatcher.set_skills(other, own)
         for task in list(self.tasks.values()):
             if task.open and task.scheme_index >= 0:
                 missing = self._missing_skills(task)
@@ -524,9 +522,13 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         await self.assign(
             rolling.RobotJoined(max(0.0, self.now()), self._robot_json(robot_id)), "robot_recovered"
         )
+        self._refresh_reservations()
 
-    async def infeasible(self, task: EdgeTask, why: str, missing: tuple[str, ...] = ()) -> None:
-        """The group cannot do `task`: ask the operator, then escalate, wait or drop."""
+    async def infeasible(
+        self, task: EdgeTask, why: str, missing: tuple[str, ...] = (), prefer: str = ""
+    ) -> None:
+        """The group cannot do `task`: ask the operator, then escalate (to `prefer`, if the
+        cloud agrees), wait or drop."""
         if not missing:
             profile = self.group_profile()
             need = self.domain.feature_types[task.task_type].required_skills
@@ -543,7 +545,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             return
         state = "escalated" if answer.choice == "escalate" else "failed"
         task.state = state
-        self.status(task, state, why, missing_skills=missing)
+        self.status(task, state, why, missing_skills=missing, prefer_group=prefer)
 
     # ------------------------------------------------------------------ helpers
     async def ask(self, kind: str, subject: str, prompt: str, payload: dict[str, Any]) -> Any:
@@ -574,6 +576,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         *,
         scheme_id: str = "",
         missing_skills: tuple[str, ...] = (),
+        prefer_group: str = "",
     ) -> None:
         """Publish a TaskStatus of one of our tasks."""
         if task.state not in ("completed", "failed", "escalated") or state == task.state:
@@ -590,6 +593,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 scheme_id=scheme_id,
                 detail=detail[:500],
                 missing_skills=missing_skills,
+                prefer_group=prefer_group,
             ),
             to=self.config.cloud_id,
         )

@@ -92,16 +92,23 @@ def rank_schemes(schemes: Sequence[Any], group: Any = None) -> list[Any]:
 
 
 def offered_skills(
-    robot_type: str, own: Sequence[str], reserved: Mapping[str, Sequence[str]]
+    robot_type: str,
+    own: Sequence[str],
+    reserved: Mapping[str, Sequence[str]],
+    covered: Iterable[str] | None = None,
 ) -> list[str]:
     """The skills a robot is offered for in the dispatcher: a type with `reserved` skills
     (e.g. dogs: rescue, fixing, valve operation — the skills only they have) is offered
     only those, so the group's few dogs do not inspect, monitor or clear debris while a
-    rescue waits. Other types are offered all their skills."""
+    rescue waits — unless nobody else can: with `covered` (the skills the group's alive
+    robots of unreserved types have), it is also offered every skill of its own that no
+    such robot has (the group lost the others). `covered=None` means every other skill is
+    covered. Other types are offered all their skills."""
     keep = reserved.get(robot_type)
     if not keep:
         return sorted(own)
-    return sorted(skill for skill in own if skill in keep)
+    others = None if covered is None else set(covered)
+    return sorted(s for s in own if s in keep or (others is not None and s not in others))
 
 
 def safe_chunk(text: str) -> str:

@@ -44,6 +44,7 @@ class TaskStatus(Message):
     scheme_id: str = ""  # the chosen scheme, once there is one
     detail: str = ""  # cause of failure or escalation, or other explanation
     missing_skills: tuple[str, ...] = ()  # for escalation: skills the group lacks
+    prefer_group: str = ""  # for escalation: the group the reporter expects to start it soonest
 
 
 @message("resource_report")

@@ -231,6 +231,7 @@ def sample_messages() -> dict[str, Message]:
             scheme_id="sch-1",
             detail="no robot of the group can lay",
             missing_skills=("lay",),
+            prefer_group="g2",
         ),
         ResourceReport(
             resource_id="water-3",

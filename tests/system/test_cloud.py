@@ -386,3 +386,22 @@ async def test_an_early_start_overtaken_by_its_predecessor_is_kept(rig):
     await rig.probe.until(
         lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
     assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
+
+
+async def test_escalation_follows_the_edges_preferred_group(rig):
+    """An overloaded edge names the group that would start soonest: the cloud moves the
+    task there, not to its own pick; an unknown preference falls back to the search."""
+    from tests.system.cloud_helpers import small_swarm
+
+    rig.config = small_swarm(rig.config.deployment, groups=("g1", "g2", "g3"))
+    await rig.start()
+    planned = await _three_tasks(rig)
+    holder = planned["T-tp"][0]
+    far = max({"g1", "g2", "g3"} - {holder})  # not the cloud's nearest choice in general
+    rig.probe.status("T-tp", holder, "escalated", detail="overloaded", prefer_group=far)
+    await rig.probe.until(lambda: rig.planned().get("T-tp", ("",))[0] == far)
+    rig.probe.status("T-af", planned["T-af"][0], "escalated", prefer_group="g9")
+    moved = await rig.probe.until(
+        lambda: (g := rig.planned().get("T-af", ("",))[0]) not in ("", planned["T-af"][0]) and g
+    )
+    assert moved in {"g1", "g2", "g3"}
