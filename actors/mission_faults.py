@@ -147,6 +147,8 @@ def link_outage(spec: Any, config: Any, where: str) -> Outage:
 
 def _bind_outage(run: Any, outage: Outage) -> Action:
     async def take_down() -> str:
+        if getattr(run, "links", None) is None:  # e.g. a deploy process: no simulated radio
+            return f"not simulated in this run (no link model): {outage.name}"
         run.links.add(outage)
         who = frozenset(outage.side_a | outage.side_b)
         for lo, hi in outage.windows:

@@ -18,6 +18,7 @@ import math
 import time
 
 from actors.base import Actor, Envelope
+from actors.bus import BusSample
 from actors.swarm_config import RobotSpec, SwarmConfig
 from protocols.clock import SimClock
 from protocols.messages import Dispatch, Position, Progress
@@ -49,17 +50,21 @@ class RobotActor(Actor):
 
     async def on_start(self) -> None:
         self.listen(self.keys.dispatch_to(self.actor_id), Dispatch)
-        if self.edge_id is not None:
-            self.listen(self.keys.heartbeat("edge", self.edge_id), Heartbeat)
+        if self.edge_id is not None:  # only the arrival matters: no decode, no inbox
+            beats = self.keys.heartbeat("edge", self.edge_id)
+            self._declared.append(self.bus.subscribe(beats, self._on_edge_beat))
         self.every(1.0 / self.config.state_hz, self.publish_state)
 
     async def on_receive(self, envelope: Envelope) -> Message | None:
         msg = envelope.message
         if isinstance(msg, Dispatch) and msg.robot_id == self.actor_id:
             self.accept(msg)
-        elif isinstance(msg, Heartbeat):
-            self._edge_heard = time.monotonic()
         return None
+
+    def _on_edge_beat(self, sample: BusSample) -> None:
+        """Our edge's heartbeat arrived (unless the link model drops it)."""
+        if self.courier is None or self.courier.receive(sample, Heartbeat) is None:
+            self._edge_heard = time.monotonic()
 
     def edge_silent(self) -> bool:
         """True when the link to our edge looks lost (see the module docstring)."""

@@ -203,10 +203,13 @@ async def test_a_vanished_token_is_a_failure_at_once_even_while_unreachable() ->
 
 
 @pytest.mark.slow
-async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(tmp_path) -> None:
-    """g1's edge <-> robots link goes down as the task is planned, for 60 simulated s:
+async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(
+    tmp_path, monkeypatch
+) -> None:
+    """g1's edge <-> robots link goes down as the first dispatch is sent, for 60 simulated s:
     dispatches wait and go when it returns, each robot works its subtask once, Progress
     reaches the edge, the task completes, and no robot is taken for failed."""
+    from actors.mission_edge import MissionEdge
     from actors.mission_runtime import MissionSetup
     from tests.system.mission_helpers import (
         AnsweringOperator,
@@ -223,23 +226,33 @@ async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(tmp_path
     operator = AnsweringOperator(setup)
     window: dict[str, float] = {}
     robots: dict[str, Any] = {}
+    links: list[LinkModel] = []
+    members = frozenset(r.robot_id for r in setup.config.robots)
+    original = MissionEdge._send
+
+    def send_under_outage(edge: Any, decision: Any) -> None:
+        if "start" not in window and links:  # the first dispatch goes out into a dead link
+            now = edge.now()
+            window.update(start=now, end=now + 60.0)
+            links[0].add(Outage(frozenset({"edge_g1"}), members, now, now + 60.0))
+        original(edge, decision)
+
+    monkeypatch.setattr(MissionEdge, "_send", send_under_outage)
 
     def until(run) -> bool:
+        links[:] = [run.links]
         for spec in setup.config.robots:
             if (actor := run.actor(spec.robot_id)) is not None:
                 robots[spec.robot_id] = actor
-        if "start" not in window and "f003" in cloud.instances:  # reported: not yet dispatched
-            now = setup.clock.now(time.time())
-            window.update(start=now, end=now + 60.0)
-            members = frozenset(r.robot_id for r in setup.config.robots)
-            run.links.add(Outage(frozenset({"edge_g1"}), members, now, now + 60.0))
         return cloud.states().get("f003") == "completed"
 
     run = await run_mission(
         setup, {"cloud": lambda: cloud, "operator": lambda: operator}, until, wall_limit=60.0
     )
-    assert "start" in window, "the task was never reported"
-    assert cloud.states().get("f003") == "completed", cloud.states()
+    assert "start" in window, "nothing was dispatched"
+    assert cloud.states().get("f003") == "completed", [(s.state, s.detail) for s in cloud.statuses]
+    running = [s.time for s in cloud.statuses if s.task_id == "f003" and s.state == "running"]
+    assert running and running[0] >= window["start"]  # dispatched while the link was down
     applied = [a for a in setup.world.applications() if a.feature_id == "f003"]
     done = [(rid, sid) for rid, robot in robots.items() for sid in robot.completed]
     assert done and len(done) == len(set(done)), done  # no robot ran a subtask twice
