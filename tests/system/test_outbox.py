@@ -151,6 +151,35 @@ async def test_a_bad_delivery_tag_is_rejected_and_the_actor_carries_on(tmp_path)
             await _stop((tx, tx_task), (rx, rx_task))
 
 
+async def test_garbage_and_foreign_acks_change_nothing(tmp_path) -> None:
+    """Undecodable bytes on ack/tx are rejected (counted); an ack of another epoch or for
+    someone else settles nothing; the real ack still does."""
+    from protocols.codec import encode
+    from protocols.delivery import DeliveryAck
+
+    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    settings = _settings()
+    async with await Bus.open(loopback_peer()) as bus:
+        tx = Sender(clock, settings)
+        tx_task = await _start(tx, bus)
+        try:
+            tx.ping(1)  # nobody is there to acknowledge it
+            bus.put(KEYS.ack("tx"), b"\xc1 junk")
+            for epoch, to in (("other", "tx"), (tx.courier.outbox.epoch, "someone")):
+                ack = DeliveryAck(sender="rx", to=to, epoch=epoch, upto=5, time=0.0)
+                bus.put(KEYS.ack("tx"), encode(ack))
+            await _until(lambda: tx.metrics.rejected["not_msgpack"] == 1)
+            await asyncio.sleep(0.3)
+            assert tx.courier.detail()["delivery.pending"] == "1"
+            good = DeliveryAck(
+                sender="rx", to="tx", epoch=tx.courier.outbox.epoch, upto=1, time=0.0
+            )
+            bus.put(KEYS.ack("tx"), encode(good))
+            await _until(lambda: tx.courier.detail()["delivery.pending"] == "0")
+        finally:
+            await _stop((tx, tx_task))
+
+
 def _edge_with_one_robot(clock: SimClock) -> tuple[EdgeActor, list[tuple[str, str]]]:
     config = SwarmConfig(
         deployment="outboxtest",
