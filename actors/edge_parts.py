@@ -42,6 +42,8 @@ class EdgeTask:
     failures: Counter[str] = field(default_factory=Counter)  # subtask id -> failed attempts
     released: bool = False  # precedence satisfied and generation started
     generation_round: int = 0
+    # every subtask handed to the dispatcher: id -> (skill, resource, kind)
+    steps: dict[str, tuple[str, str | None, str]] = field(default_factory=dict)
 
     @property
     def open(self) -> bool:

@@ -165,14 +165,21 @@ class EdgePolicy:
         }
 
     def covered_skills(self) -> set[str]:
-        """Skills the alive members of unreserved types have (what reserved robots, such as
-        the dogs, need not be offered)."""
-        return {
-            skill
-            for robot_id in self.healthy
-            if (kind := self.robot_types.get(robot_id)) and kind not in self.reserved_skills
-            for skill in self.domain.robot_types[kind].skills
-        }
+        """Skills the alive members of unreserved types have in enough robots for any task
+        (table S3 counts: inspection and monitoring take two): what reserved robots, such
+        as the dogs, need not be offered."""
+        from collections import Counter
+
+        holders: Counter[str] = Counter()
+        for robot_id in self.healthy:
+            kind = self.robot_types.get(robot_id)
+            if kind and kind not in self.reserved_skills:
+                holders.update(self.domain.robot_types[kind].skills)
+        needed: dict[str, int] = {}
+        for feature in self.domain.feature_types.values():
+            for skill, count in getattr(feature, "required_skills", ()) or ():
+                needed[skill] = max(needed.get(skill, 1), int(count))
+        return {skill for skill, n in holders.items() if n >= needed.get(skill, 1)}
 
     def _refresh_reservations(self) -> None:
         """Re-offer the reserved robots (dogs) their skills after the membership changed:

@@ -43,6 +43,7 @@ from actors.scheme_to_subtasks import (
     rank_schemes,
     scheme_subtasks,
     subtask_message,
+    without_done_steps,
 )
 from actors.swarm_config import EdgeSpec, SwarmConfig
 from planners.assignment import rolling
@@ -423,6 +424,16 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 scheme_id = f"{scheme_id}x{len(task.scheme_ids)}"
             task.scheme_ids.append(scheme_id)
             subtasks += scheme_subtasks(_renamed(scheme, scheme_id), task.task_id, task.position)
+        done = [
+            (skill, resource)
+            for sid, (skill, resource, kind) in task.steps.items()
+            if kind != "exploration" and self.dispatcher.state.get(sid) == "done"
+        ]
+        subtasks, kept_done = without_done_steps(subtasks, done)
+        if kept_done:
+            self.log.info("edge.scheme_keeps_done_steps", task=task.task_id, left_out=kept_done)
+        for spec in subtasks:
+            task.steps[spec["id"]] = (spec["skill"], spec.get("resource"), spec.get("kind", ""))
         task.scheme_index = 0
         self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")
         await self.assign(rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks)), trigger)

@@ -141,6 +141,44 @@ def scheme_subtasks(scheme: Any, task_id: str, task_xy: Point) -> list[dict[str,
     return out
 
 
+def without_done_steps(
+    subtasks: Sequence[Mapping[str, Any]], done: Iterable[tuple[str, str | None]]
+) -> tuple[list[dict[str, Any]], list[str]]:
+    """A regenerated scheme keeps the work its task already did: per scheme, each step
+    whose (skill, resource) matches a step done under an earlier scheme, and whose
+    predecessors are all such steps too (a done prefix of the DAG), is left out, and the
+    remaining steps lose those predecessors. Exploration steps always run again (a search
+    is about the resource, not the site). A scheme is never emptied: its last step stays.
+    Returns (kept subtasks, ids left out)."""
+    from collections import Counter
+
+    by_scheme: dict[Any, list[Mapping[str, Any]]] = {}
+    for spec in subtasks:
+        by_scheme.setdefault(spec.get("scheme"), []).append(spec)
+    done_steps = list(done)
+    kept: list[dict[str, Any]] = []
+    dropped: list[str] = []
+    for specs in by_scheme.values():
+        left = Counter(done_steps)
+        gone: set[str] = set()
+        for spec in sorted(specs, key=lambda s: int(s.get("layer", 0))):
+            step = (str(spec["skill"]), spec.get("resource"))
+            if (
+                not is_exploration(spec)
+                and left[step] > 0
+                and all(a in gone for a in spec.get("after", ()))
+                and len(gone) < len(specs) - 1
+            ):
+                left[step] -= 1
+                gone.add(str(spec["id"]))
+        dropped += sorted(gone)
+        for spec in specs:
+            if spec["id"] not in gone:
+                after = [a for a in spec.get("after", ()) if a not in gone]
+                kept.append({**spec, "after": after})
+    return kept, dropped
+
+
 def subtask_message(spec: Mapping[str, Any]) -> Subtask:
     """The `Subtask` message for one assignment subtask object."""
     x, y = spec["location"]

@@ -72,6 +72,20 @@ def test_losing_one_multirotor_keeps_the_dogs_reserved(setup: MissionSetup) -> N
     assert policy.covered_skills() == set()  # only dogs left: they get everything
 
 
+def test_a_lone_inspector_does_not_cover_a_two_robot_inspection(setup) -> None:  # type: ignore[no-untyped-def]
+    """Table S3 inspections take two robots: one multirotor left does not cover it, so
+    the dogs are offered inspection too; a lone helicopter covers only its search."""
+    policy = Policy(setup, "g1")
+    policy.healthy = {"g1_uav1", "g1_dog1", "g1_dog2"}
+    covered = policy.covered_skills()
+    assert "inspection" not in covered and "monitoring" not in covered
+    assert "liquid_spray" in covered  # one robot sprays
+    dog = sorted(domain().robot_types["dog"].skills)
+    assert "inspection" in offered_skills("dog", dog, RESERVED, covered)
+    policy.healthy = {"g1_uheli1", "g1_dog1"}
+    assert policy.covered_skills() == {"global_exploration"}
+
+
 def test_a_rescue_next_to_a_busy_dog_stays_rather_than_walking_across_the_plant(setup) -> None:  # type: ignore[no-untyped-def]
     """g4 (one dog, one rescue ahead) keeps a rescue at its base: the nearest other group
     (g3, 340 m: ~75 s for its dog) would start it sooner, but by less than the margin."""

@@ -129,18 +129,24 @@ async def test_an_absent_operator_gets_safe_defaults(tmp_path) -> None:
 
 
 async def test_new_resource_type_regenerates_a_waiting_task(tmp_path) -> None:
-    """A gas flame waits (nobody offered can start it) with a scheme that searches for a
-    valve; the first valve seen nearby regenerates its schemes, nothing else."""
-    members = ("g1_uheli1", "g1_dog1", "g1_dog2")  # dogs are offered only their own skills
-    async with edge_rig(scenario(tmp_path), robots=members) as rig:
-        rig.see("g1_uheli1", "f003", "alkane_gas_flame", 300, 300)
-        await rig.until(lambda: rig.counts("subtask_generation", "group_plan") == 1)
+    """A gas flame waits (both multirotors are busy inspecting another fire; the dog is
+    kept for what only it can do) with a scheme that searches for a valve; the first valve
+    seen nearby regenerates its schemes, nothing else."""
+    members = ("g1_uav1", "g1_uav2", "g1_dog1")
+    async with edge_rig(scenario(tmp_path), robots=members, delay=60.0) as rig:
+        rig.see("g1_uav1", "f004", "alkane_gas_flame", 170, 150)  # both uavs inspect it
+        busy = ("g1_uav1", "g1_uav2")
+        await rig.until(lambda: all(rig.robots[r].dispatches for r in busy), wall=15.0)
+        rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
+        await rig.until(lambda: rig.counts("subtask_generation", "group_plan") == 2)
         await rig.until(lambda: rig.edge.tasks["f003"].scheme_index == 0)
         schemes = rig.edge.tasks["f003"].schemes
         assert all(any(s.kind == "exploration" for s in sc.steps) for sc in schemes)
-        rig.see("g1_uheli1", "f010", "valve", 320, 300)
+        rig.see("g1_uav1", "f010", "valve", 320, 300)
         await rig.until(lambda: rig.counts("subtask_generation", "new_resource_type") == 1)
         regenerated = rig.edge.tasks["f003"].schemes
-        assert not any(s.kind == "exploration" for sc in regenerated for s in sc.steps)
-        assert rig.counts("subtask_generation") == 2
-        assert rig.counts("detection") == 1
+        steps = [s for sc in regenerated for s in sc.steps]
+        assert not any(s.kind == "exploration" and s.resource == "valve" for s in steps)
+        assert any(not any(s.kind == "exploration" for s in sc.steps) for sc in regenerated)
+        assert rig.counts("subtask_generation") == 3  # two tasks, one regeneration
+        assert rig.counts("detection") == 2
