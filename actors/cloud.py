@@ -18,15 +18,15 @@ from __future__ import annotations
 import time
 
 from actors.base import Actor, Envelope
+from actors.events import EventSource
 from actors.swarm_config import SwarmConfig
 from protocols.clock import SimClock
 from protocols.keys import KeySpaceError
-from protocols.messages import AdaptationEvent
 from protocols.schema import Message
 from protocols.telemetry import GroupStatus, Heartbeat
 
 
-class CloudActor(Actor):
+class CloudActor(EventSource, Actor):
     """The cloud of a deployment."""
 
     role = "cloud"
@@ -43,7 +43,6 @@ class CloudActor(Actor):
         self._last_beat: dict[str, float] = {}  # edge id -> wall monotonic time
         self.unreachable: dict[str, float] = {}  # silent edge (token present) -> expected by
         self.contact_grace_s = 30.0  # simulated seconds past a planned contact's end
-        self._event_seq = 0
 
     async def on_start(self) -> None:
         self.listen(self.keys.group_status(), GroupStatus)
@@ -107,7 +106,8 @@ class CloudActor(Actor):
             if self.lost.pop(actor_id, None) is not None:
                 self.log.info("cloud.member_back", member=actor_id, member_role=role)
                 if role == "edge":
-                    self._event("edge_recovered", actor_id, "token present and heartbeat fresh")
+                    detail = "token present and heartbeat fresh"
+                    self.raise_event("edge_recovered", actor_id, detail)
                 await self.on_member_back(role, actor_id)
             else:
                 self.log.info("cloud.member_joined", member=actor_id, member_role=role)
@@ -117,7 +117,7 @@ class CloudActor(Actor):
             why = "liveliness token vanished" if not token else f"no heartbeat for {age:.1f} s"
             self.log.warning("cloud.member_lost", member=actor_id, member_role=role, why=why)
             if role == "edge":
-                self._event("edge_failure", actor_id, why)
+                self.raise_event("edge_failure", actor_id, why)
             await self.on_member_lost(role, actor_id)
 
     def _expected_back(self, edge_id: str) -> bool:
@@ -142,17 +142,3 @@ class CloudActor(Actor):
         for group, status in sorted(self.groups.items()):
             detail[f"group.{group}"] = f"{status.alive_count}/{len(status.members)}"
         return detail
-
-    def _event(self, kind: str, subject: str, detail: str) -> None:
-        self._event_seq += 1
-        self.publish(
-            self.keys.event(kind),
-            AdaptationEvent(
-                event_id=f"{self.actor_id}.{self._event_seq}",
-                kind=kind,  # type: ignore[arg-type]
-                source=self.actor_id,
-                subject=subject,
-                time=max(0.0, self.now()),
-                detail=detail,
-            ),
-        )

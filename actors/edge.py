@@ -155,7 +155,8 @@ class EdgeActor(Actor):
             where = (state.position.x, state.position.y) if state else spec.position[:2]
             busy = self.expected_busy_s(robot_id)
             contact = return_to_base_contact(
-                robot_id, self.actor_id, now, where, spec.position[:2], spec.speed, busy
+                robot_id, self.actor_id, now, where, spec.position[:2], spec.speed, busy,
+                window_s=self.contact_grace_s,
             )
             self.unreachable[robot_id] = contact
             self.delivery.plan.add(contact)

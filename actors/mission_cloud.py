@@ -246,25 +246,13 @@ class MissionCloud(CloudActor):
         self.timings.append(timing)
         self.publish(self.keys.metrics(self.actor_id), timing)
 
-    def raise_event(self, kind: str, subject: str, detail: str, group: str = "") -> None:
+    def raise_event(self, kind: str, subject: str, detail: str, group: str = "") -> AdaptationEvent:
         """Publish an AdaptationEvent (and log it to the store)."""
-        self._event_seq += 1
-        now = max(0.0, self.now())
-        self.publish(
-            self.keys.event(kind),
-            AdaptationEvent(
-                event_id=f"{self.actor_id}.{self._event_seq}.{int(time.time() * 1000) % 10**9}",
-                kind=kind,  # type: ignore[arg-type]
-                source=self.actor_id,
-                subject=subject,
-                time=now,
-                group_id=group,
-                detail=detail[:2000],
-            ),
-        )
+        event = super().raise_event(kind, subject, detail, group)
         if self.store is not None:
             data = {"subject": subject, "detail": detail}
-            self.store.append_event(now, kind, self.actor_id, data)
+            self.store.append_event(event.time, kind, self.actor_id, data)
+        return event
 
     def ask_operator(self, group: str, subject: str, abbreviation: str, prompt: str) -> str:
         """Open a new_task_type request (the cloud owns its deadline) and publish it."""

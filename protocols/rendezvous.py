@@ -148,15 +148,17 @@ def return_to_base_contact(
     speed_mps: float,
     busy_s: float = 0.0,
     slack_s: float = 30.0,
+    window_s: float = 60.0,
 ) -> Contact:
     """The contact an edge expects from a member it cannot hear: the robot finishes what it
-    is doing (`busy_s`), flies/drives back to its base and is there by the returned time."""
+    is doing (`busy_s`), flies/drives back to its base and is there by the returned time;
+    the contact stays open `window_s` (past it, the member counts as failed)."""
     travel = math.dist(position, base) / max(speed_mps, 0.1)
     return Contact(
         now + max(0.0, busy_s) + travel + slack_s,
         frozenset({robot, edge}),
         base,
-        duration=math.inf,
+        duration=window_s,
         note=f"{robot} returns to its base",
     )
 

@@ -17,6 +17,7 @@ from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
 from protocols.clock import SimClock
 from protocols.keys import KeySpace
 from protocols.links import LinkModel, Outage
+from protocols.messages import AdaptationEvent
 from protocols.schema import Message
 from protocols.telemetry import Ping
 
@@ -180,6 +181,16 @@ async def test_garbage_and_foreign_acks_change_nothing(tmp_path) -> None:
             await _stop((tx, tx_task))
 
 
+def _record_events(events: list[tuple[str, str]]) -> Any:
+    """A stand-in for Actor.publish that keeps (kind, subject) of each AdaptationEvent."""
+
+    def publish(key: str, msg: Message) -> None:
+        if isinstance(msg, AdaptationEvent):
+            events.append((msg.kind, msg.subject))
+
+    return publish
+
+
 def _edge_with_one_robot(clock: SimClock) -> tuple[EdgeActor, list[tuple[str, str]]]:
     config = SwarmConfig(
         deployment="outboxtest",
@@ -195,7 +206,7 @@ def _edge_with_one_robot(clock: SimClock) -> tuple[EdgeActor, list[tuple[str, st
     )
     edge = EdgeActor(config.edges[0], config=config, clock=clock)
     events: list[tuple[str, str]] = []
-    edge._event = lambda kind, subject, detail: events.append((kind, subject))  # type: ignore[method-assign]
+    edge.publish = _record_events(events)  # type: ignore[method-assign]
     return edge, events
 
 
@@ -304,7 +315,7 @@ async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed(
     edge, _ = _edge_with_one_robot(clock)
     cloud = CloudActor("cloud", config=edge.config, clock=clock)
     events: list[tuple[str, str]] = []
-    cloud._event = lambda kind, subject, detail: events.append((kind, subject))  # type: ignore[method-assign]
+    cloud.publish = _record_events(events)  # type: ignore[method-assign]
     cloud.delivery.plan.add(Contact(40.0, frozenset({"cloud", "edge_g1"}), duration=10.0))
     cloud._roles["edge_g1"] = "edge"
     cloud._tokens.add("edge_g1")
