@@ -24,16 +24,16 @@ import time
 from collections import Counter
 
 from actors.base import Actor, Envelope
+from actors.events import EventSource
 from actors.swarm_config import EdgeSpec, SwarmConfig
 from protocols.clock import SimClock
 from protocols.keys import KeySpaceError
-from protocols.messages import AdaptationEvent
 from protocols.rendezvous import Contact, return_to_base_contact
 from protocols.schema import Message
 from protocols.telemetry import ErrorReply, GroupStatus, MemberStatus, RobotState
 
 
-class EdgeActor(Actor):
+class EdgeActor(EventSource, Actor):
     """The edge of one group."""
 
     role = "edge"
@@ -54,7 +54,6 @@ class EdgeActor(Actor):
         self.unreachable: dict[str, Contact] = {}  # silent members -> the contact expected
         self.contacts_made = 0  # unreachable members heard again
         self.contact_grace_s = 60.0  # simulated seconds past the planned contact
-        self._event_seq = 0
 
     async def on_start(self) -> None:
         self.listen(self.keys.robot_state(), RobotState)
@@ -204,16 +203,5 @@ class EdgeActor(Actor):
         }
 
     def _event(self, kind: str, subject: str, detail: str) -> None:
-        self._event_seq += 1
-        self.publish(
-            self.keys.event(kind),
-            AdaptationEvent(
-                event_id=f"{self.actor_id}.{self._event_seq}",
-                kind=kind,  # type: ignore[arg-type]
-                source=self.actor_id,
-                subject=subject,
-                time=max(0.0, self.now()),
-                group_id=self.group,
-                detail=detail,
-            ),
-        )
+        """An adaptation event of this edge's group."""
+        self.raise_event(kind, subject, detail, self.group)
