@@ -1,9 +1,11 @@
-"""Adaptation events raised by an actor: one numbered, published `AdaptationEvent` per call.
+"""What an actor reports about its own work: adaptation events and module timings.
 
 `EventSource` is mixed into the cloud and edge actors (before `Actor`): `raise_event(kind,
-subject, detail, group)` publishes on `event/<kind>` and returns the event. Ids are the
-actor id, a per-instance sequence number and a wall-clock stamp, so a restarted actor
-(whose sequence starts again) never repeats an earlier id.
+subject, detail, group)` publishes an `AdaptationEvent` on `event/<kind>` and returns it;
+ids are the actor id, a per-instance sequence number and a wall-clock stamp, so a
+restarted actor (whose sequence starts again) never repeats an earlier id.
+`report_timing(module, trigger, duration_s)` publishes one `ModuleTiming` (table S4) on
+`metrics/<actor id>` and returns it.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 from protocols.messages import AdaptationEvent
+from protocols.mission import ModuleTiming
 from protocols.schema import Message
 
 MAX_DETAIL = 2000  # characters of an event's detail kept
@@ -40,3 +43,15 @@ class EventSource:
         )
         self.publish(self.keys.event(kind), event)
         return event
+
+    def report_timing(self, module: str, trigger: str, duration_s: float) -> ModuleTiming:
+        """Publish one ModuleTiming of `module` woken by `trigger`."""
+        timing = ModuleTiming(
+            actor_id=self.actor_id,
+            module=module,
+            duration_s=max(0.0, duration_s),
+            time=max(0.0, self.now()),
+            trigger=trigger,
+        )
+        self.publish(self.keys.metrics(self.actor_id), timing)
+        return timing

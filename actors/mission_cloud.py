@@ -234,17 +234,11 @@ class MissionCloud(CloudActor):
         finally:
             self.report_timing(module, trigger, time.perf_counter() - started)
 
-    def report_timing(self, module: str, trigger: str, duration_s: float) -> None:
-        """Publish one ModuleTiming on metrics/<cloud id>."""
-        timing = ModuleTiming(
-            actor_id=self.actor_id,
-            module=module,
-            duration_s=max(0.0, duration_s),
-            time=max(0.0, self.now()),
-            trigger=trigger,
-        )
+    def report_timing(self, module: str, trigger: str, duration_s: float) -> ModuleTiming:
+        """Publish one ModuleTiming on metrics/<cloud id> (and keep it in `timings`)."""
+        timing = super().report_timing(module, trigger, duration_s)
         self.timings.append(timing)
-        self.publish(self.keys.metrics(self.actor_id), timing)
+        return timing
 
     def raise_event(self, kind: str, subject: str, detail: str, group: str = "") -> AdaptationEvent:
         """Publish an AdaptationEvent (and log it to the store)."""

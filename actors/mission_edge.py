@@ -57,7 +57,7 @@ from protocols.messages import (
     Progress,
     TaskInstance,
 )
-from protocols.mission import ModuleTiming, ResourceReport, TaskStatus
+from protocols.mission import ResourceReport, TaskStatus
 from protocols.schema import Message
 from protocols.telemetry import Observation
 
@@ -610,16 +610,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         )
 
     def _publish_timing(self, module: str, seconds: float, trigger: str) -> None:
-        self.publish(
-            self.keys.metrics(self.actor_id),
-            ModuleTiming(
-                actor_id=self.actor_id,
-                module=module,
-                duration_s=max(0.0, seconds),
-                time=max(0.0, self.now()),
-                trigger=trigger,
-            ),
-        )
+        self.report_timing(module, trigger, seconds)
 
     def status_detail(self) -> dict[str, str]:
         detail = super().status_detail()
