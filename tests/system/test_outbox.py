@@ -296,7 +296,9 @@ async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(
     applied = [a for a in setup.world.applications() if a.feature_id == "f003"]
     done = [(rid, sid) for rid, robot in robots.items() for sid in robot.completed]
     assert done and len(done) == len(set(done)), done  # no robot ran a subtask twice
-    assert len(applied) == len(done)  # one world action per executed subtask: no duplicate
+    # one world action per executed subtask, no duplicate (a refused action may be retried)
+    worked = [a for a in applied if a.ok or a.pending or "has no effect on" in a.cause]
+    assert len(worked) == len(done), [(a.skill, a.robots, a.ok, a.cause) for a in applied]
     assert not run.supervisor.failures
     assert run.links.dropped > 0
     failures = [e for e in cloud.events if e.kind == "robot_failure"]
