@@ -45,6 +45,20 @@ class OutcomeStatus(enum.StrEnum):
     CANCELLED = "cancelled"  # superseded by stop() or another command
 
 
+async def wait_for(awaitable: Any, timeout: float | None) -> Any:
+    """`asyncio.wait_for` that never loses a cancellation of the caller.
+
+    On Python 3.11, `asyncio.wait_for` returns the result when the awaited future completes
+    in the same loop iteration as the caller's `cancel()`, and the cancel is gone: a command
+    superseded at the moment its COMMAND_ACK (or bridge reply) arrived ran on and kept
+    steering the vehicle. Here the pending cancellation is raised after all."""
+    result = await asyncio.wait_for(awaitable, timeout)
+    task = asyncio.current_task()
+    if task is not None and task.cancelling():
+        raise asyncio.CancelledError
+    return result
+
+
 @dataclass(frozen=True)
 class Outcome:
     """The result of one driver command, as the robot actor sees it."""
@@ -290,6 +304,11 @@ class Driver(ABC):
             return replace(lost, elapsed=elapsed)
         return Outcome(OutcomeStatus.TIMEOUT, action,
                        f"did not finish within {timeout:.1f} s", elapsed)
+
+    def _superseded(self) -> bool:
+        """True inside a command body that is no longer the active command (stopped or
+        replaced): it must not command the vehicle any more."""
+        return asyncio.current_task() is not self._active
 
     def _cancel_active(self) -> None:
         if self._active is not None and not self._active.done():

@@ -30,7 +30,7 @@ from typing import Any
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import Health, Outcome, OutcomeStatus, Site
+from drivers.base import Health, Outcome, OutcomeStatus, Site, wait_for
 from drivers.geo import GeoPoint
 from drivers.mavlink_link import MavlinkLink
 from drivers.mavlink_mission import MissionUploadError
@@ -178,7 +178,7 @@ class MavlinkDriver(MavlinkTelemetry):
             self._acks[command] = future
             self.link.send("command_long", *self.target, command, confirmation, *values)
             try:
-                result = await asyncio.wait_for(future, self.command_timeout)
+                result = await wait_for(future, self.command_timeout)
             except TimeoutError:
                 log.info("command_ack_timeout", robot=self.robot_id, command=name,
                          attempt=confirmation + 1)
@@ -271,11 +271,15 @@ class MavlinkDriver(MavlinkTelemetry):
             # Always command the site, even when we seem to be there already: the target
             # of a superseded goto stays in force on the vehicle, and our position may be a
             # telemetry period old.
+            if self._superseded():
+                return Outcome(OutcomeStatus.CANCELLED, "goto", "superseded")
             self._send_site_target(site, self._site_height(site))
             while not self._arrived(site, self._site_height(site), tolerance):
                 height = self._site_height(site)  # the frame may change (global fix lost)
                 if not self.armed or self.mode != "GUIDED":  # e.g. auto-disarmed, pilot took over
                     await self._airborne(height)
+                if self._superseded():  # only the active command steers the vehicle
+                    return Outcome(OutcomeStatus.CANCELLED, "goto", "superseded")
                 self._send_site_target(site, height)
                 await self.wait_for_state(
                     lambda _s: self._arrived(site, self._site_height(site), tolerance), 1.0)

@@ -15,6 +15,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from drivers.base import wait_for
+
 NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
 FRAME_RELATIVE_ALT_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 
@@ -66,7 +68,7 @@ async def upload(send: Callable[..., None], inbox: asyncio.Queue[Any], target: t
     resend_last()
     while True:
         try:
-            msg = await asyncio.wait_for(inbox.get(), timeout)
+            msg = await wait_for(inbox.get(), timeout)
         except TimeoutError:
             silent += 1
             if silent > retries:

@@ -20,7 +20,7 @@ from typing import Any
 
 import structlog
 
-from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site, VehicleState
+from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site, VehicleState, wait_for
 from drivers.quadruped.codec import DEFAULT_LIMITS, FrameDecoder, Limits, decode_body, encode_frame
 
 log = structlog.get_logger(__name__)
@@ -152,7 +152,7 @@ class QuadrupedDriver(Driver):
             self._pending[request_id] = future
             self._writer.write(encode_frame({"id": request_id, "cmd": cmd, "args": args}))
             try:
-                reply = await asyncio.wait_for(future, self.reply_timeout)
+                reply = await wait_for(future, self.reply_timeout)
             except TimeoutError:
                 self._pending.pop(request_id, None)
                 self._silent += 1
@@ -188,6 +188,8 @@ class QuadrupedDriver(Driver):
                     if self.state.distance_to(site) <= tolerance:
                         break
                     continue
+                if self._superseded():  # only the active command steers the robot
+                    return Outcome(OutcomeStatus.CANCELLED, "goto", "superseded")
                 await self.request("move", **self._control(dx, dy, distance, top))
                 await asyncio.sleep(self.control_period)
         except (BridgeRefused, TimeoutError, ConnectionError) as exc:
