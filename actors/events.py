@@ -2,15 +2,15 @@
 
 `EventSource` is mixed into the cloud and edge actors (before `Actor`): `raise_event(kind,
 subject, detail, group)` publishes an `AdaptationEvent` on `event/<kind>` and returns it;
-ids are the actor id, a per-instance sequence number and a wall-clock stamp, so a
-restarted actor (whose sequence starts again) never repeats an earlier id.
+ids are the actor id, a random token drawn once per actor instance and a sequence
+number, so a restarted actor (whose sequence starts again) repeats no earlier id.
 `report_timing(module, trigger, duration_s)` publishes one `ModuleTiming` (table S4) on
 `metrics/<actor id>` and returns it.
 """
 
 from __future__ import annotations
 
-import time
+import uuid
 from collections.abc import Callable
 from typing import Any
 
@@ -31,9 +31,11 @@ class EventSource:
 
     def raise_event(self, kind: str, subject: str, detail: str, group: str = "") -> AdaptationEvent:
         """Publish an AdaptationEvent of `kind` about `subject` (see the module docstring)."""
+        if not hasattr(self, "_incarnation"):
+            self._incarnation = uuid.uuid4().hex[:10]
         self._event_seq = getattr(self, "_event_seq", 0) + 1
         event = AdaptationEvent(
-            event_id=f"{self.actor_id}.{self._event_seq}.{int(time.time() * 1000) % 10**9}",
+            event_id=f"{self.actor_id}.{self._incarnation}.{self._event_seq}",
             kind=kind,  # type: ignore[arg-type]
             source=self.actor_id,
             subject=subject,
