@@ -15,6 +15,7 @@ from protocols.rendezvous import (
     DeliveryTag,
     Inbox,
     Outbox,
+    Pending,
     RendezvousPlan,
     RetryPolicy,
     return_to_base_contact,
@@ -292,3 +293,38 @@ def test_link_model_base_range_and_windows() -> None:
     assert model.up("edge", "r1", 22.0, where.get)  # planned window
     assert model.up("edge", "r1", 50.0, where.get) and model.up("r1", "r2", 30.0, where.get)
     assert not model.passes("edge", "r1", 30.0, where.get) and model.dropped == 1
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(
+        st.sampled_from(["offer", "transmit", "deliver", "drop", "ack", "ack_drop", "restart"]),
+        max_size=60,
+    ),
+    st.lists(st.integers(0, 40), max_size=3),
+)
+def test_sender_restarts_from_its_store_and_planned_contacts_keep_exactly_once(ops, contacts):
+    """A sender that restarts from what it persisted (pending entries + next seq, same
+    epoch), with planned contacts in between, still delivers every message once, in order."""
+    plan = RendezvousPlan(Contact(float(t), frozenset({"a", "b"}), duration=1.0) for t in contacts)
+    net = Net(plan=plan)
+    for op in ops:
+        net.now += 0.5
+        if op == "offer":
+            net.offer()
+        elif op == "transmit":
+            net.transmit()
+        elif op in ("deliver", "drop") and net.flight:
+            net.deliver(0) if op == "deliver" else net.flight.pop(0)
+        elif op in ("ack", "ack_drop") and net.acks:
+            net.deliver_ack(0) if op == "ack" else net.acks.pop(0)
+        elif op == "restart":
+            stored = [
+                Pending(e.peer, e.seq, e.key, e.payload, e.created_at) for e in net.out.pending()
+            ]
+            seqs = net.out.next_seq()
+            net.out = Outbox("a", "e1", POLICY, plan)
+            net.out.restore(stored, seqs)
+        assert net.handled == net.expected()[: len(net.handled)]
+    net.heal()
+    assert net.handled == net.expected()

@@ -369,3 +369,58 @@ def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
     for spec, words in bad:
         with pytest.raises(ValueError, match=words):
             link_outage(spec, config, "link_down[9]")
+
+
+def test_an_idle_robot_that_lost_its_edge_goes_back_to_base_instead_of_patrolling() -> None:
+    """Edge heartbeat silent: the idle robot heads for its start position (the rendezvous)
+    and stops there; heard again, it patrols on."""
+    from actors.mission_robot import MissionRobot
+
+    clock = SimClock(wall_start=time.time(), speedup=20.0)
+    edge, _ = _edge_with_one_robot(clock)
+    spec = edge.config.robots[0]
+    robot = MissionRobot(
+        spec, config=edge.config, clock=clock, patrol=((300.0, 0.0), (300.0, 300.0))
+    )
+    robot.position = type(robot.position)(x=200.0, y=0.0)
+    robot._edge_heard = time.monotonic() - 10.0  # no heartbeat for 10 s
+    assert robot.edge_silent()
+    robot._patrol_step()  # starts the step clock
+    time.sleep(0.05)
+    robot._patrol_step()
+    assert 0.0 <= robot.position.x < 200.0 and robot.position.y == 0.0  # towards (0, 0)
+    robot.position = type(robot.position)(x=0.5, y=0.0)
+    robot._patrol_step()
+    assert robot.mode == "idle"  # at the base: waits there
+    robot._edge_heard = time.monotonic()
+    time.sleep(0.05)
+    robot._patrol_step()
+    assert robot.position.x > 0.5 and robot.mode == "moving"  # heard again: patrols on
+
+
+def test_delivery_totals_sum_counters_and_take_the_longest_latency() -> None:
+    """The recorder sums each actor's delivery.* counters, keeps the max latency, lists the
+    actors that resent or hold something, and ignores unparsable values."""
+    from actors.recorder import delivery_totals
+    from protocols.telemetry import ActorStatus
+
+    def status(actor: str, **detail: str) -> ActorStatus:
+        return ActorStatus(
+            actor_id=actor,
+            role="robot",
+            time=0.0,
+            received=0,
+            sent=0,
+            detail={f"delivery.{k}": v for k, v in detail.items()} | {"mode": "idle"},
+        )
+
+    totals = delivery_totals(
+        [
+            status("a", queued="3", resent="2", max_latency_s="4.5", oldest_pending_s=""),
+            status("b", queued="5", resent="0", max_latency_s="9.25", pending="1"),
+            status("c", queued="1", resent="x"),
+        ]
+    )
+    assert totals["queued"] == 9 and totals["resent"] == 2 and totals["pending"] == 1
+    assert totals["max_latency_s"] == 9.25
+    assert sorted(totals["by_actor"]) == ["a", "b"]
