@@ -48,8 +48,12 @@ class EdgeProgress:
                 self.world_done.add(self.dispatcher.subtasks[subtask_id].task or "")
             if not waiting:
                 del self.round[subtask_id]
+                confirmed = self.dispatcher.subtasks[subtask_id].task in self.world_done
+                if confirmed:  # complete and withdraw first: the re-plan sends no follow-up
+                    self._check_completed(subtask_id)
                 await self.assign(rolling.SubtaskCompleted(now, subtask_id), "progress")
-                self._check_completed(subtask_id)
+                if not confirmed:
+                    self._check_completed(subtask_id)
             return
         del self.round[subtask_id]
         await self.subtask_failed(subtask_id, progress.detail or progress.state)

@@ -1,0 +1,32 @@
+"""Progress handling of the edge: a task the world confirms done sends no follow-up steps."""
+
+from __future__ import annotations
+
+import asyncio
+
+from tests.system.edge_rig import edge_rig
+from tests.system.mission_helpers import feature, small_scenario
+
+ACTIONS = ("liquid_spray", "operation", "gas_spray", "solid_spray")
+
+
+def world_confirms(dispatch):  # type: ignore[no-untyped-def]
+    """Actions put the fire out (the world's `completed`); everything else just succeeds."""
+    if dispatch.subtask.skill in ACTIONS:
+        return "succeeded", "completed"
+    return "succeeded", ""
+
+
+async def test_a_confirmed_completion_withdraws_before_the_replan(tmp_path) -> None:
+    """The spray puts the fire out: the task completes and its monitoring is never sent
+    (the withdrawal comes before the re-plan that would have dispatched it)."""
+    features = feature("f002", "water", 310, 300) + feature("f003", "alkane_gas_flame", 300, 300)
+    async with edge_rig(small_scenario(tmp_path, features), policy=world_confirms) as rig:
+        rig.see("g1_uav1", "f002", "water", 310, 300)
+        rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
+        await rig.until(lambda: rig.cloud.states().get("f003") == "completed", wall=20.0)
+        await asyncio.sleep(1.0)  # a follow-up would be dispatched by now
+        sent = [d.subtask for r in rig.robots.values() for d in r.dispatches]
+        skills = [s.skill for s in sent if s.task_id == "f003"]
+        assert any(skill in ACTIONS for skill in skills)
+        assert "monitoring" not in skills, skills
