@@ -324,7 +324,7 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
     assert deploy.returncode == 0, out
     _assert_nothing_left(pids)
     robot_logs = "".join(p.read_text() for p in (run_dir / "logs").glob("robots-*.log"))
-    assert "no vehicle" not in robot_logs and "mavlink_connected" in robot_logs
+    assert "no vehicle" not in robot_logs
     demo_dir = tmp_path / "demo"
     demo = subprocess.run(
         [sys.executable, "-m", "tools.cli", "demo", "--scenario", str(SCENARIO), "--speedup",
@@ -337,6 +337,9 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
     report = json.loads((run_dir / "report.json").read_text())
     assert report["meta"]["scenario"] == "plant_hard"
     assert report["world"], "the world's ground truth reached the report"
+    driven = {v.robot_id for v in plan}
+    done_by = {x["robot_id"] for x in report["subtasks"]["list"] if x["ok"]}
+    assert {types[r] for r in done_by & driven} >= {"uav", "dog"}, "driven bodies worked"
     assert (ours["found"], ours["completed"]) == (
         report["tasks"]["found"], report["tasks"]["completed"])  # counted at the end
     assert ours["found"] > 0 and theirs["found"] > 0
