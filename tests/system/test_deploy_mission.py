@@ -46,14 +46,14 @@ def setup():  # type: ignore[no-untyped-def]
 
 
 def test_shipped_configs_load() -> None:
-    """plant.toml and its easy/medium variants load and name existing scenarios; the shipped
-    plant.toml flies and walks simulated vehicles."""
+    """plant.toml and its easy/medium variants load, name existing scenarios and fly and
+    walk simulated vehicles."""
     for name in ("plant", "plant_easy", "plant_medium"):
         path = ROOT / "configs" / "deploy" / f"{name}.toml"
         assert is_mission_config(path)
         deploy = load_mission_deploy(path)
         assert deploy.scenario.is_file() and deploy.speedup > 0
-    assert load_mission_deploy(ROOT / "configs" / "deploy" / "plant.toml").vehicles == "simulated"
+        assert deploy.vehicles == "simulated"
     assert not is_mission_config(ROOT / "configs" / "deploy" / "local.toml")
 
 
