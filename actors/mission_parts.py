@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -212,7 +213,7 @@ class ReportSink:
                 data = await actor.finish(self.out_dir, world=snapshot, **meta)
                 summary = self._summary(observer, snapshot)
                 summary["delivery"] = dict(data.meta.get("delivery", {}))
-                return {"summary": summary}
+                return {"summary": _as_reported(summary, self.out_dir / "report.json")}
             except Exception:
                 log.exception("demo.recorder_failed; using the fallback recorder")
         for actor_id in list(run.supervisor.actors):
@@ -243,7 +244,8 @@ class ReportSink:
         )
         recorder.world_snapshot(snapshot)
         write_report(recorder.data(), self.out_dir)
-        return {"summary": self._summary(observer, snapshot)}
+        summary = self._summary(observer, snapshot)
+        return {"summary": _as_reported(summary, self.out_dir / "report.json")}
 
     def _summary(self, observer: DemoObserver, snapshot: dict[str, Any]) -> dict[str, Any]:
         truth = {f["id"]: (f["type"], f["state"]) for f in snapshot.get("features", [])}
@@ -270,6 +272,25 @@ class ReportSink:
                 for task_id in sorted(observer.found)
             },
         }
+
+
+def _as_reported(summary: dict[str, Any], report_path: Path) -> dict[str, Any]:
+    """The summary's counts as report.json has them, at the mission's end (the observer
+    keeps counting while the report is written, so a busy machine would print more
+    completions than the report and the world show); the observer's count stays as
+    `counted_after_end`."""
+    try:
+        report = json.loads(report_path.read_text())
+    except (OSError, ValueError):
+        return summary
+    tasks = report.get("tasks", {})
+    summary["counted_after_end"] = {"found": summary["found"], "completed": summary["completed"]}
+    for key in ("found", "completed", "failed", "success_rate"):
+        if key in tasks:
+            summary[key] = tasks[key]
+    summary["violations"] = report.get("ltl", {}).get("violations", summary["violations"])
+    summary["events"] = dict(sorted(report.get("events", {}).get("by_kind", {}).items()))
+    return summary
 
 
 def _resolutions(run: Any) -> list[Any]:

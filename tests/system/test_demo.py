@@ -117,3 +117,35 @@ def test_setup_builds_the_papers_swarm() -> None:
         else:
             assert route == ()
     asyncio.get_event_loop_policy()  # nothing started
+
+
+def test_the_printed_summary_counts_what_the_report_counts(tmp_path) -> None:
+    """Completions seen after the mission's end (while the report is written) do not
+    inflate the summary: its counts are the report's; the late count is kept aside."""
+    import json as _json
+
+    from actors.mission_parts import _as_reported
+
+    report = tmp_path / "report.json"
+    report.write_text(
+        _json.dumps(
+            {
+                "tasks": {"found": 37, "completed": 27, "failed": 10, "success_rate": 27 / 37},
+                "ltl": {"violations": 0},
+                "events": {"by_kind": {"robot_failure": 1}},
+            }
+        )
+    )
+    observed = {
+        "found": 37,
+        "completed": 34,
+        "failed": 3,
+        "success_rate": 34 / 37,
+        "violations": 0,
+        "events": {},
+    }
+    summary = _as_reported(dict(observed), report)
+    assert (summary["completed"], summary["failed"]) == (27, 10)
+    assert summary["counted_after_end"] == {"found": 37, "completed": 34}
+    assert summary["events"] == {"robot_failure": 1}
+    assert _as_reported(dict(observed), tmp_path / "missing.json") == observed
