@@ -12,6 +12,7 @@ from protocols.codec import (
     encode,
     to_json,
 )
+from protocols.delivery import DeliveryAck, DeliveryTag
 from protocols.keys import CATALOGUE, KeySpace, KeySpaceError, catalogue_markdown
 from protocols.messages import (
     AdaptationEvent,
@@ -62,6 +63,8 @@ __all__ = [
     "AdaptationEvent",
     "ApplyReply",
     "ApplyRequest",
+    "DeliveryAck",
+    "DeliveryTag",
     "Dispatch",
     "ErrorReply",
     "GroupPlan",
