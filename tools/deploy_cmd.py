@@ -78,13 +78,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     mission.add_argument("--startup", type=float, help="wall seconds from launch to sim time 0")
 
 
+def _load_libc() -> ctypes.CDLL | None:
+    try:
+        return ctypes.CDLL("libc.so.6", use_errno=True)
+    except OSError:
+        return None
+
+
+# loaded once here, in the parent: dlopen in a forked child of a threaded process can
+# deadlock on the loader's lock, so the child only makes the prctl call
+_LIBC = _load_libc()
+
+
 def _die_with_parent() -> None:
     """In the child, before exec: get SIGTERM when the parent (deploy) dies."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    except OSError:
-        pass
+    if _LIBC is not None:
+        _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def _wait_for_port(endpoint: str, timeout: float, router: Child | None) -> bool:
