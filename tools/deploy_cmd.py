@@ -76,6 +76,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     mission.add_argument("--speedup", type=float, help="simulated seconds per wall second")
     mission.add_argument("--seed", type=int, help="world seed (default: the scenario's)")
     mission.add_argument("--startup", type=float, help="wall seconds from launch to sim time 0")
+    mission.add_argument(
+        "--only",
+        help="comma-separated processes to start on this machine (router, world, cloud, "
+        "operator, edge_gN, robots-gN, recorder; robots-gN brings its vehicle simulators): "
+        "spread one mission over machines, every machine with the same --clock-start",
+    )
+    mission.add_argument(
+        "--clock-start",
+        type=float,
+        help="wall time (Unix s) of simulated time 0 (default: launch + startup); give every "
+        "machine of a spread deployment the same value (clocks synchronised, e.g. NTP)",
+    )
 
 
 def _load_libc() -> ctypes.CDLL | None:

@@ -7,6 +7,11 @@ with one `--clock-start` (launch time + `startup_s`), waits until the recorder p
 (it does so once report.json is written at the mission's end), a stop signal, `--duration`
 wall seconds, or the router dying; then stops every child (SIGTERM, then SIGKILL after
 `--grace`, then the whole process group) and prints the run summary.
+
+Across machines: `--only NAMES` starts just those processes here (the router only if
+named; `robots-gN` with its group's vehicle simulators), all machines given the same
+`--clock-start`; a machine without the recorder stops its children `END_GRACE_S` after the
+mission's simulated end.
 """
 
 from __future__ import annotations
@@ -31,6 +36,24 @@ from actors.mission_process import (
 from actors.swarm_config import ConfigError
 from tools.stop_signals import record_stop_signals
 
+END_GRACE_S = 30.0  # wall s after the mission's end before a machine without the recorder stops
+
+
+def selected(names: list[str], only: str | None) -> list[str]:
+    """The processes `--only` names, in start order ('router' included if named); all of
+    `names` plus the router when `only` is None. ValueError naming unknown processes."""
+    every = ["router", *names]
+    if only is None:
+        return every
+    wanted = [n.strip() for n in only.split(",") if n.strip()]
+    unknown = sorted(set(wanted) - set(every))
+    if unknown or not wanted:
+        raise ValueError(
+            f"--only: unknown process(es) {', '.join(unknown) or '(none given)'}; "
+            f"known: {', '.join(every)}"
+        )
+    return [n for n in every if n in wanted]
+
 
 def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: Any) -> int:
     """Deploy the mission of `args.config`; exit 0 when the report was written."""
@@ -44,7 +67,8 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             startup_s=args.startup,
         )
         setup = load_setup(deploy, time.time())
-        names = process_names(setup)
+        chosen = selected(process_names(setup), getattr(args, "only", None))
+        names = [n for n in chosen if n != "router"]
         if deploy.faults:
             from actors.mission_faults import fault_schedule
 
@@ -54,7 +78,11 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         if deploy.vehicles == "simulated":
             from actors.mission_vehicles import vehicle_plan
 
-            vehicles = vehicle_plan(setup, deploy.sim_base_port)
+            hosted = {n.removeprefix("robots-") for n in names if n.startswith("robots-")}
+            groups = {r.robot_id: r.group for r in setup.config.robots}
+            vehicles = [
+                v for v in vehicle_plan(setup, deploy.sim_base_port) if groups[v.robot_id] in hosted
+            ]
     except (ConfigError, ValueError, OSError) as error:
         print(f"deploy: {error}", file=sys.stderr)
         return 2
@@ -66,12 +94,14 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
     log_dir = Path(args.log_dir) if args.log_dir else None
     deployment = deployment_class(log_dir, args.log_level)
     launched = time.monotonic()
-    clock_start = time.time() + deploy.startup_s
+    given_start = getattr(args, "clock_start", None)
+    clock_start = given_start if given_start is not None else time.time() + deploy.startup_s
+    mission_end = clock_start + setup.duration_s / setup.clock.speedup + END_GRACE_S
     status = 1
     recorder_done: bool | None = None  # None: never started
     try:
         router = None
-        if deploy.start_router:
+        if deploy.start_router and "router" in chosen:
             router = deployment.start("router", ["router", "--listen", deploy.router])
         if not wait_for_port(deploy.router, 15.0, router):
             print(f"deploy: no router answers on {deploy.router}", file=sys.stderr)
@@ -110,6 +140,10 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             if recorder is not None and recorder.process.poll() is not None:
                 status = 0 if recorder.process.returncode == 0 else 1
                 recorder_done = True
+                break
+            if recorder is None and time.time() >= mission_end:
+                print("deploy: the mission has ended (its recorder runs elsewhere)", flush=True)
+                status, recorder_done = 0, None
                 break
             if router is not None and router.process.poll() is not None:
                 print("deploy: the router exited; stopping", file=sys.stderr)
