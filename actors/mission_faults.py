@@ -4,7 +4,8 @@
 
 - `kill_busy_robot_at_s = T` (+ optional `kill_busy_robot_types = ["uav"]`): at T, stop
   the first robot (by id, of those types) that is executing a subtask (moving to it or
-  working); its liveliness token vanishes mid-subtask;
+  working); its liveliness token vanishes mid-subtask. If none is busy at T, it looks again
+  every `BUSY_POLL_S` simulated seconds for up to `BUSY_WAIT_S`;
 - `kill_robot = [{ id = "g2_uav1", at_s = T }]`: stop that robot at T;
 - `malformed_observation_at_s = T`: put undecodable bytes and a schema-invalid
   observation on a robot's observation key (the edges must reject both and carry on);
@@ -86,14 +87,24 @@ async def apply_faults(
 ) -> None:
     """Apply each fault of `schedule` at its simulated time until `stop` is set, and
     `record(name, at, detail)` what it did. A fault that raises is recorded as "could not
-    apply: ..."; an empty detail (another process applied it) is not recorded."""
+    apply: ..."; an empty detail (another process applied it) is not recorded; one that
+    finds `NOBODY_BUSY` is tried again every `BUSY_POLL_S` for up to `BUSY_WAIT_S` (the
+    faults after it wait meanwhile: give a busy-robot kill the latest time of a table)."""
     for at, name, action in schedule:
         if await sleep_until(clock, at, stop):
             return
-        try:
-            detail = await action()
-        except Exception as error:  # a fault that cannot be applied is reported
-            detail = f"could not apply: {error!r}"
+        while True:
+            try:
+                detail = await action()
+            except Exception as error:  # a fault that cannot be applied is reported
+                detail = f"could not apply: {error!r}"
+            now = clock.now(time.time())
+            if detail != NOBODY_BUSY or now >= at + BUSY_WAIT_S:
+                break
+            if await sleep_until(clock, now + BUSY_POLL_S, stop):
+                return
+        if detail == NOBODY_BUSY:
+            detail = f"{NOBODY_BUSY} from {at:g} to {now:.0f} s"
         if detail:
             record(name, at, detail)
 
@@ -175,6 +186,11 @@ def _bind_kill(run: Any, robot_id: str) -> Action:
     return kill
 
 
+NOBODY_BUSY = "no robot was busy"
+BUSY_POLL_S = 5.0  # simulated s between looks for a busy robot
+BUSY_WAIT_S = 120.0  # simulated s after the fault's time before it gives up
+
+
 async def kill_busy_robot(run: Any, types: tuple[str, ...] = ()) -> str:
     """Stop the first robot (of `types`, if given) that is executing a subtask."""
     for spec in run.setup.config.robots:
@@ -185,7 +201,7 @@ async def kill_busy_robot(run: Any, types: tuple[str, ...] = ()) -> str:
         if current is not None and getattr(robot, "mode", "idle") in ("moving", "working"):
             await run.supervisor.stop(spec.robot_id)
             return f"stopped {spec.robot_id} during {current.subtask.subtask_id}"
-    return "no robot was busy"
+    return NOBODY_BUSY
 
 
 async def malformed_observation(run: Any) -> str:

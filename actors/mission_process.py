@@ -157,7 +157,7 @@ class ProcessRun:
 
     async def run_faults(self, table: Mapping[str, Any], stop: asyncio.Event) -> None:
         """Apply `table`'s faults at their simulated times; log each to faults.txt."""
-        from actors.mission_faults import apply_faults, fault_schedule
+        from actors.mission_faults import NOBODY_BUSY, apply_faults, fault_schedule
 
         schedule = fault_schedule(table, self)
         if "kill_busy_robot_at_s" in table:
@@ -169,7 +169,11 @@ class ProcessRun:
                 for at, name, action in schedule
             ]
 
+        first = self.setup.config.robots[0].robot_id
+
         def record(name: str, at: float, detail: str) -> None:
+            if detail.startswith(NOBODY_BUSY) and self.supervisor.actors.get(first) is None:
+                return  # the first robot's host says it, once for the deployment
             line = f"{name} at {at:g} s: {detail}"
             self.faults_done.append(line)
             with open(self.run_dir / FAULTS_LOG, "a", encoding="utf-8") as handle:
@@ -201,9 +205,10 @@ class ProcessRun:
         """`[faults].kill_busy_robot_at_s` across processes: the first robot in swarm order
         (of `types`, if given) that is executing a subtask — own robots by their actor, the
         others by their last RobotState — is stopped by the process hosting it. Returns ""
-        in the other processes (nothing to log), except the first robot's process, which
-        logs "no robot was busy" when none was."""
-        first = self.setup.config.robots[0].robot_id
+        in the other processes (nothing to log), and `NOBODY_BUSY` in every process when
+        none was (apply_faults looks again; only the first robot's host logs giving up)."""
+        from actors.mission_faults import NOBODY_BUSY
+
         for spec in self.setup.config.robots:
             if types and spec.robot_type not in types:
                 continue
@@ -217,7 +222,7 @@ class ProcessRun:
             mode, subtask = self.remote_states.get(spec.robot_id, ("idle", ""))
             if subtask and mode in ("moving", "working"):
                 return ""  # its own process stops it
-        return "no robot was busy" if self.supervisor.actors.get(first) is not None else ""
+        return NOBODY_BUSY
 
 
 @dataclass
