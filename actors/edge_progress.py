@@ -15,7 +15,7 @@ from typing import Any
 from actors.edge_parts import EdgeTask
 from planners.assignment import rolling
 from planners.assignment.rolling import RollingDispatcher
-from protocols.messages import Progress
+from protocols.messages import DispatchCancel, Progress
 
 MAX_ATTEMPTS = 2  # per subtask before its scheme is abandoned
 
@@ -25,6 +25,8 @@ class EdgeProgress:
     assign / status / ask / job / next_scheme / open_schemes / _event methods)."""
 
     sent: dict[str, tuple[str, str]]
+    group: str
+    keys: Any
     round: dict[str, set[str]]
     world_done: set[str]
     dispatcher: RollingDispatcher
@@ -116,9 +118,14 @@ class EdgeProgress:
         """Withdraw the task from the dispatcher (nothing more of it is sent); a task with
         no subtasks there yet (cancelled before its schemes) has nothing to withdraw."""
         try:
-            self.dispatcher.withdraw_task(task.task_id, reason or task.state)
+            withdrawal = self.dispatcher.withdraw_task(task.task_id, reason or task.state)
         except rolling.RollingError:
             self.log.debug("edge.withdraw_nothing", task=task.task_id, reason=reason)
+            return
+        running = set(withdrawal.running)  # its robots stop; their cancelled reports free them
+        for dispatch_id, (subtask_id, robot) in list(self.sent.items()):
+            if subtask_id in running:
+                self._take_back(dispatch_id, robot, f"task {task.task_id} withdrawn: {reason}")
 
     def _check_completed(self, subtask_id: str) -> None:
         spec = self.dispatcher.subtasks[subtask_id]
@@ -148,8 +155,22 @@ class EdgeProgress:
 
     def _recall(self, recall: Any) -> None:
         """A dispatched subtask is withdrawn (a predecessor runs again): forget its round,
-        so the robots' reports on it are ignored; they get new orders when re-planned."""
+        so the robots' reports on it are ignored, and take the orders back (the robots stop
+        it instead of walking on to a site where it cannot happen yet); they get new
+        orders when re-planned."""
         self.round.pop(recall.subtask, None)
-        for dispatch_id, (subtask_id, _robot) in list(self.sent.items()):
+        for dispatch_id, (subtask_id, robot) in list(self.sent.items()):
             if subtask_id == recall.subtask:
                 del self.sent[dispatch_id]
+                self._take_back(dispatch_id, robot, f"recalled: {recall.subtask} re-planned")
+
+    def _take_back(self, dispatch_id: str, robot: str, reason: str) -> None:
+        """Tell `robot` to stop the order `dispatch_id` (DispatchCancel, reliable)."""
+        cancel = DispatchCancel(
+            dispatch_id=dispatch_id,
+            robot_id=robot,
+            group_id=self.group,
+            reason=reason[:200],
+            time=max(0.0, self.now()),
+        )
+        self.send(self.keys.dispatch(self.group, robot), cancel, to=robot)

@@ -39,6 +39,7 @@ from protocols.keys import KeySpace, KeySpaceError
 from protocols.messages import (
     AdaptationEvent,
     Dispatch,
+    DispatchCancel,
     GroupPlan,
     OperatorRequest,
     OperatorResponse,
@@ -120,7 +121,7 @@ class RecorderActor(Actor):
         self.listen(keys.tasks(), TaskInstance)
         self.listen(f"{prefix}/group/*/plan", GroupPlan)
         self.listen(keys.task_status(), TaskStatus)
-        self.listen(f"{prefix}/group/*/dispatch/*", Dispatch)
+        self.listen(f"{prefix}/group/*/dispatch/*", Dispatch, DispatchCancel)
         self.listen(keys.robot_progress(), Progress)
         self.listen(keys.event(), AdaptationEvent, ActorFailure)
         self.listen(keys.operator_requests(), OperatorRequest)

@@ -21,7 +21,7 @@ from actors.base import Actor, Envelope
 from actors.bus import BusSample
 from actors.swarm_config import RobotSpec, SwarmConfig
 from protocols.clock import SimClock
-from protocols.messages import Dispatch, Position, Progress
+from protocols.messages import Dispatch, DispatchCancel, Position, Progress
 from protocols.schema import Message
 from protocols.telemetry import Heartbeat, Observation, RobotMode, RobotState
 
@@ -49,7 +49,7 @@ class RobotActor(Actor):
         self._edge_heard: float | None = None  # wall monotonic time of its last heartbeat
 
     async def on_start(self) -> None:
-        self.listen(self.keys.dispatch_to(self.actor_id), Dispatch)
+        self.listen(self.keys.dispatch_to(self.actor_id), Dispatch, DispatchCancel)
         if self.edge_id is not None:  # only the arrival matters: no decode, no inbox
             beats = self.keys.heartbeat("edge", self.edge_id)
             self._declared.append(self.bus.subscribe(beats, self._on_edge_beat))
@@ -59,7 +59,19 @@ class RobotActor(Actor):
         msg = envelope.message
         if isinstance(msg, Dispatch) and msg.robot_id == self.actor_id:
             self.accept(msg)
+        elif isinstance(msg, DispatchCancel) and msg.robot_id == self.actor_id:
+            self.take_back(msg)
         return None
+
+    def take_back(self, cancel: DispatchCancel) -> None:
+        """The edge takes an order back: stop it if it is still the current one (a later
+        order has replaced it otherwise) and report it cancelled."""
+        current = self.current
+        if current is None or current.dispatch_id != cancel.dispatch_id:
+            return
+        if self._execution is not None and not self._execution.done():
+            self._execution.cancel()
+            self._progress(current, "cancelled", 0.0, cancel.reason or "taken back by the edge")
 
     def _on_edge_beat(self, sample: BusSample) -> None:
         """Our edge's heartbeat arrived (unless the link model drops it)."""

@@ -17,6 +17,7 @@ from protocols.keys import CATALOGUE, KeySpace, KeySpaceError, catalogue_markdow
 from protocols.messages import (
     AdaptationEvent,
     Dispatch,
+    DispatchCancel,
     GroupPlan,
     MissionSpec,
     OperatorRequest,
@@ -66,6 +67,7 @@ __all__ = [
     "DeliveryAck",
     "DeliveryTag",
     "Dispatch",
+    "DispatchCancel",
     "ErrorReply",
     "GroupPlan",
     "GroupStatus",

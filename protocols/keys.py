@@ -44,7 +44,7 @@ CATALOGUE: tuple[KeyDoc, ...] = (
     KeyDoc("group/<group>/plan", "GroupPlan", "cloud", "edge"),
     KeyDoc("group/<group>/status", "GroupStatus (1 Hz)", "edge", "cloud, operator"),
     KeyDoc("group/<group>/schemes", "SubtaskScheme", "edge", "cloud, operator"),
-    KeyDoc("group/<group>/dispatch/<robot>", "Dispatch", "edge", "robot"),
+    KeyDoc("group/<group>/dispatch/<robot>", "Dispatch, DispatchCancel", "edge", "robot"),
     KeyDoc("group/<group>/task_status", "TaskStatus", "edge", "cloud, other edges, operator"),
     KeyDoc("group/<group>/resources", "ResourceReport", "edge", "cloud, other edges"),
     KeyDoc("cloud/mission_status", "MissionStatus", "cloud", "operator, recorder"),

@@ -189,6 +189,18 @@ class Dispatch(Message):
     issued_at: Seconds = 0.0  # simulated time of issue
 
 
+@message("dispatch_cancel")
+class DispatchCancel(Message):
+    """An edge takes back one order (its plan changed: a predecessor runs again, or the
+    task was withdrawn): the robot stops it if it is still its current one."""
+
+    dispatch_id: Id  # the order taken back
+    robot_id: Id  # the robot that has it
+    group_id: Id  # the edge that sent it
+    reason: str = ""  # why, for the robot's cancelled Progress
+    time: Seconds = 0.0  # simulated time of the decision
+
+
 @message("progress")
 class Progress(Message):
     """A robot's report on one subtask: its state and the fraction done."""

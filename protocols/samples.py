@@ -9,6 +9,7 @@ from __future__ import annotations
 from protocols.messages import (
     AdaptationEvent,
     Dispatch,
+    DispatchCancel,
     GroupPlan,
     MissionSpec,
     OperatorRequest,
@@ -126,6 +127,13 @@ def sample_messages() -> dict[str, Message]:
             start_at=75.0,
             partners=("ugv-4",),
             issued_at=40.0,
+        ),
+        DispatchCancel(
+            dispatch_id="d-1",
+            robot_id="ugv-2",
+            group_id="alpha",
+            reason="recalled: st-1 runs again",
+            time=52.0,
         ),
         Progress(
             robot_id="ugv-2",

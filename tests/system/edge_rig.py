@@ -13,7 +13,7 @@ from typing import Any
 from actors.base import Actor, Envelope
 from actors.bus import Bus, loopback_peer
 from actors.mission_runtime import MissionSetup
-from protocols.messages import Dispatch, Position, Progress
+from protocols.messages import Dispatch, DispatchCancel, Position, Progress
 from protocols.telemetry import Observation
 from tests.system.mission_helpers import AnsweringOperator, ScriptedCloud
 from tests.system.world_helpers import domain
@@ -35,9 +35,10 @@ class FakeRobot(Actor):
         super().__init__(robot_id, keys=setup.config.keys, clock=setup.clock)
         self.policy, self.delay = policy, delay
         self.dispatches: list[Dispatch] = []
+        self.cancels: list[DispatchCancel] = []
 
     async def on_start(self) -> None:
-        self.listen(self.keys.dispatch_to(self.actor_id), Dispatch)
+        self.listen(self.keys.dispatch_to(self.actor_id), Dispatch, DispatchCancel)
         self.every(0.1, self._state)
 
     def _state(self) -> None:
@@ -57,6 +58,9 @@ class FakeRobot(Actor):
 
     async def on_receive(self, envelope: Envelope) -> None:
         dispatch = envelope.message
+        if isinstance(dispatch, DispatchCancel):
+            self.cancels.append(dispatch)
+            return
         self.dispatches.append(dispatch)
         self.spawn(self._answer(dispatch))
 

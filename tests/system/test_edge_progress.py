@@ -30,3 +30,26 @@ async def test_a_confirmed_completion_withdraws_before_the_replan(tmp_path) -> N
         skills = [s.skill for s in sent if s.task_id == "f003"]
         assert any(skill in ACTIONS for skill in skills)
         assert "monitoring" not in skills, skills
+
+
+def searches_fail(dispatch):  # type: ignore[no-untyped-def]
+    if dispatch.subtask.skill.endswith("exploration"):
+        return "failed", f"exploration_timeout: no {dispatch.subtask.resource} found"
+    return "succeeded", ""
+
+
+async def test_a_recalled_order_is_taken_back_from_its_robot(tmp_path) -> None:
+    """A search fails while a step after it was already sent ahead (its robot travels and
+    waits): the step is recalled and its robot gets a DispatchCancel for exactly that
+    order, so it stops instead of acting where nothing can happen."""
+    features = feature("f003", "alkane_gas_flame", 300, 300)
+    async with edge_rig(small_scenario(tmp_path, features), policy=searches_fail,
+                        delay=1.0) as rig:
+        rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
+        await rig.until(lambda: any(r.cancels for r in rig.robots.values()), wall=20.0)
+        for robot in rig.robots.values():
+            sent = {d.dispatch_id: d for d in robot.dispatches}
+            for cancel in robot.cancels:
+                assert cancel.robot_id == robot.actor_id and cancel.dispatch_id in sent
+                assert cancel.reason.startswith("recalled: ")
+                assert not sent[cancel.dispatch_id].subtask.skill.endswith("exploration")

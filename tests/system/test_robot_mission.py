@@ -179,3 +179,28 @@ async def test_periodic_sensing_reports_each_feature_once(rig) -> None:
     await asyncio.sleep(0.4)
     ids = [o.attributes["feature_id"] for o in listener.observations]
     assert sorted(set(ids)) == ["f001", "f002"] and len(ids) == len(set(ids))
+
+
+async def test_an_order_taken_back_stops_and_reports_cancelled(rig) -> None:
+    """DispatchCancel for the current order: the robot stops it (no world action) and
+    reports it cancelled with the reason; one for an order it no longer has changes
+    nothing."""
+    from protocols.messages import DispatchCancel
+
+    _world, robot, listener, config, clock = rig
+    far = Subtask(subtask_id="f003.s.step_3", task_id="f003", skill="inspection",
+                  duration=5.0, location=Position(x=300, y=300))
+    robot.accept(dispatch(config, clock, far, "d7"))
+    await asyncio.sleep(0.2)
+    robot.take_back(DispatchCancel(dispatch_id="d6", robot_id="g1_uav1", group_id="g1"))
+    assert robot.current is not None and robot.current.dispatch_id == "d7"  # not that one
+    robot.take_back(DispatchCancel(dispatch_id="d7", robot_id="g1_uav1", group_id="g1",
+                                   reason="recalled: f003.s.step_2 re-planned"))
+    deadline = time.monotonic() + 5.0
+    while robot.current is not None and time.monotonic() < deadline:
+        await asyncio.sleep(0.05)
+    assert robot.current is None and robot.mode == "idle"
+    await asyncio.sleep(0.3)
+    mine = [p for p in listener.progress if p.dispatch_id == "d7"]
+    assert mine[-1].state == "cancelled" and mine[-1].detail.startswith("recalled")
+    assert "f003.s.step_3" not in robot.completed
