@@ -65,10 +65,10 @@ class EdgeProgress:
         spec = self.dispatcher.subtasks[subtask_id]
         task = self.tasks.get(spec.task or "")
         now = max(0.0, self.now())
-        self._event("subtask_failed", subtask_id, detail[:200])
-        if task is None or not task.open:
+        if task is None or not task.open:  # stopped because its task closed: no failure
             await self.assign(rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
             return
+        self._event("subtask_failed", subtask_id, detail[:200])
         if detail.startswith("exploration_timeout"):
             await self.assign(
                 rolling.SubtaskFailed(now, subtask_id, retry=False), "exploration_timeout"

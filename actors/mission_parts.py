@@ -136,6 +136,7 @@ class DemoObserver:
                 msg.time,
                 ok=msg.state == "succeeded",
                 cause=msg.detail,
+                cancelled=msg.state == "cancelled",
             )
 
     def _on_adaptation_event(self, msg: AdaptationEvent) -> None:

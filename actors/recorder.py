@@ -217,7 +217,8 @@ class RecorderActor(Actor):
                 self.recorder.subtask_started(msg.subtask_id, msg.task_id, msg.robot_id, skill,
                                               msg.time)
             self.recorder.subtask_finished(msg.subtask_id, msg.robot_id, msg.time,
-                                           ok=msg.state == "succeeded", cause=msg.detail)
+                                           ok=msg.state == "succeeded", cause=msg.detail,
+                                           cancelled=msg.state == "cancelled")
 
     def _on_adaptation_event(self, msg: AdaptationEvent) -> None:
         self.recorder.event(msg.kind, msg.time, msg.source, subject=msg.subject,

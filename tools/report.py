@@ -52,6 +52,7 @@ class SubtaskSpan:
     end: float | None = None
     ok: bool | None = None
     cause: str = ""
+    cancelled: bool = False  # taken back or superseded by its edge (not a failure)
 
 
 @dataclass(frozen=True)
@@ -157,14 +158,20 @@ class RunRecorder:
         self.task_started(task_id, t)
 
     def subtask_finished(
-        self, subtask_id: str, robot_id: str, t: float, ok: bool = True, cause: str = ""
+        self,
+        subtask_id: str,
+        robot_id: str,
+        t: float,
+        ok: bool = True,
+        cause: str = "",
+        cancelled: bool = False,
     ) -> None:
-        """The robot finished (or failed) the subtask."""
+        """The robot finished, failed or (`cancelled`) stopped the subtask on an order."""
         span = self._subtasks.get(f"{subtask_id}@{robot_id}")
         if span is None:
             span = SubtaskSpan(subtask_id, "unknown", robot_id, "unknown", t)
             self._subtasks[f"{subtask_id}@{robot_id}"] = span
-        span.end, span.ok, span.cause = t, ok, cause
+        span.end, span.ok, span.cause, span.cancelled = t, ok, cause, cancelled
 
     # ---------------------------------------------------------------- everything else
     def event(self, kind: str, t: float, source: str = "", **data: Any) -> None:
@@ -270,7 +277,8 @@ def summarize(data: ReportData) -> dict[str, Any]:
         "subtasks": {
             "total": len(subtasks),
             "completed": sum(s.ok is True for s in subtasks),
-            "failed": sum(s.ok is False for s in subtasks),
+            "failed": sum(s.ok is False and not s.cancelled for s in subtasks),
+            "cancelled": sum(s.cancelled for s in subtasks),
             "by_skill": dict(Counter(s.skill for s in subtasks)),
             "list": [asdict(s) for s in subtasks],
         },

@@ -143,3 +143,15 @@ def test_progress_line() -> None:
     assert line.startswith("[#####.....]") and "330/660 s" in line and "4/10" in line
     assert progress_line(-5, 660, 0, 0, width=4).startswith("[....]")
     assert progress_line(900, 660, 0, 0, width=4).startswith("[####]")
+
+
+def test_cancelled_subtasks_are_counted_apart_from_failures(tmp_path) -> None:
+    """A subtask its edge took back is cancelled, not failed, in report.json."""
+    rec = RunRecorder()
+    rec.subtask_started("t.s1", "t", "r1", "monitoring", 1.0)
+    rec.subtask_finished("t.s1", "r1", 2.0, ok=False, cause="task t withdrawn", cancelled=True)
+    rec.subtask_started("t.s2", "t", "r2", "rescue", 1.0)
+    rec.subtask_finished("t.s2", "r2", 3.0, ok=False, cause="robot lost")
+    write_report(rec.data(), tmp_path / "out")
+    subtasks = json.loads((tmp_path / "out" / "report.json").read_text())["subtasks"]
+    assert (subtasks["total"], subtasks["failed"], subtasks["cancelled"]) == (2, 1, 1)
