@@ -36,10 +36,16 @@ SWARM = parse_swarm_config(
 KEYS = SWARM.keys
 
 
+# message types accepted beside the main one on the same key (a robot's dispatch key also
+# carries the edge's DispatchCancel), so never sent as "a valid message of another type"
+ALSO_ACCEPTED = {"dispatch": ("dispatch_cancel",)}
+
+
 def malformed_payloads(rng: random.Random, count: int, accepted_tag: str | None) -> list[bytes]:
     """About `count` payloads, none a valid message of `accepted_tag` (of any type if None)."""
     samples = sample_messages()
-    others = [m for tag, m in samples.items() if tag != accepted_tag]
+    accepted = {accepted_tag, *ALSO_ACCEPTED.get(accepted_tag or "", ())}
+    others = [m for tag, m in samples.items() if tag not in accepted]
     target = samples.get(accepted_tag) if accepted_tag else None
     payloads: list[bytes] = []
     while len(payloads) < count:
