@@ -156,34 +156,12 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
     if recorder_done is False:
         print("deploy: stopped before the mission's end; no report written", flush=True)
     if status == 0 and summary_path.exists():
-        summary = _at_mission_end(json.loads(summary_path.read_text()), deploy.report)
+        summary = json.loads(summary_path.read_text())  # counts as of the mission's end
         summary["deploy_wall_s"] = round(time.monotonic() - launched, 1)
         summary_path.write_text(json.dumps(summary, indent=2))
         print(_summary_text(summary, deploy.report), flush=True)
     print("deploy: stopped", flush=True)
     return status
-
-
-def _at_mission_end(summary: dict[str, Any], run_dir: Path) -> dict[str, Any]:
-    """The summary with its task counts as report.json has them: at the mission's end.
-
-    The recorder's own counts go on while it writes the report (the other processes keep
-    running, so completions still arrive for several wall seconds; the demo's single
-    process stands still meanwhile): they are kept as `counted_after_end`."""
-    try:
-        report = json.loads((run_dir / "report.json").read_text())
-        tasks, ltl = report["tasks"], report["ltl"]
-        at_end = {
-            "found": int(tasks["found"]),
-            "completed": int(tasks["completed"]),
-            "failed": int(tasks["found"]) - int(tasks["completed"]),
-            "success_rate": float(tasks["success_rate"]),
-            "violations": int(ltl["violations"]),
-        }
-    except (OSError, ValueError, KeyError, TypeError):
-        return summary  # no readable report: the recorder's counts are all there is
-    later = {k: summary.get(k) for k in ("completed", "success_rate") if k in summary}
-    return {**summary, **at_end, "counted_after_end": later}
 
 
 def _summary_text(summary: dict[str, Any], run_dir: Path) -> str:

@@ -218,25 +218,6 @@ async def test_busy_robot_is_killed_by_its_host_only(setup) -> None:  # type: ig
     assert await busy_ground.kill_busy_robot(()) == f"stopped {ground} during t.s1"
 
 
-def test_deploy_summary_counts_tasks_at_the_missions_end(tmp_path: Path) -> None:
-    """Deploy's summary takes found/completed/violations from report.json (cut at the
-    mission's end), keeping the recorder's later count aside; without a readable report
-    the recorder's summary stays as it is."""
-    from tools.deploy_mission import _at_mission_end
-
-    later = {"found": 37, "completed": 37, "success_rate": 1.0, "violations": 0, "x": 1}
-    assert _at_mission_end(dict(later), tmp_path) == later
-    (tmp_path / "report.json").write_text("{not json")
-    assert _at_mission_end(dict(later), tmp_path) == later
-    report = {"tasks": {"found": 37, "completed": 34, "success_rate": 34 / 37},
-              "ltl": {"violations": 0}}
-    (tmp_path / "report.json").write_text(json.dumps(report))
-    summary = _at_mission_end(dict(later), tmp_path)
-    assert (summary["found"], summary["completed"], summary["failed"]) == (37, 34, 3)
-    assert summary["success_rate"] == pytest.approx(34 / 37) and summary["x"] == 1
-    assert summary["counted_after_end"] == {"completed": 37, "success_rate": 1.0}
-
-
 # ---------------------------------------------------------------------------- end to end
 def _pid_alive(pid: int) -> bool:
     try:
