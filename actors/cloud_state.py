@@ -11,6 +11,7 @@ what it had. `plan_tasks(tasks, group)` is the ordered open work of one group as
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -192,8 +193,10 @@ def mission_from_record(record: MissionRecord, meta: Mapping[str, Any]) -> Missi
 
 
 def plan_tasks(tasks: Iterable[CloudTask], group: str) -> tuple[PlannedTask, ...]:
-    """The open tasks of `group` in scheduled order, with their unfinished predecessors."""
+    """The open tasks of `group` in scheduled order, with their unfinished predecessors and
+    how many open tasks wait for each (the edge finishes those first)."""
     every = {t.task_id: t for t in tasks}
+    waiting = Counter(a for t in every.values() if t.open for a in set(t.after))
     mine = sorted(
         (t for t in every.values() if t.open and t.group == group),
         key=lambda t: (t.start, t.end, t.task_id),
@@ -205,6 +208,7 @@ def plan_tasks(tasks: Iterable[CloudTask], group: str) -> tuple[PlannedTask, ...
             earliest_start=max(0.0, t.start),
             expected_end=max(0.0, t.end, t.start),
             after=tuple(a for a in t.after if a in every and not every[a].final),
+            blocks=waiting[t.task_id],
         )
         for t in mine
     )

@@ -34,6 +34,7 @@ class EdgeTask:
     proposition: str
     position: tuple[float, float]
     after: tuple[str, ...] = ()
+    blocks: int = 0  # open tasks waiting for this one (the cloud's plan): its priority
     state: str = "assigned"
     schemes: list[Any] = field(default_factory=list)  # ranked, validated
     scheme_index: int = -1  # the scheme in the dispatcher (index into schemes)
@@ -44,6 +45,11 @@ class EdgeTask:
     generation_round: int = 0
     # every subtask handed to the dispatcher: id -> (skill, resource, kind)
     steps: dict[str, tuple[str, str | None, str]] = field(default_factory=dict)
+
+    @property
+    def priority(self) -> float:
+        """Weight of its subtasks in the assignment: 1, plus 1 per task waiting for it."""
+        return 1.0 + max(0, self.blocks)
 
     @property
     def open(self) -> bool:

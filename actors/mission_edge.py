@@ -8,7 +8,8 @@
   `<abbr>_<n>`); a resource -> `ResourceReport` + `new_resource_type` (first of its type:
   waiting tasks get their schemes regenerated) / `new_resource_instance` (pending
   explorations for it go straight there, the dispatcher re-solves);
-- `GroupPlan` -> per new task `TaskStatus assigned`; once every task in its `after` is
+- `GroupPlan` -> per new task `TaskStatus assigned` (a task's `blocks`, the tasks waiting
+  for it, is its subtasks' priority in the assignment); once every task in its `after` is
   completed (any group's task_status) -> `generating`: schemes by the `SchemeGenerator`
   (off-loop), operator `scheme_confirmation` (default: the top scheme), the scheme's
   subtasks into the `RollingDispatcher` (CP-SAT in a worker thread) -> `scheduled`;
@@ -283,6 +284,10 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 self.status(task, "assigned", f"plan {plan.plan_id} rev {plan.revision}")
             if not task.released:
                 task.after = tuple(planned.after)
+            if task.blocks != planned.blocks:
+                task.blocks = planned.blocks
+                if self.dispatcher.set_priority(task.task_id, task.priority):
+                    self.log.info("edge.task_priority", task=task.task_id, priority=task.priority)
         for task in self.tasks.values():
             if task.open and task.task_id not in listed:
                 task.state = "cancelled"  # withdrawn by the cloud (re-allocated, violation)
@@ -433,6 +438,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         if kept_done:
             self.log.info("edge.scheme_keeps_done_steps", task=task.task_id, left_out=kept_done)
         for spec in subtasks:
+            spec["priority"] = task.priority
             task.steps[spec["id"]] = (spec["skill"], spec.get("resource"), spec.get("kind", ""))
         task.scheme_index = 0
         self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")

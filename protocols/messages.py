@@ -117,6 +117,7 @@ class PlannedTask(Record):
     earliest_start: Seconds  # not before this time
     expected_end: Seconds  # the cloud's estimate of completion
     after: tuple[Id, ...] = ()  # task ids that must finish first (R-poset precedence)
+    blocks: int = 0  # open tasks (any group) whose `after` names this one: they wait for it
 
 
 @message("group_plan")

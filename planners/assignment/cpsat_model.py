@@ -12,8 +12,11 @@ x_{r,σ} ⇒ S_σ >= available_r + travel_r(position_r, σ); a no-overlap over e
 optional intervals propagates. Precedence S21 and start >= time (S26) are plain bounds; the
 budget S23 is linear in the presence literals. The objective is lexicographic
 (dispatch_level.py says why): the dispatched value is fixed to its optimum, then the
-makespan is minimised. (A per-robot circuit formulation, closer to the paper's y, was 10-30x
-slower to prove optimality on the benchmark's 15-subtask case; see docs/assignment.md.)
+makespan is minimised, then the priority-weighted sum of ends (discrete.py): one CP-SAT
+objective `scale * makespan + sum_σ w_σ E_σ` with `scale` above any value of the sum, and
+E_σ >= S_σ + d_σ when σ is present. (A per-robot circuit formulation, closer to the
+paper's y, was 10-30x slower to prove optimality on the benchmark's 15-subtask case; see
+docs/assignment.md.)
 """
 
 from __future__ import annotations
@@ -25,9 +28,15 @@ from dataclasses import dataclass, field, replace
 import structlog
 from ortools.sat.python import cp_model
 
-from planners.assignment.discrete import Discretised, build_result, discretise, earliest_starts
+from planners.assignment.discrete import (
+    Discretised,
+    build_result,
+    discretise,
+    earliest_starts,
+    plan_cost,
+)
 from planners.assignment.dispatch_level import add_dispatch_variables, best_dispatch
-from planners.assignment.greedy import earliest_first_schedule, greedy_schedule, makespan_ticks
+from planners.assignment.greedy import earliest_first_schedule, greedy_schedule
 from planners.assignment.instance import Instance, Result
 from planners.assignment.local_search import SearchLimits, improved_schedule
 
@@ -95,6 +104,15 @@ class _Model:
                 model.add(self.start[i] >= self.start[p] + data.duration[p]).only_enforce_if(
                     self.present[i]
                 )
+        # third level: E_i >= end of i when present (0 otherwise), weighted by priority
+        self.end = []
+        top = max([max(self.earliest[i], horizon) + data.duration[i] for i in range(n)] + [0])
+        for i in range(n):
+            end = model.new_int_var(0, top, f"end_{data.subtasks[i].id}")
+            model.add(end >= self.start[i] + data.duration[i]).only_enforce_if(self.present[i])
+            self.end.append(end)
+        self.scale = 1 + top * sum(data.end_weights)
+        summed = sum(w * e for w, e in zip(data.end_weights, self.end, strict=True))
         self.assigned: dict[tuple[int, int], cp_model.IntVar] = {}
         for i in range(n):
             literals = []
@@ -109,7 +127,7 @@ class _Model:
             self._robot_pairs(k, with_pairs=not shared_pairs)
         if shared_pairs:
             self._shared_pairs()
-        model.minimize(self.makespan)
+        model.minimize(self.scale * self.makespan + summed)
 
     def _shared_pairs(self) -> None:
         """Per pair (a, b), robots with the same travel times between a and b (same speed)
@@ -176,6 +194,7 @@ class _Model:
         for i in range(len(data.subtasks)):
             model.add_hint(self.present[i], i in assignment)
             model.add_hint(self.start[i], start.get(i, self.earliest[i]))
+            model.add_hint(self.end[i], start[i] + data.duration[i] if i in assignment else 0)
             for k in data.capable[i]:
                 model.add_hint(self.assigned[(k, i)], i in assignment and k in assignment[i])
         for (a, b), literal in self.order.items():
@@ -205,12 +224,12 @@ def _previous_plan(data: Discretised, previous: Result | None
 class _Progress(cp_model.CpSolverSolutionCallback):
     """Reports (seconds since the solve began, makespan ticks) for each improving solution."""
 
-    def __init__(self, began: float, report: Callable[[float, int], None]) -> None:
+    def __init__(self, began: float, report: Callable[[float, int], None], scale: int) -> None:
         super().__init__()
-        self.began, self.report = began, report
+        self.began, self.report, self.scale = began, report, scale
 
     def on_solution_callback(self) -> None:
-        self.report(wallclock.monotonic() - self.began, round(self.objective_value))
+        self.report(wallclock.monotonic() - self.began, round(self.objective_value) // self.scale)
 
 
 def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: int = 0,
@@ -237,19 +256,19 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     assignment, start = greedy_schedule(data, dispatched, preferred, key)
     if previous is None:  # no plan to follow: take the better of two list schedules
         other = earliest_first_schedule(data, dispatched)
-        if makespan_ticks(data, *other) < makespan_ticks(data, assignment, start):
+        if plan_cost(data, *other) < plan_cost(data, assignment, start):
             assignment, start = other
     if progress is not None and assignment:  # the plan in hand, returned if time runs out
-        progress(wallclock.monotonic() - began, makespan_ticks(data, assignment, start))
+        progress(wallclock.monotonic() - began, plan_cost(data, assignment, start)[0])
     if options.search is not None and assignment:
         # at most 60% of the bound: with a short bound CP-SAT rarely reports before it ends
         limits = replace(options.search, seconds=min(options.search.seconds, 0.6 * seconds))
         searched = improved_schedule(data, dispatched, seed=seed, limits=limits,
                                      start_from=(assignment, start))
-        if makespan_ticks(data, *searched) < makespan_ticks(data, assignment, start):
+        if plan_cost(data, *searched) < plan_cost(data, assignment, start):
             assignment, start = searched
             if progress is not None:
-                progress(wallclock.monotonic() - began, makespan_ticks(data, *searched))
+                progress(wallclock.monotonic() - began, plan_cost(data, *searched)[0])
     if _pair_count(data) > MAX_ROBOT_PAIRS:
         log.warning("assignment.cpsat.too_large", pairs=_pair_count(data), fallback="greedy",
                     subtasks=len(data.subtasks), robots=len(data.robots))
@@ -261,7 +280,7 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         return build_result(data, assignment, start, status="feasible" if assignment
                             else "infeasible", proven=False,
                             seconds=wallclock.monotonic() - began, solver="local-search")
-    built = _Model(data, choice.value, bound=makespan_ticks(data, assignment, start),
+    built = _Model(data, choice.value, bound=plan_cost(data, assignment, start)[0],
                    shared_pairs=options.shared_pairs)
     built.hint(assignment, start)
     solver = cp_model.CpSolver()
@@ -270,16 +289,20 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
     options.apply(solver.parameters)
-    callback = _Progress(began, progress) if progress is not None else None
+    callback = _Progress(began, progress, built.scale) if progress is not None else None
     status = solver.solve(built.model, callback)
     proven = status == cp_model.OPTIMAL and choice.proven
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        assignment = {
+        found = {
             i: tuple(k for k in data.capable[i] if solver.boolean_value(built.assigned[(k, i)]))
             for i in range(len(data.subtasks)) if solver.boolean_value(built.present[i])
         }
-        order = {i: solver.value(built.start[i]) for i in assignment}
-        start = earliest_starts(data, assignment, order)
+        order = {i: solver.value(built.start[i]) for i in found}
+        found_start = earliest_starts(data, found, order)
+        # the start plan stays if CP-SAT did not take the hint and stopped on a worse plan
+        if status == cp_model.OPTIMAL or plan_cost(data, found, found_start) <= plan_cost(
+                data, assignment, start) or not assignment:
+            assignment, start = found, found_start
     else:
         log.warning("assignment.cpsat.no_solution", status=solver.status_name(status),
                     seconds=seconds, fallback="greedy")

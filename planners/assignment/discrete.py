@@ -6,6 +6,12 @@ continuous time. Travel times rounded up keep the triangle inequality
 (ceil(a) + ceil(b) >= ceil(a + b) >= ceil(c) when c <= a + b), so constraining only
 consecutive subtasks of a robot is enough. Also home of the shared helpers that turn a
 solver's assignment into the earliest (left-shifted) schedule and into a `Result`.
+
+The objective's third level, after the dispatched value and the makespan, is the
+priority-weighted sum of the dispatched subtasks' end ticks (`end_weight`, `plan_cost`):
+among plans of least makespan, the one that finishes important work first. Without it the
+robots off the critical chain get an arbitrary order (a rescue that unblocks other tasks
+could wait behind a repair that nothing waits for).
 """
 
 from __future__ import annotations
@@ -27,6 +33,16 @@ from planners.assignment.instance import (
 )
 from planners.assignment.screening import Screened, screen
 
+MAX_END_WEIGHT = 100
+"""Largest weight of a subtask's end in the third objective level (keeps the combined
+CP-SAT objective far from the 64-bit limit whatever the priorities)."""
+
+
+def end_weight(priority: float) -> int:
+    """Weight of a subtask's end tick in the third objective level: its priority rounded
+    to an integer, clamped to 1..MAX_END_WEIGHT (the default priority 1 weighs 1)."""
+    return min(MAX_END_WEIGHT, max(1, round(priority)))
+
 
 @dataclass(frozen=True)
 class Discretised:
@@ -47,6 +63,7 @@ class Discretised:
     travel: tuple[dict[tuple[int, int], int], ...]  # robot -> {(i, j): ticks}
     horizon: int
     positions: dict[str, int]
+    end_weights: tuple[int, ...]  # subtask index -> `end_weight(priority)`
 
     def index(self, subtask_id: str) -> int:
         return self.positions[subtask_id]
@@ -104,7 +121,17 @@ def discretise(instance: Instance, screened: Screened | None = None) -> Discreti
         travel=tuple(pair_travel),
         horizon=horizon,
         positions=position,
+        end_weights=tuple(end_weight(s.priority) for s in subtasks),
     )
+
+
+def plan_cost(data: Discretised, assignment: dict[int, tuple[int, ...]],
+              start: dict[int, int]) -> tuple[int, int]:
+    """(makespan, priority-weighted sum of ends) of a plan, in ticks: the second and third
+    objective levels, compared lexicographically."""
+    ends = {i: start[i] + data.duration[i] for i in assignment}
+    return (max(ends.values(), default=0),
+            sum(data.end_weights[i] * end for i, end in ends.items()))
 
 
 def earliest_starts(data: Discretised, assignment: dict[int, tuple[int, ...]],

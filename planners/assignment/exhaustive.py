@@ -4,9 +4,11 @@ Independent of the models: it reads the raw instance JSON and re-implements the 
 (ceil to 0.1 s), the risk scaling and the dispatch weights from their definitions in
 docs/assignment.md. It enumerates every dispatch set (per task: no scheme or one scheme in
 full; per lone subtask: in or out), keeps those within the budget and closed under `after`,
-and for the best value finds the least makespan over every choice of robots per subtask and
-every order of the subtasks consistent with `after` (earliest starts along that order: with
-positive durations every semi-active schedule arises from its start order). Exponential:
+and for the best value finds the least makespan, and among those the least priority-weighted
+sum of end ticks (weight: the priority rounded, clamped to 1..100), over every choice of
+robots per subtask and every order of the subtasks consistent with `after` (earliest starts
+along that order: with positive durations every semi-active schedule arises from its start
+order, and both levels are regular, so a semi-active schedule is optimal). Exponential:
 meant for at most ~6 subtasks and ~3 robots.
 """
 
@@ -29,11 +31,13 @@ def _risk(success: float) -> int:
 
 @dataclass(frozen=True)
 class OracleAnswer:
-    """Best dispatched value (integer weights) and least makespan (ticks after `time`)."""
+    """Best dispatched value (integer weights), least makespan (ticks after `time`) and,
+    at that makespan, least weighted sum of end ticks."""
 
     value: int
     makespan_ticks: int
     dispatched: frozenset[str]
+    weighted_ends: int = 0
 
 
 def _dispatch_sets(instance: Mapping[str, Any]) -> list[tuple[int, frozenset[str]]]:
@@ -70,7 +74,13 @@ def _admissible(instance: Mapping[str, Any], members: frozenset[str]) -> bool:
     return all(a in members for m in members for a in by_id[m].get("after", []))
 
 
-def _least_makespan(instance: Mapping[str, Any], members: frozenset[str]) -> int | None:
+def _end_weight(job: Mapping[str, Any]) -> int:
+    return min(100, max(1, round(float(job.get("priority", 1.0)))))
+
+
+def _least_cost(instance: Mapping[str, Any], members: frozenset[str]
+                ) -> tuple[int, int] | None:
+    """Least (makespan, weighted sum of ends) over every order and crew choice."""
     now = float(instance.get("time", 0.0))
     robots = instance["robots"]
     jobs = [s for s in instance["subtasks"] if s["id"] in members]
@@ -78,7 +88,7 @@ def _least_makespan(instance: Mapping[str, Any], members: frozenset[str]) -> int
     for s in jobs:
         able = [r for r in range(len(robots)) if s["skill"] in robots[r]["skills"]]
         crews.append(list(itertools.combinations(able, int(s.get("robots", 1)))))
-    best: int | None = None
+    best: tuple[int, int] | None = None
     for order in itertools.permutations(range(len(jobs))):
         seen: set[str] = set()
         consistent = True
@@ -90,19 +100,20 @@ def _least_makespan(instance: Mapping[str, Any], members: frozenset[str]) -> int
         if not consistent:
             continue
         for crew in itertools.product(*crews):
-            span = _forward_pass(instance, now, jobs, order, crew)
-            if best is None or span < best:
-                best = span
-    return best if jobs else 0
+            cost = _forward_pass(instance, now, jobs, order, crew)
+            if best is None or cost < best:
+                best = cost
+    return best if jobs else (0, 0)
 
 
 def _forward_pass(instance: Mapping[str, Any], now: float, jobs: list[Mapping[str, Any]],
-                  order: tuple[int, ...], crew: tuple[tuple[int, ...], ...]) -> int:
+                  order: tuple[int, ...], crew: tuple[tuple[int, ...], ...]
+                  ) -> tuple[int, int]:
     robots = instance["robots"]
     free = [_ticks(max(0.0, float(r.get("available", now)) - now)) for r in robots]
     where: list[list[float] | None] = [None] * len(robots)
     end: dict[str, int] = {}
-    span = 0
+    span = summed = 0
     for j in order:
         job = jobs[j]
         begin = _ticks(max(0.0, float(job.get("release", now)) - now))
@@ -119,11 +130,13 @@ def _forward_pass(instance: Mapping[str, Any], now: float, jobs: list[Mapping[st
             where[r] = job["location"]
         end[job["id"]] = finish
         span = max(span, finish)
-    return span
+        summed += _end_weight(job) * finish
+    return span, summed
 
 
 def solve_exhaustive(instance: Mapping[str, Any]) -> OracleAnswer:
-    """The lexicographic optimum: highest dispatched value, then least makespan."""
+    """The lexicographic optimum: highest dispatched value, least makespan, then least
+    weighted sum of ends."""
     candidates = sorted(_dispatch_sets(instance), key=lambda vm: -vm[0])
     best: OracleAnswer | None = None
     for value, members in candidates:
@@ -131,10 +144,10 @@ def solve_exhaustive(instance: Mapping[str, Any]) -> OracleAnswer:
             break
         if not _admissible(instance, members):
             continue
-        span = _least_makespan(instance, members)
-        if span is None:  # not enough capable robots, or a cycle
+        cost = _least_cost(instance, members)
+        if cost is None:  # not enough capable robots, or a cycle
             continue
-        if best is None or span < best.makespan_ticks:
-            best = OracleAnswer(value, span, members)
+        if best is None or cost < (best.makespan_ticks, best.weighted_ends):
+            best = OracleAnswer(value, cost[0], members, cost[1])
     assert best is not None  # the empty set is always admissible
     return best

@@ -11,7 +11,7 @@ bound), and that plan is the answer when the bound is too short for CP-SAT.
    Sets of the same value with another scheme of one task (closed, within the budget)
    are constructed too.
 2. Local search with fixed crews and one global start order, decoded by left-shifting;
-   objective: makespan, then summed ends (breaking the makespan's plateaus). Descent on
+   objective: makespan, then priority-weighted summed ends (`discrete.plan_cost`). Descent on
    the critical chain (replace the robot that bound a critical subtask, re-place the
    subtask, swap route heads or tails of two robots), a full descent (any crew
    replacement, any order move), then random perturbations until the budget is spent.
@@ -47,6 +47,7 @@ class _Tables:
         n, robots = len(data.subtasks), len(data.robots)
         self.n, self.robots = n, robots
         self.duration, self.release = data.duration, data.release
+        self.weight = data.end_weights
         self.available = data.available
         self.predecessors = data.predecessors
         successors: list[list[int]] = [[] for _ in range(n)]
@@ -107,8 +108,8 @@ class _Tables:
 
     def decode(self, order: list[int], crew: dict[int, tuple[int, ...]],
                limit: int | None = None) -> tuple[int, int, dict[int, int]]:
-        """Left-shifted starts for a start order and fixed crews: (makespan, sum of ends,
-        starts). The order must list predecessors first. With `limit`, a plan is abandoned
+        """Left-shifted starts for a start order and fixed crews: (makespan, weighted sum of
+        ends, starts). The order must list predecessors first. With `limit`, a plan is abandoned
         (partial starts, total 0) as soon as a subtask ends after it."""
         free = list(self.available)
         last = [-1] * self.robots
@@ -116,7 +117,7 @@ class _Tables:
         start: dict[int, int] = {}
         makespan = total = 0
         duration, release, preds = self.duration, self.release, self.predecessors
-        travel, from_start = self.travel, self.from_start
+        travel, from_start, weight = self.travel, self.from_start, self.weight
         for i in order:
             t = release[i]
             for p in preds[i]:
@@ -131,7 +132,7 @@ class _Tables:
             start[i], end[i] = t, finish
             for k in crew[i]:
                 free[k], last[k] = finish, i
-            total += finish
+            total += weight[i] * finish
             if finish > makespan:
                 makespan = finish
                 if limit is not None and finish > limit:

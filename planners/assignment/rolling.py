@@ -4,11 +4,12 @@
 task arrived, a subtask completed or failed, a robot failed, joined or moved, a resource
 changed a subtask's location, or a plain tick; see `rolling_events`), re-solves the
 assignment for the current eligibility set and returns the subtasks to send to robots now.
-It does no I/O and keeps no clock: every event carries its time. Three calls change state
+It does no I/O and keeps no clock: every event carries its time. Four calls change state
 without a re-plan (the next event re-plans): `withdraw_task(task, reason)` abandons a
 task's pending subtasks (the caller gave it up: done otherwise, cancelled, a false
-detection), `relocate_idle(positions)` moves idle robots to where they were last seen, and
-`set_skills(robot, skills)` changes what a robot offers.
+detection), `relocate_idle(positions)` moves idle robots to where they were last seen,
+`set_skills(robot, skills)` changes what a robot offers, and `set_priority(task, p)`
+re-weighs a task's subtasks.
 
 Life of a subtask: pending -> dispatched -> done, or back to pending (failed with retry, or
 its robot failed), or abandoned (failed without retry; its scheme is dropped and the task
@@ -37,6 +38,7 @@ from typing import Any
 import structlog
 
 from planners.assignment.instance import (
+    MAX_PRIORITY,
     Instance,
     Result,
     Robot,
@@ -244,6 +246,21 @@ class RollingDispatcher:
         if robot is None:
             raise RollingError(f"unknown robot {robot_id!r}")
         self.robots[robot_id] = replace(robot, skills=frozenset(skills))
+
+    def set_priority(self, task_id: str, priority: float) -> tuple[str, ...]:
+        """Every known subtask of `task_id` weighs `priority` from the next re-plan on (what
+        gets dispatched, and whose work ends first; instance.py). Returns the subtasks
+        changed; an unknown task changes nothing, a bad priority raises `RollingError`."""
+        if (isinstance(priority, bool) or not isinstance(priority, int | float)
+                or not 0.0 <= priority <= MAX_PRIORITY):
+            raise RollingError(f"priority must be a number in [0, {MAX_PRIORITY:g}], "
+                               f"got {priority!r}")
+        changed = []
+        for spec in list(self.subtasks.values()):
+            if spec.task == task_id and spec.priority != priority:
+                self.subtasks[spec.id] = replace(spec, priority=float(priority))
+                changed.append(spec.id)
+        return tuple(changed)
 
     def _running(self, subtask_id: str) -> _Running:
         if subtask_id not in self.subtasks:

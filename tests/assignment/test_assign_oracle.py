@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
@@ -14,12 +15,25 @@ from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
 from planners.assignment.milp_literal import solve_literal
 
 
+def _weighted_ends(raw: dict, result: dict) -> int:
+    """The third objective level of a result, recomputed from the instance's priorities."""
+    by_id = {s["id"]: s for s in raw["subtasks"]}
+    total = 0
+    for entry in result["schedule"]:
+        job = by_id[entry["subtask"]]
+        start = round((entry["start"] - raw["time"]) * TICKS_PER_SECOND)
+        end = start + math.ceil(float(job["duration"]) * TICKS_PER_SECOND - 1e-6)
+        total += min(100, max(1, round(float(job.get("priority", 1.0))))) * end
+    return total
+
+
 def _compare(raw: dict) -> None:
     result = solve_checked(raw)
     oracle = solve_exhaustive(raw)
     ours = round((result["makespan"] - raw["time"]) * TICKS_PER_SECOND)
     assert result["status"] in ("optimal", "infeasible") and result["proven"]
     assert ours == oracle.makespan_ticks, (ours, oracle)
+    assert _weighted_ends(raw, result) == oracle.weighted_ends, (result["schedule"], oracle)
     dispatched = {e["subtask"] for e in result["schedule"]}
     weight = dispatched_value(raw, dispatched)
     assert weight == oracle.value, (dispatched, oracle)
@@ -30,7 +44,8 @@ def _compare(raw: dict) -> None:
 
 @pytest.mark.parametrize("seed", range(100))
 def test_matches_exhaustive_search_with_random_budgets(seed: int) -> None:
-    """Random budgets, schemes, releases and priorities: same value and makespan."""
+    """Random budgets, schemes, releases and priorities: same value, makespan and
+    weighted ends."""
     _compare(small_instance(random.Random(seed), subtasks=6, robots=3))
 
 
