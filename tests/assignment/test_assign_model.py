@@ -7,7 +7,10 @@ import random
 import pytest
 from assign_helpers import by_subtask, instance, reasons, robot, solve_checked, subtask
 
+from planners.assignment.cpsat_model import solve
+from planners.assignment.exhaustive import solve_exhaustive
 from planners.assignment.generate import realistic_instance
+from planners.assignment.instance import parse_instance
 
 
 def test_multi_robot_subtask_starts_when_the_last_robot_arrives() -> None:
@@ -203,3 +206,34 @@ def test_oversized_instances_get_the_list_schedule_within_the_bound(monkeypatch)
     result = solve_checked(raw)
     assert result["status"] == "feasible" and not result["proven"]
     assert result["solver"] == "greedy" and result["schedule"]
+
+
+def _rescue_or_repair(rescue_priority: float) -> dict:
+    """One legged robot, a repair it can do now and a rescue that waits for a spray; a long
+    watch elsewhere fixes the makespan, so only the third level orders the legged robot."""
+    return instance(
+        [robot("dog", ["fix", "rescue"]), robot("sprayer", ["spray"]),
+         robot("watcher", ["watch"])],
+        [subtask("fix", "fix", 10.0, at=(10.0, 0.0)),
+         subtask("spray", "spray", 5.0, at=(-10.0, 0.0)),
+         subtask("rescue", "rescue", 10.0, at=(-10.0, 0.0), after=["spray"],
+                 priority=rescue_priority),
+         subtask("watch", "watch", 200.0)],
+    )
+
+
+@pytest.mark.parametrize(("priority", "first"), [(1.0, "fix"), (3.0, "rescue")])
+def test_the_weighted_ends_order_the_robots_off_the_critical_chain(priority, first) -> None:
+    """Same makespan (the watch) either way: with equal weights the repair, which ends
+    sooner, goes first (ends 20 + 50 < 25 + 55); a rescue weighing 3 goes first
+    (3 * 25 + 55 < 20 + 3 * 50). Both match the exhaustive oracle."""
+    raw = _rescue_or_repair(priority)
+    result = solve(parse_instance(raw), seconds=5.0).to_json()
+    assert result["proven"] and result["makespan"] == pytest.approx(200.0)
+    dog = sorted((e["start"], e["subtask"]) for e in result["schedule"] if "dog" in e["robots"])
+    assert dog[0][1] == first
+    oracle = solve_exhaustive(raw)
+    assert oracle.makespan_ticks == 2000
+    ends = {e["subtask"]: e["end"] for e in result["schedule"]}
+    weights = {"rescue": round(priority)}
+    assert sum(weights.get(s, 1) * round(t * 10) for s, t in ends.items()) == oracle.weighted_ends

@@ -210,3 +210,17 @@ def test_set_skills_changes_what_the_next_plan_may_use() -> None:
     assert decision.subtask == "s" and decision.robots == ("r",)
     with pytest.raises(RollingError, match="unknown robot 'zz'"):
         dispatcher.set_skills("zz", ["x"])
+
+
+def test_set_priority_reweighs_a_task_and_refuses_bad_values() -> None:
+    """The task's subtasks take the priority; other tasks and unknown ids are untouched."""
+    dispatcher = rolling_dispatcher([robot("r", ["z"])])
+    dispatcher.update(TaskAdded(0.0, tuple(_two_tasks())))
+    assert set(dispatcher.set_priority("t", 4.0)) == {"a1", "a2", "b1"}
+    assert {s.id: s.priority for s in dispatcher.subtasks.values()} == {
+        "a1": 4.0, "a2": 4.0, "b1": 4.0, "u1": 1.0}
+    assert dispatcher.set_priority("t", 4.0) == ()  # nothing changes the second time
+    assert dispatcher.set_priority("ghost", 2.0) == ()
+    for bad in (-1.0, float("nan"), True, 1e9):
+        with pytest.raises(RollingError, match="priority must be a number"):
+            dispatcher.set_priority("t", bad)

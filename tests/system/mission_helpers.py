@@ -16,6 +16,7 @@ import textwrap
 import time
 from collections import defaultdict
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +44,7 @@ class ScriptedCloud(Actor):
         self.setup = setup
         self.assign_to = assign_to
         self.precedence = dict(precedence or {})
+        self.blocks: dict[str, int] = {}  # task id -> PlannedTask.blocks (default 0)
         self.group_of_robot = {r.robot_id: r.group for r in setup.config.robots}
         self.plans: dict[str, list[PlannedTask]] = defaultdict(list)
         self.revision: dict[str, int] = defaultdict(int)
@@ -70,6 +72,7 @@ class ScriptedCloud(Actor):
                     earliest_start=self.now(),
                     expected_end=self.now() + 100.0,
                     after=self.precedence.get(msg.task_id, ()),
+                    blocks=self.blocks.get(msg.task_id, 0),
                 )
             )
             self.publish_plan(group)
@@ -84,7 +87,10 @@ class ScriptedCloud(Actor):
         return None
 
     def publish_plan(self, group: str) -> None:
-        """Publish the group's current plan (a new revision)."""
+        """Publish the group's current plan (a new revision, with the current `blocks`)."""
+        self.plans[group] = [
+            replace(p, blocks=self.blocks.get(p.task_id, 0)) for p in self.plans[group]
+        ]
         self.revision[group] += 1
         self.publish(
             self.keys.group_plan(group),

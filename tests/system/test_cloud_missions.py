@@ -216,3 +216,4 @@ def test_cloud_state_round_trips_through_the_store(tmp_path):
     planned = plan_tasks(back.values(), "g2")
     assert [p.task_id for p in planned] == ["l", "h"]  # by scheduled start
     assert planned[0].after == ("h",)  # the completed rescue no longer blocks anyone
+    assert [p.blocks for p in planned] == [0, 1]  # l waits for h; nobody open waits for l

@@ -150,3 +150,20 @@ async def test_new_resource_type_regenerates_a_waiting_task(tmp_path) -> None:
         assert any(not any(s.kind == "exploration" for s in sc.steps) for sc in regenerated)
         assert rig.counts("subtask_generation") == 3  # two tasks, one regeneration
         assert rig.counts("detection") == 2
+
+
+async def test_the_plan_s_waiting_tasks_weigh_a_task_s_subtasks(tmp_path) -> None:
+    """A task two others wait for (GroupPlan `blocks`) weighs 3 in the assignment; a new
+    revision with nobody waiting brings it back to 1."""
+
+    def priorities(rig) -> set[float]:
+        return {s.priority for s in rig.edge.dispatcher.subtasks.values() if s.task == "f001"}
+
+    async with edge_rig(scenario(tmp_path)) as rig:
+        rig.cloud.blocks["f001"] = 2
+        rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
+        await rig.until(lambda: bool(priorities(rig)), wall=15.0)
+        assert priorities(rig) == {3.0}
+        rig.cloud.blocks["f001"] = 0
+        rig.cloud.publish_plan("g1")
+        await rig.until(lambda: priorities(rig) == {1.0})
