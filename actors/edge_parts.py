@@ -42,6 +42,7 @@ class EdgeTask:
     unavailable: set[str] = field(default_factory=set)  # resources searched for in vain
     failures: Counter[str] = field(default_factory=Counter)  # subtask id -> failed attempts
     released: bool = False  # precedence satisfied and generation started
+    staged: bool = False  # generated while waiting: only its observing prefix may run
     generation_round: int = 0
     # every subtask handed to the dispatcher: id -> (skill, resource, kind)
     steps: dict[str, tuple[str, str | None, str]] = field(default_factory=dict)

@@ -40,6 +40,7 @@ from actors.edge_parts import EdgeTask, ModuleClock, OperatorDesk
 from actors.edge_policy import RESERVED, EdgePolicy
 from actors.edge_progress import EdgeProgress
 from actors.scheme_to_subtasks import (
+    acting_steps,
     generation_context,
     rank_schemes,
     scheme_subtasks,
@@ -254,7 +255,8 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         self._event(kind, finding.feature_id, f"{finding.feature_type} seen by {finding.robot_id}")
         if kind == "new_resource_type":
             for task in self.tasks.values():
-                if task.open and task.released and self._waiting_on(task, finding.feature_type):
+                if (task.open and (task.released or task.staged)
+                        and self._waiting_on(task, finding.feature_type)):
                     self.job(self.generate(task, "new_resource_type"), "regenerate")
         else:
             waiting = [
@@ -325,14 +327,28 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             self._release_ready()
 
     def _release_ready(self) -> None:
+        """Tasks whose `after` are all completed are released: generated, or (staged ones)
+        their held acting steps planned. A task still waiting is staged: generated now, its
+        observing prefix may run (`acting_steps`), the rest is held."""
         for task in self.tasks.values():
-            if (
-                task.open
-                and not task.released
-                and all(self.task_states.get(dep) == "completed" for dep in task.after)
-            ):
+            if not task.open or task.released:
+                continue
+            if all(self.task_states.get(dep) == "completed" for dep in task.after):
                 task.released = True
-                self.job(self.generate(task, "group_plan"), f"generate {task.task_id}")
+                if not task.staged:
+                    self.job(self.generate(task, "group_plan"), f"generate {task.task_id}")
+                    continue
+                held = self.dispatcher.release_held(task.task_id)
+                self.log.info("edge.task_released", task=task.task_id, held=len(held))
+                if any(self.dispatcher.state.get(sid) in ("dispatched", "done")
+                       for sid in task.steps) and task.state == "scheduled":
+                    self.status(task, "running", "predecessors done; preparation under way")
+                if held:
+                    self.job(self.assign(rolling.Tick(max(0.0, self.now())), "group_plan"),
+                             f"release {task.task_id}")
+            elif not task.staged and self.domain.preparatory_skills:
+                task.staged = True
+                self.job(self.generate(task, "group_plan"), f"stage {task.task_id}")
 
     # ------------------------------------------------------------------ generation
     def group_profile(self) -> Any:
@@ -441,8 +457,11 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             spec["priority"] = task.priority
             task.steps[spec["id"]] = (spec["skill"], spec.get("resource"), spec.get("kind", ""))
         task.scheme_index = 0
-        self.status(task, "scheduled", f"schemes {task.scheme_ids[-len(usable) :]}")
-        await self.assign(rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks)), trigger)
+        held = () if task.released else acting_steps(subtasks, self.domain.preparatory_skills)
+        detail = f"schemes {task.scheme_ids[-len(usable) :]}"
+        self.status(task, "scheduled", detail + (f"; {len(held)} steps wait" if held else ""))
+        added = rolling.TaskAdded(max(0.0, self.now()), tuple(subtasks), held)
+        await self.assign(added, trigger)
 
     # ------------------------------------------------------------------ assignment
     async def assign(self, event: Any, trigger: str) -> None:
@@ -498,7 +517,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 to=robot,
             )
         task = self.tasks.get(spec.task or "")
-        if task is not None and task.state == "scheduled":
+        if task is not None and task.state == "scheduled" and task.released:
             self.status(
                 task, "running", f"first subtask {spec.id} dispatched", scheme_id=spec.scheme or ""
             )

@@ -12,6 +12,9 @@
   subtask JSON objects with ids `<task>.<scheme>.<step>` (valid key chunks); action steps
   happen at the task, exploration steps start at the task (the robot searches the
   `search_pattern` around it).
+- `acting_steps(subtasks, preparatory_skills)`: what a task may not run before its LTL
+  predecessors are done (all but the observing prefix).
+- `without_done_steps(subtasks, done)`: a regenerated scheme without the steps already done.
 - `subtask_message(spec)`: the `Subtask` message of one such object (sent in `Dispatch`).
 """
 
@@ -139,6 +142,29 @@ def scheme_subtasks(scheme: Any, task_id: str, task_xy: Point) -> list[dict[str,
             }
         )
     return out
+
+
+def acting_steps(
+    subtasks: Sequence[Mapping[str, Any]], preparatory_skills: Iterable[str]
+) -> tuple[str, ...]:
+    """Ids of the subtasks that act on the world, and of every subtask after one: all but
+    the preparatory prefix (subtasks of `preparatory_skills`, e.g. inspection and
+    exploration, whose predecessors are all preparatory too). While a task's LTL
+    predecessors are open, only that prefix may run: it changes nothing the mission's
+    propositions read."""
+    observing = set(preparatory_skills)
+    by_id = {spec["id"]: spec for spec in subtasks}
+    prefix: set[str] = set()
+    changed = True
+    while changed:
+        changed = False
+        for sid, spec in by_id.items():
+            if sid in prefix or spec["skill"] not in observing:
+                continue
+            if all(a in prefix for a in spec.get("after", ()) if a in by_id):
+                prefix.add(sid)
+                changed = True
+    return tuple(sid for sid in by_id if sid not in prefix)
 
 
 def without_done_steps(

@@ -4,12 +4,14 @@
 task arrived, a subtask completed or failed, a robot failed, joined or moved, a resource
 changed a subtask's location, or a plain tick; see `rolling_events`), re-solves the
 assignment for the current eligibility set and returns the subtasks to send to robots now.
-It does no I/O and keeps no clock: every event carries its time. Four calls change state
+It does no I/O and keeps no clock: every event carries its time. Five calls change state
 without a re-plan (the next event re-plans): `withdraw_task(task, reason)` abandons a
 task's pending subtasks (the caller gave it up: done otherwise, cancelled, a false
 detection), `relocate_idle(positions)` moves idle robots to where they were last seen,
-`set_skills(robot, skills)` changes what a robot offers, and `set_priority(task, p)`
-re-weighs a task's subtasks.
+`set_skills(robot, skills)` changes what a robot offers, `set_priority(task, p)`
+re-weighs a task's subtasks, and `release_held(task)` lets a task's held subtasks (added
+with `TaskAdded.held`: pending, but kept out of E(t), and so is everything after them)
+be planned.
 
 Life of a subtask: pending -> dispatched -> done, or back to pending (failed with retry, or
 its robot failed), or abandoned (failed without retry; its scheme is dropped and the task
@@ -107,6 +109,7 @@ class RollingDispatcher:
         self.running: dict[str, _Running] = {}
         self.commitment: dict[str, str] = {}  # task -> scheme
         self.dropped: set[tuple[str, str]] = set()  # (task, scheme) abandoned
+        self.held: set[str] = set()  # pending subtasks kept out of E(t) (TaskAdded.held)
         self.plan: Result | None = None
         self.history: list[ScheduledSubtask] = []
         self.withdrawals: list[Withdrawal] = []
@@ -133,9 +136,13 @@ class RollingDispatcher:
         for s in parsed.subtasks:
             if s.id in self.subtasks:
                 raise RollingError(f"subtask {s.id!r} is already known")
+        strangers = sorted(set(event.held) - {s.id for s in parsed.subtasks})
+        if strangers:
+            raise RollingError(f"held subtasks {strangers} are not among the ones added")
         for s in parsed.subtasks:
             self.subtasks[s.id] = s
             self.state[s.id] = "pending"
+        self.held.update(event.held)
 
     def _completed(self, event: SubtaskCompleted) -> None:
         running = self._running(event.subtask)
@@ -220,6 +227,7 @@ class RollingDispatcher:
                 self.state[spec.id] = "abandoned"
                 abandoned.append(spec.id)
         self.commitment.pop(task_id, None)
+        self.held.difference_update(abandoned)
         running = tuple(s.id for s in mine if s.id in self.running)
         withdrawal = Withdrawal(self.now, task_id, reason, tuple(abandoned), running)
         self.withdrawals.append(withdrawal)
@@ -262,6 +270,13 @@ class RollingDispatcher:
                 changed.append(spec.id)
         return tuple(changed)
 
+    def release_held(self, task_id: str) -> tuple[str, ...]:
+        """The held subtasks of `task_id` join the eligibility set from the next re-plan on
+        (the caller re-plans, e.g. with a `Tick`). Returns them, sorted; none: ()."""
+        mine = sorted(sid for sid in self.held if self.subtasks[sid].task == task_id)
+        self.held.difference_update(mine)
+        return tuple(mine)
+
     def _running(self, subtask_id: str) -> _Running:
         if subtask_id not in self.subtasks:
             raise RollingError(f"unknown subtask {subtask_id!r}")
@@ -288,7 +303,7 @@ class RollingDispatcher:
         return chosen
 
     def _open(self, s: Subtask) -> bool:
-        if self.state[s.id] != "pending":
+        if self.state[s.id] != "pending" or s.id in self.held:
             return False
         if s.task is None or s.scheme is None:
             return True

@@ -17,10 +17,12 @@ from planners.assignment.instance import ScheduledSubtask
 
 @dataclass(frozen=True)
 class TaskAdded:
-    """New subtasks (a new task with its schemes, as instance JSON objects)."""
+    """New subtasks (a new task with its schemes, as instance JSON objects). `held` names
+    some of them to keep out of planning until `RollingDispatcher.release_held`."""
 
     time: float
     subtasks: tuple[dict[str, Any], ...]
+    held: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -112,9 +112,11 @@ def build_domain(data: dict[str, Any], source: str = "<data>") -> Domain:
         features[name] = FeatureType(name, "resource", resource.description,
                                      aliases=resource.aliases)
     exploration = tuple(head.get("exploration_skills", ()))
-    for skill in exploration:
-        if skill not in skills:
-            raise DomainError(f"{where}: domain.exploration_skills names unknown skill {skill!r}")
+    preparatory = tuple(head.get("preparatory_skills", ()))
+    for key, listed in (("exploration_skills", exploration), ("preparatory_skills", preparatory)):
+        for skill in listed:
+            if skill not in skills:
+                raise DomainError(f"{where}: domain.{key} names unknown skill {skill!r}")
     domain = Domain(
         name=str(head.get("name", Path(source).stem)),
         description=str(head.get("description", "")),
@@ -124,6 +126,7 @@ def build_domain(data: dict[str, Any], source: str = "<data>") -> Domain:
         resources=resources,
         plans=(),
         exploration_skills=exploration,
+        preparatory_skills=preparatory,
         exploration_duration_s=float(head.get("exploration_duration_s", 60.0)),
         exploration_success=float(head.get("exploration_success", 0.7)),
         source=source,

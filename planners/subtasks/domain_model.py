@@ -128,6 +128,8 @@ class Domain:
     expert_schemes: Mapping[str, tuple[ExpertScheme, ...]] = field(default_factory=dict)
     groups: Mapping[str, GroupSpec] = field(default_factory=dict)
     exploration_skills: tuple[str, ...] = ()
+    # skills that only observe: a task may use them before its LTL predecessors are done
+    preparatory_skills: tuple[str, ...] = ()
     exploration_duration_s: float = 60.0
     exploration_success: float = 0.7
     source: str = ""  # where it was loaded from

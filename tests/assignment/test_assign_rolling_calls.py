@@ -224,3 +224,31 @@ def test_set_priority_reweighs_a_task_and_refuses_bad_values() -> None:
     for bad in (-1.0, float("nan"), True, 1e9):
         with pytest.raises(RollingError, match="priority must be a number"):
             dispatcher.set_priority("t", bad)
+
+
+def test_held_subtasks_and_what_follows_them_wait_for_release() -> None:
+    """A held subtask is never dispatched, nor what comes after it; the unheld prefix runs;
+    after `release_held` the next event plans the rest. Held ids must be among the added."""
+    dispatcher = rolling_dispatcher([robot("r", ["x"])])
+    steps = (subtask("look", "x", 2.0, task="t", scheme="A"),
+             subtask("act", "x", 3.0, task="t", scheme="A", after=["look"]),
+             subtask("watch", "x", 1.0, task="t", scheme="A", after=["act"]))
+    (first,) = dispatcher.update(TaskAdded(0.0, steps, held=("act",)))
+    assert first.subtask == "look"
+    assert dispatcher.update(SubtaskCompleted(2.0, "look")) == []
+    assert dispatcher.update(Tick(50.0)) == []  # nothing but held work is left
+    assert dispatcher.release_held("t") == ("act",)
+    assert dispatcher.release_held("t") == ()
+    (second,) = dispatcher.update(Tick(51.0))
+    assert second.subtask == "act"
+    with pytest.raises(RollingError, match="held subtasks"):
+        dispatcher.update(TaskAdded(52.0, (subtask("z", "x", 1.0),), held=("ghost",)))
+
+
+def test_withdrawing_a_task_drops_its_held_subtasks() -> None:
+    dispatcher = rolling_dispatcher([robot("r", ["x"])])
+    dispatcher.update(TaskAdded(0.0, (subtask("act", "x", 3.0, task="t", scheme="A"),),
+                                held=("act",)))
+    dispatcher.withdraw_task("t", "gone")
+    assert dispatcher.held == set() and dispatcher.release_held("t") == ()
+    assert dispatcher.update(Tick(1.0)) == []

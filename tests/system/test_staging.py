@@ -1,0 +1,65 @@
+"""A task that waits for its LTL predecessors runs only its observing prefix (inspection,
+exploration); its acting steps wait until the predecessors are completed."""
+
+from __future__ import annotations
+
+import pytest
+
+from actors.scheme_to_subtasks import acting_steps
+from tests.system.edge_rig import edge_rig
+from tests.system.mission_helpers import feature, small_scenario
+
+OBSERVING = ("inspection", "local_exploration")
+
+
+def step(sid: str, skill: str, *after: str) -> dict:
+    return {"id": sid, "skill": skill, "after": list(after)}
+
+
+def test_the_observing_prefix_runs_and_everything_from_the_first_action_waits() -> None:
+    """Inspect and explore (in parallel) may run; the spray, and the monitoring after it,
+    wait; an inspection after the spray waits too (a predecessor acts)."""
+    scheme = [step("i", "inspection"), step("e", "local_exploration"),
+              step("s", "gas_spray", "i", "e"), step("m", "monitoring", "s"),
+              step("i2", "inspection", "s")]
+    assert acting_steps(scheme, OBSERVING) == ("s", "m", "i2")
+
+
+def test_nothing_observing_means_everything_waits_and_no_skills_hold_all() -> None:
+    scheme = [step("r", "rescue"), step("i", "inspection", "r")]
+    assert acting_steps(scheme, OBSERVING) == ("r", "i")
+    assert acting_steps([step("i", "inspection")], ()) == ("i",)
+    assert acting_steps([], OBSERVING) == ()
+
+
+def test_predecessors_outside_the_list_do_not_hold_a_step() -> None:
+    """A regenerated scheme whose done prefix was left out: the kept inspection may run."""
+    assert acting_steps([step("i", "inspection", "gone"), step("f", "fixing", "i")],
+                        OBSERVING) == ("f",)
+
+
+@pytest.mark.slow
+async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(tmp_path):
+    """f003 waits for f001 (S1: rescue first). Seen first, f003 is generated and inspected
+    at once, reports no `running` and finishes no acting step until f001 is completed."""
+    features = (feature("f001", "trapped_person", 150, 150)
+                + feature("f002", "water", 160, 150)
+                + feature("f003", "alkane_gas_flame", 300, 300))
+    async with edge_rig(small_scenario(tmp_path, features)) as rig:
+        rig.cloud.precedence["f003"] = ("f001",)
+        rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
+
+        def done_of(task: str) -> set[str]:
+            return {sid for sid, state in rig.edge.dispatcher.state.items()
+                    if state == "done" and sid.startswith(task + ".")}
+
+        await rig.until(lambda: any(".step_1" in s for s in done_of("f003")), wall=15.0)
+        skills = {rig.edge.dispatcher.subtasks[s].skill for s in done_of("f003")}
+        assert skills <= set(rig.setup.domain.preparatory_skills), skills
+        assert rig.edge.dispatcher.held, "the acting steps are held"
+        assert "running" not in [s.state for s in rig.cloud.statuses if s.task_id == "f003"]
+        rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
+        await rig.until(lambda: rig.cloud.states().get("f003") == "completed", wall=30.0)
+        order = [(s.task_id, s.state) for s in rig.cloud.statuses]
+        assert order.index(("f001", "completed")) < order.index(("f003", "running"))
+        assert rig.counts("subtask_generation", "group_plan") == 2  # once per task
