@@ -49,6 +49,7 @@ from actors.scheme_to_subtasks import (
 )
 from actors.swarm_config import EdgeSpec, SwarmConfig
 from planners.assignment import rolling
+from planners.assignment.cpsat_model import SolverOptions
 from protocols.clock import SimClock
 from protocols.messages import (
     Dispatch,
@@ -82,6 +83,8 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         uncertainty_budget: float = 1000.0,
         solver_seconds: float = 0.2,
         horizon: int = 16,
+        dispatch_objective: str = "makespan",
+        dispatch_aging_s: float | None = None,
         resource_reach_m: float = math.inf,
         reserved_skills: Mapping[str, tuple[str, ...]] | None = None,
         tick_s: float = 1.0,
@@ -95,8 +98,13 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         self.analyzer = ContextAnalyzer(domain, threshold=confidence_threshold)
         self.desk = OperatorDesk(operator_timeouts, self.group, self.actor_id)
         self.modules = ModuleClock(self._publish_timing)
+        if dispatch_objective not in ("weighted_ends", "makespan"):
+            raise ValueError(f"dispatch_objective must be weighted_ends or makespan, "
+                             f"got {dispatch_objective!r}")
         self.dispatcher = rolling.RollingDispatcher(
-            [], uncertainty_budget=uncertainty_budget, seconds=solver_seconds, horizon=horizon
+            [], uncertainty_budget=uncertainty_budget, seconds=solver_seconds, horizon=horizon,
+            options=SolverOptions(weighted_ends_first=dispatch_objective == "weighted_ends"),
+            aging_s=dispatch_aging_s,
         )
         self.tick_s = tick_s
         self.tasks: dict[str, EdgeTask] = {}

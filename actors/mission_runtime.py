@@ -114,7 +114,8 @@ class MissionSetup:
 
     @property
     def run_table(self) -> Mapping[str, Any]:
-        """The scenario's `[run]` table (speeds_mps, resource_reach_m, dispatch_horizon)."""
+        """The scenario's `[run]` table (speeds_mps, resource_reach_m, dispatch_horizon,
+        dispatch_objective, dispatch_aging_s)."""
         table = self.scenario.extra.get("run", {})
         return table if isinstance(table, Mapping) else {}
 
@@ -150,6 +151,8 @@ class MissionSetup:
             solver_seconds=float(self.options.get("solver_seconds", 0.2)),
             resource_reach_m=float(self.run_table.get("resource_reach_m", math.inf)),
             horizon=int(self.run_table.get("dispatch_horizon", 16)),
+            dispatch_objective=str(self.run_table.get("dispatch_objective", "makespan")),
+            dispatch_aging_s=_aging(self.run_table.get("dispatch_aging_s", 0.0)),
         )
 
     def robot(self, spec: RobotSpec) -> Actor:
@@ -306,3 +309,8 @@ class MissionRun:
     async def stop(self) -> None:
         """Stop every actor."""
         await self.supervisor.stop_all()
+
+
+def _aging(value: Any) -> float | None:
+    """`[run] dispatch_aging_s`: seconds, or 0 (no aging)."""
+    return float(value) or None

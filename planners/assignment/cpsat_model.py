@@ -50,6 +50,9 @@ class SolverOptions:
     so the benchmark can run both in one run. None leaves CP-SAT's own default."""
 
     shared_pairs: bool = True  # one sequencing constraint per pair and travel time
+    # levels 2 and 3 swapped: the weighted sum of ends before the makespan (online dispatch
+    # finishes important and long-waiting work first; the paper's S18 is makespan first)
+    weighted_ends_first: bool = False
     search: SearchLimits | None = field(default_factory=SearchLimits)  # start-plan search
     presolve_iterations: int | None = 1  # CP-SAT max_presolve_iterations
     symmetry_level: int | None = 0
@@ -79,10 +82,11 @@ class _Model:
     """The CP-SAT variables of one solve, kept together for hints and read-out."""
 
     def __init__(self, data: Discretised, min_value: int, bound: int | None = None,
-                 shared_pairs: bool = True) -> None:
-        """`bound`: the makespan of a known plan; no better plan ends later.
-        `shared_pairs`: one sequencing constraint per pair and travel time (see
-        `_shared_pairs`) instead of one per robot."""
+                 shared_pairs: bool = True, weighted_ends_first: bool = False) -> None:
+        """`bound`: the makespan of a known plan; no better plan ends later (makespan
+        first only). `shared_pairs`: one sequencing constraint per pair and travel time (see
+        `_shared_pairs`) instead of one per robot. `weighted_ends_first`: the objective's
+        levels 2 and 3 swapped."""
         self.data = data
         model = self.model = cp_model.CpModel()
         horizon = data.horizon if bound is None else min(data.horizon, bound)
@@ -111,8 +115,10 @@ class _Model:
             end = model.new_int_var(0, top, f"end_{data.subtasks[i].id}")
             model.add(end >= self.start[i] + data.duration[i]).only_enforce_if(self.present[i])
             self.end.append(end)
-        self.scale = 1 + top * sum(data.end_weights)
         summed = sum(w * e for w, e in zip(data.end_weights, self.end, strict=True))
+        self.weighted_ends_first = weighted_ends_first
+        # one objective: the leading level times `scale` (above any value of the other)
+        self.scale = 1 + (top if weighted_ends_first else top * sum(data.end_weights))
         self.assigned: dict[tuple[int, int], cp_model.IntVar] = {}
         for i in range(n):
             literals = []
@@ -127,7 +133,10 @@ class _Model:
             self._robot_pairs(k, with_pairs=not shared_pairs)
         if shared_pairs:
             self._shared_pairs()
-        model.minimize(self.scale * self.makespan + summed)
+        if weighted_ends_first:
+            model.minimize(self.scale * summed + self.makespan)
+        else:
+            model.minimize(self.scale * self.makespan + summed)
 
     def _shared_pairs(self) -> None:
         """Per pair (a, b), robots with the same travel times between a and b (same speed)
@@ -224,12 +233,13 @@ def _previous_plan(data: Discretised, previous: Result | None
 class _Progress(cp_model.CpSolverSolutionCallback):
     """Reports (seconds since the solve began, makespan ticks) for each improving solution."""
 
-    def __init__(self, began: float, report: Callable[[float, int], None], scale: int) -> None:
+    def __init__(self, began: float, report: Callable[[float, int], None],
+                 built: _Model) -> None:
         super().__init__()
-        self.began, self.report, self.scale = began, report, scale
+        self.began, self.report, self.built = began, report, built
 
     def on_solution_callback(self) -> None:
-        self.report(wallclock.monotonic() - self.began, round(self.objective_value) // self.scale)
+        self.report(wallclock.monotonic() - self.began, self.value(self.built.makespan))
 
 
 def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: int = 0,
@@ -247,6 +257,10 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         empty = "infeasible" if instance.subtasks else "optimal"
         return build_result(data, {}, {}, status=empty, proven=True,
                             seconds=wallclock.monotonic() - began, solver="cp-sat")
+    def cost(plan: dict[int, tuple[int, ...]], starts: dict[int, int]) -> tuple[int, int]:
+        makespan, weighted = plan_cost(data, plan, starts)
+        return (weighted, makespan) if options.weighted_ends_first else (makespan, weighted)
+
     choice = best_dispatch(data, seconds=seconds / 2, workers=workers, seed=seed)
     preferred, key = _previous_plan(data, previous)
     dispatched = set(choice.dispatched)
@@ -256,7 +270,7 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     assignment, start = greedy_schedule(data, dispatched, preferred, key)
     if previous is None:  # no plan to follow: take the better of two list schedules
         other = earliest_first_schedule(data, dispatched)
-        if plan_cost(data, *other) < plan_cost(data, assignment, start):
+        if cost(*other) < cost(assignment, start):
             assignment, start = other
     if progress is not None and assignment:  # the plan in hand, returned if time runs out
         progress(wallclock.monotonic() - began, plan_cost(data, assignment, start)[0])
@@ -265,7 +279,7 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         limits = replace(options.search, seconds=min(options.search.seconds, 0.6 * seconds))
         searched = improved_schedule(data, dispatched, seed=seed, limits=limits,
                                      start_from=(assignment, start))
-        if plan_cost(data, *searched) < plan_cost(data, assignment, start):
+        if cost(*searched) < cost(assignment, start):
             assignment, start = searched
             if progress is not None:
                 progress(wallclock.monotonic() - began, plan_cost(data, *searched)[0])
@@ -280,8 +294,10 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         return build_result(data, assignment, start, status="feasible" if assignment
                             else "infeasible", proven=False,
                             seconds=wallclock.monotonic() - began, solver="local-search")
-    built = _Model(data, choice.value, bound=plan_cost(data, assignment, start)[0],
-                   shared_pairs=options.shared_pairs)
+    first = options.weighted_ends_first
+    built = _Model(data, choice.value,
+                   bound=None if first else plan_cost(data, assignment, start)[0],
+                   shared_pairs=options.shared_pairs, weighted_ends_first=first)
     built.hint(assignment, start)
     solver = cp_model.CpSolver()
     remaining = seconds - (wallclock.monotonic() - began)
@@ -289,7 +305,7 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
     options.apply(solver.parameters)
-    callback = _Progress(began, progress, built.scale) if progress is not None else None
+    callback = _Progress(began, progress, built) if progress is not None else None
     status = solver.solve(built.model, callback)
     proven = status == cp_model.OPTIMAL and choice.proven
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
@@ -300,8 +316,8 @@ def solve(instance: Instance, *, seconds: float = 10.0, workers: int = 2, seed: 
         order = {i: solver.value(built.start[i]) for i in found}
         found_start = earliest_starts(data, found, order)
         # the start plan stays if CP-SAT did not take the hint and stopped on a worse plan
-        if status == cp_model.OPTIMAL or plan_cost(data, found, found_start) <= plan_cost(
-                data, assignment, start) or not assignment:
+        if status == cp_model.OPTIMAL or cost(found, found_start) <= cost(
+                assignment, start) or not assignment:
             assignment, start = found, found_start
     else:
         log.warning("assignment.cpsat.no_solution", status=solver.status_name(status),

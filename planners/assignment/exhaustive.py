@@ -8,7 +8,8 @@ and for the best value finds the least makespan, and among those the least prior
 sum of end ticks (weight: the priority rounded, clamped to 1..100), over every choice of
 robots per subtask and every order of the subtasks consistent with `after` (earliest starts
 along that order: with positive durations every semi-active schedule arises from its start
-order, and both levels are regular, so a semi-active schedule is optimal). Exponential:
+order, and both levels are regular, so a semi-active schedule is optimal); with
+`weighted_ends_first` the two levels are compared the other way round. Exponential:
 meant for at most ~6 subtasks and ~3 robots.
 """
 
@@ -78,9 +79,10 @@ def _end_weight(job: Mapping[str, Any]) -> int:
     return min(100, max(1, round(float(job.get("priority", 1.0)))))
 
 
-def _least_cost(instance: Mapping[str, Any], members: frozenset[str]
+def _least_cost(instance: Mapping[str, Any], members: frozenset[str], flip: bool
                 ) -> tuple[int, int] | None:
-    """Least (makespan, weighted sum of ends) over every order and crew choice."""
+    """Least (makespan, weighted sum of ends) over every order and crew choice, compared
+    in that order, or the other way round with `flip`."""
     now = float(instance.get("time", 0.0))
     robots = instance["robots"]
     jobs = [s for s in instance["subtasks"] if s["id"] in members]
@@ -101,7 +103,7 @@ def _least_cost(instance: Mapping[str, Any], members: frozenset[str]
             continue
         for crew in itertools.product(*crews):
             cost = _forward_pass(instance, now, jobs, order, crew)
-            if best is None or cost < best:
+            if best is None or (cost[::-1] < best[::-1] if flip else cost < best):
                 best = cost
     return best if jobs else (0, 0)
 
@@ -134,9 +136,11 @@ def _forward_pass(instance: Mapping[str, Any], now: float, jobs: list[Mapping[st
     return span, summed
 
 
-def solve_exhaustive(instance: Mapping[str, Any]) -> OracleAnswer:
+def solve_exhaustive(instance: Mapping[str, Any], *,
+                     weighted_ends_first: bool = False) -> OracleAnswer:
     """The lexicographic optimum: highest dispatched value, least makespan, then least
-    weighted sum of ends."""
+    weighted sum of ends (those two swapped with `weighted_ends_first`)."""
+    flip = weighted_ends_first
     candidates = sorted(_dispatch_sets(instance), key=lambda vm: -vm[0])
     best: OracleAnswer | None = None
     for value, members in candidates:
@@ -144,10 +148,11 @@ def solve_exhaustive(instance: Mapping[str, Any]) -> OracleAnswer:
             break
         if not _admissible(instance, members):
             continue
-        cost = _least_cost(instance, members)
+        cost = _least_cost(instance, members, flip)
         if cost is None:  # not enough capable robots, or a cycle
             continue
-        if best is None or cost < (best.makespan_ticks, best.weighted_ends):
+        held = (best.makespan_ticks, best.weighted_ends) if best is not None else None
+        if held is None or (cost[::-1] < held[::-1] if flip else cost < held):
             best = OracleAnswer(value, cost[0], members, cost[1])
     assert best is not None  # the empty set is always admissible
     return best

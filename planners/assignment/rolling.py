@@ -23,6 +23,9 @@ layer in topological order. Dispatched subtasks stay fixed — their robots keep
 enter the instance only as each robot's `available` time and place (its planned end, at
 the subtask's site) and as `release` times of their successors. The previous plan is the
 warm start (CP-SAT hints). The solve is bounded by `seconds`; the best plan found is used.
+`options` go to the solver (e.g. `SolverOptions(weighted_ends_first=True)`); with `aging_s`
+a ready subtask's priority in the instance is multiplied by 1 + (time it has been ready) /
+`aging_s`.
 
 A planned subtask is dispatched when all its robots are idle, it is the first subtask of
 each of them in the new plan, and its predecessors are done or dispatched (a robot may then
@@ -93,12 +96,22 @@ class RollingDispatcher:
 
     def __init__(self, robots: Iterable[dict[str, Any]], *, uncertainty_budget: float,
                  seconds: float = 0.5, horizon: int = 16, workers: int = 2, seed: int = 0,
-                 solver: Solver | None = None) -> None:
+                 solver: Solver | None = None, options: Any = None,
+                 aging_s: float | None = None) -> None:
+        """`options`: passed to the solver (cpsat_model.SolverOptions); `aging_s`: a ready
+        subtask's priority grows by its own value every `aging_s` seconds it waits (ready:
+        its predecessors are done), so far-away work is not put off for ever."""
         from planners.assignment.cpsat_model import solve
 
         problem = _settings_problem(uncertainty_budget, seconds, horizon, workers)
+        if aging_s is not None and (isinstance(aging_s, bool) or not isinstance(
+                aging_s, int | float) or not aging_s > 0):
+            problem = f"aging_s must be a number > 0 or None, got {aging_s!r}"
         if problem is not None:
             raise RollingError(problem)
+        self.options, self.aging_s = options, aging_s
+        self.added_at: dict[str, float] = {}  # subtask -> when it was added
+        self.done_at: dict[str, float] = {}  # subtask -> when it was done
         self.now = 0.0
         self.budget = uncertainty_budget
         self.seconds, self.horizon, self.workers, self.seed = seconds, horizon, workers, seed
@@ -142,6 +155,7 @@ class RollingDispatcher:
         for s in parsed.subtasks:
             self.subtasks[s.id] = s
             self.state[s.id] = "pending"
+            self.added_at[s.id] = self.now
         self.held.update(event.held)
 
     def _completed(self, event: SubtaskCompleted) -> None:
@@ -151,6 +165,7 @@ class RollingDispatcher:
             if robot_id in self.robots:
                 self.robots[robot_id] = replace(self.robots[robot_id], position=site)
         self.state[event.subtask] = "done"
+        self.done_at[event.subtask] = self.now
 
     def _failed(self, event: SubtaskFailed) -> None:
         running = self._running(event.subtask)
@@ -330,16 +345,25 @@ class RollingDispatcher:
             ends = [self.running[a].end for a in s.after if a in self.running]
             subtasks.append(replace(
                 s, after=tuple(a for a in s.after if a in inside),
-                release=max([s.release, self.now, *ends]),
+                release=max([s.release, self.now, *ends]), priority=self._aged(s),
             ))
         return Instance(self.now, tuple(robots), tuple(subtasks), self.budget)
+
+    def _aged(self, s: Subtask) -> float:
+        """The priority of `s` in the next instance (grown with its wait; see __init__)."""
+        if self.aging_s is None or any(self.state.get(a) != "done" for a in s.after):
+            return s.priority
+        since = max([self.added_at.get(s.id, self.now),
+                     *(self.done_at.get(a, self.now) for a in s.after)])
+        return min(MAX_PRIORITY, s.priority * (1.0 + max(0.0, self.now - since) / self.aging_s))
 
     def _replan(self) -> list[Decision]:
         instance = self.instance()
         if not instance.subtasks:
             return []
+        extra = {} if self.options is None else {"options": self.options}
         self.plan = self._solve(instance, seconds=self.seconds, workers=self.workers,
-                                seed=self.seed, previous=self.plan)
+                                seed=self.seed, previous=self.plan, **extra)
         decisions: list[Decision] = list(self._decisions(self.plan))
         log.info("assignment.rolling.replanned", time=self.now, eligible=len(instance.subtasks),
                  status=self.plan.status, dispatched=[d.subtask for d in decisions],

@@ -9,6 +9,7 @@ import pytest
 from assign_helpers import dispatched_value, solve_checked
 
 from planners.assignment.checker import check
+from planners.assignment.cpsat_model import SolverOptions, solve
 from planners.assignment.exhaustive import solve_exhaustive
 from planners.assignment.generate import small_instance
 from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
@@ -53,3 +54,31 @@ def test_matches_exhaustive_search_with_random_budgets(seed: int) -> None:
 def test_matches_exhaustive_search_when_everything_fits(seed: int) -> None:
     """Loose budget, so scheduling (travel, sync, order) decides: same makespan."""
     _compare(small_instance(random.Random(seed), subtasks=6, robots=3, budget=5.0))
+
+
+@pytest.mark.parametrize("seed", range(2000, 2060))
+def test_weighted_ends_first_matches_exhaustive_search(seed: int) -> None:
+    """The online dispatcher's order of levels (value, weighted ends, makespan): CP-SAT
+    proves the same optimum as brute force, and it differs from makespan-first somewhere."""
+    raw = small_instance(random.Random(seed), subtasks=6, robots=3, budget=5.0)
+    options = SolverOptions(weighted_ends_first=True)
+    result = solve(parse_instance(raw), seconds=20.0, options=options).to_json()
+    assert check(raw, result) == []
+    oracle = solve_exhaustive(raw, weighted_ends_first=True)
+    assert result["proven"]
+    assert _weighted_ends(raw, result) == oracle.weighted_ends, (result["schedule"], oracle)
+    ours = round((result["makespan"] - raw["time"]) * TICKS_PER_SECOND)
+    assert ours == oracle.makespan_ticks
+
+
+def test_the_two_orders_of_levels_disagree_on_some_small_instance() -> None:
+    """Not a vacuous option: on some of the oracle instances swapping the levels gives a
+    longer makespan and a smaller weighted sum of ends."""
+    differ = 0
+    for seed in range(2000, 2060):
+        raw = small_instance(random.Random(seed), subtasks=6, robots=3, budget=5.0)
+        a = solve_exhaustive(raw)
+        b = solve_exhaustive(raw, weighted_ends_first=True)
+        assert b.weighted_ends <= a.weighted_ends and a.makespan_ticks <= b.makespan_ticks
+        differ += (a.makespan_ticks, a.weighted_ends) != (b.makespan_ticks, b.weighted_ends)
+    assert differ > 0

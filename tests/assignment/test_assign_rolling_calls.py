@@ -10,7 +10,7 @@ import pytest
 from assign_helpers import dispatched_value, robot, rolling_dispatcher, subtask
 
 from planners.assignment.checker import check
-from planners.assignment.cpsat_model import solve
+from planners.assignment.cpsat_model import SolverOptions, solve
 from planners.assignment.exhaustive import solve_exhaustive
 from planners.assignment.generate import realistic_instance, small_instance
 from planners.assignment.instance import TICKS_PER_SECOND, Instance, Result
@@ -252,3 +252,24 @@ def test_withdrawing_a_task_drops_its_held_subtasks() -> None:
     dispatcher.withdraw_task("t", "gone")
     assert dispatcher.held == set() and dispatcher.release_held("t") == ()
     assert dispatcher.update(Tick(1.0)) == []
+
+
+@pytest.mark.parametrize(("aging_s", "first"), [(None, "near"), (10.0, "far")])
+def test_aging_lets_long_waiting_far_work_go_before_fresh_near_work(aging_s, first) -> None:
+    """Weighted ends first: a fresh job 5 m away beats one 30 m away (115 + 150 < 140 +
+    175); when the far one has waited 100 s with aging every 10 s it weighs 11 and goes
+    first (11 * 140 + 175 < 115 + 11 * 150)."""
+    dispatcher = rolling_dispatcher([robot("r", ["x"])], aging_s=aging_s,
+                                    options=SolverOptions(weighted_ends_first=True))
+    (busy,) = dispatcher.update(TaskAdded(0.0, (subtask("busy", "x", 100.0),)))
+    assert busy.subtask == "busy"
+    assert dispatcher.update(TaskAdded(0.0, (subtask("far", "x", 10.0, at=(30.0, 0.0)),))) == []
+    assert dispatcher.update(TaskAdded(99.0, (subtask("near", "x", 10.0, at=(5.0, 0.0)),))) == []
+    (chosen,) = dispatcher.update(SubtaskCompleted(100.0, "busy"))
+    assert chosen.subtask == first
+
+
+def test_bad_aging_is_refused() -> None:
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(RollingError, match="aging_s"):
+            rolling_dispatcher([robot("r", ["x"])], aging_s=bad)

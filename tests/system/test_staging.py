@@ -63,3 +63,22 @@ async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(t
         order = [(s.task_id, s.state) for s in rig.cloud.statuses]
         assert order.index(("f001", "completed")) < order.index(("f003", "running"))
         assert rig.counts("subtask_generation", "group_plan") == 2  # once per task
+
+
+def test_the_dispatch_objective_and_aging_come_from_the_run_table(tmp_path) -> None:
+    """`[run] dispatch_objective` / `dispatch_aging_s` reach the dispatcher; a bad
+    objective is refused when the edge is built, naming the setting."""
+    from actors.mission_runtime import MissionSetup
+
+    def edge_of(run: str):
+        path = small_scenario(tmp_path, feature("f001", "water", 10, 10), extra=run)
+        setup = MissionSetup.load(path)
+        return setup.edge(setup.config.edges[0])
+
+    default = edge_of("")
+    assert not default.dispatcher.options.weighted_ends_first
+    assert default.dispatcher.aging_s is None
+    tuned = edge_of('[run]\ndispatch_objective = "weighted_ends"\ndispatch_aging_s = 45\n')
+    assert tuned.dispatcher.options.weighted_ends_first and tuned.dispatcher.aging_s == 45.0
+    with pytest.raises(ValueError, match="dispatch_objective must be"):
+        edge_of('[run]\ndispatch_objective = "fastest"\n')
