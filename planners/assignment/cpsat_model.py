@@ -116,7 +116,6 @@ class _Model:
             model.add(end >= self.start[i] + data.duration[i]).only_enforce_if(self.present[i])
             self.end.append(end)
         summed = sum(w * e for w, e in zip(data.end_weights, self.end, strict=True))
-        self.weighted_ends_first = weighted_ends_first
         # one objective: the leading level times `scale` (above any value of the other)
         self.scale = 1 + (top if weighted_ends_first else top * sum(data.end_weights))
         self.assigned: dict[tuple[int, int], cp_model.IntVar] = {}

@@ -79,6 +79,12 @@ def _end_weight(job: Mapping[str, Any]) -> int:
     return min(100, max(1, round(float(job.get("priority", 1.0)))))
 
 
+def _better(cost: tuple[int, int], than: tuple[int, int] | None, flip: bool) -> bool:
+    """`cost` (makespan, weighted ends) beats `than` (None: nothing yet); `flip` compares
+    the weighted ends first."""
+    return than is None or (cost[::-1] < than[::-1] if flip else cost < than)
+
+
 def _least_cost(instance: Mapping[str, Any], members: frozenset[str], flip: bool
                 ) -> tuple[int, int] | None:
     """Least (makespan, weighted sum of ends) over every order and crew choice, compared
@@ -103,7 +109,7 @@ def _least_cost(instance: Mapping[str, Any], members: frozenset[str], flip: bool
             continue
         for crew in itertools.product(*crews):
             cost = _forward_pass(instance, now, jobs, order, crew)
-            if best is None or (cost[::-1] < best[::-1] if flip else cost < best):
+            if _better(cost, best, flip):
                 best = cost
     return best if jobs else (0, 0)
 
@@ -151,8 +157,8 @@ def solve_exhaustive(instance: Mapping[str, Any], *,
         cost = _least_cost(instance, members, flip)
         if cost is None:  # not enough capable robots, or a cycle
             continue
-        held = (best.makespan_ticks, best.weighted_ends) if best is not None else None
-        if held is None or (cost[::-1] < held[::-1] if flip else cost < held):
+        if _better(cost, None if best is None else (best.makespan_ticks, best.weighted_ends),
+                   flip):
             best = OracleAnswer(value, cost[0], members, cost[1])
     assert best is not None  # the empty set is always admissible
     return best

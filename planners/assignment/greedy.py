@@ -91,11 +91,6 @@ def earliest_first_schedule(data: Discretised, dispatched: set[int]
     return assignment, start
 
 
-def makespan_ticks(data: Discretised, assignment: dict[int, tuple[int, ...]],
-                   start: dict[int, int]) -> int:
-    return max((start[i] + data.duration[i] for i in assignment), default=0)
-
-
 def alternatives(data: Discretised, dispatched: set[int]) -> list[set[int]]:
     """`dispatched` and the sets of the same value that differ in one task's scheme
     (closed under `after` and within the budget)."""

@@ -71,7 +71,8 @@ log = structlog.get_logger(__name__)
 Solver = Callable[..., Result]
 
 
-def _settings_problem(budget: float, seconds: float, horizon: int, workers: int) -> str | None:
+def _settings_problem(budget: float, seconds: float, horizon: int, workers: int,
+                      aging_s: float | None = None) -> str | None:
     """What is wrong with the dispatcher's settings (None: nothing); nan fails every test."""
     if isinstance(budget, bool) or not isinstance(budget, int | float) or not budget >= 0:
         return f"uncertainty_budget must be a number >= 0, got {budget!r}"
@@ -81,6 +82,9 @@ def _settings_problem(budget: float, seconds: float, horizon: int, workers: int)
         return f"horizon must be an integer >= 1, got {horizon!r}"
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         return f"workers must be an integer >= 0, got {workers!r}"
+    if aging_s is not None and (isinstance(aging_s, bool) or not isinstance(aging_s, int | float)
+                                or not aging_s > 0):
+        return f"aging_s must be a number > 0 or None, got {aging_s!r}"
     return None
 
 
@@ -103,10 +107,7 @@ class RollingDispatcher:
         its predecessors are done), so far-away work is not put off for ever."""
         from planners.assignment.cpsat_model import solve
 
-        problem = _settings_problem(uncertainty_budget, seconds, horizon, workers)
-        if aging_s is not None and (isinstance(aging_s, bool) or not isinstance(
-                aging_s, int | float) or not aging_s > 0):
-            problem = f"aging_s must be a number > 0 or None, got {aging_s!r}"
+        problem = _settings_problem(uncertainty_budget, seconds, horizon, workers, aging_s)
         if problem is not None:
             raise RollingError(problem)
         self.options, self.aging_s = options, aging_s

@@ -9,7 +9,7 @@ import pytest
 
 from planners.assignment.checker import check
 from planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
-from planners.assignment.discrete import Discretised, build_result, discretise
+from planners.assignment.discrete import Discretised, build_result, discretise, plan_cost
 from planners.assignment.dispatch_level import best_dispatch
 from planners.assignment.exhaustive import solve_exhaustive
 from planners.assignment.generate import realistic_instance, small_instance
@@ -17,7 +17,6 @@ from planners.assignment.greedy import (
     alternatives,
     earliest_first_schedule,
     greedy_schedule,
-    makespan_ticks,
 )
 from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
 from planners.assignment.local_search import SearchLimits, improved_schedule
@@ -50,9 +49,9 @@ def test_search_plans_are_valid_and_no_worse_than_list_schedules(seed: int) -> N
                           seconds=0.0, solver="local-search")
     assert check(raw, result.to_json()) == []
     assert _value(data, set(assignment)) == _value(data, dispatched)
-    span = makespan_ticks(data, assignment, start)
+    span = plan_cost(data, assignment, start)[0]
     for heuristic in (greedy_schedule, earliest_first_schedule):
-        assert span <= makespan_ticks(data, *heuristic(data, dispatched))
+        assert span <= plan_cost(data, *heuristic(data, dispatched))[0]
 
 
 @pytest.mark.parametrize("seed", range(2000, 2030))
@@ -64,7 +63,7 @@ def test_search_never_beats_the_exhaustive_optimum(seed: int) -> None:
     assignment, start = improved_schedule(data, dispatched, seed=0, limits=LIMITS)
     oracle = solve_exhaustive(raw)
     if dispatched:
-        assert makespan_ticks(data, assignment, start) >= oracle.makespan_ticks
+        assert plan_cost(data, assignment, start)[0] >= oracle.makespan_ticks
 
 
 def test_search_is_deterministic_for_a_seed() -> None:
