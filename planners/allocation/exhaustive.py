@@ -100,13 +100,16 @@ def exhaustive_optimum(
     site = np.array([t.site for t in tasks], dtype=float).reshape(n, 2)
     duration = np.array([t.duration for t in tasks], dtype=float)
     speed = np.array([g.speed for g in groups], dtype=float)
+    # wait[t, g]: the latest time group g's robots with one of task t's skills are free
+    wait = np.array([[max([at for skill, at in g.skill_ready if skill in t.skills], default=0.0)
+                      for g in groups] for t in tasks], dtype=float).reshape(n, len(groups))
     eta1 = instance.options.eta1
     best_makespan, best_objective, best_plan = math.inf, math.inf, ((), ())
     order_array = np.array(orders, dtype=np.int64).reshape(-1, n)
     per_chunk = max(1, CHUNK // len(assignments))
     for first in range(0, len(order_array), per_chunk):
         chunk = order_array[first : first + per_chunk]
-        result = _evaluate(chunk, assignments, groups, site, duration, speed, task_slot,
+        result = _evaluate(chunk, assignments, groups, site, duration, speed, wait, task_slot,
                            after_start, after_end, len(props))
         makespan, cost = result
         low = float(makespan.min())
@@ -124,7 +127,7 @@ def exhaustive_optimum(
     return OracleAnswer(best_makespan, best_objective, best_plan[0], best_plan[1], len(orders))
 
 
-def _evaluate(orders, assignments, groups, site, duration, speed, task_slot,
+def _evaluate(orders, assignments, groups, site, duration, speed, wait, task_slot,
               after_start, after_end, n_props):
     """Makespan and summed cost for every (order, assignment) pair: shape (O, A)."""
     n_orders, n_tasks = orders.shape
@@ -150,7 +153,7 @@ def _evaluate(orders, assignments, groups, site, duration, speed, task_slot,
         travel = np.hypot(gx - tx, gy - ty) / speed[group]
         d = duration[task][:, None]
         start = np.maximum(ready[rows, cols, group] + travel, last_end - d)
-        start = np.maximum(start, 0.0)
+        start = np.maximum(start, np.maximum(wait[task[:, None], group], 0.0))
         if n_props:
             bound_s = np.where(after_start[task][:, None, :], sync_start, 0.0).max(axis=2)
             bound_e = np.where(after_end[task][:, None, :], sync_end, 0.0).max(axis=2)

@@ -6,12 +6,16 @@ An instance is what the cloud knows when it allocates (times in seconds, sites i
      "tasks":    [{"id": "tp1", "proposition": "tp", "site": [10.0, 4.0],
                    "duration": 60.0, "skills": ["inspect", "rescue"]}],
      "groups":   [{"id": "g1", "skills": ["inspect", "rescue", "monitor"],
-                   "position": [0.0, 0.0], "speed": 2.0, "available_at": 0.0}],
+                   "position": [0.0, 0.0], "speed": 2.0, "available_at": 0.0,
+                   "skill_ready": {"rescue": 120.0}}],
      "options":  {"eta1": 0.01, "eta2": 5.0, "H": 4, "poset_sync": true}}
 
 A task may give `type` instead of (or beside) `proposition`; without `proposition` the type
 *is* the proposition. `available_at` (optional, default 0) is when the group is free at its
-`position`. Every option is optional (see `Options`). Structural errors raise
+`position`. `skill_ready` (optional, default none) says when the group's robots with a
+skill are next free: a task that needs the skill starts no earlier (a group whose only
+legged robot is committed until 120 s cannot start a rescue before then, however free its
+other robots are). Every option is optional (see `Options`). Structural errors raise
 `InstanceError` whose message starts with the JSON path of the bad field
 (`tasks[3].site: ...`). Magnitudes are bounded so that no travel time or schedule can
 overflow: coordinates within +-MAX_COORDINATE metres, durations and `available_at` at most
@@ -76,10 +80,16 @@ class Group:
     position: tuple[float, float]
     speed: float
     available_at: float = 0.0
+    skill_ready: tuple[tuple[str, float], ...] = ()
+    """(skill, seconds): a task needing the skill starts no earlier (its robots are busy)."""
 
     def can_do(self, task: Task) -> bool:
         """True when the group has every skill the task requires."""
         return task.skills <= self.skills
+
+    def ready_for(self, task: Task) -> float:
+        """The earliest start the group's committed robots allow `task` (0: no bound)."""
+        return max((at for skill, at in self.skill_ready if skill in task.skills), default=0.0)
 
     def travel_time(self, a: tuple[float, float], b: tuple[float, float]) -> float:
         """Straight-line travel time between two sites."""
@@ -124,7 +134,8 @@ class Instance:
             ],
             "groups": [
                 {"id": g.id, "skills": sorted(g.skills), "position": list(g.position),
-                 "speed": g.speed, "available_at": g.available_at}
+                 "speed": g.speed, "available_at": g.available_at,
+                 **({"skill_ready": dict(g.skill_ready)} if g.skill_ready else {})}
                 for g in self.groups
             ],
             "options": {
@@ -232,7 +243,19 @@ def group_from_data(data: Any, path: str = "group") -> Group:
         speed=_number(raw.get("speed"), f"{path}.speed", minimum=MIN_SPEED),
         available_at=_number(raw.get("available_at", 0.0), f"{path}.available_at",
                              maximum=MAX_SECONDS),
+        skill_ready=_skill_ready(raw.get("skill_ready", {}), f"{path}.skill_ready"),
     )
+
+
+def _skill_ready(value: Any, path: str) -> tuple[tuple[str, float], ...]:
+    """{skill: seconds} -> sorted (skill, seconds) pairs."""
+    raw = _mapping(value, path)
+    pairs = []
+    for skill, at in raw.items():
+        if not isinstance(skill, str) or not skill:
+            raise _fail(path, f"skill names must be non-empty strings, not {skill!r}")
+        pairs.append((skill, _number(at, f"{path}.{skill}", maximum=MAX_SECONDS)))
+    return tuple(sorted(pairs))
 
 
 def options_from_data(data: Any, path: str = "options") -> Options:

@@ -6,6 +6,7 @@ order the automata were advanced in), minimise the makespan subject to
     S_t >= 0,  E_t = S_t + d_t                                   (eq. S8)
     S_t' >= E_t + travel(t, t')    t' follows t in one group's plan (eq. S6, with navigation)
     S_t  >= available_at + travel(position, t)   for a group's first task
+    S_t  >= ready_for(t)          the group's robots with a skill t needs are free (skill_ready)
     E_t' >= E_t                    t' follows t in the trace (letters arrive in order)
     S_t' >= S_t                    t precedes t' in the trace, R-poset precedence (a, b)
     S_t' >= E_t                    t precedes t' in the trace, R-poset exclusion {a, b}
@@ -66,6 +67,8 @@ def solve_schedule_lp(
             travel = group.travel_time(tasks[steps[previous][0]].site, task.site)
             solver.Add(starts[k] >= ends[previous] + travel)
         travels.append(travel)
+        if group.ready_for(task) > 0.0:
+            solver.Add(starts[k] >= group.ready_for(task))
         last_in_group[group_index] = k
         if k > 0:
             solver.Add(ends[k] >= ends[k - 1])

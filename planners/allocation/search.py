@@ -351,7 +351,8 @@ class Allocator(IncrementalMixin):
             if not mask >> t & 1:
                 task = self.tasks[t]
                 lower = max(lower, min(
-                    (timing.ready[g] + self.groups[g].travel_time(timing.where[g], task.site)
+                    (max(timing.ready[g] + self.groups[g].travel_time(timing.where[g], task.site),
+                         self.groups[g].ready_for(task))
                      for g in self._capable[t]), default=0.0) + task.duration)
                 break
         eta1, eta2 = self.options.eta1, self.options.eta2

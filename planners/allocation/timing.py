@@ -6,6 +6,8 @@ Each group executes its own tasks in trace order. The constraints (all of them, 
 
 - start(t) >= end of m's previous task + travel from its site (or from the group's position
   and `available_at` for the first task);
+- start(t) >= m's `ready_for(t)`: the group's robots with a skill t needs are committed until
+  then (`Group.skill_ready`);
 - end(t) >= end of step k-1: completions happen in trace order, so the monitor sees the
   letters in the order the automata were advanced (ties complete in trace order);
 - R-poset synchronisation (`SyncConstraints`): start(t) >= start of every earlier task whose
@@ -92,7 +94,8 @@ def earliest_start(
 ) -> tuple[float, float]:
     """(earliest start, travel time) of `task` appended to group `group_index`."""
     travel = group.travel_time(state.where[group_index], task.site)
-    start = max(state.ready[group_index] + travel, state.last_end - task.duration, 0.0)
+    start = max(state.ready[group_index] + travel, state.last_end - task.duration,
+                group.ready_for(task), 0.0)
     proposition = task.proposition
     if proposition in sync.slot:
         for other in sync.after_start[proposition]:

@@ -49,7 +49,7 @@ def plan_problems(instance: Instance, result: AllocationResult,
             seen[item.task_id] = plan.group_id
             if not task.skills <= group.skills:
                 problems.append(f"group {group.id!r} lacks skills for {task.id!r}")
-            earliest = ready + group.travel_time(where, task.site)
+            earliest = max(ready + group.travel_time(where, task.site), group.ready_for(task))
             if item.start < earliest - TOLERANCE:
                 problems.append(f"{task.id!r} starts at {item.start:.3f} before {earliest:.3f}")
             if abs(item.end - item.start - task.duration) > TOLERANCE:

@@ -35,6 +35,17 @@ def test_good_instance_round_trips() -> None:
     assert instance_from_data(parsed.to_json()) == parsed
 
 
+def test_skill_ready_round_trips() -> None:
+    """`skill_ready` parses to sorted (skill, seconds) pairs, bounds the skills' tasks only,
+    and survives to_json."""
+    data = _with(["groups", 0, "skill_ready"], {"x": 120, "rescue": 30.5})
+    parsed = instance_from_data(data)
+    assert parsed.groups[0].skill_ready == (("rescue", 30.5), ("x", 120.0))
+    assert parsed.groups[0].ready_for(parsed.tasks[0]) == 120.0  # t1 needs x
+    assert instance_from_data(parsed.to_json()) == parsed
+    assert instance_from_data(GOOD).groups[0].ready_for(parsed.tasks[0]) == 0.0
+
+
 def test_type_stands_in_for_proposition() -> None:
     """A task that gives only `type` uses it as its proposition."""
     data = _with(["tasks", 0, "proposition"], KeyError)
@@ -56,6 +67,10 @@ def test_type_stands_in_for_proposition() -> None:
         (["groups", 0, "position"], [0, -1e8], "groups[0].position[1]"),
         (["tasks", 0, "duration"], 1e300, "tasks[0].duration"),
         (["groups", 0, "available_at"], 1e300, "groups[0].available_at"),
+        (["groups", 0, "skill_ready"], {"x": -1}, "groups[0].skill_ready.x"),
+        (["groups", 0, "skill_ready"], {"x": "soon"}, "groups[0].skill_ready.x"),
+        (["groups", 0, "skill_ready"], [["x", 1]], "groups[0].skill_ready"),
+        (["groups", 0, "skill_ready"], {"": 1}, "groups[0].skill_ready"),
         (["tasks", 0, "proposition"], "Fire", "tasks[0].proposition"),
         (["tasks", 0, "proposition"], "V", "tasks[0].proposition"),
         (["groups", 0, "skills"], "x", "groups[0].skills"),

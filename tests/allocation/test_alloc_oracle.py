@@ -10,6 +10,7 @@ harness and can never beat the optimum.
 from __future__ import annotations
 
 import random
+from dataclasses import replace
 
 import pytest
 
@@ -84,6 +85,42 @@ def test_greedy_never_beats_the_optimum(runs: dict[int, Run]) -> None:
             assert greedy.makespan >= oracle.makespan - 1e-6, seed
 
 
+def _commit_skills(instance: Instance, rng: random.Random) -> Instance:
+    """The instance with some groups' skills committed for a while (`skill_ready`)."""
+    groups = tuple(
+        replace(g, skill_ready=tuple((s, float(rng.randint(1, 60))) for s in sorted(g.skills)
+                                     if rng.random() < 0.5))
+        for g in instance.groups
+    )
+    return replace(instance, groups=groups)
+
+
+def test_committed_skills_reach_the_optimum() -> None:
+    """With groups' skills committed until random times, the search still finds the
+    enumeration's optimum (makespan and chi) and its plans start no task early."""
+    checked = delayed = 0
+    for seed in range(400, 440):
+        rng = random.Random(seed)
+        instance = _commit_skills(random_small_instance(rng), rng)
+        allocator = Allocator(instance)
+        result = allocator.solve(budget=10.0)
+        oracle = exhaustive_optimum(instance, allocator.sync)
+        free = replace(instance, groups=tuple(replace(g, skill_ready=())
+                                              for g in instance.groups))
+        plain = exhaustive_optimum(free, allocator.sync)
+        assert result.feasible == (oracle.makespan is not None), seed
+        if not result.feasible:
+            continue
+        assert result.status == "optimal", seed
+        assert result.makespan == pytest.approx(oracle.makespan, abs=1e-6), seed
+        assert result.objective == pytest.approx(oracle.objective, abs=1e-6), seed
+        assert plan_problems(instance, result, allocator.sync) == [], seed
+        checked += 1
+        delayed += oracle.makespan > plain.makespan + 1e-6
+    assert checked >= 20
+    assert delayed >= 5  # the commitments really bind on some instances
+
+
 @pytest.mark.parametrize(
     ("overrides", "seeds"),
     [({"selection": "paper"}, range(200, 240)), ({"poset_sync": False, "H": 1}, range(300, 330))],
@@ -91,8 +128,6 @@ def test_greedy_never_beats_the_optimum(runs: dict[int, Run]) -> None:
 )
 def test_other_options_reach_the_optimum(overrides: dict, seeds: range) -> None:
     """The paper's own chi selection, and the search without R-poset sync, stay exact."""
-    from dataclasses import replace
-
     checked = 0
     for seed in seeds:
         instance = random_small_instance(random.Random(seed))

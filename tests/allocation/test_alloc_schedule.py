@@ -35,6 +35,21 @@ def test_sync_constraints_delay_starts() -> None:
     assert excl.makespan == pytest.approx(30)
 
 
+def test_skill_ready_delays_only_the_tasks_that_need_the_skill() -> None:
+    """A group whose rescuer is committed until 50 s starts its rescue then, by hand; a task
+    without the skill is not held; the LP and the forward pass agree."""
+    from dataclasses import replace
+
+    tasks = [task("r", "r", (0, 0), 10, ("rescue",)), task("m", "m", (10, 0), 5, ("monitor",))]
+    busy = replace(group("g1", ("rescue", "monitor")), skill_ready=(("rescue", 50.0),))
+    lp = solve_schedule_lp(tasks, [busy], [(1, 0), (0, 0)])
+    times = {s.task_id: (round(s.start, 6), round(s.end, 6)) for s in lp.tasks}
+    # m: travel 10, 10..15; r: back at 25 but the rescuer is free only at 50
+    assert times == {"m": (10, 15), "r": (50, 60)}
+    forward, _ = earliest_schedule(tasks, [busy], [(1, 0), (0, 0)], SyncConstraints())
+    assert [(s.start, s.end) for s in forward] == [(10, 15), (50, 60)]
+
+
 @pytest.mark.parametrize("seed", range(30))
 def test_lp_equals_forward_pass(seed: int) -> None:
     """On random traces the LP optimum equals the earliest-start forward pass."""
@@ -44,6 +59,13 @@ def test_lp_equals_forward_pass(seed: int) -> None:
                   rng.uniform(0, 10)) for i in range(rng.randint(1, 8))]
     groups = [group(f"g{m}", position=(rng.uniform(0, 30), 0), speed=rng.choice((1, 2)))
               for m in range(rng.randint(1, 3))]
+    if seed % 2:  # half the cases: some skills committed for a while
+        from dataclasses import replace
+
+        tasks = [replace(t, skills=frozenset(rng.sample(("s1", "s2"), rng.randint(0, 2))))
+                 for t in tasks]
+        groups = [replace(g, skill_ready=tuple((s, rng.uniform(0, 40)) for s in ("s1", "s2")
+                                               if rng.random() < 0.6)) for g in groups]
     order = list(range(len(tasks)))
     rng.shuffle(order)
     steps = [(t, rng.randrange(len(groups))) for t in order]
