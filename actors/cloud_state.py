@@ -209,6 +209,7 @@ def plan_tasks(tasks: Iterable[CloudTask], group: str) -> tuple[PlannedTask, ...
             expected_end=max(0.0, t.end, t.start),
             after=tuple(a for a in t.after if a in every and not every[a].final),
             blocks=waiting[t.task_id],
+            tried=tuple(t.tried),
         )
         for t in mine
     )

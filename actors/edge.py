@@ -178,6 +178,7 @@ class EdgeActor(EventSource, Actor):
                     mode=state.mode if state and robot_id in self.healthy else "offline",
                     position=state.position if state else None,
                     samples=self.samples[robot_id],
+                    free_at=self.member_free_at(robot_id),
                 )
             )
         return GroupStatus(
@@ -186,6 +187,10 @@ class EdgeActor(EventSource, Actor):
             time=max(0.0, self.now()),
             members=tuple(members),
         )
+
+    def member_free_at(self, robot_id: str) -> float | None:
+        """When the member's committed work should end (None: this edge does not plan)."""
+        return None
 
     def publish_status(self) -> None:
         """Publish GroupStatus."""

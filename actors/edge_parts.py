@@ -35,6 +35,7 @@ class EdgeTask:
     position: tuple[float, float]
     after: tuple[str, ...] = ()
     blocks: int = 0  # open tasks waiting for this one (the cloud's plan): its priority
+    tried: tuple[str, ...] = ()  # groups that gave it up before (the cloud's plan)
     state: str = "assigned"
     schemes: list[Any] = field(default_factory=list)  # ranked, validated
     scheme_index: int = -1  # the scheme in the dispatcher (index into schemes)

@@ -53,7 +53,11 @@ class EdgePolicy:
         robots here and queued by at least `OVERLOAD` tasks per holder, and some other
         group would start the task at least `HANDOFF_MARGIN_S` sooner (`_task_start`:
         every needed skill's queue and its holders' travel): (why, that group); else
-        ("", "")."""
+        ("", ""). A task some group already gave up is never handed on again: each edge
+        judges the others' queues from its own view, and a chain of hand-offs would end
+        with every group tried and the task failed."""
+        if task.tried:
+            return "", ""
         needed = [s for s, _ in self.domain.feature_types[task.task_type].required_skills]
         deep = [
             skill

@@ -37,9 +37,10 @@ Mission semantics (see `actors.missions_builder` and docs/system.md):
 from __future__ import annotations
 
 import asyncio
+import math
 import os
 import time
-from collections.abc import Awaitable, Callable, Mapping
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -51,7 +52,7 @@ from actors.cloud_restore import restore
 from actors.cloud_state import CloudTask, MissionRun, plan_tasks
 from actors.missions_builder import abbreviation_of
 from actors.store import Store, StoreError
-from actors.swarm_config import SwarmConfig
+from actors.swarm_config import RobotSpec, SwarmConfig
 from planners.allocation.instance import MIN_SPEED, Group, Task
 from protocols.clock import SimClock
 from protocols.messages import (
@@ -345,7 +346,9 @@ class MissionCloud(CloudActor):
 
         A group starts from its base; it is free once its backlog (tasks allocated but not
         started) is worked off with `group_parallelism` tasks at a time; its speed is its
-        slowest member's (the ground robots most tasks need).
+        slowest member's (the ground robots most tasks need). Its `skill_ready` comes from
+        the edge's latest GroupStatus: for each skill, when the first live member having it
+        is free of the work the edge has dispatched and planned (`skill_ready_of`).
         """
         views = []
         for edge in self.config.edges:
@@ -373,8 +376,26 @@ class MissionCloud(CloudActor):
             free_at = max(0.0, now) + backlog / parallel
             where = (float(base[0]), float(base[1]))
             speed = max(min(r.speed for r in members), MIN_SPEED)
-            views.append(Group(edge.group, frozenset(skills), where, speed, free_at))
+            ready = self.skill_ready_of(edge.group, members, now)
+            views.append(Group(edge.group, frozenset(skills), where, speed, free_at, ready))
         return views
+
+    def skill_ready_of(
+        self, group: str, members: Sequence[RobotSpec], now: float
+    ) -> tuple[tuple[str, float], ...]:
+        """(skill, time) for the group's skills whose every live member is busy past `now`,
+        from the edge's reported `free_at` (members it did not report count as free)."""
+        status = self.groups.get(group)
+        reported = {m.robot_id: m.free_at for m in status.members} if status else {}
+        first_free: dict[str, float] = {}
+        for robot in members:
+            robot_type = self.domain.robot_types.get(robot.robot_type)
+            if robot_type is None:
+                continue
+            free = max(now, reported.get(robot.robot_id) or now)
+            for skill in robot_type.skills:
+                first_free[skill] = min(first_free.get(skill, math.inf), free)
+        return tuple(sorted((s, at) for s, at in first_free.items() if at > now))
 
     def facts_of(self, msg: TaskInstance) -> tuple[str, str, str, frozenset[str], float]:
         """(canonical type, category, abbreviation, required skills, duration) of a report."""

@@ -116,6 +116,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
         self.world_done: set[str] = set()  # tasks a robot's action completed in the world
         self.task_groups: dict[str, tuple[str, str]] = {}  # task -> (group, state), all groups
         self._lock = asyncio.Lock()
+        self._busy_until: dict[str, float] = {}  # robot -> end of its work (after each update)
         self._dispatch_seq = 0
         self._last_replan = -math.inf
 
@@ -294,6 +295,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 self.status(task, "assigned", f"plan {plan.plan_id} rev {plan.revision}")
             if not task.released:
                 task.after = tuple(planned.after)
+            task.tried = tuple(planned.tried)
             if task.blocks != planned.blocks:
                 task.blocks = planned.blocks
                 if self.dispatcher.set_priority(task.task_id, task.priority):
@@ -484,6 +486,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 return
             finally:
                 self._last_replan = max(0.0, self.now())
+                self._busy_until = self.dispatcher.committed_until()
             self.modules.record("subtask_assignment", time.perf_counter() - started, trigger)
         for decision in decisions:
             if isinstance(decision, rolling.Recall):
@@ -553,6 +556,13 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 missing = self._missing_skills(task)
                 if missing:
                     self.job(self.infeasible(task, f"{robot_id} lost", missing), "infeasible")
+
+    def member_free_at(self, robot_id: str) -> float | None:
+        """The dispatcher's view after its latest update; a robot with nothing left is free
+        now (GroupStatus.members[].free_at, read by the cloud's allocation)."""
+        if robot_id not in self.dispatcher.robots:
+            return None
+        return max(self._busy_until.get(robot_id, 0.0), max(0.0, self.now()))
 
     def expected_busy_s(self, robot_id: str) -> float:
         """The longest subtask dispatched to the member and not reported back yet."""

@@ -118,6 +118,7 @@ class PlannedTask(Record):
     expected_end: Seconds  # the cloud's estimate of completion
     after: tuple[Id, ...] = ()  # task ids that must finish first (R-poset precedence)
     blocks: int = 0  # open tasks (any group) whose `after` names this one: they wait for it
+    tried: tuple[Id, ...] = ()  # groups that gave it up before (escalated or lost)
 
 
 @message("group_plan")

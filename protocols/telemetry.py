@@ -86,6 +86,7 @@ class MemberStatus(Record):
     mode: RobotMode = "offline"  # mode from its last state sample
     position: Position | None = None  # position from its last state sample
     samples: int = 0  # state samples received since the edge started
+    free_at: Seconds | None = None  # when its dispatched and planned work ends (None: unknown)
 
 
 @message("group_status")

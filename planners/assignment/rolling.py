@@ -395,6 +395,18 @@ class RollingDispatcher:
         self.history.append(decision)
         return decision
 
+    def committed_until(self) -> dict[str, float]:
+        """Per robot: when its dispatched work and its entries in the latest plan end (`now`
+        when it has none). Held subtasks and work beyond the horizon are not counted."""
+        until = dict.fromkeys(self.robots, self.now)
+        planned = [] if self.plan is None else [
+            (e.robots, e.end) for e in self.plan.schedule if self.state.get(e.subtask) == "pending"]
+        for robots, end in [*((r.robots, r.end) for r in self.running.values()), *planned]:
+            for robot in robots:
+                if robot in until:
+                    until[robot] = max(until[robot], end)
+        return until
+
     def blocked(self) -> dict[str, str]:
         """Pending subtasks that cannot run, and why (abandoned or unknown predecessors)."""
         reasons: dict[str, str] = {}

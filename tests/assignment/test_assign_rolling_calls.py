@@ -245,6 +245,23 @@ def test_held_subtasks_and_what_follows_them_wait_for_release() -> None:
         dispatcher.update(TaskAdded(52.0, (subtask("z", "x", 1.0),), held=("ghost",)))
 
 
+def test_committed_until_counts_running_and_planned_work_not_held_work() -> None:
+    """By hand: r runs a1 (0-4 s) and is planned for a2 (4-8 s); q's only subtask is held,
+    s has nothing: both are free now. After a1 completes, r is still committed to 8 s."""
+    dispatcher = rolling_dispatcher([robot("r", ["x"]), robot("q", ["y"]), robot("s", ["z"])])
+    steps = (subtask("a1", "x", 4.0, task="t", scheme="A"),
+             subtask("a2", "x", 4.0, task="t", scheme="A", after=["a1"]),
+             subtask("h", "y", 6.0, task="u", scheme="U"))
+    (first,) = dispatcher.update(TaskAdded(0.0, steps, held=("h",)))
+    assert first.subtask == "a1"
+    assert dispatcher.committed_until() == {"r": 8.0, "q": 0.0, "s": 0.0}
+    (second,) = dispatcher.update(SubtaskCompleted(4.0, "a1"))
+    assert second.subtask == "a2"
+    assert dispatcher.committed_until() == {"r": 8.0, "q": 4.0, "s": 4.0}
+    dispatcher.update(SubtaskCompleted(8.5, "a2"))
+    assert dispatcher.committed_until() == {"r": 8.5, "q": 8.5, "s": 8.5}
+
+
 def test_withdrawing_a_task_drops_its_held_subtasks() -> None:
     dispatcher = rolling_dispatcher([robot("r", ["x"])])
     dispatcher.update(TaskAdded(0.0, (subtask("act", "x", 3.0, task="t", scheme="A"),),

@@ -11,6 +11,7 @@ from actors.mission_cloud import CloudSettings, MissionCloud
 from actors.supervisor import RestartPolicy, Supervisor
 from protocols.messages import GroupPlan
 from protocols.mission import MissionStatus, TaskStatus
+from protocols.telemetry import GroupStatus, MemberStatus
 from tests.system.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
 
 pytestmark = pytest.mark.timeout(90)
@@ -29,6 +30,28 @@ class FakeRobot(Actor):
     """Alive, like a robot."""
 
     role = "robot"
+
+
+class BusyDogsEdge(FakeEdge):
+    """An edge whose legged robots are committed for a long time (GroupStatus.free_at)."""
+
+    def __init__(self, actor_id: str, group: str, members: tuple[str, ...], **kw) -> None:
+        super().__init__(actor_id, **kw)
+        self.group, self.members = group, members
+
+    async def on_start(self) -> None:
+        await super().on_start()
+        self.every(0.1, self._status)
+
+    def _status(self) -> None:
+        now = max(0.0, self.now())
+        members = tuple(
+            MemberStatus(robot_id=r, alive=True, last_seen=now, mode="working",
+                         free_at=now + 5000.0 if "_dog" in r else now)
+            for r in self.members)
+        self.publish(self.keys.group_status(self.group),
+                     GroupStatus(group_id=self.group, edge_id=self.actor_id, time=now,
+                                 members=members))
 
 
 def _settings(tmp_path, grace: float = 3.0) -> CloudSettings:
@@ -77,6 +100,39 @@ async def test_lost_edge_moves_its_tasks_to_the_other_group(tmp_path, comes_back
             await probe.until(lambda: all(g == "g2" for g, _ in _latest(probe).values())
                               and len(_latest(probe)) == 3)
             assert all(cloud.tasks[t].tried == ("g1",) for t in on_g1)
+        await running.stop_all()
+
+
+@pytest.mark.parametrize(
+    ("task_type", "dogs_busy", "expected"),
+    [("damaged_tank", False, "g1"), ("damaged_tank", True, "g2"),
+     ("high_temp_liquid_flame", True, "g1")],
+    ids=["repair-dogs-free", "repair-dogs-busy", "fire-dogs-busy"],
+)
+async def test_a_group_whose_dogs_are_committed_gets_no_dog_task(
+    tmp_path, task_type, dogs_busy, expected
+):
+    """A repair next to g1's base goes to g1 while its dogs are free; when g1's edge reports
+    its dogs committed for 5000 s (GroupStatus free_at), it goes to g2, 100 m on, whose dogs
+    are free. A fire, which needs no dog, still goes to g1."""
+    config = small_swarm(f"faults-dogs-{task_type}-{dogs_busy}")
+    keys, clock = config.keys, fast_clock(10.0)
+    async with two_sessions() as (first, second):
+        running = Running()
+        probe = running.start(Probe(keys, clock), second)
+        members = tuple(r.robot_id for r in config.members("g1"))
+        g1 = (BusyDogsEdge("edge-g1", "g1", members, keys=keys, clock=clock) if dogs_busy
+              else FakeEdge("edge-g1", keys=keys, clock=clock))
+        running.start(g1, second)
+        running.start(FakeEdge("edge-g2", keys=keys, clock=clock), second)
+        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
+                                           settings=_settings(tmp_path)), first)
+        await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(cloud.alive))
+        if dogs_busy:
+            await probe.until(lambda: "g1" in cloud.groups)
+        probe.task("T0", task_type, 1.0, 1.0, "g1_uav0")
+        await probe.until(lambda: len(_latest(probe)) == 1)
+        assert _latest(probe)["T0"][0] == expected
         await running.stop_all()
 
 

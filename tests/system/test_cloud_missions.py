@@ -217,3 +217,4 @@ def test_cloud_state_round_trips_through_the_store(tmp_path):
     assert [p.task_id for p in planned] == ["l", "h"]  # by scheduled start
     assert planned[0].after == ("h",)  # the completed rescue no longer blocks anyone
     assert [p.blocks for p in planned] == [0, 1]  # l waits for h; nobody open waits for l
+    assert [p.tried for p in planned] == [(), ("g3",)]  # g3 gave h up: g2 keeps it

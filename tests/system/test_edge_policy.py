@@ -112,6 +112,18 @@ def test_a_deep_queue_is_handed_to_a_group_that_starts_clearly_sooner(setup) -> 
     assert target == best
 
 
+def test_a_task_handed_over_once_is_not_handed_on(setup) -> None:  # type: ignore[no-untyped-def]
+    """The deep queue that hands a fresh rescue on keeps one another group gave up (the
+    plan's `tried`): each edge judges the others' queues from its own view, and a chain of
+    hand-offs ended with every group tried and the task failed."""
+    from dataclasses import replace
+
+    policy = Policy(setup, "g4")
+    policy.queue("g4", 5)
+    assert policy.overload(rescue(260.0, 740.0))[0]
+    assert policy.overload(replace(rescue(260.0, 740.0), tried=("g5",))) == ("", "")
+
+
 def test_no_hand_off_below_the_queue_threshold_or_without_holders(setup) -> None:  # type: ignore[no-untyped-def]
     """One queued task per dog is normal; a group with no healthy dog never hands on
     for that reason (it escalates on missing skills instead)."""

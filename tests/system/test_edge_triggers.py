@@ -167,3 +167,22 @@ async def test_the_plan_s_waiting_tasks_weigh_a_task_s_subtasks(tmp_path) -> Non
         rig.cloud.blocks["f001"] = 0
         rig.cloud.publish_plan("g1")
         await rig.until(lambda: priorities(rig) == {1.0})
+
+
+async def test_group_status_says_when_each_member_is_free(tmp_path) -> None:
+    """While a subtask runs, its robots' GroupStatus `free_at` lies at or after its planned
+    end; a member with nothing dispatched or planned is free now."""
+    async with edge_rig(scenario(tmp_path)) as rig:
+        rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
+        await rig.until(lambda: bool(rig.edge.dispatcher.running), wall=15.0)
+        running = dict(rig.edge.dispatcher.running)
+        status = rig.edge.group_status()
+        free_at = {m.robot_id: m.free_at for m in status.members}
+        busy = {r for run in running.values() for r in run.robots}
+        for run in running.values():
+            for robot in run.robots:
+                assert free_at[robot] is not None and free_at[robot] >= run.end - 1e-6
+        planned = {r for e in rig.edge.dispatcher.plan.schedule for r in e.robots}
+        idle = set(rig.edge.dispatcher.robots) - busy - planned
+        assert idle and all(free_at[r] == pytest.approx(status.time, abs=1.0) for r in idle)
+        assert max(free_at[r] for r in busy) > status.time
