@@ -120,6 +120,15 @@ class CloudActor(EventSource, Actor):
                 self.raise_event("edge_failure", actor_id, why)
             await self.on_member_lost(role, actor_id)
 
+    def edge_silent(self, edge_id: str) -> bool:
+        """No fresh word from the edge: out of reach with a contact to come, or no
+        heartbeat for 1.5 periods (what it sent meanwhile may still be in flight). An edge
+        never heard from is not silent: nothing of it can be in flight."""
+        last = self._last_beat.get(edge_id)
+        period = 1.0 / max(self.config.status_hz, 1e-3)
+        return edge_id in self.unreachable or (
+            last is not None and time.monotonic() - last > 1.5 * period)
+
     def _expected_back(self, edge_id: str) -> bool:
         """A silent edge whose token is present is expected at its next planned contact
         (the RendezvousPlan: e.g. backhaul passes); True until that contact is missed."""

@@ -22,7 +22,7 @@ from actors.cloud_allocation import (
     missing_skills,
     nearest_placements,
 )
-from actors.cloud_state import CloudTask, MissionRun
+from actors.cloud_state import OPEN_STATES, CloudTask, MissionRun
 from actors.missions_builder import TaskFacts, batch_formula, instance_after
 from planners.ltl import MissionAutomata
 from protocols.mission import TaskStatus
@@ -179,16 +179,33 @@ async def _violating_missions(cloud: MissionCloud, task: CloudTask) -> list[str]
 
 
 async def _recheck(cloud: MissionCloud, task: CloudTask) -> None:
-    """A task started too early, still so after the grace: withdraw it before it completes."""
+    """A task started too early, still so after the grace: withdraw it before it completes.
+    Unless a predecessor it waits for is open in a group whose edge is silent: its
+    completion may be in flight (edges hear each other while a link to the cloud is down,
+    and a staged task starts only once its edge saw the predecessors complete), so look
+    again after another grace."""
     if task.state != "executing":
         return  # completed (the monitor judged it), withdrawn or moved meanwhile
     bad = await _violating_missions(cloud, task)
     if not bad:
         return
+    if _in_flight(cloud, task):
+        cloud.after_sim(cloud.settings.precedence_grace_s, lambda: _recheck(cloud, task))
+        return
     detail = f"{task.proposition} started before its predecessors; completing it would " \
              f"violate {', '.join(bad)}: withdrawn"
     cloud.raise_event("ltl_violation", task.task_id, detail, task.group or "")
     await withdraw(cloud, task, f"ltl_violation prevented: {detail}")
+
+
+def _in_flight(cloud: MissionCloud, task: CloudTask) -> list[str]:
+    """Open predecessors of `task` held by another group whose edge is silent: what it
+    reported meanwhile (their completion, perhaps) has not reached the cloud yet. (One
+    edge's messages arrive in order: a same-group predecessor is never in flight.)"""
+    edges = {e.group: e.edge_id for e in cloud.config.edges}
+    waiting = [cloud.tasks[a] for a in task.after if a in cloud.tasks]
+    return [t.task_id for t in waiting if t.open and t.group in edges and t.group != task.group
+            and cloud.edge_silent(edges[t.group])]
 
 
 def _dependent_groups(cloud: MissionCloud, task_id: str) -> set[str]:
@@ -206,7 +223,17 @@ async def withdraw(cloud: MissionCloud, task: CloudTask, cause: str) -> None:
 
 
 async def complete_task(cloud: MissionCloud, task: CloudTask) -> None:
-    """A completion letter: advance every mission that reads it, report, handle violation."""
+    """A completion letter: advance every mission that reads it, report, handle violation.
+    A letter that would violate a mission while a predecessor's edge is silent (`_in_flight`)
+    waits, a grace at a time, for that edge's word: the letters' order at the cloud is the
+    links' doing, not the plant's (the edge acted only after it heard the predecessors
+    complete)."""
+    if task.state in OPEN_STATES and (held := _in_flight(cloud, task)) \
+            and await _violating_missions(cloud, task):
+        log.info("cloud.completion_waits", task=task.task_id, predecessors=held)
+        cloud.after_sim(cloud.settings.precedence_grace_s,
+                        lambda: _complete_if_open(cloud, task))
+        return
     task.state, task.cause = "completed", ""
     runs = _runs_of(cloud, task)
     now = max(0.0, cloud.now())
@@ -231,6 +258,12 @@ async def complete_task(cloud: MissionCloud, task: CloudTask) -> None:
             await withdraw(cloud, task, f"ltl_violation: {detail}")
         else:
             cloud.publish_mission(run, f"{task.proposition} completed")
+
+
+async def _complete_if_open(cloud: MissionCloud, task: CloudTask) -> None:
+    """A waiting completion letter, tried again (unless withdrawn or moved meanwhile)."""
+    if task.state in OPEN_STATES:
+        await complete_task(cloud, task)
 
 
 async def drop_task(cloud: MissionCloud, task: CloudTask, state: str, cause: str) -> None:

@@ -18,8 +18,11 @@ from typing import Any
 from actors.edge_parts import EdgeTask
 from actors.scheme_to_subtasks import offered_skills
 
-# dispatch policy: robot types offered only the skills nobody else has (see offered_skills)
-RESERVED = {"dog": ("rescue", "fixing", "operation")}
+# dispatch policy: robot types offered only these skills while others cover the rest (see
+# offered_skills): the dogs' own (rescue, fixing, valve operation) and debris clearing, the
+# step before a rescue at the same casualty. Without cleanup, a trapped person whose two
+# clearing robots (tracked UGVs) were busy elsewhere waited for them beside an idle dog.
+RESERVED = {"dog": ("rescue", "fixing", "operation", "cleanup")}
 OVERLOAD = 2.0  # queued tasks per holder of a scarce skill before handing work to others
 HOLDER_TASK_S = 100.0  # a holder's time per queued task: a 40 s rescue + ~250 m at 4.5 m/s
 HANDOFF_MARGIN_S = 100.0  # another group must start that much sooner (one task) to hand off

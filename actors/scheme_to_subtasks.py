@@ -101,12 +101,13 @@ def offered_skills(
     covered: Iterable[str] | None = None,
 ) -> list[str]:
     """The skills a robot is offered for in the dispatcher: a type with `reserved` skills
-    (e.g. dogs: rescue, fixing, valve operation — the skills only they have) is offered
-    only those, so the group's few dogs do not inspect, monitor or clear debris while a
-    rescue waits — unless nobody else can: with `covered` (the skills the group's alive
-    robots of unreserved types have), it is also offered every skill of its own that no
-    such robot has (the group lost the others). `covered=None` means every other skill is
-    covered. Other types are offered all their skills."""
+    (e.g. dogs: rescue, fixing, valve operation — the skills only they have — and debris
+    clearing, the step before their rescue) is offered only those, so the group's few dogs
+    do not inspect or monitor while a rescue waits — unless nobody else can: with
+    `covered` (the skills the group's alive robots of unreserved types have), it is also
+    offered every skill of its own that no such robot has (the group lost the others).
+    `covered=None` means every other skill is covered. Other types are offered all their
+    skills."""
     keep = reserved.get(robot_type)
     if not keep:
         return sorted(own)

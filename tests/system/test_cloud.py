@@ -10,6 +10,7 @@ from actors.mission_cloud import CloudSettings, MissionCloud
 from actors.store import Store
 from protocols.messages import AdaptationEvent, GroupPlan, OperatorRequest, OperatorResponse
 from protocols.mission import MissionStatus, ModuleTiming, TaskStatus
+from protocols.telemetry import Heartbeat
 from tests.system.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
 
 pytestmark = pytest.mark.timeout(90)
@@ -386,6 +387,49 @@ async def test_an_early_start_overtaken_by_its_predecessor_is_kept(rig):
     await rig.probe.until(
         lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
     assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
+
+
+def _beat(rig: Rig, group: str) -> None:
+    """One heartbeat of `group`'s edge, as the edge would send it."""
+    edge = f"edge-{group}"
+    rig.probe.publish(rig.config.keys.heartbeat("edge", edge),
+                      Heartbeat(actor_id=edge, role="edge", time=max(0.0, rig.probe.now())))
+
+
+@pytest.mark.parametrize("silent", [False, True], ids=["edge-heard", "edge-silent"])
+async def test_an_early_start_waits_while_the_predecessors_edge_is_silent(rig, silent):
+    """A hazard (g1) reports `running` while its rescue's edge (g2) has gone quiet (a link
+    to the cloud is down; the edges still hear each other): no withdrawal while silent, and its
+    completion letter waits for the rescue's, so the trace is tp, af and nothing is
+    violated. With the rescue's edge heard all along, the early start is withdrawn."""
+    cloud = await rig.start()
+    rig.probe.task("T-tp", "trapped_person", 110.0, 5.0, "g1_uav0")  # by g2's base
+    rig.probe.task("T-af", "alkane_gas_flame", 10.0, 5.0, "g1_uav0")  # by g1's
+    planned = await rig.probe.until(lambda: len(rig.planned()) == 2 and rig.planned())
+    rescuer, hazard = planned["T-tp"][0], planned["T-af"][0]
+    assert (rescuer, hazard) == ("g2", "g1") and planned["T-af"][1].after == ("T-tp",)
+    _beat(rig, rescuer)
+    await asyncio.sleep(0.1)
+    if not silent:
+        rig.probe.every(0.3, lambda: _beat(rig, rescuer))
+    await asyncio.sleep(1.7)  # silent past 1.5 heartbeat periods (1 Hz)
+    assert cloud.edge_silent(f"edge-{rescuer}") is silent
+    rig.probe.status("T-af", hazard, "running")
+    await asyncio.sleep(1.0)  # past the 5 s (0.5 s wall) grace, twice
+    if not silent:
+        assert cloud.tasks["T-af"].state == "cancelled"
+        assert [e.subject for e in rig.events("ltl_violation")] == ["T-af"]
+        return
+    assert cloud.tasks["T-af"].state == "executing" and not rig.events("ltl_violation")
+    rig.probe.status("T-af", hazard, "completed")  # before the rescue's letter arrives
+    await asyncio.sleep(1.0)
+    assert cloud.tasks["T-af"].state == "executing"  # its letter waits
+    rig.probe.status("T-tp", rescuer, "completed")  # the link is back
+    await rig.probe.until(
+        lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
+    assert cloud.tasks["T-af"].state == "completed"
+    assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
+    assert not rig.events("ltl_violation")
 
 
 async def test_escalation_follows_the_edges_preferred_group(rig):

@@ -45,10 +45,12 @@ def rescue(x: float, y: float) -> EdgeTask:
 
 
 def test_dogs_keep_their_scarce_skills_while_others_can_inspect() -> None:
-    """With unreserved robots covering inspection, a dog is offered only its own skills."""
+    """With unreserved robots covering inspection, a dog is offered only its own skills and
+    debris clearing (the step before its rescue, at the same casualty)."""
     dog = sorted(domain().robot_types["dog"].skills)
     others = set().union(*(domain().robot_types[t].skills for t in ("uheli", "uav", "ugv", "tugv")))
-    assert offered_skills("dog", dog, RESERVED, others) == ["fixing", "operation", "rescue"]
+    offered = offered_skills("dog", dog, RESERVED, others)
+    assert offered == ["cleanup", "fixing", "operation", "rescue"]
 
 
 def test_a_dog_takes_a_skill_nobody_else_left_has() -> None:
@@ -62,12 +64,13 @@ def test_a_dog_takes_a_skill_nobody_else_left_has() -> None:
 
 
 def test_losing_one_multirotor_keeps_the_dogs_reserved(setup: MissionSetup) -> None:
-    """g1 loses a multirotor: others still inspect, so the dogs stay on rescue/fix/valves."""
+    """g1 loses a multirotor: others still inspect, so the dogs stay on rescue/fix/valves
+    and clearing."""
     policy = Policy(setup, "g1")
     policy.healthy.discard("g1_uav1")
     dog = sorted(domain().robot_types["dog"].skills)
     offered = offered_skills("dog", dog, RESERVED, policy.covered_skills())
-    assert offered == ["fixing", "operation", "rescue"]
+    assert offered == ["cleanup", "fixing", "operation", "rescue"]
     policy.healthy = {r for r in policy.healthy if policy.robot_types[r] == "dog"}
     assert policy.covered_skills() == set()  # only dogs left: they get everything
 
