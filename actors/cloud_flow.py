@@ -151,6 +151,7 @@ async def on_task_status(cloud: MissionCloud, msg: TaskStatus) -> None:
         )
     elif msg.state == "running":
         task.state = "executing"
+        task.attested = tuple(a for a in msg.after_done if a in task.after)
         await persist(cloud, "task_status", [task])
         if await _violating_missions(cloud, task):
             # statuses of different groups may arrive out of order: look again a bit later
@@ -180,10 +181,9 @@ async def _violating_missions(cloud: MissionCloud, task: CloudTask) -> list[str]
 
 async def _recheck(cloud: MissionCloud, task: CloudTask) -> None:
     """A task started too early, still so after the grace: withdraw it before it completes.
-    Unless a predecessor it waits for is open in a group whose edge is silent: its
-    completion may be in flight (edges hear each other while a link to the cloud is down,
-    and a staged task starts only once its edge saw the predecessors complete), so look
-    again after another grace."""
+    Unless a predecessor's completion may be in flight (`_in_flight`: edges hear each
+    other while a link to the cloud is down, and a staged task starts only once its edge
+    saw the predecessors complete): look again after another grace."""
     if task.state != "executing":
         return  # completed (the monitor judged it), withdrawn or moved meanwhile
     bad = await _violating_missions(cloud, task)
@@ -199,13 +199,16 @@ async def _recheck(cloud: MissionCloud, task: CloudTask) -> None:
 
 
 def _in_flight(cloud: MissionCloud, task: CloudTask) -> list[str]:
-    """Open predecessors of `task` held by another group whose edge is silent: what it
-    reported meanwhile (their completion, perhaps) has not reached the cloud yet. (One
-    edge's messages arrive in order: a same-group predecessor is never in flight.)"""
+    """Open predecessors of `task` whose completion may not have reached the cloud yet:
+    the task's edge saw them completed before it started (`TaskStatus.after_done`: the
+    edges hear each other, but a link to the cloud may be down or between contacts), or
+    they are held by another group whose edge is silent. (One edge's messages arrive in
+    order: a same-group predecessor is in flight only if attested.)"""
     edges = {e.group: e.edge_id for e in cloud.config.edges}
     waiting = [cloud.tasks[a] for a in task.after if a in cloud.tasks]
-    return [t.task_id for t in waiting if t.open and t.group in edges and t.group != task.group
-            and cloud.edge_silent(edges[t.group])]
+    return [t.task_id for t in waiting if t.open and (
+        t.task_id in task.attested
+        or (t.group in edges and t.group != task.group and cloud.edge_silent(edges[t.group])))]
 
 
 def _dependent_groups(cloud: MissionCloud, task_id: str) -> set[str]:

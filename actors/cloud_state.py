@@ -58,6 +58,7 @@ class CloudTask:
     start: float = 0.0
     end: float = 0.0
     tried: tuple[str, ...] = ()  # groups that escalated it
+    attested: tuple[str, ...] = ()  # predecessors its group saw completed before it started
     cause: str = ""
     updated_at: float = 0.0
 
@@ -96,6 +97,7 @@ class CloudTask:
                 "start": self.start,
                 "end": self.end,
                 "tried": list(self.tried),
+                "attested": list(self.attested),
             },
         )
 
@@ -123,6 +125,7 @@ def task_from_record(record: TaskRecord) -> CloudTask:
         start=float(data.get("start", 0.0)),
         end=float(data.get("end", 0.0)),
         tried=tuple(data.get("tried", ())),
+        attested=tuple(data.get("attested", ())),
         cause=record.cause,
         updated_at=record.updated_at,
     )

@@ -648,6 +648,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
                 detail=detail[:500],
                 missing_skills=missing_skills,
                 prefer_group=prefer_group,
+                after_done=task.after if state == "running" and task.released else (),
             ),
             to=self.config.cloud_id,
         )

@@ -396,12 +396,16 @@ def _beat(rig: Rig, group: str) -> None:
                       Heartbeat(actor_id=edge, role="edge", time=max(0.0, rig.probe.now())))
 
 
-@pytest.mark.parametrize("silent", [False, True], ids=["edge-heard", "edge-silent"])
-async def test_an_early_start_waits_while_the_predecessors_edge_is_silent(rig, silent):
+@pytest.mark.parametrize(("silent", "attested"), [(False, False), (True, False), (False, True)],
+                         ids=["edge-heard", "edge-silent", "attested"])
+async def test_an_early_start_waits_while_the_predecessors_completion_is_in_flight(
+    rig, silent, attested
+):
     """A hazard (g1) reports `running` while its rescue's edge (g2) has gone quiet (a link
-    to the cloud is down; the edges still hear each other): no withdrawal while silent, and its
-    completion letter waits for the rescue's, so the trace is tp, af and nothing is
-    violated. With the rescue's edge heard all along, the early start is withdrawn."""
+    to the cloud is down; the edges still hear each other), or with `after_done` naming
+    the rescue (its edge saw it completed): no withdrawal, and its completion letter waits
+    for the rescue's, so the trace is tp, af and nothing is violated. With the rescue's
+    edge heard all along and nothing attested, the early start is withdrawn."""
     cloud = await rig.start()
     rig.probe.task("T-tp", "trapped_person", 110.0, 5.0, "g1_uav0")  # by g2's base
     rig.probe.task("T-af", "alkane_gas_flame", 10.0, 5.0, "g1_uav0")  # by g1's
@@ -414,9 +418,9 @@ async def test_an_early_start_waits_while_the_predecessors_edge_is_silent(rig, s
         rig.probe.every(0.3, lambda: _beat(rig, rescuer))
     await asyncio.sleep(1.7)  # silent past 1.5 heartbeat periods (1 Hz)
     assert cloud.edge_silent(f"edge-{rescuer}") is silent
-    rig.probe.status("T-af", hazard, "running")
+    rig.probe.status("T-af", hazard, "running", after_done=("T-tp",) if attested else ())
     await asyncio.sleep(1.0)  # past the 5 s (0.5 s wall) grace, twice
-    if not silent:
+    if not silent and not attested:
         assert cloud.tasks["T-af"].state == "cancelled"
         assert [e.subject for e in rig.events("ltl_violation")] == ["T-af"]
         return
