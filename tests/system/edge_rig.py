@@ -27,11 +27,13 @@ def succeed(dispatch: Dispatch) -> tuple[str, str]:
 
 
 class FakeRobot(Actor):
-    """A member that answers each dispatch after `delay` wall seconds by `policy`."""
+    """A member that answers each dispatch after `delay` wall seconds (or `delay(dispatch)`)
+    by `policy`."""
 
     role = "robot"
 
-    def __init__(self, robot_id: str, setup: MissionSetup, policy: Policy, delay: float) -> None:
+    def __init__(self, robot_id: str, setup: MissionSetup, policy: Policy,
+                 delay: float | Callable[[Dispatch], float]) -> None:
         super().__init__(robot_id, keys=setup.config.keys, clock=setup.clock)
         self.policy, self.delay = policy, delay
         self.dispatches: list[Dispatch] = []
@@ -65,7 +67,7 @@ class FakeRobot(Actor):
         self.spawn(self._answer(dispatch))
 
     async def _answer(self, dispatch: Dispatch) -> None:
-        await asyncio.sleep(self.delay)
+        await asyncio.sleep(self.delay(dispatch) if callable(self.delay) else self.delay)
         state, detail = self.policy(dispatch)
         self.publish(
             self.keys.robot_progress(self.actor_id),
@@ -146,7 +148,7 @@ async def edge_rig(
     scenario,
     *,
     policy: Policy = succeed,
-    delay: float = 0.1,
+    delay: float | Callable[[Dispatch], float] = 0.1,
     robots: tuple[str, ...] | None = None,
     operator: bool = True,
     speedup: float = 20.0,

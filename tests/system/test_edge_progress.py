@@ -43,8 +43,14 @@ async def test_a_recalled_order_is_taken_back_from_its_robot(tmp_path) -> None:
     waits): the step is recalled and its robot gets a DispatchCancel for exactly that
     order, so it stops instead of acting where nothing can happen."""
     features = feature("f003", "alkane_gas_flame", 300, 300)
+
+    def delay(dispatch) -> float:  # type: ignore[no-untyped-def]
+        # a step sent ahead waits for its predecessors (as a robot would at the site): it
+        # answers after the search has failed, never before (the race made this flaky)
+        return 1.0 if dispatch.subtask.skill.endswith("exploration") else 3.0
+
     async with edge_rig(small_scenario(tmp_path, features), policy=searches_fail,
-                        delay=1.0) as rig:
+                        delay=delay) as rig:
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
         await rig.until(lambda: any(r.cancels for r in rig.robots.values()), wall=20.0)
         for robot in rig.robots.values():
