@@ -459,6 +459,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
             (skill, resource)
             for sid, (skill, resource, kind) in task.steps.items()
             if kind != "exploration" and self.dispatcher.state.get(sid) == "done"
+            and sid not in self.dispatcher.credited  # done once, not twice
         ]
         subtasks, kept_done = without_done_steps(subtasks, done)
         if kept_done:

@@ -15,7 +15,9 @@ be planned.
 
 Life of a subtask: pending -> dispatched -> done, or back to pending (failed with retry, or
 its robot failed), or abandoned (failed without retry; its scheme is dropped and the task
-may use another scheme). A task is committed to a scheme once a subtask of it is dispatched.
+may use another scheme, whose steps repeating the dropped scheme's done prefix — same skill
+and resource, searches excepted — count as done: `credited`). A task is committed to a
+scheme once a subtask of it is dispatched.
 
 Each solve sees the eligibility set E(t): pending subtasks of open schemes whose every
 predecessor is done, dispatched, or itself in E(t), at most `horizon` of them taken layer by
@@ -124,6 +126,8 @@ class RollingDispatcher:
         self.commitment: dict[str, str] = {}  # task -> scheme
         self.dropped: set[tuple[str, str]] = set()  # (task, scheme) abandoned
         self.held: set[str] = set()  # pending subtasks kept out of E(t) (TaskAdded.held)
+        self.work: dict[str, tuple[str, str | None] | None] = {}  # (skill, resource); None: search
+        self.credited: dict[str, str] = {}  # subtask -> the done step of a dropped scheme it reuses
         self.plan: Result | None = None
         self.history: list[ScheduledSubtask] = []
         self.withdrawals: list[Withdrawal] = []
@@ -153,10 +157,12 @@ class RollingDispatcher:
         strangers = sorted(set(event.held) - {s.id for s in parsed.subtasks})
         if strangers:
             raise RollingError(f"held subtasks {strangers} are not among the ones added")
-        for s in parsed.subtasks:
+        for s, raw in zip(parsed.subtasks, event.subtasks, strict=True):
             self.subtasks[s.id] = s
             self.state[s.id] = "pending"
             self.added_at[s.id] = self.now
+            search = raw.get("kind") == "exploration" or s.skill.endswith("exploration")
+            self.work[s.id] = None if search else (s.skill, raw.get("resource"))
         self.held.update(event.held)
 
     def _completed(self, event: SubtaskCompleted) -> None:
@@ -186,6 +192,42 @@ class RollingDispatcher:
                 same = (other.task, other.scheme) == (subtask.task, subtask.scheme)
                 if same and self.state[other.id] == "pending":
                     self.state[other.id] = "abandoned"
+            self._credit_alternatives(subtask.task, subtask.scheme)
+
+    def _credit_alternatives(self, task: str, dropped: str) -> None:
+        """The task's other open schemes reuse what the dropped one did: in each, a pending
+        step with the (skill, resource) of a done step of the dropped scheme, whose
+        predecessors are done too (a done prefix of its DAG), is done. Searches always run
+        again (a search is about the resource, not the site); a scheme keeps its last step.
+        So a fire whose switch search timed out is not inspected again by its foam scheme."""
+        sources: dict[tuple[str, str | None], list[str]] = {}
+        for s in self.subtasks.values():
+            key = self.work.get(s.id)
+            if (s.task, s.scheme) == (task, dropped) and self.state[s.id] == "done" and key:
+                sources.setdefault(key, []).append(s.id)
+        others = {s.scheme for s in self.subtasks.values() if s.task == task and s.scheme
+                  and s.scheme != dropped and (task, s.scheme) not in self.dropped}
+        for scheme in sorted(others):
+            steps = [s for s in self.subtasks.values() if (s.task, s.scheme) == (task, scheme)]
+            left = {key: list(ids) for key, ids in sources.items()}
+            credited: dict[str, str] = {}
+            changed = True
+            while changed and len(credited) < len(steps) - 1:
+                changed = False
+                for s in steps:
+                    key = self.work.get(s.id)
+                    if (s.id in credited or self.state[s.id] != "pending" or not key
+                            or not left.get(key) or len(credited) >= len(steps) - 1):
+                        continue
+                    if all(a in credited or self.state.get(a) == "done" for a in s.after):
+                        credited[s.id] = left[key].pop(0)
+                        changed = True
+            for sid, source in sorted(credited.items()):
+                self.state[sid], self.done_at[sid], self.credited[sid] = "done", self.now, source
+                self.held.discard(sid)
+            if credited:
+                log.info("assignment.rolling.credited", task=task, scheme=scheme,
+                         subtasks=sorted(credited))
 
     def _robot_failed(self, event: RobotFailed) -> None:
         if event.robot not in self.robots:

@@ -262,6 +262,57 @@ def test_committed_until_counts_running_and_planned_work_not_held_work() -> None
     assert dispatcher.committed_until() == {"r": 8.5, "q": 8.5, "s": 8.5}
 
 
+def _scheme(name: str, *rest: tuple[str, str, str | None]) -> list[dict[str, Any]]:
+    """An inspection, then (id suffix, skill, resource) steps in a chain."""
+    steps = [subtask(f"{name}1", "inspection", 2.0, task="t", scheme=name.upper())]
+    for k, (skill, resource) in enumerate(((s, r) for _, s, r in rest), start=2):
+        extra = {"kind": "exploration"} if skill.endswith("exploration") else {}
+        steps.append(subtask(f"{name}{k}", skill, 3.0, task="t", scheme=name.upper(),
+                             after=[f"{name}{k - 1}"], resource=resource, **extra))
+    return steps
+
+
+def test_a_dropped_scheme_s_done_prefix_is_credited_to_the_alternatives() -> None:
+    """By hand: scheme A inspects, then its switch search fails (no retry): A is dropped,
+    and B's inspection — same skill and resource, nothing before it — counts as done
+    (`credited`, from A's), so B goes on with its own search at once; a search is never
+    credited, and the one-step scheme C keeps its step. (B and C start held, so that A
+    opens: the solver could pick any scheme.)"""
+    robots = [robot("r1", ["inspection", "local_exploration"]),
+              robot("r2", ["operation", "liquid_spray"])]
+    dispatcher = rolling_dispatcher(robots)
+    a = _scheme("a", ("2", "local_exploration", "switch"), ("3", "operation", "switch"))
+    b = _scheme("b", ("2", "local_exploration", "switch"), ("3", "liquid_spray", "foam"))
+    c = _scheme("c")
+    first = dispatcher.update(TaskAdded(0.0, tuple(a + b + c), held=("b1", "c1")))
+    assert [d.subtask for d in first] == ["a1"]
+    sent = [d.subtask for d in dispatcher.update(SubtaskCompleted(2.0, "a1"))]
+    assert sent[0] == "a2"  # (and perhaps a3 sent ahead to r2)
+    after = dispatcher.update(SubtaskFailed(5.0, "a2", retry=False))
+    assert dispatcher.credited == {"b1": "a1"}
+    assert dispatcher.state["b1"] == "done" and dispatcher.done_at["b1"] == 5.0
+    assert "b1" not in dispatcher.held and dispatcher.state["c1"] == "pending"
+    sent = [d.subtask for d in after if isinstance(d, ScheduledSubtask)]
+    assert sent[0] == "b2"  # B's own search at once, not a second inspection (b3 may go
+    # ahead to r2; a3, if it went ahead, is recalled)
+
+
+def test_a_credited_step_is_never_a_second_source_or_a_search() -> None:
+    """A step done once is credited once: with two alternatives, each reuses the dropped
+    scheme's inspection, but a different resource or a search is run anew."""
+    dispatcher = rolling_dispatcher([robot("r1", ["inspection", "local_exploration",
+                                                  "liquid_spray"])])
+    a = _scheme("a", ("2", "liquid_spray", "water"), ("3", "local_exploration", "foam"))
+    b = _scheme("b", ("2", "liquid_spray", "water"), ("3", "liquid_spray", "foam"))
+    d = _scheme("d", ("2", "liquid_spray", "foam"), ("3", "liquid_spray", "water"))
+    dispatcher.update(TaskAdded(0.0, tuple(a + b + d), held=("b1", "d1")))
+    dispatcher.update(SubtaskCompleted(2.0, "a1"))
+    dispatcher.update(SubtaskCompleted(5.0, "a2"))
+    dispatcher.update(SubtaskFailed(8.0, "a3", retry=False))
+    assert dispatcher.credited == {"b1": "a1", "b2": "a2", "d1": "a1"}
+    assert dispatcher.state["d2"] != "done"  # foam, not the water A sprayed
+
+
 def test_withdrawing_a_task_drops_its_held_subtasks() -> None:
     dispatcher = rolling_dispatcher([robot("r", ["x"])])
     dispatcher.update(TaskAdded(0.0, (subtask("act", "x", 3.0, task="t", scheme="A"),),
