@@ -173,6 +173,9 @@ class RollingDispatcher:
                 self.robots[robot_id] = replace(self.robots[robot_id], position=site)
         self.state[event.subtask] = "done"
         self.done_at[event.subtask] = self.now
+        subtask = self.subtasks[event.subtask]
+        if subtask.task is not None and (subtask.task, subtask.scheme) in self.dropped:
+            self._credit_alternatives(subtask.task, subtask.scheme)  # it ran on after the drop
 
     def _failed(self, event: SubtaskFailed) -> None:
         running = self._running(event.subtask)

@@ -297,6 +297,23 @@ def test_a_dropped_scheme_s_done_prefix_is_credited_to_the_alternatives() -> Non
     # ahead to r2; a3, if it went ahead, is recalled)
 
 
+def test_a_step_that_finishes_after_its_scheme_was_dropped_is_credited_then() -> None:
+    """A's search (beside its inspection, not after it) fails while the inspection runs:
+    nothing to credit yet; when the inspection completes, B's counts as done."""
+    dispatcher = rolling_dispatcher([robot("r1", ["inspection"]),
+                                     robot("r2", ["local_exploration", "liquid_spray"])])
+    a = [subtask("a1", "inspection", 4.0, task="t", scheme="A"),
+         subtask("a2", "local_exploration", 2.0, task="t", scheme="A", kind="exploration",
+                 resource="foam")]
+    b = _scheme("b", ("2", "liquid_spray", "water"))
+    sent = dispatcher.update(TaskAdded(0.0, tuple(a + b), held=("b1",)))
+    assert sorted(d.subtask for d in sent) == ["a1", "a2"]
+    dispatcher.update(SubtaskFailed(2.0, "a2", retry=False))
+    assert dispatcher.credited == {} and dispatcher.state["a1"] == "dispatched"
+    dispatcher.update(SubtaskCompleted(4.0, "a1"))
+    assert dispatcher.credited == {"b1": "a1"} and dispatcher.state["b1"] == "done"
+
+
 def test_a_credited_step_is_never_a_second_source_or_a_search() -> None:
     """A step done once is credited once: with two alternatives, each reuses the dropped
     scheme's inspection, but a different resource or a search is run anew."""
