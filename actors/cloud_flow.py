@@ -227,10 +227,11 @@ async def withdraw(cloud: MissionCloud, task: CloudTask, cause: str) -> None:
 
 async def complete_task(cloud: MissionCloud, task: CloudTask) -> None:
     """A completion letter: advance every mission that reads it, report, handle violation.
-    A letter that would violate a mission while a predecessor's edge is silent (`_in_flight`)
-    waits, a grace at a time, for that edge's word: the letters' order at the cloud is the
-    links' doing, not the plant's (the edge acted only after it heard the predecessors
-    complete)."""
+    A letter that would violate a mission while a predecessor's completion may be in
+    flight (`_in_flight`) waits, a grace at a time, for it: the letters' order at the cloud
+    is then the links' doing, not the plant's (the edge acted only after it heard the
+    predecessors complete). It waits until that predecessor completes or leaves the batch
+    (failed, cancelled: then the letter counts), in memory only."""
     if task.state in OPEN_STATES and (held := _in_flight(cloud, task)) \
             and await _violating_missions(cloud, task):
         log.info("cloud.completion_waits", task=task.task_id, predecessors=held)
