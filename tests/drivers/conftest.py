@@ -35,11 +35,15 @@ def port_is_free(port: int) -> bool:
 
 
 def free_instances(count: int) -> list[int]:
-    """`count` SITL instance numbers whose ports are free now."""
+    """`count` SITL instance numbers whose ports are free now, with distinct default
+    system ids (`instance % 255 + 1`: two random picks of the range collided about once in
+    ten runs of eight, and two vehicles then shared a sysid)."""
     found: list[int] = []
     candidates = list(INSTANCE_RANGE)
     random.shuffle(candidates)
     for instance in candidates:
+        if instance % 255 in {f % 255 for f in found}:
+            continue
         if port_is_free(instance_port(instance)):
             found.append(instance)
             if len(found) == count:
