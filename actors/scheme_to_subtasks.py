@@ -25,6 +25,7 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from planners.assignment.reuse import done_prefix
 from protocols.messages import Position, Subtask
 
 Point = tuple[float, float]
@@ -177,27 +178,20 @@ def without_done_steps(
     remaining steps lose those predecessors. Exploration steps always run again (a search
     is about the resource, not the site). A scheme is never emptied: its last step stays.
     Returns (kept subtasks, ids left out)."""
-    from collections import Counter
-
+    done_steps: dict[tuple[str, str | None], list[str]] = {}
+    for step in done:
+        done_steps.setdefault(step, []).append(str(step))
     by_scheme: dict[Any, list[Mapping[str, Any]]] = {}
     for spec in subtasks:
         by_scheme.setdefault(spec.get("scheme"), []).append(spec)
-    done_steps = list(done)
     kept: list[dict[str, Any]] = []
     dropped: list[str] = []
     for specs in by_scheme.values():
-        left = Counter(done_steps)
-        gone: set[str] = set()
-        for spec in sorted(specs, key=lambda s: int(s.get("layer", 0))):
-            step = (str(spec["skill"]), spec.get("resource"))
-            if (
-                not is_exploration(spec)
-                and left[step] > 0
-                and all(a in gone for a in spec.get("after", ()))
-                and len(gone) < len(specs) - 1
-            ):
-                left[step] -= 1
-                gone.add(str(spec["id"]))
+        ordered = sorted(specs, key=lambda s: int(s.get("layer", 0)))
+        steps = [(str(spec["id"]),
+                  None if is_exploration(spec) else (str(spec["skill"]), spec.get("resource")),
+                  tuple(spec.get("after", ()))) for spec in ordered]
+        gone = set(done_prefix(steps, done_steps, limit=len(specs) - 1))
         dropped += sorted(gone)
         for spec in specs:
             if spec["id"] not in gone:

@@ -67,8 +67,8 @@ def solve_schedule_lp(
             travel = group.travel_time(tasks[steps[previous][0]].site, task.site)
             solver.Add(starts[k] >= ends[previous] + travel)
         travels.append(travel)
-        if group.ready_for(task) > 0.0:
-            solver.Add(starts[k] >= group.ready_for(task))
+        if (ready := group.ready_for(task)) > 0.0:
+            solver.Add(starts[k] >= ready)
         last_in_group[group_index] = k
         if k > 0:
             solver.Add(ends[k] >= ends[k - 1])

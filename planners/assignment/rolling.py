@@ -53,6 +53,7 @@ from planners.assignment.instance import (
     Subtask,
     parse_instance,
 )
+from planners.assignment.reuse import done_prefix
 from planners.assignment.rolling_events import (
     Decision,
     Event,
@@ -174,7 +175,8 @@ class RollingDispatcher:
         self.state[event.subtask] = "done"
         self.done_at[event.subtask] = self.now
         subtask = self.subtasks[event.subtask]
-        if subtask.task is not None and (subtask.task, subtask.scheme) in self.dropped:
+        if subtask.task is not None and subtask.scheme is not None \
+                and (subtask.task, subtask.scheme) in self.dropped:
             self._credit_alternatives(subtask.task, subtask.scheme)  # it ran on after the drop
 
     def _failed(self, event: SubtaskFailed) -> None:
@@ -210,21 +212,12 @@ class RollingDispatcher:
                 sources.setdefault(key, []).append(s.id)
         others = {s.scheme for s in self.subtasks.values() if s.task == task and s.scheme
                   and s.scheme != dropped and (task, s.scheme) not in self.dropped}
+        done = {sid for sid, state in self.state.items() if state == "done"}
         for scheme in sorted(others):
             steps = [s for s in self.subtasks.values() if (s.task, s.scheme) == (task, scheme)]
-            left = {key: list(ids) for key, ids in sources.items()}
-            credited: dict[str, str] = {}
-            changed = True
-            while changed and len(credited) < len(steps) - 1:
-                changed = False
-                for s in steps:
-                    key = self.work.get(s.id)
-                    if (s.id in credited or self.state[s.id] != "pending" or not key
-                            or not left.get(key) or len(credited) >= len(steps) - 1):
-                        continue
-                    if all(a in credited or self.state.get(a) == "done" for a in s.after):
-                        credited[s.id] = left[key].pop(0)
-                        changed = True
+            pending = [(s.id, self.work.get(s.id), s.after) for s in steps
+                       if self.state[s.id] == "pending"]
+            credited = done_prefix(pending, sources, limit=len(steps) - 1, already_done=done)
             for sid, source in sorted(credited.items()):
                 self.state[sid], self.done_at[sid], self.credited[sid] = "done", self.now, source
                 self.held.discard(sid)
