@@ -25,7 +25,7 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from planners.assignment.reuse import done_prefix
+from planners.assignment.reuse import done_prefix, is_exploration
 from protocols.messages import Position, Subtask
 
 Point = tuple[float, float]
@@ -215,8 +215,3 @@ def subtask_message(spec: Mapping[str, Any]) -> Subtask:
         layer=int(spec.get("layer", 0)),
         location=Position(x=float(x), y=float(y)),
     )
-
-
-def is_exploration(spec: Mapping[str, Any]) -> bool:
-    """True for an exploration step (the robot searches instead of acting on the task)."""
-    return spec.get("kind") == "exploration" or str(spec.get("skill", "")).endswith("exploration")

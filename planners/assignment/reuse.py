@@ -3,13 +3,14 @@
 A task's scheme may repeat steps another scheme of it already did (a regenerated scheme, or a
 backup offered beside a scheme that was dropped). `done_prefix` finds them: the edge leaves
 them out of a regenerated scheme (`actors.scheme_to_subtasks.without_done_steps`), the
-dispatcher counts them done in a backup (`RollingDispatcher`, `credited`).
+dispatcher counts them done in a backup (`RollingDispatcher`, `credited`). `is_exploration`
+tells a search step (never reused) from the others, for both.
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Hashable, Mapping, Sequence
-from typing import TypeVar
+from typing import Any, TypeVar
 
 Key = TypeVar("Key", bound=Hashable)
 """What a step does, e.g. (skill, resource)."""
@@ -36,3 +37,8 @@ def done_prefix(steps: Sequence[tuple[str, Key | None, Sequence[str]]],
                 reused[step_id] = left[key].pop(0)
                 changed = True
     return reused
+
+
+def is_exploration(spec: Mapping[str, Any]) -> bool:
+    """True for an exploration step (the robot searches instead of acting on the task)."""
+    return spec.get("kind") == "exploration" or str(spec.get("skill", "")).endswith("exploration")

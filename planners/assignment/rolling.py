@@ -53,7 +53,7 @@ from planners.assignment.instance import (
     Subtask,
     parse_instance,
 )
-from planners.assignment.reuse import done_prefix
+from planners.assignment.reuse import done_prefix, is_exploration
 from planners.assignment.rolling_events import (
     Decision,
     Event,
@@ -162,8 +162,7 @@ class RollingDispatcher:
             self.subtasks[s.id] = s
             self.state[s.id] = "pending"
             self.added_at[s.id] = self.now
-            search = raw.get("kind") == "exploration" or s.skill.endswith("exploration")
-            self.work[s.id] = None if search else (s.skill, raw.get("resource"))
+            self.work[s.id] = None if is_exploration(raw) else (s.skill, raw.get("resource"))
         self.held.update(event.held)
 
     def _completed(self, event: SubtaskCompleted) -> None:
