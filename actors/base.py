@@ -21,14 +21,14 @@ from typing import Any, ClassVar, TypeVar
 
 import structlog
 
-from actors.bus import Bus, BusQuery, BusSample, Declared
-from actors.envelope import ActorMetrics, Crash, Envelope, RequestError
-from actors.outbox import Courier, DeliverySettings
-from protocols.clock import SimClock
-from protocols.codec import decode, encode
-from protocols.keys import KeySpace
-from protocols.schema import Message, MessageError
-from protocols.telemetry import (
+from ltlswarm.actors.bus import Bus, BusQuery, BusSample, Declared
+from ltlswarm.actors.envelope import ActorMetrics, Crash, Envelope, RequestError
+from ltlswarm.actors.outbox import Courier, DeliverySettings
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.codec import decode, encode
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.schema import Message, MessageError
+from ltlswarm.protocols.telemetry import (
     ActorStatus,
     ErrorReply,
     Heartbeat,

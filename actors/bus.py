@@ -29,7 +29,7 @@ from typing import Any, Literal
 import structlog
 import zenoh
 
-from protocols.codec import MSGPACK_ENCODING
+from ltlswarm.protocols.codec import MSGPACK_ENCODING
 
 log = structlog.get_logger("ltlswarm.bus")
 MSGPACK = zenoh.Encoding(MSGPACK_ENCODING)

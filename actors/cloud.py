@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import time
 
-from actors.base import Actor, Envelope
-from actors.events import EventSource
-from actors.swarm_config import SwarmConfig
-from protocols.clock import SimClock
-from protocols.keys import KeySpaceError
-from protocols.schema import Message
-from protocols.telemetry import GroupStatus, Heartbeat
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.events import EventSource
+from ltlswarm.actors.swarm_config import SwarmConfig
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpaceError
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import GroupStatus, Heartbeat
 
 
 class CloudActor(EventSource, Actor):

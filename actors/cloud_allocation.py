@@ -1,6 +1,6 @@
 """Group allocation for the cloud: allocation instances from what the cloud knows (pure).
 
-Tasks, groups and placements are `planners.allocation`'s own `Task`, `Group` and
+Tasks, groups and placements are `ltlswarm.planners.allocation`'s own `Task`, `Group` and
 `ScheduledTask` (the cloud builds tasks and groups from its state:
 `MissionCloud.to_allocate`, `MissionCloud.group_views`). `allocate_batch` builds an
 allocation instance from one batch mission, its tasks and the live groups, runs the
@@ -18,9 +18,9 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from planners.allocation.instance import Group, Instance, Mission, Options, Task
-from planners.allocation.search import Allocator
-from planners.allocation.timing import ScheduledTask
+from ltlswarm.planners.allocation.instance import Group, Instance, Mission, Options, Task
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.timing import ScheduledTask
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Batches, allocation and the task lifecycle of the mission cloud (see actors.mission_cloud).
 
-New input (tasks, type approvals, resources, operator missions) is `actors.cloud_intake`.
+New input (tasks, type approvals, resources, operator missions) is `ltlswarm.actors.cloud_intake`.
 
 Functions take the `MissionCloud` as first argument and run in its actor order (one at a
 time); CPU work (comprehension, allocation, monitor steps, store writes) goes through
@@ -16,19 +16,19 @@ from typing import TYPE_CHECKING
 
 import structlog
 
-from actors.cloud_allocation import (
+from ltlswarm.actors.cloud_allocation import (
     allocate_batch,
     best_group_for,
     missing_skills,
     nearest_placements,
 )
-from actors.cloud_state import OPEN_STATES, CloudTask, MissionRun
-from actors.missions_builder import TaskFacts, batch_formula, instance_after
-from planners.ltl import MissionAutomata
-from protocols.mission import TaskStatus
+from ltlswarm.actors.cloud_state import OPEN_STATES, CloudTask, MissionRun
+from ltlswarm.actors.missions_builder import TaskFacts, batch_formula, instance_after
+from ltlswarm.planners.ltl import MissionAutomata
+from ltlswarm.protocols.mission import TaskStatus
 
 if TYPE_CHECKING:
-    from actors.mission_cloud import MissionCloud
+    from ltlswarm.actors.mission_cloud import MissionCloud
 
 log = structlog.get_logger("ltlswarm.cloud")
 

@@ -1,9 +1,9 @@
 """What the mission cloud does with new input: tasks, type approvals, resources, missions.
 
-Part of `actors.mission_cloud` (see its docstring): a new task is named and either waits
+Part of `ltlswarm.actors.mission_cloud` (see its docstring): a new task is named and either waits
 for the next batch or, for a type new to the run, is held while the operator is asked;
 approved types re-derive the template's R-poset; resource reports are stored; operator
-missions are checked and monitored. Lifecycle and batches: `actors.cloud_flow`.
+missions are checked and monitored. Lifecycle and batches: `ltlswarm.actors.cloud_flow`.
 """
 
 from __future__ import annotations
@@ -12,14 +12,14 @@ from typing import TYPE_CHECKING
 
 import structlog
 
-from actors.cloud_flow import persist
-from actors.cloud_state import CloudTask, MissionRun
-from actors.missions_builder import type_precedence
-from actors.store import ResourceRecord
-from planners.ltl import MissionAutomata, rposet
-from protocols.messages import MissionSpec, OperatorResponse, TaskInstance
-from protocols.mission import MissionStatus, ResourceReport
-from protocols.operator_flow import (
+from ltlswarm.actors.cloud_flow import persist
+from ltlswarm.actors.cloud_state import CloudTask, MissionRun
+from ltlswarm.actors.missions_builder import type_precedence
+from ltlswarm.actors.store import ResourceRecord
+from ltlswarm.planners.ltl import MissionAutomata, rposet
+from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, TaskInstance
+from ltlswarm.protocols.mission import MissionStatus, ResourceReport
+from ltlswarm.protocols.operator_flow import (
     KIND_SPECS,
     OperatorFlowError,
     RequestKind,
@@ -28,7 +28,7 @@ from protocols.operator_flow import (
 )
 
 if TYPE_CHECKING:
-    from actors.mission_cloud import MissionCloud
+    from ltlswarm.actors.mission_cloud import MissionCloud
 
 log = structlog.get_logger("ltlswarm.cloud")
 APPROVING = frozenset({"approve", "edit"})

@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING
 
 import structlog
 
-from actors.cloud_state import mission_from_record, task_from_record
-from actors.missions_builder import PropositionNamer, type_precedence
+from ltlswarm.actors.cloud_state import mission_from_record, task_from_record
+from ltlswarm.actors.missions_builder import PropositionNamer, type_precedence
 
 if TYPE_CHECKING:
-    from actors.mission_cloud import MissionCloud
+    from ltlswarm.actors.mission_cloud import MissionCloud
 
 log = structlog.get_logger("ltlswarm.cloud")
 

@@ -3,7 +3,7 @@
 `CloudTask` is one task instance as the cloud tracks it (type facts, proposition, group,
 scheduled window, mission, `after` list, groups that escalated it); `MissionRun` is one
 mission with its automata and monitor state. `to_record` / `task_from_record` map tasks to
-`actors.store.TaskRecord` (the extra fields travel in its JSON `data`), `mission_record`
+`ltlswarm.actors.store.TaskRecord` (the extra fields travel in its JSON `data`), `mission_record`
 / `mission_from_record` do the same for missions, so a restarted cloud rebuilds exactly
 what it had. `plan_tasks(tasks, group)` is the ordered open work of one group as
 `PlannedTask`s (finished predecessors are dropped from `after`).
@@ -16,9 +16,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from actors.store import MissionRecord, TaskRecord
-from planners.ltl import MissionAutomata, MissionState
-from protocols.messages import PlannedTask
+from ltlswarm.actors.store import MissionRecord, TaskRecord
+from ltlswarm.planners.ltl import MissionAutomata, MissionState
+from ltlswarm.protocols.messages import PlannedTask
 
 OPEN_STATES = frozenset({"allocated", "scheduled", "executing"})
 FINAL_STATES = frozenset({"completed", "failed", "cancelled"})

@@ -26,7 +26,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from protocols.telemetry import Observation
+from ltlswarm.protocols.telemetry import Observation
 
 FindingKind = Literal[
     "duplicate", "ask", "task", "new_resource_type", "new_resource_instance", "ignored"
@@ -206,7 +206,7 @@ def proposition_for(domain: Any, feature_type: str, feature_id: str) -> str:
 
 
 def _pos(point: Point) -> Any:
-    from protocols.messages import Position
+    from ltlswarm.protocols.messages import Position
 
     return Position(x=point[0], y=point[1])
 

@@ -9,7 +9,7 @@ A member is healthy while its liveliness token is present AND its state samples 
 `AdaptationEvent(robot_failure)` — at once when the process dies (its token vanishes) — and
 regaining it raises `robot_recovered`. A member whose token is present but whose samples
 stop may just be out of radio range: it becomes `unreachable` (not failed) and the edge
-plans a rendezvous (`protocols.rendezvous.return_to_base_contact`: it finishes its subtask
+plans a rendezvous (`ltlswarm.protocols.rendezvous.return_to_base_contact`: it finishes its subtask
 and returns to its base); only when that contact time plus `contact_grace_s` passes without
 a sample is it declared failed (docs/runtime.md, "Degraded communication").
 
@@ -23,14 +23,14 @@ from __future__ import annotations
 import time
 from collections import Counter
 
-from actors.base import Actor, Envelope
-from actors.events import EventSource
-from actors.swarm_config import EdgeSpec, SwarmConfig
-from protocols.clock import SimClock
-from protocols.keys import KeySpaceError
-from protocols.rendezvous import Contact, return_to_base_contact
-from protocols.schema import Message
-from protocols.telemetry import ErrorReply, GroupStatus, MemberStatus, RobotState
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.events import EventSource
+from ltlswarm.actors.swarm_config import EdgeSpec, SwarmConfig
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpaceError
+from ltlswarm.protocols.rendezvous import Contact, return_to_base_contact
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import ErrorReply, GroupStatus, MemberStatus, RobotState
 
 
 class EdgeActor(EventSource, Actor):

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from protocols.operator_flow import (
+from ltlswarm.protocols.operator_flow import (
     KIND_SPECS,
     OperatorFlow,
     Resolution,

@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from actors.edge_parts import EdgeTask
-from actors.scheme_to_subtasks import offered_skills
+from ltlswarm.actors.edge_parts import EdgeTask
+from ltlswarm.actors.scheme_to_subtasks import offered_skills
 
 # dispatch policy: robot types offered only these skills while others cover the rest (see
 # offered_skills): the dogs' own (rescue, fixing, valve operation) and debris clearing, the

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from actors.edge_parts import EdgeTask
-from planners.assignment import rolling
-from planners.assignment.rolling import RollingDispatcher
-from protocols.messages import DispatchCancel, Progress
+from ltlswarm.actors.edge_parts import EdgeTask
+from ltlswarm.planners.assignment import rolling
+from ltlswarm.planners.assignment.rolling import RollingDispatcher
+from ltlswarm.protocols.messages import DispatchCancel, Progress
 
 MAX_ATTEMPTS = 2  # per subtask before its scheme is abandoned
 

@@ -1,6 +1,6 @@
 """What an actor receives and counts: `Envelope`, `ActorMetrics`, `RequestError`.
 
-Kept apart from `actors.base` so handlers and tests can import them without the runtime.
+Kept apart from `ltlswarm.actors.base` so handlers and tests can import them without the runtime.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 
-from actors.bus import BusQuery
-from protocols.schema import Message
+from ltlswarm.actors.bus import BusQuery
+from ltlswarm.protocols.schema import Message
 
 
 class RequestError(RuntimeError):

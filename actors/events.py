@@ -14,15 +14,15 @@ import uuid
 from collections.abc import Callable
 from typing import Any
 
-from protocols.messages import AdaptationEvent
-from protocols.mission import ModuleTiming
-from protocols.schema import Message
+from ltlswarm.protocols.messages import AdaptationEvent
+from ltlswarm.protocols.mission import ModuleTiming
+from ltlswarm.protocols.schema import Message
 
 MAX_DETAIL = 2000  # characters of an event's detail kept
 
 
 class EventSource:
-    """Mixin for `actors.base.Actor` subclasses (uses actor_id, keys, now, publish)."""
+    """Mixin for `ltlswarm.actors.base.Actor` subclasses (uses actor_id, keys, now, publish)."""
 
     actor_id: str
     keys: Any

@@ -1,7 +1,7 @@
 """The mission cloud: comprehension, allocation, monitoring and the repository of a run.
 
 `MissionCloud` extends the first-run `CloudActor` (liveliness, group status, heartbeat).
-Mission semantics (see `actors.missions_builder` and docs/system.md):
+Mission semantics (see `ltlswarm.actors.missions_builder` and docs/system.md):
 
 - `TaskInstance` on cloud/tasks: the cloud names its proposition `<abbr>_<n>`; the first
   instance of a type never seen in the run raises `AdaptationEvent(new_task_type)` and asks
@@ -45,17 +45,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-from actors import cloud_flow, cloud_intake
-from actors.base import Envelope
-from actors.cloud import CloudActor
-from actors.cloud_restore import restore
-from actors.cloud_state import CloudTask, MissionRun, plan_tasks
-from actors.missions_builder import abbreviation_of
-from actors.store import Store, StoreError
-from actors.swarm_config import RobotSpec, SwarmConfig
-from planners.allocation.instance import MIN_SPEED, Group, Task
-from protocols.clock import SimClock
-from protocols.messages import (
+from ltlswarm.actors import cloud_flow, cloud_intake
+from ltlswarm.actors.base import Envelope
+from ltlswarm.actors.cloud import CloudActor
+from ltlswarm.actors.cloud_restore import restore
+from ltlswarm.actors.cloud_state import CloudTask, MissionRun, plan_tasks
+from ltlswarm.actors.missions_builder import abbreviation_of
+from ltlswarm.actors.store import Store, StoreError
+from ltlswarm.actors.swarm_config import RobotSpec, SwarmConfig
+from ltlswarm.planners.allocation.instance import MIN_SPEED, Group, Task
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.messages import (
     AdaptationEvent,
     GroupPlan,
     MissionSpec,
@@ -63,9 +63,9 @@ from protocols.messages import (
     OperatorResponse,
     TaskInstance,
 )
-from protocols.mission import MissionStatus, ModuleTiming, ResourceReport, TaskStatus
-from protocols.operator_flow import OperatorFlow
-from protocols.schema import Message
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, ResourceReport, TaskStatus
+from ltlswarm.protocols.operator_flow import OperatorFlow
+from ltlswarm.protocols.schema import Message
 
 _T = TypeVar("_T")
 
@@ -114,7 +114,7 @@ class MissionCloud(CloudActor):
             settings = CloudSettings(store_path=default_store_path(config.deployment))
         self.settings = settings
         if settings.domain is None:
-            from planners.subtasks.domain import load_domain
+            from ltlswarm.planners.subtasks.domain import load_domain
 
             self.domain = load_domain()
         else:

@@ -13,7 +13,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from actors.swarm_config import ConfigError, only_fields, positive_number, read_toml, router_fields
+from ltlswarm.actors.swarm_config import (
+    ConfigError,
+    only_fields,
+    positive_number,
+    read_toml,
+    router_fields,
+)
 
 DEPLOY_FIELDS = {"router", "start_router", "mission"}
 MISSION_FIELDS = {

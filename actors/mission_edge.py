@@ -33,13 +33,13 @@ from collections.abc import Coroutine, Mapping
 from dataclasses import replace
 from typing import Any
 
-from actors.base import Envelope
-from actors.context import ContextAnalyzer, Finding, proposition_for
-from actors.edge import EdgeActor
-from actors.edge_parts import EdgeTask, ModuleClock, OperatorDesk
-from actors.edge_policy import RESERVED, EdgePolicy
-from actors.edge_progress import EdgeProgress
-from actors.scheme_to_subtasks import (
+from ltlswarm.actors.base import Envelope
+from ltlswarm.actors.context import ContextAnalyzer, Finding, proposition_for
+from ltlswarm.actors.edge import EdgeActor
+from ltlswarm.actors.edge_parts import EdgeTask, ModuleClock, OperatorDesk
+from ltlswarm.actors.edge_policy import RESERVED, EdgePolicy
+from ltlswarm.actors.edge_progress import EdgeProgress
+from ltlswarm.actors.scheme_to_subtasks import (
     acting_steps,
     generation_context,
     rank_schemes,
@@ -47,11 +47,11 @@ from actors.scheme_to_subtasks import (
     subtask_message,
     without_done_steps,
 )
-from actors.swarm_config import EdgeSpec, SwarmConfig
-from planners.assignment import rolling
-from planners.assignment.cpsat_model import SolverOptions
-from protocols.clock import SimClock
-from protocols.messages import (
+from ltlswarm.actors.swarm_config import EdgeSpec, SwarmConfig
+from ltlswarm.planners.assignment import rolling
+from ltlswarm.planners.assignment.cpsat_model import SolverOptions
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.messages import (
     Dispatch,
     GroupPlan,
     OperatorRequest,
@@ -60,9 +60,9 @@ from protocols.messages import (
     Progress,
     TaskInstance,
 )
-from protocols.mission import ResourceReport, TaskStatus
-from protocols.schema import Message
-from protocols.telemetry import Observation
+from ltlswarm.protocols.mission import ResourceReport, TaskStatus
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import Observation
 
 
 class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
@@ -363,7 +363,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
     # ------------------------------------------------------------------ generation
     def group_profile(self) -> Any:
         """The alive members as a planner group profile."""
-        from planners.subtasks import GroupProfile, RobotProfile
+        from ltlswarm.planners.subtasks import GroupProfile, RobotProfile
 
         robots = tuple(
             RobotProfile(r, t, frozenset(self.domain.robot_types[t].skills))
@@ -374,7 +374,7 @@ class MissionEdge(EdgePolicy, EdgeProgress, EdgeActor):
 
     async def generate(self, task: EdgeTask, trigger: str) -> None:
         """Generate and confirm schemes for `task`, then hand them to the dispatcher."""
-        from planners.subtasks import TaskRequest
+        from ltlswarm.planners.subtasks import TaskRequest
 
         if trigger == "group_plan" and (handoff := self.overload(task))[0]:
             await self.infeasible(task, handoff[0], (), prefer=handoff[1])

@@ -28,8 +28,8 @@ from typing import Any
 
 import msgpack
 
-from protocols.links import Outage
-from protocols.rendezvous import Contact
+from ltlswarm.protocols.links import Outage
+from ltlswarm.protocols.rendezvous import Contact
 
 KNOWN = {
     "kill_busy_robot_at_s",

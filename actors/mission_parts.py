@@ -1,13 +1,13 @@
 """The demo's non-planning actors and its watcher: cloud/operator/recorder factories, progress.
 
 - `mission_extras(setup, out_dir)` -> (factories for cloud, operator and recorder, a
-  `ReportSink`): the mission cloud (`actors.mission_cloud.MissionCloud`, store in
-  `out_dir/cloud.sqlite`), the operator actor (`actors.operator`) with the scenario's
-  policy, and the recorder actor (`actors.recorder`) when those modules exist; without a
+  `ReportSink`): the mission cloud (`ltlswarm.actors.mission_cloud.MissionCloud`, store in
+  `out_dir/cloud.sqlite`), the operator actor (`ltlswarm.actors.operator`) with the scenario's
+  policy, and the recorder actor (`ltlswarm.actors.recorder`) when those modules exist; without a
   recorder actor the `DemoObserver` feeds the report from the traffic itself.
 - `DemoObserver(bus, setup)`: watches the deployment's traffic on the bus (not an actor):
   counts tasks found / completed for the progress line and, as the fallback recorder,
-  feeds a `tools.report.RunRecorder` from TaskInstance, TaskStatus, Dispatch, Progress,
+  feeds a `ltlswarm.tools.report.RunRecorder` from TaskInstance, TaskStatus, Dispatch, Progress,
   events, operator requests/responses, MissionStatus, ModuleTiming and robot positions.
 - `ReportSink.finish(run, observer)`: writes the report (recorder actor's or fallback)
   and returns `{"summary": {...}}` for the command's last lines.
@@ -23,8 +23,8 @@ from typing import Any
 
 import structlog
 
-from protocols.codec import decode
-from protocols.messages import (
+from ltlswarm.protocols.codec import decode
+from ltlswarm.protocols.messages import (
     AdaptationEvent,
     Dispatch,
     OperatorRequest,
@@ -32,10 +32,10 @@ from protocols.messages import (
     Progress,
     TaskInstance,
 )
-from protocols.mission import MissionStatus, ModuleTiming, TaskStatus
-from protocols.schema import MessageError
-from protocols.telemetry import ActorFailure, RobotState
-from tools.report import RunRecorder, write_report
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
+from ltlswarm.protocols.schema import MessageError
+from ltlswarm.protocols.telemetry import ActorFailure, RobotState
+from ltlswarm.tools.report import RunRecorder, write_report
 
 log = structlog.get_logger("ltlswarm.demo")
 
@@ -69,7 +69,7 @@ class DemoObserver:
 
     def line(self, now: float) -> str:
         """The progress bar line."""
-        from tools.report import progress_line
+        from ltlswarm.tools.report import progress_line
 
         return progress_line(
             min(now, self.setup.duration_s),
@@ -312,7 +312,7 @@ def mission_extras(setup: Any, out_dir: Path) -> tuple[dict[str, Any], ReportSin
         for leftover in outboxes.glob("*.sqlite*"):
             leftover.unlink(missing_ok=True)
     setup.options.setdefault("outbox_dir", str(outboxes))
-    cloud_module = _optional("actors.mission_cloud")
+    cloud_module = _optional("ltlswarm.actors.mission_cloud")
     if cloud_module is not None:
         store = out_dir / "cloud.sqlite"
         for leftover in (store, Path(f"{store}-wal"), Path(f"{store}-shm")):
@@ -333,17 +333,17 @@ def mission_extras(setup: Any, out_dir: Path) -> tuple[dict[str, Any], ReportSin
 
         extras["cloud"] = cloud
     recorder_id = None
-    recorder_module = _optional("actors.recorder")
+    recorder_module = _optional("ltlswarm.actors.recorder")
     if recorder_module is not None and not setup.options.get("fallback_recorder"):
         recorder_id = "recorder"
         robots = {r.id: (r.type, r.group) for r in setup.swarm.robots}
         extras["recorder"] = lambda: recorder_module.RecorderActor(
             "recorder", keys=setup.config.keys, clock=setup.clock, robots=robots
         )
-    operator_module = _optional("actors.operator")
+    operator_module = _optional("ltlswarm.actors.operator")
     policy = setup.options.get("operator_policy", "scripted")
     if operator_module is not None:
-        from actors.world import make_operator
+        from ltlswarm.actors.world import make_operator
 
         script = make_operator(setup.scenario)[1] if policy == "scripted" else None
         extras["operator"] = lambda: operator_module.OperatorActor(

@@ -1,6 +1,6 @@
 """One OS process of a mission deployment (`ltlswarm deploy configs/deploy/plant.toml`).
 
-A mission deployment splits the single-process demo (`actors.mission_runtime`) into
+A mission deployment splits the single-process demo (`ltlswarm.actors.mission_runtime`) into
 processes that talk only through the Zenoh router. Every process reads the same mission
 deploy config (`load_mission_deploy`), builds the same `MissionSetup` (scenario, swarm,
 domain, world seed, one shared simulated clock from `--clock-start`) and then starts only
@@ -45,15 +45,15 @@ from typing import Any
 
 import structlog
 
-from actors.bus import Bus, ZenohSettings
-from actors.mission_deploy_config import (  # noqa: F401 - part of this module's API
+from ltlswarm.actors.bus import Bus, ZenohSettings
+from ltlswarm.actors.mission_deploy_config import (  # noqa: F401 - part of this module's API
     MissionDeploy,
     is_mission_config,
     load_mission_deploy,
     with_overrides,
 )
-from actors.supervisor import RestartPolicy, Supervisor
-from actors.swarm_config import ConfigError
+from ltlswarm.actors.supervisor import RestartPolicy, Supervisor
+from ltlswarm.actors.swarm_config import ConfigError
 
 log = structlog.get_logger("ltlswarm.mission_process")
 WORLD_SNAPSHOT = "world_snapshot.json"
@@ -64,7 +64,7 @@ CLOUD_STORE = "cloud.sqlite"
 
 def load_setup(deploy: MissionDeploy, clock_start: float) -> Any:
     """The demo's `MissionSetup` for this deployment, its clock starting at `clock_start`."""
-    from actors.mission_runtime import MissionSetup
+    from ltlswarm.actors.mission_runtime import MissionSetup
 
     setup = MissionSetup.load(
         deploy.scenario,
@@ -157,7 +157,7 @@ class ProcessRun:
 
     async def run_faults(self, table: Mapping[str, Any], stop: asyncio.Event) -> None:
         """Apply `table`'s faults at their simulated times; log each to faults.txt."""
-        from actors.mission_faults import NOBODY_BUSY, apply_faults, fault_schedule
+        from ltlswarm.actors.mission_faults import NOBODY_BUSY, apply_faults, fault_schedule
 
         schedule = fault_schedule(table, self)
         if "kill_busy_robot_at_s" in table:
@@ -185,9 +185,9 @@ class ProcessRun:
 
     def _watch_states(self) -> None:
         """Keep every robot's last (mode, current subtask) from the traffic."""
-        from protocols.codec import decode
-        from protocols.schema import MessageError
-        from protocols.telemetry import RobotState
+        from ltlswarm.protocols.codec import decode
+        from ltlswarm.protocols.schema import MessageError
+        from ltlswarm.protocols.telemetry import RobotState
 
         self.remote_states: dict[str, tuple[str, str]] = {}
 
@@ -207,7 +207,7 @@ class ProcessRun:
         others by their last RobotState — is stopped by the process hosting it. Returns ""
         in the other processes (nothing to log), and `NOBODY_BUSY` in every process when
         none was (apply_faults looks again; only the first robot's host logs giving up)."""
-        from actors.mission_faults import NOBODY_BUSY
+        from ltlswarm.actors.mission_faults import NOBODY_BUSY
 
         for spec in self.setup.config.robots:
             if types and spec.robot_type not in types:
@@ -289,7 +289,7 @@ async def run_process(
 def _factories(setup: Any, name: str, run_dir: Path) -> tuple[dict[str, Any], Any]:
     """The demo's factories; cloud/operator/recorder from `mission_extras`. Only the cloud
     process passes the real run dir (mission_extras clears the cloud store there)."""
-    from actors.mission_parts import mission_extras
+    from ltlswarm.actors.mission_parts import mission_extras
 
     factories = setup.factories()
     sink = None
@@ -332,7 +332,7 @@ def _kept(store: Path | None) -> Iterator[None]:
 
 def _drive(setup: Any, factories: dict[str, Any], hosted: list[str], base_port: int) -> None:
     """Robots with a simulated vehicle get a driven body (actors.mission_vehicles)."""
-    from actors.mission_vehicles import DrivenMissionRobot, vehicle_plan
+    from ltlswarm.actors.mission_vehicles import DrivenMissionRobot, vehicle_plan
 
     for vehicle in vehicle_plan(setup, base_port):
         if vehicle.robot_id in hosted:
@@ -344,7 +344,7 @@ def _drive(setup: Any, factories: dict[str, Any], hosted: list[str], base_port: 
 
 async def _snapshot_at_end(run: ProcessRun, stop: asyncio.Event) -> None:
     """World process: write the ground truth once simulated time reaches the end."""
-    from actors.mission_faults import sleep_until
+    from ltlswarm.actors.mission_faults import sleep_until
 
     setup = run.setup
     if await sleep_until(setup.clock, setup.duration_s, stop):
@@ -359,7 +359,7 @@ async def _snapshot_at_end(run: ProcessRun, stop: asyncio.Event) -> None:
 
 async def _record(run: ProcessRun, sink: Any, stop: asyncio.Event) -> int:
     """Recorder process: watch until the end, then write the report; 0 when written."""
-    from actors.mission_parts import DemoObserver
+    from ltlswarm.actors.mission_parts import DemoObserver
 
     setup = run.setup
     (run.run_dir / WORLD_SNAPSHOT).unlink(missing_ok=True)

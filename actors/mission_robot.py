@@ -29,14 +29,14 @@ import math
 import time
 from collections.abc import Mapping
 
-from actors.base import RequestError
-from actors.robot import RobotActor
-from actors.scheme_to_subtasks import search_pattern
-from actors.swarm_config import RobotSpec, SwarmConfig
-from protocols.clock import SimClock
-from protocols.messages import Dispatch, Position
-from protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest
-from protocols.telemetry import Observation
+from ltlswarm.actors.base import RequestError
+from ltlswarm.actors.robot import RobotActor
+from ltlswarm.actors.scheme_to_subtasks import search_pattern
+from ltlswarm.actors.swarm_config import RobotSpec, SwarmConfig
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.messages import Dispatch, Position
+from ltlswarm.protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest
+from ltlswarm.protocols.telemetry import Observation
 
 HARMLESS_CAUSES = ("has no effect on",)  # a preparatory skill: the step is still done
 

@@ -8,9 +8,10 @@ kinematic bodies), the operator and the recorder. `MissionRun(setup, bus)` start
 under one `Supervisor` on one peer session (loopback, multicast scouting off), runs the
 fault schedule of the scenario's `[faults]` table, and stops everything at the end.
 
-The cloud, operator and recorder classes are looked up at run time (`actors.mission_cloud`
-/ `actors.cloud`, `actors.operator`, `actors.recorder`); a caller may pass its own
-factories instead (the tests' scripted cloud).
+The cloud, operator and recorder classes are looked up at run time
+(`ltlswarm.actors.mission_cloud` / `ltlswarm.actors.cloud`, `ltlswarm.actors.operator`,
+`ltlswarm.actors.recorder`); a caller may pass its own factories instead (the tests'
+scripted cloud).
 
 `[faults]` (all optional, simulated seconds):
     kill_busy_robot_at_s = 200.0     # stop a robot that is executing a subtask
@@ -35,16 +36,16 @@ from typing import Any
 
 import structlog
 
-from actors.base import Actor
-from actors.bus import Bus
-from actors.outbox import DeliverySettings, sender_from_key
-from actors.supervisor import RestartPolicy, Supervisor
-from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
-from actors.world import ScenarioConfig, World, load_scenario, load_swarm
-from actors.world import SwarmConfig as WorldSwarm
-from protocols.clock import SimClock
-from protocols.links import LinkModel
-from protocols.rendezvous import RendezvousPlan
+from ltlswarm.actors.base import Actor
+from ltlswarm.actors.bus import Bus
+from ltlswarm.actors.outbox import DeliverySettings, sender_from_key
+from ltlswarm.actors.supervisor import RestartPolicy, Supervisor
+from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from ltlswarm.actors.world import ScenarioConfig, World, load_scenario, load_swarm
+from ltlswarm.actors.world import SwarmConfig as WorldSwarm
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.links import LinkModel
+from ltlswarm.protocols.rendezvous import RendezvousPlan
 
 log = structlog.get_logger("ltlswarm.mission")
 ROOT = Path(__file__).resolve().parent.parent
@@ -88,7 +89,7 @@ class MissionSetup:
         **options: Any,
     ) -> MissionSetup:
         """Read scenario, swarm and domain; build the world and the shared config."""
-        from planners.subtasks import load_domain
+        from ltlswarm.planners.subtasks import load_domain
 
         domain = load_domain()
         scenario = load_scenario(scenario_path, domain)
@@ -130,12 +131,12 @@ class MissionSetup:
 
     # ------------------------------------------------------------------ factories
     def world_actor(self) -> Actor:
-        from actors.world.actor import WorldActor
+        from ltlswarm.actors.world.actor import WorldActor
 
         return WorldActor(self.world, keys=self.config.keys, clock=self.clock)
 
     def edge(self, spec: EdgeSpec) -> Actor:
-        from actors.mission_edge import MissionEdge
+        from ltlswarm.actors.mission_edge import MissionEdge
 
         operator = self.scenario.operator
         return MissionEdge(
@@ -156,7 +157,7 @@ class MissionSetup:
         )
 
     def robot(self, spec: RobotSpec) -> Actor:
-        from actors.mission_robot import MissionRobot
+        from ltlswarm.actors.mission_robot import MissionRobot
 
         radius = {
             name: (math.inf if res.portable else self.scenario.control_radius_m)
@@ -250,8 +251,8 @@ def shared_config(
 
 def make_generator(domain: Any, endpoint: str | None, model: str | None, retriever: str) -> Any:
     """The scheme generator: offline reasoner unless an LLM endpoint is given."""
-    from planners.subtasks.backends import LlmSettings
-    from planners.subtasks.backends import make_generator as build
+    from ltlswarm.planners.subtasks.backends import LlmSettings
+    from ltlswarm.planners.subtasks.backends import make_generator as build
 
     settings = None
     if endpoint:
@@ -297,7 +298,7 @@ class MissionRun:
 
     async def run_faults(self, stop: asyncio.Event) -> None:
         """Apply the scenario's `[faults]` at their simulated times."""
-        from actors.mission_faults import apply_faults, fault_schedule
+        from ltlswarm.actors.mission_faults import apply_faults, fault_schedule
 
         def record(name: str, at: float, detail: str) -> None:
             self.faults_done.append(f"{name} at {at:g} s: {detail}")

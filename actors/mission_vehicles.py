@@ -8,9 +8,9 @@ deploy; wheeled and tracked ground robots keep their kinematic body.
 - `vehicle_plan(setup, base_port)` -> one `Vehicle` per simulated robot: its simulator's
   command line (port `base_port + k` for the k-th such robot in swarm order, home at the
   robot's start, the robot type's cruise speed as the vehicle's speed limit, the mission's
-  speed-up; a copter's battery sized by `drivers.sitl.vehicle.battery_for` to fly at
+  speed-up; a copter's battery sized by `ltlswarm.drivers.sitl.vehicle.battery_for` to fly at
   cruise speed from the robots' start to the mission's end with a 1.5 margin, as the
-  demo's kinematic bodies never run flat) and the `drivers.config.make_driver` config the
+  demo's kinematic bodies never run flat) and the `ltlswarm.drivers.config.make_driver` config the
   robot uses to reach it. Deploy and the robots processes compute the same plan from the
   same setup.
 - `DrivenMissionRobot`: a `MissionRobot` whose travel (`_travel_to`) and idle moves go
@@ -32,8 +32,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from actors.mission_robot import MissionRobot
-from protocols.messages import Dispatch, Position
+from ltlswarm.actors.mission_robot import MissionRobot
+from ltlswarm.protocols.messages import Dispatch, Position
 
 SIMULATORS = {"uheli": "copter", "uav": "copter", "dog": "quadruped"}
 DEFAULT_BASE_PORT = 15760
@@ -59,10 +59,10 @@ class Vehicle:
 
 def vehicle_plan(setup: Any, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle]:
     """The simulated vehicles of a setup (see module docstring)."""
-    from actors.mission_process import start_lead_s
-    from drivers.geo import offset
-    from drivers.sitl.server import DEFAULT_HOME
-    from drivers.sitl.vehicle import battery_for
+    from ltlswarm.actors.mission_process import start_lead_s
+    from ltlswarm.drivers.geo import offset
+    from ltlswarm.drivers.sitl.server import DEFAULT_HOME
+    from ltlswarm.drivers.sitl.vehicle import battery_for
 
     speedup = setup.clock.speedup
     flight_s = setup.duration_s + start_lead_s("robots-", "simulated") * speedup
@@ -118,7 +118,7 @@ class DrivenMissionRobot(MissionRobot):
         self.patrol = ()  # MissionRobot's kinematic patrol is replaced by _idle_loop
 
     async def on_start(self) -> None:
-        from drivers.config import make_driver
+        from ltlswarm.drivers.config import make_driver
 
         self.driver = make_driver(self.driver_config)
         outcome = None
@@ -164,7 +164,7 @@ class DrivenMissionRobot(MissionRobot):
         return state, detail
 
     async def _travel_to(self, target: Position) -> None:
-        from drivers.base import Site
+        from ltlswarm.drivers.base import Site
 
         outcome = None
         for _attempt in range(TRAVEL_ATTEMPTS):
@@ -198,7 +198,7 @@ class DrivenMissionRobot(MissionRobot):
     async def _idle_loop(self) -> None:
         """While idle, go where `_idle_goal` says through the driver; a dispatch supersedes
         it, and so does a change of goal (the edge heard again, or lost)."""
-        from drivers.base import Site
+        from ltlswarm.drivers.base import Site
 
         waypoint = 0
         while not self.driver.failed.is_set():

@@ -22,7 +22,7 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
-from planners.ltl import MissionAutomata, rposet
+from ltlswarm.planners.ltl import MissionAutomata, rposet
 
 RESCUE_CATEGORIES = frozenset({"casualty_rescue"})
 HAZARD_CATEGORIES = frozenset({"fire_suppression", "leak_containment", "equipment_protection"})

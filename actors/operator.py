@@ -2,7 +2,7 @@
 
 `OperatorActor` listens on operator/<g>/requests (its groups, or every group) and answers
 each `OperatorRequest` on operator/<g>/responses with `OperatorResponse`, after the
-script's reaction delay in simulated time (`protocols.operator_script.ScriptedOperator`:
+script's reaction delay in simulated time (`ltlswarm.protocols.operator_script.ScriptedOperator`:
 choice, delay, answer probability, use of the world's ground truth for low-confidence
 detections). `script=None` is the "absent" operator: it reads requests and never answers,
 so the requesters' deadlines apply the safe defaults. The operator only answers: the side
@@ -24,14 +24,14 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from actors.base import Actor, Envelope
-from protocols.clock import SimClock
-from protocols.keys import KeySpace
-from protocols.messages import OperatorRequest, OperatorResponse
-from protocols.operator_flow import OperatorFlowError, decision_for_choice, parse_kind
-from protocols.operator_flow import OperatorRequest as FlowRequest
-from protocols.operator_script import ScriptedOperator, ScriptRule
-from protocols.schema import Message
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
+from ltlswarm.protocols.operator_flow import OperatorFlowError, decision_for_choice, parse_kind
+from ltlswarm.protocols.operator_flow import OperatorRequest as FlowRequest
+from ltlswarm.protocols.operator_script import ScriptedOperator, ScriptRule
+from ltlswarm.protocols.schema import Message
 
 _GUESS = re.compile(r"\btype\s*[=:]\s*([A-Za-z0-9_.\-]+)")
 OTHER_KIND_DELAY_S = ScriptRule().delay_s

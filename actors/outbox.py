@@ -1,7 +1,7 @@
 """The durable outbox and the reliable transport of one actor (`Courier`).
 
 `Actor.send(key, msg, to=peer)` hands a state-changing message to the actor's `Courier`:
-it is numbered by `protocols.rendezvous.Outbox`, written to the actor's SQLite outbox
+it is numbered by `ltlswarm.protocols.rendezvous.Outbox`, written to the actor's SQLite outbox
 (`OutboxStore`, WAL) and put on `key` with a `DeliveryTag` attachment. The addressed peer's
 courier releases it exactly once and in order to the peer's inbox and acknowledges it on
 `ack/<sender>`; the sender's courier resends what is not acknowledged (bounded back-off;
@@ -9,7 +9,7 @@ while the link is taken as down, one probe at a time, everything at a planned co
 when an acknowledgement comes back). A restarted actor opens the same store and resends
 what was pending. Without a `store_dir` the outbox lives in memory (tests, tools).
 
-`DeliverySettings.links` (a `protocols.links.LinkModel`) is the simulated radio: every
+`DeliverySettings.links` (a `ltlswarm.protocols.links.LinkModel`) is the simulated radio: every
 sample an actor receives from an actor across a downed link is dropped here, at the
 actor/bus boundary (telemetry included). `sender_of` names the sender of an untagged
 sample from its key (`robot/<id>/...`), and `position_of` gives robot positions for the
@@ -29,10 +29,10 @@ from typing import Any
 
 import structlog
 
-from actors.bus import BusSample
-from protocols.codec import decode, encode
-from protocols.links import LinkModel, PositionOf
-from protocols.rendezvous import (
+from ltlswarm.actors.bus import BusSample
+from ltlswarm.protocols.codec import decode, encode
+from ltlswarm.protocols.links import LinkModel, PositionOf
+from ltlswarm.protocols.rendezvous import (
     DeliveryAck,
     DeliveryTag,
     Inbox,
@@ -41,7 +41,7 @@ from protocols.rendezvous import (
     RendezvousPlan,
     RetryPolicy,
 )
-from protocols.schema import Message, MessageError
+from ltlswarm.protocols.schema import Message, MessageError
 
 log = structlog.get_logger("ltlswarm.outbox")
 

@@ -1,6 +1,6 @@
 """The recorder actor: builds the run report from the deployment's traffic only.
 
-`RecorderActor` subscribes to the keys of a deployment and feeds `tools.report.RunRecorder`
+`RecorderActor` subscribes to the keys of a deployment and feeds `ltlswarm.tools.report.RunRecorder`
 from what goes over the wire, so the single-process demo and the multi-process deployment
 build the same report the same way:
 
@@ -19,7 +19,7 @@ build the same report the same way:
 
 It watches liveliness (`alive/**`); `finish(out_dir)` asks every actor it saw alive for
 `ActorStatus` (StatusQuery on rpc/<id>) to add messages sent and rejected, then writes
-report.json, the PNGs and report.html with `tools.report.write_report`.
+report.json, the PNGs and report.html with `ltlswarm.tools.report.write_report`.
 """
 
 from __future__ import annotations
@@ -31,12 +31,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from actors.base import Actor, Envelope, RequestError
-from actors.bus import BusSample
-from protocols.clock import SimClock
-from protocols.codec import decode
-from protocols.keys import KeySpace, KeySpaceError
-from protocols.messages import (
+from ltlswarm.actors.base import Actor, Envelope, RequestError
+from ltlswarm.actors.bus import BusSample
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.codec import decode
+from ltlswarm.protocols.keys import KeySpace, KeySpaceError
+from ltlswarm.protocols.messages import (
     AdaptationEvent,
     Dispatch,
     DispatchCancel,
@@ -46,11 +46,11 @@ from protocols.messages import (
     Progress,
     TaskInstance,
 )
-from protocols.mission import MissionStatus, ModuleTiming, TaskStatus
-from protocols.operator_flow import KIND_SPECS, OperatorFlowError, parse_kind
-from protocols.schema import Message, MessageError
-from protocols.telemetry import ActorFailure, ActorStatus, RobotState, StatusQuery
-from tools.report import ReportData, RunRecorder, write_report
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
+from ltlswarm.protocols.operator_flow import KIND_SPECS, OperatorFlowError, parse_kind
+from ltlswarm.protocols.schema import Message, MessageError
+from ltlswarm.protocols.telemetry import ActorFailure, ActorStatus, RobotState, StatusQuery
+from ltlswarm.tools.report import ReportData, RunRecorder, write_report
 
 
 def delivery_totals(statuses: Any) -> dict[str, Any]:

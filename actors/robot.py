@@ -17,13 +17,13 @@ import asyncio
 import math
 import time
 
-from actors.base import Actor, Envelope
-from actors.bus import BusSample
-from actors.swarm_config import RobotSpec, SwarmConfig
-from protocols.clock import SimClock
-from protocols.messages import Dispatch, DispatchCancel, Position, Progress
-from protocols.schema import Message
-from protocols.telemetry import Heartbeat, Observation, RobotMode, RobotState
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import BusSample
+from ltlswarm.actors.swarm_config import RobotSpec, SwarmConfig
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.messages import Dispatch, DispatchCancel, Position, Progress
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import Heartbeat, Observation, RobotMode, RobotState
 
 
 class RobotActor(Actor):

@@ -25,8 +25,8 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from planners.assignment.reuse import done_prefix, is_exploration
-from protocols.messages import Position, Subtask
+from ltlswarm.planners.assignment.reuse import done_prefix, is_exploration
+from ltlswarm.protocols.messages import Position, Subtask
 
 Point = tuple[float, float]
 SEARCH_RADIUS_M = 70.0
@@ -53,7 +53,7 @@ def generation_context(
 ):
     """The perception context for generating the schemes of a task at `task_xy`; portable
     resources farther than `reach_m` are not at hand (the group searches nearby first)."""
-    from planners.subtasks import PerceptionContext, ResourceSighting
+    from ltlswarm.planners.subtasks import PerceptionContext, ResourceSighting
 
     sightings = []
     for resource_type, instances in sorted(resources.items()):

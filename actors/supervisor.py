@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import structlog
 
-from actors.base import Actor
-from actors.bus import Bus
-from protocols.codec import encode
-from protocols.keys import KeySpace
-from protocols.telemetry import ActorFailure
+from ltlswarm.actors.base import Actor
+from ltlswarm.actors.bus import Bus
+from ltlswarm.protocols.codec import encode
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.telemetry import ActorFailure
 
 log = structlog.get_logger("ltlswarm.supervisor")
 ActorFactory = Callable[[], Actor]

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from protocols.clock import SimClock
-from protocols.keys import KeySpace, KeySpaceError, check_chunk
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpace, KeySpaceError, check_chunk
 
 ROBOT_TYPES = ("uheli", "uav", "ugv", "tugv", "dog")
 
@@ -153,9 +153,9 @@ def build_actor(
     Constructors: cloud `(actor_id, *, config, clock)`, edge `(EdgeSpec, *, config,
     clock)`, robot `(RobotSpec, *, config, clock)`.
     """
-    from actors.cloud import CloudActor
-    from actors.edge import EdgeActor
-    from actors.robot import RobotActor
+    from ltlswarm.actors.cloud import CloudActor
+    from ltlswarm.actors.edge import EdgeActor
+    from ltlswarm.actors.robot import RobotActor
 
     chosen = {"cloud": CloudActor, "edge": EdgeActor, "robot": RobotActor, **(classes or {})}
     role = config.role_of(actor_id)

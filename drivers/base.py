@@ -7,7 +7,7 @@ or the vehicle reports itself failed. Every command after a failure returns at o
 with `OutcomeStatus.LINK_LOST` (or `FAILED`), never hangs.
 
 Frames: positions are metres in the shared world frame, local ENU (x east, y north,
-z up) around the deployment's geodetic origin (see `drivers.geo`). Durations given to
+z up) around the deployment's geodetic origin (see `ltlswarm.drivers.geo`). Durations given to
 `perform` are simulated seconds; a driver with `time_scale` k waits 1/k wall seconds
 per simulated second, matching a simulator run with the same speed-up.
 """

@@ -20,8 +20,8 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from drivers.base import Driver, Site
-from drivers.geo import GeoPoint, parse_geo
+from ltlswarm.drivers.base import Driver, Site
+from ltlswarm.drivers.geo import GeoPoint, parse_geo
 
 COMMON = {"id", "driver", "time_scale"}
 ALLOWED = {
@@ -58,7 +58,7 @@ def make_driver(config: dict[str, Any]) -> Driver:
     robot_id = str(config.get("id", "")) or "robot"
     options = {k: v for k, v in config.items() if k not in {"id", "driver"}}
     if kind == "mavlink":
-        from drivers.mavlink_driver import MavlinkDriver
+        from ltlswarm.drivers.mavlink_driver import MavlinkDriver
 
         if "connection" not in options:
             raise ValueError("mavlink driver needs 'connection' (e.g. tcp:127.0.0.1:5760)")
@@ -68,8 +68,8 @@ def make_driver(config: dict[str, Any]) -> Driver:
             options["local_origin"] = _origin(options["local_origin"])
         return MavlinkDriver(robot_id, connection, **options)
     if kind == "quadruped":
-        from drivers.quadruped.codec import DEFAULT_LIMITS
-        from drivers.quadruped.driver import QuadrupedDriver
+        from ltlswarm.drivers.quadruped.codec import DEFAULT_LIMITS
+        from ltlswarm.drivers.quadruped.driver import QuadrupedDriver
 
         if "max_speed" in options:  # the robot's forward limit (its simulator's --max-speed)
             top = float(options.pop("max_speed"))
@@ -77,7 +77,7 @@ def make_driver(config: dict[str, Any]) -> Driver:
                 raise ValueError(f"quadruped max_speed must be positive m/s, got {top!r}")
             options["limits"] = replace(DEFAULT_LIMITS, vx=top)
         return QuadrupedDriver(robot_id, **options)
-    from drivers.kinematic import KinematicDriver
+    from ltlswarm.drivers.kinematic import KinematicDriver
 
     if "start" in options:
         options["start"] = Site.from_value(options["start"])
@@ -87,7 +87,7 @@ def make_driver(config: dict[str, Any]) -> Driver:
 def spawn_sitl(vehicle_type: str, instance: int, *, speedup: float = 1.0,
                home: str | None = None, speed: float = 2.0, **popen: Any) -> subprocess.Popen:
     """Start `ltlswarm sitl` as a child process (listening on 5760 + 10·instance)."""
-    argv = [sys.executable, "-m", "tools.cli", "sitl", "--type", vehicle_type,
+    argv = [sys.executable, "-m", "ltlswarm.tools.cli", "sitl", "--type", vehicle_type,
             "--instance", str(instance), "--speedup", str(speedup), "--speed", str(speed)]
     if home:
         argv += ["--home", home]
@@ -96,6 +96,6 @@ def spawn_sitl(vehicle_type: str, instance: int, *, speedup: float = 1.0,
 
 def spawn_quadruped_sim(port: int, *, speedup: float = 1.0, **popen: Any) -> subprocess.Popen:
     """Start `ltlswarm quadruped-sim` as a child process."""
-    argv = [sys.executable, "-m", "tools.cli", "quadruped-sim", "--port", str(port),
+    argv = [sys.executable, "-m", "ltlswarm.tools.cli", "quadruped-sim", "--port", str(port),
             "--speedup", str(speedup)]
     return subprocess.Popen(argv, **popen)

@@ -14,9 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from drivers.geo import GeoPoint, offset
-from drivers.quadruped.server import QuadrupedServer
-from drivers.sitl.server import DEFAULT_HOME, SitlServer
+from ltlswarm.drivers.geo import GeoPoint, offset
+from ltlswarm.drivers.quadruped.server import QuadrupedServer
+from ltlswarm.drivers.sitl.server import DEFAULT_HOME, SitlServer
 
 PLATFORM_SIMULATOR = {"helicopter": "copter", "multirotor": "copter", "wheeled": "rover",
                       "tracked": "rover", "quadruped": "quadruped"}
@@ -46,7 +46,7 @@ async def start_fleet(robots: list[dict[str, Any]], *, origin: GeoPoint = DEFAUL
                       speedup: float = 1.0, kind: str = "simulated",
                       domain_path: str | None = None) -> SimulatedFleet:
     """Start one simulator per robot (see module docstring); closes them all on error."""
-    from planners.subtasks.domain import load_domain
+    from ltlswarm.planners.subtasks.domain import load_domain
 
     if kind not in ("simulated", "kinematic"):
         raise ValueError(f"kind must be simulated or kinematic, got {kind!r}")

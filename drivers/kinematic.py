@@ -16,7 +16,7 @@ import time
 from dataclasses import replace
 from typing import Any
 
-from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
+from ltlswarm.drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
 
 LEGGED_ACTIONS = frozenset({"stand_up", "stand_down", "balance_stand", "operate", "rescue",
                             "fix"})

@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import Outcome, OutcomeStatus, Site
-from drivers.mavlink_mission import MissionUploadError, Waypoint, upload
+from ltlswarm.drivers.base import Outcome, OutcomeStatus, Site
+from ltlswarm.drivers.mavlink_mission import MissionUploadError, Waypoint, upload
 
 if TYPE_CHECKING:
-    from drivers.mavlink_driver import MavlinkDriver
+    from ltlswarm.drivers.mavlink_driver import MavlinkDriver
 
 
 def _number(args: dict[str, Any], key: str, default: float | None = None,
@@ -133,7 +133,7 @@ ACTIONS = {"takeoff": _takeoff, "land": _land, "wait": _wait, "actuate": _actuat
 
 async def run_action(driver: MavlinkDriver, action: str, args: dict[str, Any]) -> Outcome:
     """Run one action; refusals and timeouts become outcomes with reasons."""
-    from drivers.mavlink_driver import CommandRefused
+    from ltlswarm.drivers.mavlink_driver import CommandRefused
 
     try:
         await ACTIONS[action](driver, args)

@@ -7,12 +7,12 @@ to `command_retries` times with an incremented confirmation field until acknowle
 DENIED/FAILED/UNSUPPORTED come back as REFUSED outcomes carrying the vehicle's
 STATUSTEXT reason. Motion: GUIDED mode and SET_POSITION_TARGET_GLOBAL_INT while the
 vehicle has a fresh global fix, SET_POSITION_TARGET_LOCAL_NED otherwise, re-sent each
-second until within tolerance; routes: see `drivers.mavlink_actions`.
+second until within tolerance; routes: see `ltlswarm.drivers.mavlink_actions`.
 
-Telemetry (`drivers.mavlink_telemetry`, the base class): the driver requests only the
+Telemetry (`ltlswarm.drivers.mavlink_telemetry`, the base class): the driver requests only the
 streams it reads (`STREAM_RATES_HZ`: positions 4 Hz, status and attitude 1 Hz, VFR_HUD
 off). GLOBAL_POSITION_INT and LOCAL_POSITION_NED are combined by
-`drivers.mavlink_position.PositionTracker` (global while fresh, else local NED; invalid
+`ltlswarm.drivers.mavlink_position.PositionTracker` (global while fresh, else local NED; invalid
 values are ignored and logged with the reason).
 Either message is enough to connect.
 
@@ -30,13 +30,13 @@ from typing import Any
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import Health, Outcome, OutcomeStatus, Site, wait_for
-from drivers.geo import GeoPoint
-from drivers.mavlink_link import MavlinkLink
-from drivers.mavlink_mission import MissionUploadError
-from drivers.mavlink_position import PositionTracker
-from drivers.mavlink_telemetry import MavlinkTelemetry
-from drivers.sitl.modes import MODES
+from ltlswarm.drivers.base import Health, Outcome, OutcomeStatus, Site, wait_for
+from ltlswarm.drivers.geo import GeoPoint
+from ltlswarm.drivers.mavlink_link import MavlinkLink
+from ltlswarm.drivers.mavlink_mission import MissionUploadError
+from ltlswarm.drivers.mavlink_position import PositionTracker
+from ltlswarm.drivers.mavlink_telemetry import MavlinkTelemetry
+from ltlswarm.drivers.sitl.modes import MODES
 
 log = structlog.get_logger(__name__)
 
@@ -321,7 +321,7 @@ class MavlinkDriver(MavlinkTelemetry):
         if action not in self.actions:
             return Outcome.refused(action, f"{self.platform} cannot perform {action!r}; "
                                    f"it can: {', '.join(sorted(self.actions))}")
-        from drivers.mavlink_actions import run_action
+        from ltlswarm.drivers.mavlink_actions import run_action
 
         return await self._supervised(action, run_action(self, action, args),
                                       args.get("timeout"))

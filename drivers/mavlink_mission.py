@@ -15,7 +15,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import wait_for
+from ltlswarm.drivers.base import wait_for
 
 NAV_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
 FRAME_RELATIVE_ALT_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT

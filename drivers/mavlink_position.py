@@ -2,7 +2,7 @@
 
 `PositionTracker` turns the two position messages (plus ATTITUDE for heading and
 GPS_GLOBAL_ORIGIN for the local frame's geodetic anchor) into world-frame fixes (ENU
-metres around the deployment `origin`, as `drivers.base.Site`):
+metres around the deployment `origin`, as `ltlswarm.drivers.base.Site`):
 
 - **Global fix** (GLOBAL_POSITION_INT): lat/lon/alt converted through `origin`; `height`
   is `relative_alt` (above home). The first valid one sets `home` (and `origin` when
@@ -34,8 +34,8 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
-from drivers.base import Site
-from drivers.geo import GeoPoint, displacement, offset
+from ltlswarm.drivers.base import Site
+from ltlswarm.drivers.geo import GeoPoint, displacement, offset
 
 MAX_LOCAL_M = 100_000.0
 MAX_SPEED_MS = 300.0

@@ -3,7 +3,7 @@
 `MavlinkTelemetry` is the base class `MavlinkDriver` builds on. It decodes HEARTBEAT
 (target system, armed, mode, system status → failure signal), the position messages
 (GLOBAL_POSITION_INT, LOCAL_POSITION_NED, ATTITUDE, GPS_GLOBAL_ORIGIN, combined by
-`drivers.mavlink_position.PositionTracker`), SYS_STATUS (battery; DEGRADED below 10 %),
+`ltlswarm.drivers.mavlink_position.PositionTracker`), SYS_STATUS (battery; DEGRADED below 10 %),
 COMMAND_ACK (resolves the pending command's future), the mission-protocol replies,
 MISSION_ITEM_REACHED and STATUSTEXT. Messages from other systems are ignored, and so is
 any value that fails validation: the reason is logged (a warning the first time, debug
@@ -20,12 +20,12 @@ from typing import Any
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import Driver, Health
-from drivers.geo import GeoPoint
-from drivers.mavlink_link import MavlinkLink
-from drivers.mavlink_position import MESSAGES as POSITION_MESSAGES
-from drivers.mavlink_position import PositionTracker
-from drivers.sitl.modes import mode_name
+from ltlswarm.drivers.base import Driver, Health
+from ltlswarm.drivers.geo import GeoPoint
+from ltlswarm.drivers.mavlink_link import MavlinkLink
+from ltlswarm.drivers.mavlink_position import MESSAGES as POSITION_MESSAGES
+from ltlswarm.drivers.mavlink_position import PositionTracker
+from ltlswarm.drivers.sitl.modes import mode_name
 
 log = structlog.get_logger(__name__)
 

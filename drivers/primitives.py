@@ -7,7 +7,7 @@ unknown skill, or one the robot type lacks in table S2). `execute_plan(driver, p
 runs the steps on any `Driver`; `perform_skill` does both.
 
 Skill names, robot types and their skill sets come from the domain (`configs/domain/`
-through `planners.subtasks.domain.load_domain`, the paper's table S2); aliases such as
+through `ltlswarm.planners.subtasks.domain.load_domain`, the paper's table S2); aliases such as
 `inspect` or `fix` resolve to the canonical names. Work durations default to the
 domain's per-skill estimate and can be given as `seconds=`.
 
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
-from drivers.base import Driver, Outcome, OutcomeStatus, Site
+from ltlswarm.drivers.base import Driver, Outcome, OutcomeStatus, Site
 
 AERIAL = frozenset({"helicopter", "multirotor"})
 LEGGED = frozenset({"quadruped"})
@@ -81,7 +81,7 @@ class SkillPlan:
 
 @lru_cache(maxsize=4)
 def _domain(path: str | None) -> Any:
-    from planners.subtasks.domain import load_domain
+    from ltlswarm.planners.subtasks.domain import load_domain
 
     return load_domain(path)
 

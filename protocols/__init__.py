@@ -1,9 +1,9 @@
 """Pure protocol layer: message types, their msgpack codec and the Zenoh key space (no I/O).
 
-from protocols import KeySpace, RobotState, Position, encode, decode, MessageError
+from ltlswarm.protocols import KeySpace, RobotState, Position, encode, decode, MessageError
 """
 
-from protocols.codec import (
+from ltlswarm.protocols.codec import (
     MSGPACK_ENCODING,
     SCHEMA_VERSION,
     decode,
@@ -12,9 +12,9 @@ from protocols.codec import (
     encode,
     to_json,
 )
-from protocols.delivery import DeliveryAck, DeliveryTag
-from protocols.keys import CATALOGUE, KeySpace, KeySpaceError, catalogue_markdown
-from protocols.messages import (
+from ltlswarm.protocols.delivery import DeliveryAck, DeliveryTag
+from ltlswarm.protocols.keys import CATALOGUE, KeySpace, KeySpaceError, catalogue_markdown
+from ltlswarm.protocols.messages import (
     AdaptationEvent,
     Dispatch,
     DispatchCancel,
@@ -29,7 +29,7 @@ from protocols.messages import (
     SubtaskScheme,
     TaskInstance,
 )
-from protocols.mission import (
+from ltlswarm.protocols.mission import (
     ApplyReply,
     ApplyRequest,
     MissionStatus,
@@ -39,8 +39,8 @@ from protocols.mission import (
     SenseRequest,
     TaskStatus,
 )
-from protocols.schema import MESSAGE_TYPES, Message, MessageError, Record
-from protocols.telemetry import (
+from ltlswarm.protocols.schema import MESSAGE_TYPES, Message, MessageError, Record
+from ltlswarm.protocols.telemetry import (
     ActorFailure,
     ActorStatus,
     ErrorReply,

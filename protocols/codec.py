@@ -13,7 +13,7 @@ from typing import Any, TypeVar, overload
 
 import msgpack
 
-from protocols.schema import MESSAGE_TYPES, Message, MessageError, from_plain
+from ltlswarm.protocols.schema import MESSAGE_TYPES, Message, MessageError, from_plain
 
 SCHEMA_VERSION = 1
 MSGPACK_ENCODING = "application/msgpack"  # the Zenoh encoding every put carries

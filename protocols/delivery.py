@@ -1,4 +1,4 @@
-"""Messages of acknowledged delivery (the protocol itself is `protocols.rendezvous`).
+"""Messages of acknowledged delivery (the protocol itself is `ltlswarm.protocols.rendezvous`).
 
 `DeliveryTag` rides beside a reliably sent message (as its Zenoh attachment, so the payload
 stays the plain message every reader knows); `DeliveryAck` goes back on `ack/<sender>`.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from protocols.schema import Id, Message, MessageError, Range, Seconds, message
+from ltlswarm.protocols.schema import Id, Message, MessageError, Range, Seconds, message
 
 SeqNo = Annotated[int, Range(0, None)]
 

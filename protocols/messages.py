@@ -6,7 +6,8 @@ operator -> `MissionSpec` -> cloud; robots/edges -> `TaskInstance` -> cloud; clo
 robot; robot -> `Progress` -> edge/cloud; anyone -> `AdaptationEvent`; edge <->
 operator `OperatorRequest`/`OperatorResponse`. Times are simulated-clock seconds.
 
-Telemetry (robot state, observations, heartbeats, group status) is in `protocols.telemetry`.
+Telemetry (robot state, observations, heartbeats, group status) is in
+`ltlswarm.protocols.telemetry`.
 Everything is re-exported from `protocols`.
 """
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 from dataclasses import field
 from typing import Annotated, Literal
 
-from protocols.schema import (
+from ltlswarm.protocols.schema import (
     Fraction,
     Id,
     Message,

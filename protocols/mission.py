@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from protocols.messages import Position
-from protocols.schema import Id, Message, MessageError, Probability, Seconds, message
-from protocols.telemetry import Observation
+from ltlswarm.protocols.messages import Position
+from ltlswarm.protocols.schema import Id, Message, MessageError, Probability, Seconds, message
+from ltlswarm.protocols.telemetry import Observation
 
 TaskState = Literal[
     "assigned",  # the cloud gave it to this group

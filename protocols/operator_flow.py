@@ -12,7 +12,7 @@ file keeps (h11 style — the table is the protocol):
 - Every kind has a timeout and a safe default in `KIND_SPECS`; an answer whose choice is
   not one of the kind's options is rejected and the request stays pending.
 
-The scripted operator policy for demos and tests is `protocols.operator_script`.
+The scripted operator policy for demos and tests is `ltlswarm.protocols.operator_script`.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from protocols.operator_flow import (
+from ltlswarm.protocols.operator_flow import (
     KIND_SPECS,
     OperatorFlowError,
     OperatorRequest,

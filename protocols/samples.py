@@ -6,7 +6,7 @@ round-trip, fuzz and documentation code can cover the whole protocol without rep
 
 from __future__ import annotations
 
-from protocols.messages import (
+from ltlswarm.protocols.messages import (
     AdaptationEvent,
     Dispatch,
     DispatchCancel,
@@ -21,7 +21,7 @@ from protocols.messages import (
     SubtaskScheme,
     TaskInstance,
 )
-from protocols.mission import (
+from ltlswarm.protocols.mission import (
     ApplyReply,
     ApplyRequest,
     MissionStatus,
@@ -31,9 +31,9 @@ from protocols.mission import (
     SenseRequest,
     TaskStatus,
 )
-from protocols.rendezvous import DeliveryAck, DeliveryTag
-from protocols.schema import Message
-from protocols.telemetry import (
+from ltlswarm.protocols.rendezvous import DeliveryAck, DeliveryTag
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import (
     ActorFailure,
     ActorStatus,
     ErrorReply,

@@ -17,7 +17,7 @@ import typing
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, TypeVar, dataclass_transform
 
-from protocols.validators import (
+from ltlswarm.protocols.validators import (
     MAX_ITEMS,
     MAX_TEXT,
     NESTED_VALIDATORS,

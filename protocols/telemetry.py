@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import field
 from typing import Annotated, ClassVar, Literal
 
-from protocols.messages import Position
-from protocols.schema import (
+from ltlswarm.protocols.messages import Position
+from ltlswarm.protocols.schema import (
     Fraction,
     Id,
     Message,

@@ -4,7 +4,7 @@
 returns it in canonical form (int -> float for float fields, list -> tuple, dict -> read-only
 map), raising `MessageError`. Paths are built only on failure: each enclosing level adds its
 field name or index with `MessageError.under`, so the happy path does no string work.
-Record types plug themselves in through `NESTED_VALIDATORS` (see `protocols.schema`).
+Record types plug themselves in through `NESTED_VALIDATORS` (see `ltlswarm.protocols.schema`).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from protocols.codec import describe_payload
+from ltlswarm.protocols.codec import describe_payload
 
 
 def decode_msgpack(key_expr: Any, payload: bytes) -> str:

@@ -8,13 +8,23 @@ from typing import Any
 import pytest
 from structlog.testing import capture_logs
 
-from actors.base import Actor, Envelope, RequestError
-from actors.bus import Bus, loopback_peer
-from actors.supervisor import RestartPolicy, Supervisor
-from protocols import ActorFailure, ActorStatus, KeySpace, Ping, Pong, StatusQuery, decode, encode
-from protocols.schema import Message
-from protocols.telemetry import Heartbeat
-from tests.zenoh_ports import free_port
+from ltlswarm.actors.base import Actor, Envelope, RequestError
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.supervisor import RestartPolicy, Supervisor
+from ltlswarm.protocols import (
+    ActorFailure,
+    ActorStatus,
+    KeySpace,
+    Ping,
+    Pong,
+    StatusQuery,
+    decode,
+    encode,
+)
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import Heartbeat
+
+from helpers.zenoh_ports import free_port
 
 pytestmark = pytest.mark.timeout(60)
 KEYS = KeySpace("test-actor")

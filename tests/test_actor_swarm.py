@@ -11,10 +11,10 @@ from typing import Any
 
 import pytest
 
-from actors.bus import Bus, loopback_peer
-from actors.supervisor import Supervisor
-from actors.swarm_config import build_actor, load_swarm_config, parse_swarm_config
-from protocols import (
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.swarm_config import build_actor, load_swarm_config, parse_swarm_config
+from ltlswarm.protocols import (
     ActorStatus,
     Dispatch,
     Position,
@@ -25,9 +25,10 @@ from protocols import (
     decode,
     encode,
 )
-from protocols.clock import SimClock
-from tests.zenoh_ports import free_port
-from tools.swarm_cmd import Kill, main, parse_kill
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.tools.swarm_cmd import Kill, main, parse_kill
+
+from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 

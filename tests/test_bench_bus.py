@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import structlog
 
-from tools.cli import main
+from ltlswarm.tools.cli import main
 
 
 @pytest.fixture(autouse=True)

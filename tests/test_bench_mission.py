@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from tools.bench import mission
-from tools.cli import main
+from ltlswarm.tools.bench import mission
+from ltlswarm.tools.cli import main
 
 REPORT = {
     "tasks": {"found": 10, "completed": 9, "failed": 1, "success_rate": 0.9},

@@ -7,10 +7,11 @@ import asyncio
 
 import pytest
 
-from actors.bus import Bus, BusQuery, BusSample, loopback_peer
-from protocols import Ping, Pong, decode, encode
-from tests.zenoh_ports import free_port
-from tools.zenoh_args import add_zenoh_arguments, parse_cfg, settings_from_args
+from ltlswarm.actors.bus import Bus, BusQuery, BusSample, loopback_peer
+from ltlswarm.protocols import Ping, Pong, decode, encode
+from ltlswarm.tools.zenoh_args import add_zenoh_arguments, parse_cfg, settings_from_args
+
+from helpers.zenoh_ports import free_port
 
 pytestmark = pytest.mark.timeout(60)
 

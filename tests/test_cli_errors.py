@@ -7,8 +7,9 @@ from collections.abc import Iterator
 import pytest
 import structlog
 
-from tests.zenoh_ports import free_port
-from tools.cli import main
+from ltlswarm.tools.cli import main
+
+from helpers.zenoh_ports import free_port
 
 
 @pytest.fixture(autouse=True)

@@ -13,10 +13,11 @@ from typing import Any
 
 import pytest
 
-from actors.bus import Bus, BusSample, client_of
-from actors.swarm_config import ConfigError, load_deploy_config, parse_swarm_config
-from protocols import ActorStatus, AdaptationEvent, KeySpace, StatusQuery, decode, encode
-from tests.zenoh_ports import free_port
+from ltlswarm.actors.bus import Bus, BusSample, client_of
+from ltlswarm.actors.swarm_config import ConfigError, load_deploy_config, parse_swarm_config
+from ltlswarm.protocols import ActorStatus, AdaptationEvent, KeySpace, StatusQuery, decode, encode
+
+from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 SWARM = """
@@ -60,7 +61,7 @@ def _actor_process(swarm: Path, actor_id: str, endpoint: str) -> subprocess.Pope
         [
             sys.executable,
             "-m",
-            "tools.cli",
+            "ltlswarm.tools.cli",
             "actor",
             "--swarm",
             str(swarm),
@@ -80,7 +81,7 @@ def _start_deploy(tmp_path: Path, endpoint: str) -> tuple[Path, subprocess.Popen
     swarm.write_text(SWARM)
     deploy_file = tmp_path / "deploy.toml"
     deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "{endpoint}"\n')
-    command = [sys.executable, "-m", "tools.cli", "deploy", str(deploy_file),
+    command = [sys.executable, "-m", "ltlswarm.tools.cli", "deploy", str(deploy_file),
                "--log-dir", str(tmp_path / "logs")]
     return swarm, subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True)
 
@@ -257,7 +258,7 @@ def test_deploy_config_errors_name_the_field(tmp_path: Path) -> None:
 def test_shipped_configs_load() -> None:
     """configs/swarm.toml has a cloud, 2 edges, 8 robots; the local deployment points at it."""
     deploy = load_deploy_config(ROOT / "configs" / "deploy" / "local.toml")
-    from actors.swarm_config import load_swarm_config
+    from ltlswarm.actors.swarm_config import load_swarm_config
 
     swarm = load_swarm_config(deploy.swarm_path)
     assert len(swarm.edges) == 2 and len(swarm.robots) == 8
@@ -268,9 +269,9 @@ def test_build_actor_takes_replacement_classes() -> None:
     """A later capability plugs its own actor classes into build_actor by role."""
     import time
 
-    from actors.robot import RobotActor
-    from actors.swarm_config import build_actor, load_swarm_config
-    from protocols.clock import SimClock
+    from ltlswarm.actors.robot import RobotActor
+    from ltlswarm.actors.swarm_config import build_actor, load_swarm_config
+    from ltlswarm.protocols.clock import SimClock
 
     class FancyRobot(RobotActor):
         pass

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from actors.events import MAX_DETAIL, EventSource
-from protocols.keys import KeySpace
-from protocols.messages import AdaptationEvent
-from protocols.mission import ModuleTiming
+from ltlswarm.actors.events import MAX_DETAIL, EventSource
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import AdaptationEvent
+from ltlswarm.protocols.mission import ModuleTiming
 
 
 class Reporter(EventSource):

@@ -13,13 +13,14 @@ import msgpack
 import pytest
 from structlog.testing import capture_logs
 
-from actors.bus import Bus, loopback_peer
-from actors.supervisor import Supervisor
-from actors.swarm_config import build_actor, parse_swarm_config
-from protocols import SCHEMA_VERSION, Dispatch, Progress, Subtask, decode, encode
-from protocols.clock import SimClock
-from protocols.samples import sample_messages
-from tests.zenoh_ports import free_port
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.swarm_config import build_actor, parse_swarm_config
+from ltlswarm.protocols import SCHEMA_VERSION, Dispatch, Progress, Subtask, decode, encode
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.samples import sample_messages
+
+from helpers.zenoh_ports import free_port
 
 PER_KEY = 1000
 SWARM = parse_swarm_config(

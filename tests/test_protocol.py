@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import protocols
-from protocols import (
+from ltlswarm import protocols
+from ltlswarm.protocols import (
     MESSAGE_TYPES,
     SCHEMA_VERSION,
     MessageError,
@@ -25,7 +25,7 @@ from protocols import (
     decode,
     encode,
 )
-from protocols.samples import sample_messages
+from ltlswarm.protocols.samples import sample_messages
 
 SAMPLES: dict[str, Any] = sample_messages()  # dataclasses.fields() wants concrete types
 TAGS = sorted(MESSAGE_TYPES)

@@ -6,7 +6,7 @@ import pathlib
 
 import pytest
 
-from protocols.keys import CATALOGUE, KeySpace, KeySpaceError, catalogue_markdown
+from ltlswarm.protocols.keys import CATALOGUE, KeySpace, KeySpaceError, catalogue_markdown
 
 KEYS = KeySpace("demo")
 

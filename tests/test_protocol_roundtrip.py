@@ -11,9 +11,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from protocols import MESSAGE_TYPES, MessageError, decode, encode, to_json
-from protocols.schema import Range, Record
-from protocols.validators import _IdMarker
+from ltlswarm.protocols import MESSAGE_TYPES, MessageError, decode, encode, to_json
+from ltlswarm.protocols.schema import Range, Record
+from ltlswarm.protocols.validators import _IdMarker
 
 # fields whose random values would almost never satisfy a cross-field rule
 OVERRIDES: dict[tuple[str, str], st.SearchStrategy[Any]] = {

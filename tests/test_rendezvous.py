@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from protocols.links import LinkModel, Outage
-from protocols.rendezvous import (
+from ltlswarm.protocols.links import LinkModel, Outage
+from ltlswarm.protocols.rendezvous import (
     Contact,
     DeliveryTag,
     Inbox,
@@ -20,7 +20,7 @@ from protocols.rendezvous import (
     RetryPolicy,
     return_to_base_contact,
 )
-from protocols.schema import MessageError
+from ltlswarm.protocols.schema import MessageError
 
 POLICY = RetryPolicy(first_s=1.0, factor=2.0, max_s=4.0, suspect_after=3)
 

@@ -12,11 +12,12 @@ from pathlib import Path
 
 import pytest
 
-from actors.bus import Bus, loopback_peer
-from protocols import Ping, decode, encode, to_json
-from protocols.samples import sample_messages
-from protocols.zenoh_cli_codec import decode_msgpack
-from tests.zenoh_ports import free_port
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.protocols import Ping, decode, encode, to_json
+from ltlswarm.protocols.samples import sample_messages
+from ltlswarm.protocols.zenoh_cli_codec import decode_msgpack
+
+from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 ZENOH_CLI = Path(sys.executable).parent / "zenoh"
@@ -104,7 +105,7 @@ async def test_ltlswarm_watch_prints_one_json_line_per_message() -> None:
     process = await asyncio.create_subprocess_exec(
         sys.executable,
         "-m",
-        "tools.cli",
+        "ltlswarm.tools.cli",
         "watch",
         "ltlswarm/watchtest/**",
         "--mode",
@@ -140,7 +141,7 @@ async def test_ltlswarm_watch_liveliness_lists_tokens() -> None:
     process = await asyncio.create_subprocess_exec(
         sys.executable,
         "-m",
-        "tools.cli",
+        "ltlswarm.tools.cli",
         "watch",
         "ltlswarm/livetest/alive/**",
         "--liveliness",

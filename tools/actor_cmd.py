@@ -8,7 +8,7 @@ processes of a deployment share one clock. Runs until SIGINT/SIGTERM; exit statu
 actor crashed more often than its restart budget allows.
 
 `ltlswarm actor --mission configs/deploy/plant.toml --id NAME` runs one process of a mission
-deployment instead (`actors.mission_process`): NAME is world, cloud, operator, recorder,
+deployment instead (`ltlswarm.actors.mission_process`): NAME is world, cloud, operator, recorder,
 edge_<g> or robots-<g>; `--report`, `--duration`, `--speedup` and `--seed` override the
 config (deploy passes the same values to every process).
 """
@@ -21,14 +21,14 @@ import sys
 import time
 from pathlib import Path
 
-from actors.bus import Bus, ZenohSettings
-from actors.logs import configure_logging
-from actors.supervisor import Supervisor
-from actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
-from protocols.clock import SimClock
-from tools.stop_signals import install_stop_signals
-from tools.swarm_cmd import DEFAULT_CONFIG
-from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
+from ltlswarm.actors.bus import Bus, ZenohSettings
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.tools.stop_signals import install_stop_signals
+from ltlswarm.tools.swarm_cmd import DEFAULT_CONFIG
+from ltlswarm.tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -79,7 +79,7 @@ async def main(settings: ZenohSettings, config: SwarmConfig, actor_id: str, cloc
 
 async def mission_main(settings: ZenohSettings, args: argparse.Namespace) -> int:
     """Run one process of a mission deployment until a stop signal (recorder: the end)."""
-    from actors.mission_process import load_mission_deploy, run_process, with_overrides
+    from ltlswarm.actors.mission_process import load_mission_deploy, run_process, with_overrides
 
     deploy = with_overrides(
         load_mission_deploy(args.mission),

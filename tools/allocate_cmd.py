@@ -14,10 +14,10 @@ import json
 import sys
 from pathlib import Path
 
-from actors.logs import configure_logging
-from planners.allocation.instance import InstanceError, load_instance
-from planners.allocation.result import AllocationResult
-from planners.allocation.search import Allocator
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.planners.allocation.instance import InstanceError, load_instance
+from ltlswarm.planners.allocation.result import AllocationResult
+from ltlswarm.planners.allocation.search import Allocator
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -13,9 +13,9 @@ import json
 import sys
 from pathlib import Path
 
-from actors.logs import configure_logging
-from planners.assignment.checker import check
-from planners.assignment.instance import InstanceError, parse_instance
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.instance import InstanceError, parse_instance
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,11 +58,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"ltlswarm assign: invalid instance: {error}", file=sys.stderr)
         return 2
     if args.solver == "milp":
-        from planners.assignment.milp_literal import solve_literal
+        from ltlswarm.planners.assignment.milp_literal import solve_literal
 
         result = solve_literal(instance, seconds=args.seconds)
     else:
-        from planners.assignment.cpsat_model import solve
+        from ltlswarm.planners.assignment.cpsat_model import solve
 
         result = solve(instance, seconds=args.seconds, workers=args.workers, seed=args.seed)
     payload = result.to_json()

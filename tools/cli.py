@@ -15,20 +15,20 @@ from collections.abc import Sequence
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("tools.demo_cmd", "run the chemical-plant mission in one process and write a report"),
-    "swarm": ("tools.swarm_cmd", "start cloud, edges and robots in one process (peer sessions)"),
-    "deploy": ("tools.deploy_cmd", "start every actor of a deployment config as its own process"),
-    "router": ("tools.router_cmd", "run an embedded Zenoh router (zenoh-python in router mode)"),
-    "actor": ("tools.actor_cmd", "run one actor process (used by deploy)"),
-    "watch": ("tools.watch_cmd", "print decoded messages on a key expression, one JSON line each"),
-    "operator": ("tools.operator_cmd", "answer operator requests of a group from the terminal"),
-    "ltl": ("tools.ltl_cmd", "parse, translate, decompose and query LTL formulas"),
-    "allocate": ("tools.allocate_cmd", "allocate tasks to robot groups (automaton-guided search)"),
-    "subtasks": ("tools.subtasks_cmd", "generate candidate subtask schemes for a task"),
-    "assign": ("tools.assign_cmd", "assign subtasks to robots (CP-SAT scheduling model)"),
-    "sitl": ("tools.sitl_cmd", "run a simulated MAVLink vehicle (ArduPilot-SITL-like)"),
-    "quadruped-sim": ("tools.quadruped_sim_cmd", "run a simulated quadruped behind the TCP bridge"),
-    "bench": ("tools.bench.cli", "benchmarks: bus, ltl, allocate, llm, assign, mission"),
+    "demo": ("demo_cmd", "run the chemical-plant mission in one process and write a report"),
+    "swarm": ("swarm_cmd", "start cloud, edges and robots in one process (peer sessions)"),
+    "deploy": ("deploy_cmd", "start every actor of a deployment config as its own process"),
+    "router": ("router_cmd", "run an embedded Zenoh router (zenoh-python in router mode)"),
+    "actor": ("actor_cmd", "run one actor process (used by deploy)"),
+    "watch": ("watch_cmd", "print decoded messages on a key expression, one JSON line each"),
+    "operator": ("operator_cmd", "answer operator requests of a group from the terminal"),
+    "ltl": ("ltl_cmd", "parse, translate, decompose and query LTL formulas"),
+    "allocate": ("allocate_cmd", "allocate tasks to robot groups (automaton-guided search)"),
+    "subtasks": ("subtasks_cmd", "generate candidate subtask schemes for a task"),
+    "assign": ("assign_cmd", "assign subtasks to robots (CP-SAT scheduling model)"),
+    "sitl": ("sitl_cmd", "run a simulated MAVLink vehicle (ArduPilot-SITL-like)"),
+    "quadruped-sim": ("quadruped_sim_cmd", "run a simulated quadruped behind the TCP bridge"),
+    "bench": ("bench.cli", "benchmarks: bus, ltl, allocate, llm, assign, mission"),
 }
 
 
@@ -50,7 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"ltlswarm: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
     module_name, help_ = COMMANDS[name]
-    module = importlib.import_module(module_name)
+    module = importlib.import_module(f"ltlswarm.tools.{module_name}")
     parser = argparse.ArgumentParser(prog=f"ltlswarm {name}", description=help_)
     module.add_arguments(parser)
     parsed = parser.parse_args(args[1:])

@@ -1,6 +1,6 @@
 """`ltlswarm demo`: the chemical-plant mission of the 40-robot swarm in one process.
 
-Builds every actor from scenario + swarm + domain (`actors.mission_runtime`): world,
+Builds every actor from scenario + swarm + domain (`ltlswarm.actors.mission_runtime`): world,
 cloud, 5 edges, 40 robots, operator, recorder, on one loopback peer session (multicast
 scouting off), runs the scenario's mission (660 s simulated) at `--speedup`, applies the
 scenario's `[faults]`, shows a progress bar on stderr and writes report.json, the PNGs and
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
+from ltlswarm.actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
 
 DIFFICULTIES = ("easy", "medium", "hard")
 
@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from actors.logs import configure_logging
+    from ltlswarm.actors.logs import configure_logging
 
     configure_logging(args.log_level)
     scenario = Path(args.scenario) if args.scenario else SCENARIOS / f"plant_{args.difficulty}.toml"
@@ -81,8 +81,8 @@ async def main(
     setup: MissionSetup, out: Path, *, faults: bool = True, quiet: bool = False, stream: Any = None
 ) -> int:
     """Run the mission; write the report into `out`; return the exit status."""
-    from actors.bus import Bus, loopback_peer
-    from actors.mission_parts import DemoObserver, mission_extras
+    from ltlswarm.actors.bus import Bus, loopback_peer
+    from ltlswarm.actors.mission_parts import DemoObserver, mission_extras
 
     stream = stream or sys.stderr
     bus = await Bus.open(loopback_peer())

@@ -12,7 +12,7 @@ On Ctrl-C or SIGTERM, deploy sends SIGTERM to the actors, then to the router, wa
 `--grace` seconds, kills what is left, and exits.
 
 A config with a `[mission]` table (configs/deploy/plant.toml) deploys the chemical-plant
-mission instead (`actors.mission_process`): one process each for the world, the cloud, the
+mission instead (`ltlswarm.actors.mission_process`): one process each for the world, the cloud, the
 operator, every edge and the recorder, and one per group for that group's robots
 (`robots-<g>`). Simulated time 0 is `startup_s` after launch (every child gets the same
 `--clock-start`); when the recorder has written the report into the run directory at the
@@ -34,9 +34,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from actors.swarm_config import ConfigError, load_deploy_config, load_swarm_config
-from tools.arg_types import non_negative_seconds
-from tools.stop_signals import record_stop_signals
+from ltlswarm.actors.swarm_config import ConfigError, load_deploy_config, load_swarm_config
+from ltlswarm.tools.arg_types import non_negative_seconds
+from ltlswarm.tools.stop_signals import record_stop_signals
 
 _PR_SET_PDEATHSIG = 1
 
@@ -139,7 +139,7 @@ class Deployment:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             stderr = open(self.log_dir / f"{name}.log", "ab")  # noqa: SIM115 - child keeps it
         process = subprocess.Popen(
-            [sys.executable, "-m", "tools.cli", *argv, "--log-level", self.log_level],
+            [sys.executable, "-m", "ltlswarm.tools.cli", *argv, "--log-level", self.log_level],
             stdin=subprocess.DEVNULL,
             stderr=stderr,
             preexec_fn=_die_with_parent,
@@ -186,10 +186,10 @@ class Deployment:
 
 
 def run(args: argparse.Namespace) -> int:
-    from actors.mission_process import is_mission_config
+    from ltlswarm.actors.mission_process import is_mission_config
 
     if is_mission_config(args.config):
-        from tools.deploy_mission import run_mission
+        from ltlswarm.tools.deploy_mission import run_mission
 
         return run_mission(args, Deployment, _wait_for_port)
     try:

@@ -1,6 +1,7 @@
-"""The mission half of `ltlswarm deploy`: router + the processes of `actors.mission_process`.
+"""The mission half of `ltlswarm deploy`: router + the processes of
+`ltlswarm.actors.mission_process`.
 
-`run_mission(args, deployment_class, wait_for_port)` is called by `tools.deploy_cmd` for a
+`run_mission(args, deployment_class, wait_for_port)` is called by `ltlswarm.tools.deploy_cmd` for a
 config with a `[mission]` table. It reads the config (command-line overrides win), starts
 the router, then `ltlswarm actor --mission CONFIG --id NAME` for every process name, all
 with one `--clock-start` (launch time + `startup_s`), waits until the recorder process exits
@@ -25,7 +26,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from actors.mission_process import (
+from ltlswarm.actors.mission_process import (
     SUMMARY,
     load_mission_deploy,
     load_setup,
@@ -33,8 +34,8 @@ from actors.mission_process import (
     store_files,
     with_overrides,
 )
-from actors.swarm_config import ConfigError
-from tools.stop_signals import record_stop_signals
+from ltlswarm.actors.swarm_config import ConfigError
+from ltlswarm.tools.stop_signals import record_stop_signals
 
 END_GRACE_S = 30.0  # wall s after the mission's end before a machine without the recorder stops
 
@@ -70,13 +71,13 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         chosen = selected(process_names(setup), getattr(args, "only", None))
         names = [n for n in chosen if n != "router"]
         if deploy.faults:
-            from actors.mission_faults import fault_schedule
+            from ltlswarm.actors.mission_faults import fault_schedule
 
             # a bad [faults] table is refused here (link faults read the swarm from the run)
             fault_schedule(setup.faults, SimpleNamespace(setup=setup))
         vehicles = []
         if deploy.vehicles == "simulated":
-            from actors.mission_vehicles import vehicle_plan
+            from ltlswarm.actors.mission_vehicles import vehicle_plan
 
             hosted = {n.removeprefix("robots-") for n in names if n.startswith("robots-")}
             groups = {r.robot_id: r.group for r in setup.config.robots}

@@ -16,8 +16,8 @@ import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from planners.ltl.buchi import lasso_accepts
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl.buchi import lasso_accepts
+from ltlswarm.planners.ltl.syntax import (
     And,
     Binary,
     Constant,

@@ -10,7 +10,7 @@
 (bounded by `--state-limit`). Lasso words: letters separated by `;`, the true
 propositions of a letter by `,`, an empty letter as nothing between `;`. An empty
 `--prefix` is no letter; an empty `--cycle` is one empty letter. Letter names must be
-propositions (`planners.ltl.parser.is_proposition_name`). `poset` warns on stderr when the
+propositions (`ltlswarm.planners.ltl.parser.is_proposition_name`). `poset` warns on stderr when the
 relaxed precedence has a cycle.
 
 Exit status: 0 done (`accepts`: accepted; `check`: every proposition defined); 1 `accepts`
@@ -24,7 +24,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planners.ltl import (
+from ltlswarm.planners.ltl import (
     LtlSyntaxError,
     MissionAutomata,
     ProductTooLarge,
@@ -32,11 +32,11 @@ from planners.ltl import (
     parse,
     translate,
 )
-from planners.ltl.buchi import Buchi
-from planners.ltl.dot import to_dot
-from planners.ltl.hoa import to_hoa
-from planners.ltl.parser import is_proposition_name
-from planners.ltl.rposet import rposet
+from ltlswarm.planners.ltl.buchi import Buchi
+from ltlswarm.planners.ltl.dot import to_dot
+from ltlswarm.planners.ltl.hoa import to_hoa
+from ltlswarm.planners.ltl.parser import is_proposition_name
+from ltlswarm.planners.ltl.rposet import rposet
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -24,13 +24,13 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from typing import TextIO
 
-from actors.base import Actor, Envelope
-from actors.bus import Bus, ZenohSettings
-from actors.logs import configure_logging
-from protocols.clock import SimClock
-from protocols.keys import KeySpace, KeySpaceError, check_chunk
-from protocols.messages import OperatorRequest, OperatorResponse
-from protocols.operator_flow import (
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import Bus, ZenohSettings
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpace, KeySpaceError, check_chunk
+from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
+from ltlswarm.protocols.operator_flow import (
     DECISIONS,
     KIND_SPECS,
     OperatorFlowError,
@@ -38,8 +38,8 @@ from protocols.operator_flow import (
     decision_for_choice,
     parse_kind,
 )
-from protocols.schema import Message, MessageError
-from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
+from ltlswarm.protocols.schema import Message, MessageError
+from ltlswarm.tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

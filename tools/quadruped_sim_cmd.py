@@ -8,10 +8,10 @@ import math
 import sys
 from dataclasses import replace
 
-from actors.logs import configure_logging
-from drivers.quadruped.codec import DEFAULT_LIMITS
-from drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
-from tools.stop_signals import until_stop_signal
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.drivers.quadruped.codec import DEFAULT_LIMITS
+from ltlswarm.drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
+from ltlswarm.tools.stop_signals import until_stop_signal
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -5,7 +5,7 @@ completed / failed with cause, subtasks per robot, events by kind, module invoca
 durations (like the paper's table S4), operator interactions, LTL violations, messages
 sent and rejected, robot positions and automaton progress. `recorder.data()` freezes it
 into `ReportData`; `write_report(data, out_dir)` writes `report.json`, four PNGs
-(`tools.report_plots`) and `report.html` with the pictures embedded (one file to share).
+(`ltlswarm.tools.report_plots`) and `report.html` with the pictures embedded (one file to share).
 """
 
 from __future__ import annotations
@@ -320,7 +320,7 @@ def summarize(data: ReportData) -> dict[str, Any]:
 
 def write_report(data: ReportData, out_dir: str | Path) -> dict[str, Path]:
     """Write report.json, the PNG charts and report.html into `out_dir`; returns the paths."""
-    from tools.report_plots import draw_all
+    from ltlswarm.tools.report_plots import draw_all
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -12,10 +12,10 @@ import argparse
 import asyncio
 import sys
 
-from actors.bus import Bus, ZenohSettings
-from actors.logs import configure_logging
-from tools.stop_signals import install_stop_signals
-from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
+from ltlswarm.actors.bus import Bus, ZenohSettings
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.tools.stop_signals import install_stop_signals
+from ltlswarm.tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -10,10 +10,10 @@ import argparse
 import asyncio
 import sys
 
-from actors.logs import configure_logging
-from drivers.geo import parse_geo
-from drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
-from tools.stop_signals import until_stop_signal
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.drivers.geo import parse_geo
+from ltlswarm.drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
+from ltlswarm.tools.stop_signals import until_stop_signal
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

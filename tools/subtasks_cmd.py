@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _configure_logs()
-    from planners.subtasks import DomainError, load_domain
+    from ltlswarm.planners.subtasks import DomainError, load_domain
 
     try:
         domain = load_domain(args.domain)
@@ -93,11 +93,15 @@ def _point(text: str) -> tuple[float, float]:
 
 
 def _build(args: argparse.Namespace, domain):
-    from planners.subtasks.backends import LlmSettings, make_chat_model
-    from planners.subtasks.generator import SchemeGenerator
-    from planners.subtasks.groups import resolve_group
-    from planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
-    from planners.subtasks.retrieval import DEFAULT_MODEL, EmbeddingRetriever, KeywordRetriever
+    from ltlswarm.planners.subtasks.backends import LlmSettings, make_chat_model
+    from ltlswarm.planners.subtasks.generator import SchemeGenerator
+    from ltlswarm.planners.subtasks.groups import resolve_group
+    from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
+    from ltlswarm.planners.subtasks.retrieval import (
+        DEFAULT_MODEL,
+        EmbeddingRetriever,
+        KeywordRetriever,
+    )
 
     group = resolve_group(args.group, domain)
     sightings = []
@@ -159,7 +163,7 @@ def _render(result) -> str:
 
 
 def _import(args: argparse.Namespace, domain) -> int:
-    from planners.subtasks.dexter_import import import_dexter
+    from ltlswarm.planners.subtasks.dexter_import import import_dexter
 
     folder = Path(args.import_dexter)
     config = folder / args.config_name
@@ -185,6 +189,6 @@ def _import(args: argparse.Namespace, domain) -> int:
 
 
 def _configure_logs() -> None:
-    from actors.logs import configure_logging
+    from ltlswarm.actors.logs import configure_logging
 
     configure_logging("warning")

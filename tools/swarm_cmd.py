@@ -21,19 +21,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from actors.bus import Bus, BusSample, ZenohSettings
-from actors.logs import configure_logging
-from actors.supervisor import Supervisor
-from actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
-from protocols.clock import SimClock
-from protocols.codec import decode
-from protocols.keys import KeySpace
-from protocols.messages import AdaptationEvent
-from protocols.schema import Message, MessageError
-from protocols.telemetry import ActorFailure, GroupStatus
-from tools.arg_types import non_negative_seconds
-from tools.stop_signals import install_stop_signals
-from tools.zenoh_args import add_zenoh_arguments, settings_from_args
+from ltlswarm.actors.bus import Bus, BusSample, ZenohSettings
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.codec import decode
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import AdaptationEvent
+from ltlswarm.protocols.schema import Message, MessageError
+from ltlswarm.protocols.telemetry import ActorFailure, GroupStatus
+from ltlswarm.tools.arg_types import non_negative_seconds
+from ltlswarm.tools.stop_signals import install_stop_signals
+from ltlswarm.tools.zenoh_args import add_zenoh_arguments, settings_from_args
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "swarm.toml"
 

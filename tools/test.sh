@@ -4,6 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/bootstrap.sh
-.venv/bin/python -m ruff check actors protocols drivers planners tools tests
+.venv/bin/python -m ruff check __init__.py actors protocols drivers planners tools tests
 # pytest exits 5 when it collects nothing; that is a failure here, never a pass.
 .venv/bin/python -m pytest -q -p no:cacheprovider "$@"

@@ -19,12 +19,12 @@ import json
 import sys
 from typing import TextIO
 
-from actors.bus import Bus, BusSample, ZenohSettings
-from actors.logs import configure_logging
-from protocols.codec import describe_payload
-from tools.arg_types import count_at_least, non_negative_seconds
-from tools.stop_signals import install_stop_signals
-from tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
+from ltlswarm.actors.bus import Bus, BusSample, ZenohSettings
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.protocols.codec import describe_payload
+from ltlswarm.tools.arg_types import count_at_least, non_negative_seconds
+from ltlswarm.tools.stop_signals import install_stop_signals
+from ltlswarm.tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -4,7 +4,7 @@
     --config FILE --cfg KEY:VALUE... [--multicast-scouting]
 
 `add_zenoh_arguments(parser, ...)` declares them; `settings_from_args(args)` turns them into
-`actors.bus.ZenohSettings`, which applies them in one order: file, mode, connect, listen,
+`ltlswarm.actors.bus.ZenohSettings`, which applies them in one order: file, mode, connect, listen,
 scouting, then every --cfg (so --cfg wins). Tools keep their `main(settings, ...)` apart
 from argument parsing.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 
-from actors.bus import ZenohSettings
+from ltlswarm.actors.bus import ZenohSettings
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 

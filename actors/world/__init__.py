@@ -9,10 +9,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from actors.world.config import PerceptionConfig, ScenarioConfig, ScenarioError, load_scenario
-from actors.world.effects import EffectRule, EffectRules, EffectRulesError, Verdict
-from actors.world.generate import Feature
-from actors.world.model import (
+from ltlswarm.actors.world.config import (
+    PerceptionConfig,
+    ScenarioConfig,
+    ScenarioError,
+    load_scenario,
+)
+from ltlswarm.actors.world.effects import EffectRule, EffectRules, EffectRulesError, Verdict
+from ltlswarm.actors.world.generate import Feature
+from ltlswarm.actors.world.model import (
     Appearance,
     Detection,
     EffectResult,
@@ -20,11 +25,11 @@ from actors.world.model import (
     World,
     WorldError,
 )
-from actors.world.swarm import RobotConfig, SwarmConfig, group_capability_gaps, load_swarm
-from protocols.messages import Position
-from protocols.operator_flow import OperatorFlow
-from protocols.operator_script import ScriptedOperator
-from protocols.telemetry import Observation
+from ltlswarm.actors.world.swarm import RobotConfig, SwarmConfig, group_capability_gaps, load_swarm
+from ltlswarm.protocols.messages import Position
+from ltlswarm.protocols.operator_flow import OperatorFlow
+from ltlswarm.protocols.operator_script import ScriptedOperator
+from ltlswarm.protocols.telemetry import Observation
 
 
 def to_observation(detection: Detection) -> Observation:

@@ -13,8 +13,8 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from actors.world.generate import Feature
-from actors.world.types import EffectResult, check_position, check_time
+from ltlswarm.actors.world.generate import Feature
+from ltlswarm.actors.world.types import EffectResult, check_position, check_time
 
 
 def distance(a: Feature, b: Feature) -> float:

@@ -13,14 +13,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from actors.base import Actor, Envelope
-from actors.world import World, WorldError, to_observation
-from actors.world.types import Appearance
-from protocols.clock import SimClock
-from protocols.keys import KeySpace
-from protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest
-from protocols.schema import Message
-from protocols.telemetry import ErrorReply
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.world import World, WorldError, to_observation
+from ltlswarm.actors.world.types import Appearance
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import ErrorReply
 
 
 class WorldActor(Actor):

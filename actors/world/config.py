@@ -2,7 +2,7 @@
 
 A scenario file (`configs/scenarios/plant_*.toml`) names its swarm file and its effect
 rules file (paths relative to the scenario). Feature, skill and resource names are the
-domain's (`planners.subtasks.domain.load_domain`); aliases are resolved to canonical names
+domain's (`ltlswarm.planners.subtasks.domain.load_domain`); aliases are resolved to canonical names
 and unknown names raise `ScenarioError` naming the file and key. Tables this module does
 not know (for example `[run]`) are kept in `ScenarioConfig.extra` for the actors.
 """
@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from actors.world.effects import EffectRules, EffectRulesError, parse_effect_rules
-from actors.world.layout import LAYOUTS
+from ltlswarm.actors.world.effects import EffectRules, EffectRulesError, parse_effect_rules
+from ltlswarm.actors.world.layout import LAYOUTS
 
 DIFFICULTIES = ("easy", "medium", "hard")
 

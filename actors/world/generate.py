@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from actors.world.config import ScenarioConfig, ScenarioError
-from actors.world.layout import place_points
+from ltlswarm.actors.world.config import ScenarioConfig, ScenarioError
+from ltlswarm.actors.world.layout import place_points
 
 
 @dataclass(frozen=True)

@@ -26,11 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from actors.world.actions import WorldActions
-from actors.world.config import ScenarioConfig, load_scenario
-from actors.world.generate import Feature, generate_features
-from actors.world.swarm import SwarmConfig, load_swarm
-from actors.world.types import (
+from ltlswarm.actors.world.actions import WorldActions
+from ltlswarm.actors.world.config import ScenarioConfig, load_scenario
+from ltlswarm.actors.world.generate import Feature, generate_features
+from ltlswarm.actors.world.swarm import SwarmConfig, load_swarm
+from ltlswarm.actors.world.types import (
     Appearance,
     Detection,
     EffectResult,
@@ -86,7 +86,7 @@ class World(WorldActions):
     ) -> World:
         """Build the plant of a scenario (file or parsed) with the domain (default: shipped)."""
         if domain is None:
-            from planners.subtasks.domain import load_domain
+            from ltlswarm.planners.subtasks.domain import load_domain
 
             domain = load_domain()
         if not isinstance(scenario, ScenarioConfig):

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from actors.world.config import ScenarioError, _Reader, read_toml
+from ltlswarm.actors.world.config import ScenarioError, _Reader, read_toml
 
 BODIES = ("mavlink", "quadruped", "kinematic")
 

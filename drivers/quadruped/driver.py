@@ -20,8 +20,22 @@ from typing import Any
 
 import structlog
 
-from drivers.base import Driver, Health, Outcome, OutcomeStatus, Site, VehicleState, wait_for
-from drivers.quadruped.codec import DEFAULT_LIMITS, FrameDecoder, Limits, decode_body, encode_frame
+from ltlswarm.drivers.base import (
+    Driver,
+    Health,
+    Outcome,
+    OutcomeStatus,
+    Site,
+    VehicleState,
+    wait_for,
+)
+from ltlswarm.drivers.quadruped.codec import (
+    DEFAULT_LIMITS,
+    FrameDecoder,
+    Limits,
+    decode_body,
+    encode_frame,
+)
 
 log = structlog.get_logger(__name__)
 

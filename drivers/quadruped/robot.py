@@ -1,6 +1,6 @@
 """The simulated quadruped: posture, planar kinematics, velocity limits, timed skills.
 
-Pure logic (no I/O); `drivers.quadruped.server` drives it. Pose is world ENU: x east,
+Pure logic (no I/O); `ltlswarm.drivers.quadruped.server` drives it. Pose is world ENU: x east,
 y north (metres), yaw counter-clockwise from east (radians). `move` sets a body-frame
 velocity command; the body accelerates toward it (`accel` m/s², `yaw_accel` rad/s²).
 
@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from drivers.quadruped.codec import Limits
+from ltlswarm.drivers.quadruped.codec import Limits
 
 LYING, STANDING, BALANCE = "lying", "standing", "balance"
 STAND_SECONDS = 1.0

@@ -2,7 +2,7 @@
 
 `QuadrupedServer` runs one `QuadrupedRobot`, stepping it every 20 ms of wall time with
 `speedup` simulated seconds per wall second, and answers bridge requests from any
-number of connections (codec in `drivers.quadruped.codec`). Malformed or out-of-range
+number of connections (codec in `ltlswarm.drivers.quadruped.codec`). Malformed or out-of-range
 requests get `ok: false` and a reason; an impossible frame length closes only that
 connection; the server stays up through all of it.
 """
@@ -17,7 +17,7 @@ from typing import Any
 
 import structlog
 
-from drivers.quadruped.codec import (
+from ltlswarm.drivers.quadruped.codec import (
     DEFAULT_LIMITS,
     FrameDecoder,
     FrameTooLarge,
@@ -29,7 +29,7 @@ from drivers.quadruped.codec import (
     parse_request,
     request_id_of,
 )
-from drivers.quadruped.robot import QuadrupedRobot, Refused
+from ltlswarm.drivers.quadruped.robot import QuadrupedRobot, Refused
 
 log = structlog.get_logger(__name__)
 

@@ -15,8 +15,8 @@ from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.sitl.modes import mode_name
-from drivers.sitl.vehicle import Refusal, Result, SimVehicle
+from ltlswarm.drivers.sitl.modes import mode_name
+from ltlswarm.drivers.sitl.vehicle import Refusal, Result, SimVehicle
 
 FORCE_MAGIC = 21196  # param2 of ARM_DISARM that forces it, as in ArduPilot
 

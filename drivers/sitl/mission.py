@@ -17,7 +17,7 @@ from typing import Any
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.sitl.vehicle import MissionItem, Refusal, SimVehicle
+from ltlswarm.drivers.sitl.vehicle import MissionItem, Refusal, SimVehicle
 
 log = structlog.get_logger(__name__)
 

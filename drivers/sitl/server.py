@@ -30,11 +30,11 @@ from typing import Any
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.geo import GeoPoint
-from drivers.sitl import commands, telemetry, udp
-from drivers.sitl.mission import MissionEndpoint
-from drivers.sitl.params import Param, default_params, handle_param_message
-from drivers.sitl.vehicle import Battery, Refusal, SimVehicle
+from ltlswarm.drivers.geo import GeoPoint
+from ltlswarm.drivers.sitl import commands, telemetry, udp
+from ltlswarm.drivers.sitl.mission import MissionEndpoint
+from ltlswarm.drivers.sitl.params import Param, default_params, handle_param_message
+from ltlswarm.drivers.sitl.vehicle import Battery, Refusal, SimVehicle
 
 log = structlog.get_logger(__name__)
 

@@ -15,8 +15,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.sitl.modes import MAV_TYPE, MODES
-from drivers.sitl.vehicle import SimVehicle
+from ltlswarm.drivers.sitl.modes import MAV_TYPE, MODES
+from ltlswarm.drivers.sitl.vehicle import SimVehicle
 
 Sender = Callable[[Any, SimVehicle], None]
 

@@ -49,7 +49,7 @@ class _Protocol(asyncio.DatagramProtocol):
         self.link: Any = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        from drivers.sitl.server import GcsLink
+        from ltlswarm.drivers.sitl.server import GcsLink
 
         writer = UdpWriter(transport, self.peer)  # type: ignore[arg-type]
         self.link = GcsLink(self.server, None, writer)  # type: ignore[arg-type]

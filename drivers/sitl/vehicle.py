@@ -3,7 +3,7 @@
 `SimVehicle` is an ArduPilot-like state machine: modes, arming with preconditions,
 takeoff, guided position targets, a mission it flies in AUTO, a speed limit, and a
 battery that drains with use. `step(dt)` advances simulated time. The MAVLink server
-(`drivers.sitl.server`) turns messages into calls on it and its state into telemetry.
+(`ltlswarm.drivers.sitl.server`) turns messages into calls on it and its state into telemetry.
 
 Positions are local NED metres relative to home (ArduPilot's LOCAL_POSITION_NED frame).
 `has_gps=False` models a vehicle without GPS (indoor, external vision): it knows its
@@ -16,8 +16,8 @@ import enum
 import math
 from dataclasses import dataclass, field
 
-from drivers.geo import GeoPoint, displacement, offset
-from drivers.sitl.modes import HOLDING, INITIAL_MODE, MODES, NO_ARM_MODES
+from ltlswarm.drivers.geo import GeoPoint, displacement, offset
+from ltlswarm.drivers.sitl.modes import HOLDING, INITIAL_MODE, MODES, NO_ARM_MODES
 
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 DO_CHANGE_SPEED = 178

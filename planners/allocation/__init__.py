@@ -11,9 +11,9 @@ Public API (see docs/allocation.md and the README section "allocation"):
   (baseline), `exhaustive_optimum` (oracle for small instances).
 """
 
-from planners.allocation.exhaustive import exhaustive_optimum
-from planners.allocation.greedy import greedy_allocation
-from planners.allocation.instance import (
+from ltlswarm.planners.allocation.exhaustive import exhaustive_optimum
+from ltlswarm.planners.allocation.greedy import greedy_allocation
+from ltlswarm.planners.allocation.instance import (
     Group,
     Instance,
     InstanceError,
@@ -23,9 +23,14 @@ from planners.allocation.instance import (
     instance_from_data,
     load_instance,
 )
-from planners.allocation.result import AllocationResult, Explanation, GroupPlan, SearchStats
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from ltlswarm.planners.allocation.result import (
+    AllocationResult,
+    Explanation,
+    GroupPlan,
+    SearchStats,
+)
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
 
 __all__ = [
     "AllocationResult",

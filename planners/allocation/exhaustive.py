@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planners.allocation.instance import Instance
-from planners.allocation.missions import NO_SYNC, SyncConstraints
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.missions import NO_SYNC, SyncConstraints
 
 TIE = 1e-9
 """Makespans closer than this are equal (as in the search)."""
@@ -45,7 +45,7 @@ class OracleAnswer:
 
 
 def _default_monitors(formulas: Sequence[str]) -> Callable[[Sequence[str]], bool]:
-    from planners.ltl import MissionAutomata, Monitor
+    from ltlswarm.planners.ltl import MissionAutomata, Monitor
 
     missions = [MissionAutomata.from_formula(f) for f in formulas]
 

@@ -24,16 +24,16 @@ from collections.abc import Callable, Sequence
 
 import structlog
 
-from planners.allocation.feasibility import CompletionOracle
-from planners.allocation.instance import Group, Task
-from planners.allocation.missions import (
+from ltlswarm.planners.allocation.feasibility import CompletionOracle
+from ltlswarm.planners.allocation.instance import Group, Task
+from ltlswarm.planners.allocation.missions import (
     MissionAutomatonSet,
     MissionBank,
     MissionError,
     MissionFactory,
     ltl_mission,
 )
-from planners.allocation.result import Explanation
+from ltlswarm.planners.allocation.result import Explanation
 
 log = structlog.get_logger(__name__)
 
@@ -103,7 +103,7 @@ def _minimal_conflict(
 def _conjunct_core(formula: str, letters: Sequence[str], factory: MissionFactory) -> list[str]:
     """A minimal set of a formula's conjuncts that no letter sequence satisfies together."""
     try:
-        from planners.ltl import decompose
+        from ltlswarm.planners.ltl import decompose
 
         conjuncts = [str(c) for c in decompose(formula)]
         members = [(text, factory(text)) for text in conjuncts]

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 
-from planners.allocation.missions import MissionBank
+from ltlswarm.planners.allocation.missions import MissionBank
 
 Counts = tuple[int, ...]
 RELAXED_LIMIT = 20_000

@@ -21,8 +21,8 @@ import heapq
 import itertools
 from collections.abc import Callable, Iterator, Sequence
 
-from planners.allocation.instance import Group
-from planners.allocation.timing import TimingState
+from ltlswarm.planners.allocation.instance import Group
+from ltlswarm.planners.allocation.timing import TimingState
 
 
 class Node:

@@ -12,16 +12,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planners.allocation.feasibility import CompletionOracle
-from planners.allocation.instance import Instance
-from planners.allocation.missions import (
+from ltlswarm.planners.allocation.feasibility import CompletionOracle
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.missions import (
     NO_SYNC,
     MissionBank,
     MissionFactory,
     SyncConstraints,
     compile_missions,
 )
-from planners.allocation.timing import (
+from ltlswarm.planners.allocation.timing import (
     ScheduledTask,
     SyncIndex,
     append_step,

@@ -18,10 +18,10 @@ import math
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
 
-from planners.allocation.frontier import Node
+from ltlswarm.planners.allocation.frontier import Node
 
 if TYPE_CHECKING:
-    from planners.allocation.search import Allocator
+    from ltlswarm.planners.allocation.search import Allocator
 
 SHIFT = 3
 """How many places a step may move earlier or later in the trace."""

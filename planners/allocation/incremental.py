@@ -12,8 +12,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
-from planners.allocation.frontier import Frontier, Node
-from planners.allocation.instance import (
+from ltlswarm.planners.allocation.frontier import Frontier, Node
+from ltlswarm.planners.allocation.instance import (
     Group,
     Mission,
     Task,
@@ -23,7 +23,11 @@ from planners.allocation.instance import (
 )
 
 if TYPE_CHECKING:
-    from planners.allocation.missions import MissionAutomatonSet, MissionError, SyncConstraints
+    from ltlswarm.planners.allocation.missions import (
+        MissionAutomatonSet,
+        MissionError,
+        SyncConstraints,
+    )
 
 SEEDS_KEPT = 64
 """Open nodes (besides the incumbent) carried over by an incremental change."""

@@ -20,7 +20,7 @@ other robots are). Every option is optional (see `Options`). Structural errors r
 (`tasks[3].site: ...`). Magnitudes are bounded so that no travel time or schedule can
 overflow: coordinates within +-MAX_COORDINATE metres, durations and `available_at` at most
 MAX_SECONDS, speeds at least MIN_SPEED. A proposition must be a name the LTL parser reads
-as that one proposition (`planners.ltl.parser.is_proposition_name`: not `G`, `true`, or
+as that one proposition (`ltlswarm.planners.ltl.parser.is_proposition_name`: not `G`, `true`, or
 `Fire`, which reads as `F ire`). Semantic trouble (no capable group, unsatisfiable missions) is
 not an error here: the allocator explains it in its result.
 """
@@ -33,7 +33,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from planners.ltl.parser import is_proposition_name
+from ltlswarm.planners.ltl.parser import is_proposition_name
 
 MAX_COORDINATE = 1e7
 """Largest |x| or |y| of a site or position, metres (10,000 km)."""

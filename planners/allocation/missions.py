@@ -1,7 +1,7 @@
 """Missions as the search sees them: automaton sets behind a small typed interface, cached.
 
 The allocator depends only on `MissionAutomatonSet` (a `typing.Protocol`), which the LTL
-engine's `planners.ltl.MissionAutomata` satisfies; tests may pass any object with the same
+engine's `ltlswarm.planners.ltl.MissionAutomata` satisfies; tests may pass any object with the same
 methods. `MissionBank` holds the active missions and memoises the two operations the search
 calls millions of times: advancing every mission's reachable-state set by one letter (eq.
 S12, Q+_k = delta_k(Q_k, omega)) and the distance to acceptance (eq. S10's psi term).
@@ -62,7 +62,7 @@ class MissionError(ValueError):
 
 def ltl_mission(formula: str) -> MissionAutomatonSet:
     """The default factory: planners.ltl's MissionAutomata for one formula."""
-    from planners.ltl import MissionAutomata
+    from ltlswarm.planners.ltl import MissionAutomata
 
     return MissionAutomata.from_formula(formula)
 
@@ -204,7 +204,7 @@ def compile_missions(
 def poset_constraints(missions: Iterable[MissionAutomatonSet]) -> SyncConstraints:
     """Union of the missions' R-poset relations (planners.ltl.rposet; empty where absent)."""
     try:
-        from planners.ltl.rposet import rposet
+        from ltlswarm.planners.ltl.rposet import rposet
     except ImportError:  # an LTL engine without R-posets: no extra synchronisation
         log.debug("allocation.poset_unavailable")
         return SyncConstraints()

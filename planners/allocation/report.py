@@ -6,17 +6,17 @@ from typing import TYPE_CHECKING
 
 import structlog
 
-from planners.allocation.result import (
+from ltlswarm.planners.allocation.result import (
     AllocationResult,
     Explanation,
     GroupPlan,
     MissionVerdict,
     SearchStats,
 )
-from planners.allocation.schedule_lp import solve_schedule_lp
+from ltlswarm.planners.allocation.schedule_lp import solve_schedule_lp
 
 if TYPE_CHECKING:
-    from planners.allocation.search import Allocator
+    from ltlswarm.planners.allocation.search import Allocator
 
 log = structlog.get_logger(__name__)
 

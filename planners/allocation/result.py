@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from planners.allocation.timing import ScheduledTask
+from ltlswarm.planners.allocation.timing import ScheduledTask
 
 
 @dataclass(frozen=True)

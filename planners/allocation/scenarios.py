@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import random
 
-from planners.allocation.instance import Group, Instance, Mission, Options, Task
+from ltlswarm.planners.allocation.instance import Group, Instance, Mission, Options, Task
 
 PATTERNS = (
     "!{b} U {a}",

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 from ortools.linear_solver import pywraplp
 
-from planners.allocation.instance import Group, Task
-from planners.allocation.missions import NO_SYNC, SyncConstraints
-from planners.allocation.timing import ScheduledTask
+from ltlswarm.planners.allocation.instance import Group, Task
+from ltlswarm.planners.allocation.missions import NO_SYNC, SyncConstraints
+from ltlswarm.planners.allocation.timing import ScheduledTask
 
 
 class ScheduleError(RuntimeError):

@@ -60,18 +60,18 @@ from collections.abc import Callable
 
 import structlog
 
-from planners.allocation import explain, report
-from planners.allocation.feasibility import CompletionOracle
-from planners.allocation.frontier import Frontier, Node
-from planners.allocation.improve import improve_incumbent
-from planners.allocation.incremental import IncrementalMixin
-from planners.allocation.instance import (
+from ltlswarm.planners.allocation import explain, report
+from ltlswarm.planners.allocation.feasibility import CompletionOracle
+from ltlswarm.planners.allocation.frontier import Frontier, Node
+from ltlswarm.planners.allocation.improve import improve_incumbent
+from ltlswarm.planners.allocation.incremental import IncrementalMixin
+from ltlswarm.planners.allocation.instance import (
     Group,
     Instance,
     Mission,
     Task,
 )
-from planners.allocation.missions import (
+from ltlswarm.planners.allocation.missions import (
     MissionAutomatonSet,
     MissionBank,
     MissionError,
@@ -80,8 +80,13 @@ from planners.allocation.missions import (
     compile_missions,
     poset_constraints,
 )
-from planners.allocation.result import AllocationResult, Explanation, SearchStats
-from planners.allocation.timing import SyncIndex, append_step, earliest_start, initial_timing
+from ltlswarm.planners.allocation.result import AllocationResult, Explanation, SearchStats
+from ltlswarm.planners.allocation.timing import (
+    SyncIndex,
+    append_step,
+    earliest_start,
+    initial_timing,
+)
 
 log = structlog.get_logger(__name__)
 

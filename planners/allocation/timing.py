@@ -23,8 +23,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from planners.allocation.instance import Group, Task
-from planners.allocation.missions import SyncConstraints
+from ltlswarm.planners.allocation.instance import Group, Task
+from ltlswarm.planners.allocation.missions import SyncConstraints
 
 
 @dataclass(frozen=True)

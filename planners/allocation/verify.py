@@ -7,7 +7,7 @@ skills; each group's tasks sequential with travel time between sites; completion
 order of `result.trace`; the reported makespan is the latest end; with `sync` (the
 R-poset constraints the plan was scheduled under) every later task of a preceded
 proposition starts no earlier, and every later task of an exclusive one starts after the
-end; and the letters of the trace, fed to a fresh `planners.ltl.Monitor` per mission, end
+end; and the letters of the trace, fed to a fresh `ltlswarm.planners.ltl.Monitor` per mission, end
 `satisfied`.
 """
 
@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import itertools
 
-from planners.allocation.instance import Instance
-from planners.allocation.missions import NO_SYNC, SyncConstraints
-from planners.allocation.result import AllocationResult
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.missions import NO_SYNC, SyncConstraints
+from ltlswarm.planners.allocation.result import AllocationResult
 
 TOLERANCE = 1e-6
 
@@ -25,7 +25,7 @@ TOLERANCE = 1e-6
 def plan_problems(instance: Instance, result: AllocationResult,
                   sync: SyncConstraints = NO_SYNC) -> list[str]:
     """Everything wrong with a feasible result's plan (empty list: valid)."""
-    from planners.ltl import MissionAutomata, Monitor
+    from ltlswarm.planners.ltl import MissionAutomata, Monitor
 
     problems: list[str] = []
     tasks = {t.id: t for t in instance.tasks}

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from planners.assignment.checker import check
-from planners.assignment.instance import (
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.instance import (
     Instance,
     InstanceError,
     Result,
@@ -20,7 +20,7 @@ from planners.assignment.instance import (
     Unassigned,
     parse_instance,
 )
-from planners.assignment.rolling import (
+from ltlswarm.planners.assignment.rolling import (
     Decision,
     Recall,
     ResourceMoved,
@@ -38,14 +38,14 @@ from planners.assignment.rolling import (
 
 def solve(instance: Instance, **options: Any) -> Result:
     """CP-SAT assignment (see cpsat_model.solve for the options)."""
-    from planners.assignment.cpsat_model import solve as cpsat_solve
+    from ltlswarm.planners.assignment.cpsat_model import solve as cpsat_solve
 
     return cpsat_solve(instance, **options)
 
 
 def solve_literal(instance: Instance, **options: Any) -> Result:
     """The paper's literal MILP through SCIP (see milp_literal.solve_literal)."""
-    from planners.assignment.milp_literal import solve_literal as milp_solve
+    from ltlswarm.planners.assignment.milp_literal import solve_literal as milp_solve
 
     return milp_solve(instance, **options)
 

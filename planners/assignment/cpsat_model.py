@@ -28,17 +28,17 @@ from dataclasses import dataclass, field, replace
 import structlog
 from ortools.sat.python import cp_model
 
-from planners.assignment.discrete import (
+from ltlswarm.planners.assignment.discrete import (
     Discretised,
     build_result,
     discretise,
     earliest_starts,
     plan_cost,
 )
-from planners.assignment.dispatch_level import add_dispatch_variables, best_dispatch
-from planners.assignment.greedy import earliest_first_schedule, greedy_schedule
-from planners.assignment.instance import Instance, Result
-from planners.assignment.local_search import SearchLimits, improved_schedule
+from ltlswarm.planners.assignment.dispatch_level import add_dispatch_variables, best_dispatch
+from ltlswarm.planners.assignment.greedy import earliest_first_schedule, greedy_schedule
+from ltlswarm.planners.assignment.instance import Instance, Result
+from ltlswarm.planners.assignment.local_search import SearchLimits, improved_schedule
 
 log = structlog.get_logger(__name__)
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planners.assignment.instance import (
+from ltlswarm.planners.assignment.instance import (
     BUDGET_SCALE,
     Instance,
     Result,
@@ -31,7 +31,7 @@ from planners.assignment.instance import (
     to_ticks,
     travel_seconds,
 )
-from planners.assignment.screening import Screened, screen
+from ltlswarm.planners.assignment.screening import Screened, screen
 
 MAX_END_WEIGHT = 100
 """Largest weight of a subtask's end in the third objective level (keeps the combined

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from ortools.sat.python import cp_model
 
-from planners.assignment.discrete import Discretised
+from ltlswarm.planners.assignment.discrete import Discretised
 
 WEIGHT_SCALE = 1000
 

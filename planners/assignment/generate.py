@@ -69,7 +69,7 @@ def realistic_instance(rng: random.Random, *, tasks: int, robots: int, steps: in
                        schemes: int = 1, now: float = 0.0, area: float = 200.0,
                        budget: float | None = None) -> dict[str, Any]:
     """A chemical-plant instance drawn from the shipped domain (tables S2 and S3)."""
-    from planners.subtasks.domain import load_domain
+    from ltlswarm.planners.subtasks.domain import load_domain
 
     domain = load_domain()
     task_types = [f for f in domain.feature_types.values() if f.kind == "task"]

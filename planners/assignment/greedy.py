@@ -10,7 +10,7 @@ the same value with another scheme of one task (the local search constructs them
 
 from __future__ import annotations
 
-from planners.assignment.discrete import Discretised
+from ltlswarm.planners.assignment.discrete import Discretised
 
 
 def greedy_schedule(

@@ -26,8 +26,8 @@ import time as wallclock
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from planners.assignment.discrete import Discretised
-from planners.assignment.greedy import alternatives
+from ltlswarm.planners.assignment.discrete import Discretised
+from ltlswarm.planners.assignment.greedy import alternatives
 
 Plan = tuple[dict[int, tuple[int, ...]], dict[int, int]]  # assignment, start ticks
 

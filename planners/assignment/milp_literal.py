@@ -27,9 +27,14 @@ from typing import Any
 import structlog
 from ortools.linear_solver import pywraplp
 
-from planners.assignment.discrete import Discretised, build_result, discretise, earliest_starts
-from planners.assignment.dispatch_level import unit_weight
-from planners.assignment.instance import Instance, Result
+from ltlswarm.planners.assignment.discrete import (
+    Discretised,
+    build_result,
+    discretise,
+    earliest_starts,
+)
+from ltlswarm.planners.assignment.dispatch_level import unit_weight
+from ltlswarm.planners.assignment.instance import Instance, Result
 
 log = structlog.get_logger(__name__)
 

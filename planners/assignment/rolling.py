@@ -44,7 +44,7 @@ from typing import Any
 
 import structlog
 
-from planners.assignment.instance import (
+from ltlswarm.planners.assignment.instance import (
     MAX_PRIORITY,
     Instance,
     Result,
@@ -53,8 +53,8 @@ from planners.assignment.instance import (
     Subtask,
     parse_instance,
 )
-from planners.assignment.reuse import done_prefix, is_exploration
-from planners.assignment.rolling_events import (
+from ltlswarm.planners.assignment.reuse import done_prefix, is_exploration
+from ltlswarm.planners.assignment.rolling_events import (
     Decision,
     Event,
     Recall,
@@ -108,7 +108,7 @@ class RollingDispatcher:
         """`options`: passed to the solver (cpsat_model.SolverOptions); `aging_s`: a ready
         subtask's priority grows by its own value every `aging_s` seconds it waits (ready:
         its predecessors are done), so far-away work is not put off for ever."""
-        from planners.assignment.cpsat_model import solve
+        from ltlswarm.planners.assignment.cpsat_model import solve
 
         problem = _settings_problem(uncertainty_budget, seconds, horizon, workers, aging_s)
         if problem is not None:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from planners.assignment.instance import ScheduledSubtask
+from ltlswarm.planners.assignment.instance import ScheduledSubtask
 
 
 @dataclass(frozen=True)

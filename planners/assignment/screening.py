@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass
 
-from planners.assignment.instance import Instance, Subtask, budget_units, risk_units
-from planners.ltl.buchi import strongly_connected  # the one iterative Tarjan of planners/
+from ltlswarm.planners.assignment.instance import Instance, Subtask, budget_units, risk_units
+from ltlswarm.planners.ltl.buchi import strongly_connected  # the one iterative Tarjan of planners/
 
 
 @dataclass(frozen=True)

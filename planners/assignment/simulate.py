@@ -12,8 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from planners.assignment.instance import ScheduledSubtask
-from planners.assignment.rolling import (
+from ltlswarm.planners.assignment.instance import ScheduledSubtask
+from ltlswarm.planners.assignment.rolling import (
     Event,
     RollingDispatcher,
     SubtaskCompleted,

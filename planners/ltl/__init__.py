@@ -10,16 +10,16 @@ Public API (the cross-area contract):
 - `holds_on_lasso(formula, prefix, cycle)`: the direct-semantics oracle.
 """
 
-from planners.ltl.buchi import Buchi, Edge
-from planners.ltl.guard import Guard
-from planners.ltl.mission import MissionAutomata, MissionState, decompose
-from planners.ltl.monitor import Monitor, MonitorStatus
-from planners.ltl.parser import LtlSyntaxError, parse
-from planners.ltl.product import ProductTooLarge
-from planners.ltl.rposet import RPoset, rposet
-from planners.ltl.semantics import holds_on_lasso
-from planners.ltl.syntax import Formula
-from planners.ltl.translate import TranslationTooLarge, translate
+from ltlswarm.planners.ltl.buchi import Buchi, Edge
+from ltlswarm.planners.ltl.guard import Guard
+from ltlswarm.planners.ltl.mission import MissionAutomata, MissionState, decompose
+from ltlswarm.planners.ltl.monitor import Monitor, MonitorStatus
+from ltlswarm.planners.ltl.parser import LtlSyntaxError, parse
+from ltlswarm.planners.ltl.product import ProductTooLarge
+from ltlswarm.planners.ltl.rposet import RPoset, rposet
+from ltlswarm.planners.ltl.semantics import holds_on_lasso
+from ltlswarm.planners.ltl.syntax import Formula
+from ltlswarm.planners.ltl.translate import TranslationTooLarge, translate
 
 __all__ = [
     "Buchi",

@@ -16,7 +16,7 @@ from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from planners.ltl.guard import Guard, letter_index
+from ltlswarm.planners.ltl.guard import Guard, letter_index
 
 Letter = frozenset[str]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from planners.ltl.buchi import Buchi
+from ltlswarm.planners.ltl.buchi import Buchi
 
 
 def to_dot(automaton: Buchi, name: str = "buchi") -> str:

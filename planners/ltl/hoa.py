@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import json
 
-from planners.ltl.buchi import Buchi
-from planners.ltl.guard import Guard
+from ltlswarm.planners.ltl.buchi import Buchi
+from ltlswarm.planners.ltl.guard import Guard
 
 
 def _label(guard: Guard) -> str:

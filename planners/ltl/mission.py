@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import structlog
 
-from planners.ltl.buchi import Buchi
-from planners.ltl.parser import parse
-from planners.ltl.product import product_of
-from planners.ltl.syntax import TRUE, And, Formula, Globally
-from planners.ltl.translate import DEFAULT_STATE_LIMIT, translate
+from ltlswarm.planners.ltl.buchi import Buchi
+from ltlswarm.planners.ltl.parser import parse
+from ltlswarm.planners.ltl.product import product_of
+from ltlswarm.planners.ltl.syntax import TRUE, And, Formula, Globally
+from ltlswarm.planners.ltl.translate import DEFAULT_STATE_LIMIT, translate
 
 MissionState = tuple[frozenset[int], ...]
 

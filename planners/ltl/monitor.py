@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal
 
-from planners.ltl.mission import MissionAutomata, MissionState, as_letter
+from ltlswarm.planners.ltl.mission import MissionAutomata, MissionState, as_letter
 
 Status = Literal["satisfied", "pending", "violated"]
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl.syntax import (
     FALSE,
     TRUE,
     And,

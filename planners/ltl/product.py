@@ -12,11 +12,11 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Sequence
 
-from planners.ltl.buchi import Buchi
-from planners.ltl.guard import MAX_VARIABLES, Guard, full_mask, variable_mask
-from planners.ltl.reduce import Transitions, degeneralize, merge_parallel, prune_useless
-from planners.ltl.tableau import EDGES_PER_STATE, MASK_BIT_BUDGET
-from planners.ltl.translate import reduce_state_based
+from ltlswarm.planners.ltl.buchi import Buchi
+from ltlswarm.planners.ltl.guard import MAX_VARIABLES, Guard, full_mask, variable_mask
+from ltlswarm.planners.ltl.reduce import Transitions, degeneralize, merge_parallel, prune_useless
+from ltlswarm.planners.ltl.tableau import EDGES_PER_STATE, MASK_BIT_BUDGET
+from ltlswarm.planners.ltl.translate import reduce_state_based
 
 
 class ProductTooLarge(RuntimeError):

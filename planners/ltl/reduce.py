@@ -17,7 +17,7 @@ from collections import deque
 from collections.abc import Callable, Hashable
 from typing import Any
 
-from planners.ltl.buchi import strongly_connected
+from ltlswarm.planners.ltl.buchi import strongly_connected
 
 Transitions = dict[Any, list[tuple[int, Any, Any]]]  # state -> [(mask, target, tag)]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl.syntax import (
     FALSE,
     TRUE,
     And,

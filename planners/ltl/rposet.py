@@ -46,9 +46,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from planners.ltl.buchi import Buchi
-from planners.ltl.guard import Guard, full_mask, letter_index, variable_mask
-from planners.ltl.mission import MissionAutomata
+from ltlswarm.planners.ltl.buchi import Buchi
+from ltlswarm.planners.ltl.guard import Guard, full_mask, letter_index, variable_mask
+from ltlswarm.planners.ltl.mission import MissionAutomata
 
 if TYPE_CHECKING:
     import networkx as nx

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl.syntax import (
     And,
     Constant,
     Equiv,

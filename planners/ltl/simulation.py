@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable
 
-from planners.ltl.reduce import Transitions, merge_parallel, quotient
+from ltlswarm.planners.ltl.reduce import Transitions, merge_parallel, quotient
 
 
 def _tag_leq(small: Hashable, large: Hashable) -> bool:

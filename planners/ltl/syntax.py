@@ -2,7 +2,7 @@
 
 Every node is a frozen dataclass, so formulas can be dictionary keys and set members
 (the translator keys its states on sets of formulas). `str(formula)` prints a fully
-re-parseable text in the syntax `planners.ltl.parser` reads (Spot/ltl2ba style):
+re-parseable text in the syntax `ltlswarm.planners.ltl.parser` reads (Spot/ltl2ba style):
 `!`, `&`, `|`, `->`, `<->`, `X`, `F`, `G`, `U`, `R`, `W`, `M`, `true`, `false`.
 """
 

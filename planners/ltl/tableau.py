@@ -14,10 +14,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planners.ltl.guard import full_mask, variable_mask
-from planners.ltl.implication import implies, without_implied
-from planners.ltl.syntax import And as AndNode
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl.guard import full_mask, variable_mask
+from ltlswarm.planners.ltl.implication import implies, without_implied
+from ltlswarm.planners.ltl.syntax import And as AndNode
+from ltlswarm.planners.ltl.syntax import (
     Constant,
     Finally,
     Formula,

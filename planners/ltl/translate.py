@@ -1,11 +1,11 @@
 """LTL to state-based Büchi automaton: the pipeline behind `translate`.
 
-1. rewrite: negation normal form and simplification (`planners.ltl.rewrite`);
+1. rewrite: negation normal form and simplification (`ltlswarm.planners.ltl.rewrite`);
 2. on-the-fly tableau to a transition-based generalized Büchi automaton with term
-   subsumption (`planners.ltl.tableau`);
+   subsumption (`ltlswarm.planners.ltl.tableau`);
 3. generalized reductions: drop states that cannot reach an accepting cycle, merge
    bisimilar states;
-4. degeneralize per SCC to a state-based Büchi automaton (`planners.ltl.reduce`);
+4. degeneralize per SCC to a state-based Büchi automaton (`ltlswarm.planners.ltl.reduce`);
 5. state-based reductions again, then renumber states 0..n-1 breadth first.
 
 The result is a `Buchi` (state-based, one acceptance set). A formula whose automaton has
@@ -17,10 +17,10 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Hashable
 
-from planners.ltl.buchi import Buchi, Edge, strongly_connected
-from planners.ltl.guard import MAX_VARIABLES, Guard
-from planners.ltl.parser import parse
-from planners.ltl.reduce import (
+from ltlswarm.planners.ltl.buchi import Buchi, Edge, strongly_connected
+from ltlswarm.planners.ltl.guard import MAX_VARIABLES, Guard
+from ltlswarm.planners.ltl.parser import parse
+from ltlswarm.planners.ltl.reduce import (
     Transitions,
     degeneralize,
     merge_bisimilar,
@@ -28,10 +28,10 @@ from planners.ltl.reduce import (
     prune_useless,
     quotient,
 )
-from planners.ltl.rewrite import normalize
-from planners.ltl.simulation import reduce_by_simulation
-from planners.ltl.syntax import Formula
-from planners.ltl.tableau import TableauLimit, build_tgba
+from ltlswarm.planners.ltl.rewrite import normalize
+from ltlswarm.planners.ltl.simulation import reduce_by_simulation
+from ltlswarm.planners.ltl.syntax import Formula
+from ltlswarm.planners.ltl.tableau import TableauLimit, build_tgba
 
 DEFAULT_STATE_LIMIT = 20000
 SIMULATION_LIMIT = 400  # direct simulation is quadratic; skip it on larger automata
@@ -129,8 +129,8 @@ def renumber(transitions: Transitions, initial: Hashable, accepting: set,
 
 def clear_caches() -> None:
     """Forget memoized rewriting and implication results (for cold-start timings)."""
-    from planners.ltl.implication import has_eventuality, implies
-    from planners.ltl.rewrite import simplify, to_nnf
+    from ltlswarm.planners.ltl.implication import has_eventuality, implies
+    from ltlswarm.planners.ltl.rewrite import simplify, to_nnf
 
     for cached in (to_nnf, simplify, implies, has_eventuality):
         cached.cache_clear()

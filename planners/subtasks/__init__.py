@@ -9,17 +9,17 @@ Public API (see docs/subtasks.md):
     subtasks = to_assignment_subtasks(result.schemes[0], task, context)
 
 `reasoner=None` is the offline reasoner (no LLM); an LLM backend comes from
-`planners.subtasks.backends.make_chat_model(LlmSettings.from_env())`.
+`ltlswarm.planners.subtasks.backends.make_chat_model(LlmSettings.from_env())`.
 """
 
-from planners.subtasks.domain import (
+from ltlswarm.planners.subtasks.domain import (
     DEFAULT_DOMAIN_DIR,
     DomainError,
     build_domain,
     load_domain,
     load_paraphrases,
 )
-from planners.subtasks.domain_model import (
+from ltlswarm.planners.subtasks.domain_model import (
     Domain,
     ExpertScheme,
     ExpertStep,
@@ -31,10 +31,10 @@ from planners.subtasks.domain_model import (
     RobotType,
     Skill,
 )
-from planners.subtasks.generator import SchemeGenerator
-from planners.subtasks.groups import resolve_group
-from planners.subtasks.llm_protocol import ChatModel, LlmBackendError
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks.generator import SchemeGenerator
+from ltlswarm.planners.subtasks.groups import resolve_group
+from ltlswarm.planners.subtasks.llm_protocol import ChatModel, LlmBackendError
+from ltlswarm.planners.subtasks.models import (
     GenerationEvent,
     GenerationResult,
     GroupProfile,
@@ -47,8 +47,8 @@ from planners.subtasks.models import (
     TaskRequest,
     to_assignment_subtasks,
 )
-from planners.subtasks.offline import OFFLINE_REASONER_NAME, OfflineReasoner
-from planners.subtasks.retrieval import (
+from ltlswarm.planners.subtasks.offline import OFFLINE_REASONER_NAME, OfflineReasoner
+from ltlswarm.planners.subtasks.retrieval import (
     DEFAULT_MODEL,
     EmbeddingModelError,
     EmbeddingRetriever,
@@ -56,8 +56,8 @@ from planners.subtasks.retrieval import (
     Retriever,
     load_model,
 )
-from planners.subtasks.similarity import scheme_similarity, set_quality
-from planners.subtasks.validation import validate_answer
+from ltlswarm.planners.subtasks.similarity import scheme_similarity, set_quality
+from ltlswarm.planners.subtasks.validation import validate_answer
 
 __all__ = [
     "DEFAULT_DOMAIN_DIR",

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from planners.subtasks.domain_model import Domain
-from planners.subtasks.retrieval import DEFAULT_MODEL, KeywordRetriever, resolve_model_path
+from ltlswarm.planners.subtasks.domain_model import Domain
+from ltlswarm.planners.subtasks.retrieval import DEFAULT_MODEL, KeywordRetriever, resolve_model_path
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from planners.subtasks.domain_model import (
+from ltlswarm.planners.subtasks.domain_model import (
     Domain,
     ExpertScheme,
     ExpertStep,

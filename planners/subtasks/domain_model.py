@@ -1,6 +1,6 @@
 """Typed domain data: skills, robot types, feature types, resources, plans, expert schemes.
 
-Everything here is immutable and built by `planners.subtasks.domain.load_domain`. Names
+Everything here is immutable and built by `ltlswarm.planners.subtasks.domain.load_domain`. Names
 are canonical (the paper's table S2 skill names, table S3 feature names); `Domain` resolves
 the aliases that other sources use (`inspect` -> `inspection`) through its lookup methods.
 """

@@ -28,15 +28,15 @@ from typing import Any
 
 import structlog
 
-from planners.subtasks import prompts
-from planners.subtasks.domain_model import Domain, PlanEntry
-from planners.subtasks.llm_protocol import (
+from ltlswarm.planners.subtasks import prompts
+from ltlswarm.planners.subtasks.domain_model import Domain, PlanEntry
+from ltlswarm.planners.subtasks.llm_protocol import (
     ChatModel,
     LlmBackendError,
     MalformedAnswer,
     parse_json_answer,
 )
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks.models import (
     GenerationEvent,
     GenerationResult,
     GroupProfile,
@@ -44,9 +44,9 @@ from planners.subtasks.models import (
     RetrievalHit,
     TaskRequest,
 )
-from planners.subtasks.offline import OfflineReasoner
-from planners.subtasks.retrieval import EmbeddingModelError, KeywordRetriever, Retriever
-from planners.subtasks.validation import AnswerCheck, Origin, validate_answer
+from ltlswarm.planners.subtasks.offline import OfflineReasoner
+from ltlswarm.planners.subtasks.retrieval import EmbeddingModelError, KeywordRetriever, Retriever
+from ltlswarm.planners.subtasks.validation import AnswerCheck, Origin, validate_answer
 
 Offload = Callable[..., Awaitable[Any]]
 _log = structlog.get_logger(__name__)
@@ -95,13 +95,13 @@ class SchemeGenerator:
     async def generate_async(self, task: TaskRequest, group: GroupProfile,
                              context: PerceptionContext | None = None) -> GenerationResult:
         """Generate inside an event loop; retrieval runs in a worker thread."""
-        from planners.subtasks.backends.aio import run_in_thread
+        from ltlswarm.planners.subtasks.backends.aio import run_in_thread
 
         return await self._run(task, group, context or PerceptionContext(), run_in_thread,
                                self._with_budget)
 
     async def _with_budget(self, run: _Run) -> AnswerCheck | None:
-        from planners.subtasks.backends.aio import within
+        from ltlswarm.planners.subtasks.backends.aio import within
 
         try:
             return await within(self._llm(run), self.llm_budget_s, "the LLM path")

@@ -14,9 +14,9 @@ import json
 import tomllib
 from pathlib import Path
 
-from planners.subtasks.domain import DomainError, parse_group
-from planners.subtasks.domain_model import Domain
-from planners.subtasks.models import GroupProfile
+from ltlswarm.planners.subtasks.domain import DomainError, parse_group
+from ltlswarm.planners.subtasks.domain_model import Domain
+from ltlswarm.planners.subtasks.models import GroupProfile
 
 
 def resolve_group(spec: str, domain: Domain) -> GroupProfile:

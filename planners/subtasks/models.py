@@ -3,7 +3,7 @@
 A `Scheme` is the paper's layered DAG G_ω = (S_ω, D_ω, L_ω): steps (skill, resource, robot
 count, duration and success estimates) with `depends_on` edges; exploration steps inserted
 for missing resources carry candidate locations (the paper's (σ_r^exp, ℓ_r)). Only the
-validator (`planners.subtasks.validation`) builds schemes, so every `Scheme` that exists
+validator (`ltlswarm.planners.subtasks.validation`) builds schemes, so every `Scheme` that exists
 has passed validation.
 """
 
@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from planners.subtasks.domain_model import Domain, GroupSpec
+from ltlswarm.planners.subtasks.domain_model import Domain, GroupSpec
 
 Location = tuple[float, float]
 

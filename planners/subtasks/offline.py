@@ -1,6 +1,6 @@
 """The offline reasoner: schemes from the retrieved plan text and the skill vocabulary, no LLM.
 
-It reads the plan with `planners.subtasks.plan_text.read_plan` (alternatives become
+It reads the plan with `ltlswarm.planners.subtasks.plan_text.read_plan` (alternatives become
 separate schemes), chains each variant's actions in plan order (a concurrent action,
 e.g. "throughout, monitor", waits only for the first action) and hands the result to the
 validator like any other answer. If the text yields no action at all, it falls back to
@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from planners.subtasks.domain_model import Domain, PlanEntry
-from planners.subtasks.plan_text import Action, read_plan
+from ltlswarm.planners.subtasks.domain_model import Domain, PlanEntry
+from ltlswarm.planners.subtasks.plan_text import Action, read_plan
 
 OFFLINE_REASONER_NAME = "offline-plan-reader (no LLM)"
 NO_LLM_NOTE = "generated without an LLM by the offline plan reader"

@@ -23,7 +23,7 @@ import itertools
 import re
 from dataclasses import dataclass
 
-from planners.subtasks.domain_model import Domain
+from ltlswarm.planners.subtasks.domain_model import Domain
 
 _GOAL_CLAUSE = re.compile(
     r"\b(?:until|thereby|to ensure|ensuring|to prevent|to avoid|to minimi[sz]e|so that|"

@@ -14,9 +14,9 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
-from planners.subtasks.domain_model import Domain
-from planners.subtasks.models import GroupProfile, PerceptionContext, TaskRequest
-from planners.subtasks.validation import MAX_SCHEMES
+from ltlswarm.planners.subtasks.domain_model import Domain
+from ltlswarm.planners.subtasks.models import GroupProfile, PerceptionContext, TaskRequest
+from ltlswarm.planners.subtasks.validation import MAX_SCHEMES
 
 Message = dict[str, str]
 

@@ -25,8 +25,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from planners.subtasks.domain_model import Domain
-from planners.subtasks.models import GroupProfile, PerceptionContext, Scheme, Step, TaskRequest
+from ltlswarm.planners.subtasks.domain_model import Domain
+from ltlswarm.planners.subtasks.models import (
+    GroupProfile,
+    PerceptionContext,
+    Scheme,
+    Step,
+    TaskRequest,
+)
 
 MAX_SCHEMES = 3
 MAX_STEPS = 16

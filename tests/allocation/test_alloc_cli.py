@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tools.cli import main
+from ltlswarm.tools.cli import main
 
 INSTANCE = {
     "missions": [{"id": "order", "formula": "!b U a"}, {"id": "all", "formula": "F a & F b"}],

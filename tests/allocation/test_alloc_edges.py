@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from alloc_helpers import group, instance, task
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
 
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from helpers.alloc_helpers import group, instance, task
 
 
 def test_no_tasks_and_a_mission_already_satisfied() -> None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from alloc_helpers import group, instance, task
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.result import Explanation
+from ltlswarm.planners.allocation.search import Allocator
 
-from planners.allocation.instance import Instance
-from planners.allocation.result import Explanation
-from planners.allocation.search import Allocator
+from helpers.alloc_helpers import group, instance, task
 
 
 def _explain(inst: Instance) -> tuple[Explanation, ...]:
@@ -76,8 +76,8 @@ def test_only_an_order_problem_with_counts() -> None:
 
 def test_formula_too_large_to_translate_is_named() -> None:
     """An automaton that exceeds the translator's limit is a bad_formula, not a crash."""
-    from planners.allocation.missions import MissionAutomatonSet, ltl_mission
-    from planners.allocation.search import Allocator as _Allocator
+    from ltlswarm.planners.allocation.missions import MissionAutomatonSet, ltl_mission
+    from ltlswarm.planners.allocation.search import Allocator as _Allocator
 
     def limited(formula: str) -> MissionAutomatonSet:
         if "huge" in formula:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import random
 
-from alloc_helpers import group, instance, task
+from ltlswarm.planners.allocation.exhaustive import exhaustive_optimum
+from ltlswarm.planners.allocation.instance import Instance, Mission
+from ltlswarm.planners.allocation.scenarios import paper_instance, random_small_instance
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
 
-from planners.allocation.exhaustive import exhaustive_optimum
-from planners.allocation.instance import Instance, Mission
-from planners.allocation.scenarios import paper_instance, random_small_instance
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from helpers.alloc_helpers import group, instance, task
 
 
 def _base() -> Instance:

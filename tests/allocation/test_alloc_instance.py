@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from planners.allocation.instance import InstanceError, instance_from_data, load_instance
+from ltlswarm.planners.allocation.instance import InstanceError, instance_from_data, load_instance
 
 GOOD = {
     "missions": [{"id": "m1", "formula": "F a"}],

@@ -14,14 +14,14 @@ from dataclasses import replace
 
 import pytest
 
-from planners.allocation.exhaustive import OracleAnswer, exhaustive_optimum
-from planners.allocation.greedy import GreedyPlan, greedy_allocation
-from planners.allocation.instance import Instance
-from planners.allocation.missions import SyncConstraints
-from planners.allocation.result import AllocationResult
-from planners.allocation.scenarios import random_small_instance
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from ltlswarm.planners.allocation.exhaustive import OracleAnswer, exhaustive_optimum
+from ltlswarm.planners.allocation.greedy import GreedyPlan, greedy_allocation
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.missions import SyncConstraints
+from ltlswarm.planners.allocation.result import AllocationResult
+from ltlswarm.planners.allocation.scenarios import random_small_instance
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
 
 SEEDS = range(160)
 Run = tuple[Instance, AllocationResult, OracleAnswer, GreedyPlan, SyncConstraints]

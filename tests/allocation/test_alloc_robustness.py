@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import json
 
-from alloc_helpers import group, instance, task
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.allocation.greedy import greedy_allocation
-from planners.allocation.improve import improve_incumbent
-from planners.allocation.instance import InstanceError, instance_from_data
-from planners.allocation.scenarios import paper_instance
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from ltlswarm.planners.allocation.greedy import greedy_allocation
+from ltlswarm.planners.allocation.improve import improve_incumbent
+from ltlswarm.planners.allocation.instance import InstanceError, instance_from_data
+from ltlswarm.planners.allocation.scenarios import paper_instance
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
+
+from helpers.alloc_helpers import group, instance, task
 
 json_values = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5),
@@ -110,8 +111,8 @@ def test_deterministic_for_a_seed() -> None:
 
 def test_completion_oracle_handles_thousands_of_tasks() -> None:
     """The completion oracle is iterative: 3000 remaining letters hit no recursion limit."""
-    from planners.allocation.feasibility import CompletionOracle
-    from planners.allocation.missions import MissionBank, ltl_mission
+    from ltlswarm.planners.allocation.feasibility import CompletionOracle
+    from ltlswarm.planners.allocation.missions import MissionBank, ltl_mission
 
     bank = MissionBank([("m", ltl_mission("G(a -> F b) & F a"))])
     oracle = CompletionOracle(bank, ["a", "b"])

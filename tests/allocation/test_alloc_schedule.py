@@ -5,11 +5,12 @@ from __future__ import annotations
 import random
 
 import pytest
-from alloc_helpers import group, task
 
-from planners.allocation.missions import SyncConstraints
-from planners.allocation.schedule_lp import solve_schedule_lp
-from planners.allocation.timing import earliest_schedule
+from ltlswarm.planners.allocation.missions import SyncConstraints
+from ltlswarm.planners.allocation.schedule_lp import solve_schedule_lp
+from ltlswarm.planners.allocation.timing import earliest_schedule
+
+from helpers.alloc_helpers import group, task
 
 
 def test_hand_computed_schedule() -> None:

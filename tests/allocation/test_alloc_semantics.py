@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from alloc_helpers import group, instance, task
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.result import AllocationResult
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
 
-from planners.allocation.instance import Instance
-from planners.allocation.result import AllocationResult
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from helpers.alloc_helpers import group, instance, task
 
 
 def _solve(inst: Instance) -> AllocationResult:

@@ -5,13 +5,14 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
-from alloc_helpers import group, instance, task
 
-from planners.allocation.instance import Instance
-from planners.allocation.missions import SyncConstraints
-from planners.allocation.result import AllocationResult
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from ltlswarm.planners.allocation.instance import Instance
+from ltlswarm.planners.allocation.missions import SyncConstraints
+from ltlswarm.planners.allocation.result import AllocationResult
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
+
+from helpers.alloc_helpers import group, instance, task
 
 
 @pytest.fixture(scope="module")

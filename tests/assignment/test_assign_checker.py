@@ -7,9 +7,10 @@ from collections.abc import Callable
 from typing import Any
 
 import pytest
-from assign_helpers import instance, robot, solve_checked, subtask
 
-from planners.assignment.checker import check
+from ltlswarm.planners.assignment.checker import check
+
+from helpers.assign_helpers import instance, robot, solve_checked, subtask
 
 RAW = instance(
     [robot("a", ["x", "y"], 0, 0), robot("b", ["x"], 5, 0), robot("c", ["y"], 0, 5)],

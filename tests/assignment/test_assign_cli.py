@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 
 import pytest
-from assign_helpers import instance, robot, subtask
 
-from planners.assignment.checker import check
-from tools.cli import main
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.tools.cli import main
+
+from helpers.assign_helpers import instance, robot, subtask
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "configs" / "assignment" / "example_3x5.json"
 

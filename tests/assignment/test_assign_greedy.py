@@ -6,12 +6,12 @@ import random
 
 import pytest
 
-from planners.assignment.checker import check
-from planners.assignment.discrete import build_result, discretise
-from planners.assignment.dispatch_level import best_dispatch
-from planners.assignment.generate import realistic_instance, small_instance
-from planners.assignment.greedy import earliest_first_schedule, greedy_schedule
-from planners.assignment.instance import parse_instance
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.discrete import build_result, discretise
+from ltlswarm.planners.assignment.dispatch_level import best_dispatch
+from ltlswarm.planners.assignment.generate import realistic_instance, small_instance
+from ltlswarm.planners.assignment.greedy import earliest_first_schedule, greedy_schedule
+from ltlswarm.planners.assignment.instance import parse_instance
 
 
 @pytest.mark.parametrize("seed", range(30))

@@ -6,11 +6,12 @@ import copy
 from typing import Any
 
 import pytest
-from assign_helpers import instance, robot, solve_checked, subtask
 
-from planners.assignment.checker import check
-from planners.assignment.instance import InstanceError, parse_instance
-from planners.assignment.milp_literal import solve_literal
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.instance import InstanceError, parse_instance
+from ltlswarm.planners.assignment.milp_literal import solve_literal
+
+from helpers.assign_helpers import instance, robot, solve_checked, subtask
 
 GOOD = instance([robot("a", ["x"], available=3.0)],
                 [subtask("s", "x", task="t", scheme="A", priority=2.0, release=1.0)], time=1.0)

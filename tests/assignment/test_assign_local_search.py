@@ -7,19 +7,19 @@ import random
 
 import pytest
 
-from planners.assignment.checker import check
-from planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
-from planners.assignment.discrete import Discretised, build_result, discretise, plan_cost
-from planners.assignment.dispatch_level import best_dispatch
-from planners.assignment.exhaustive import solve_exhaustive
-from planners.assignment.generate import realistic_instance, small_instance
-from planners.assignment.greedy import (
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
+from ltlswarm.planners.assignment.discrete import Discretised, build_result, discretise, plan_cost
+from ltlswarm.planners.assignment.dispatch_level import best_dispatch
+from ltlswarm.planners.assignment.exhaustive import solve_exhaustive
+from ltlswarm.planners.assignment.generate import realistic_instance, small_instance
+from ltlswarm.planners.assignment.greedy import (
     alternatives,
     earliest_first_schedule,
     greedy_schedule,
 )
-from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
-from planners.assignment.local_search import SearchLimits, improved_schedule
+from ltlswarm.planners.assignment.instance import TICKS_PER_SECOND, parse_instance
+from ltlswarm.planners.assignment.local_search import SearchLimits, improved_schedule
 
 LIMITS = SearchLimits(evaluations=1500, seconds=5.0)
 

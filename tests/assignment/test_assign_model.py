@@ -5,12 +5,13 @@ from __future__ import annotations
 import random
 
 import pytest
-from assign_helpers import by_subtask, instance, reasons, robot, solve_checked, subtask
 
-from planners.assignment.cpsat_model import solve
-from planners.assignment.exhaustive import solve_exhaustive
-from planners.assignment.generate import realistic_instance
-from planners.assignment.instance import parse_instance
+from ltlswarm.planners.assignment.cpsat_model import solve
+from ltlswarm.planners.assignment.exhaustive import solve_exhaustive
+from ltlswarm.planners.assignment.generate import realistic_instance
+from ltlswarm.planners.assignment.instance import parse_instance
+
+from helpers.assign_helpers import by_subtask, instance, reasons, robot, solve_checked, subtask
 
 
 def test_multi_robot_subtask_starts_when_the_last_robot_arrives() -> None:
@@ -199,7 +200,7 @@ def test_left_out_dependant_of_an_unchosen_scheme_says_so() -> None:
 
 def test_oversized_instances_get_the_list_schedule_within_the_bound(monkeypatch) -> None:
     """Above the size guard the solver answers with a valid list schedule, unproven."""
-    from planners.assignment import cpsat_model
+    from ltlswarm.planners.assignment import cpsat_model
 
     monkeypatch.setattr(cpsat_model, "MAX_ROBOT_PAIRS", 5)
     raw = realistic_instance(random.Random(3), tasks=3, robots=5, steps=4)

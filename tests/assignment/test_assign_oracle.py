@@ -6,14 +6,15 @@ import math
 import random
 
 import pytest
-from assign_helpers import dispatched_value, solve_checked
 
-from planners.assignment.checker import check
-from planners.assignment.cpsat_model import SolverOptions, solve
-from planners.assignment.exhaustive import solve_exhaustive
-from planners.assignment.generate import small_instance
-from planners.assignment.instance import TICKS_PER_SECOND, parse_instance
-from planners.assignment.milp_literal import solve_literal
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.cpsat_model import SolverOptions, solve
+from ltlswarm.planners.assignment.exhaustive import solve_exhaustive
+from ltlswarm.planners.assignment.generate import small_instance
+from ltlswarm.planners.assignment.instance import TICKS_PER_SECOND, parse_instance
+from ltlswarm.planners.assignment.milp_literal import solve_literal
+
+from helpers.assign_helpers import dispatched_value, solve_checked
 
 
 def _weighted_ends(raw: dict, result: dict) -> int:

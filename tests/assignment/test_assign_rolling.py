@@ -6,12 +6,11 @@ import random
 from typing import Any
 
 import pytest
-from assign_helpers import robot, rolling_dispatcher, subtask
 
-from planners.assignment.checker import check
-from planners.assignment.cpsat_model import solve
-from planners.assignment.generate import realistic_instance
-from planners.assignment.rolling import (
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.cpsat_model import solve
+from ltlswarm.planners.assignment.generate import realistic_instance
+from ltlswarm.planners.assignment.rolling import (
     Recall,
     ResourceMoved,
     RobotFailed,
@@ -22,7 +21,9 @@ from planners.assignment.rolling import (
     TaskAdded,
     Tick,
 )
-from planners.assignment.simulate import run
+from ltlswarm.planners.assignment.simulate import run
+
+from helpers.assign_helpers import robot, rolling_dispatcher, subtask
 
 
 def _trace_is_valid(robots, arrivals, trace, dropped=()) -> None:
@@ -215,7 +216,7 @@ def test_bad_events_are_rejected_with_the_name() -> None:
 
 def test_blocked_names_abandoned_and_unknown_predecessors() -> None:
     """Subtasks behind an abandoned or a never-seen predecessor are listed with the reason."""
-    from planners.assignment.rolling import SubtaskFailed
+    from ltlswarm.planners.assignment.rolling import SubtaskFailed
 
     dispatcher = rolling_dispatcher([robot("a", ["x"])])
     (first,) = dispatcher.update(TaskAdded(0.0, (

@@ -7,14 +7,13 @@ import random
 from typing import Any
 
 import pytest
-from assign_helpers import dispatched_value, robot, rolling_dispatcher, subtask
 
-from planners.assignment.checker import check
-from planners.assignment.cpsat_model import SolverOptions, solve
-from planners.assignment.exhaustive import solve_exhaustive
-from planners.assignment.generate import realistic_instance, small_instance
-from planners.assignment.instance import TICKS_PER_SECOND, Instance, Result
-from planners.assignment.rolling import (
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.cpsat_model import SolverOptions, solve
+from ltlswarm.planners.assignment.exhaustive import solve_exhaustive
+from ltlswarm.planners.assignment.generate import realistic_instance, small_instance
+from ltlswarm.planners.assignment.instance import TICKS_PER_SECOND, Instance, Result
+from ltlswarm.planners.assignment.rolling import (
     RollingDispatcher,
     RollingError,
     ScheduledSubtask,
@@ -24,7 +23,9 @@ from planners.assignment.rolling import (
     Tick,
     Withdrawal,
 )
-from planners.assignment.simulate import run
+from ltlswarm.planners.assignment.simulate import run
+
+from helpers.assign_helpers import dispatched_value, robot, rolling_dispatcher, subtask
 
 
 def _two_tasks() -> list[dict[str, Any]]:

@@ -7,8 +7,8 @@ import random
 import networkx as nx
 import pytest
 
-from planners.assignment.instance import Subtask
-from planners.assignment.screening import find_cycles
+from ltlswarm.planners.assignment.instance import Subtask
+from ltlswarm.planners.assignment.screening import find_cycles
 
 
 def _subtask(sid: str, after: list[str]) -> Subtask:

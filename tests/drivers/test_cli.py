@@ -10,8 +10,9 @@ from collections.abc import Iterator
 import pytest
 import structlog
 
-from tests.drivers.conftest import REPO, free_instances, start_sitl_process
-from tools.cli import main
+from ltlswarm.tools.cli import main
+
+from helpers.sitl import REPO, free_instances, start_sitl_process
 
 
 @pytest.fixture(autouse=True)
@@ -57,8 +58,8 @@ def test_southern_home_as_documented_parses() -> None:
     """The docs' `--home=-35.3632,149.1652,584` (a leading minus) parses to that point."""
     import argparse
 
-    from drivers.geo import parse_geo
-    from tools.sitl_cmd import add_arguments
+    from ltlswarm.drivers.geo import parse_geo
+    from ltlswarm.tools.sitl_cmd import add_arguments
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)
@@ -75,7 +76,7 @@ def test_simulator_processes_stop_cleanly_on_signal(signum: int, sitl_processes:
     sitl = start_sitl_process("copter", instance)
     sitl_processes.append(sitl)
     quadruped = subprocess.Popen(
-        [sys.executable, "-m", "tools.cli", "quadruped-sim", "--port", "0"],
+        [sys.executable, "-m", "ltlswarm.tools.cli", "quadruped-sim", "--port", "0"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     sitl_processes.append(quadruped)
     assert quadruped.stdout is not None

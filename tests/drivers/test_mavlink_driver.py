@@ -9,20 +9,13 @@ import time
 
 import pytest
 
-from drivers.base import Health, OutcomeStatus, Site
-from drivers.mavlink_driver import MavlinkDriver
-from drivers.sitl.server import SitlServer, instance_port
-from tests.drivers.conftest import free_instances, start_sitl_process
+from ltlswarm.drivers.base import Health, OutcomeStatus, Site
+from ltlswarm.drivers.mavlink_driver import MavlinkDriver
+from ltlswarm.drivers.sitl.server import SitlServer, instance_port
+
+from helpers.sitl import connected, free_instances, start_sitl_process
 
 SPEEDUP = 10.0
-
-
-async def connected(server: SitlServer, vehicle_type: str = "copter", **options) -> MavlinkDriver:
-    driver = MavlinkDriver(f"{vehicle_type}-{server.port}", f"tcp:127.0.0.1:{server.port}",
-                           vehicle_type=vehicle_type, time_scale=server.speedup, **options)
-    outcome = await driver.connect()
-    assert outcome.ok, outcome
-    return driver
 
 
 def true_distance(server: SitlServer, driver: MavlinkDriver, site: Site) -> float:

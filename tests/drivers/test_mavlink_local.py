@@ -11,10 +11,10 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from structlog.testing import capture_logs
 
-from drivers.base import OutcomeStatus, Site
-from drivers.geo import displacement, offset
-from drivers.mavlink_driver import MavlinkDriver
-from drivers.sitl.server import DEFAULT_HOME, SitlServer
+from ltlswarm.drivers.base import OutcomeStatus, Site
+from ltlswarm.drivers.geo import displacement, offset
+from ltlswarm.drivers.mavlink_driver import MavlinkDriver
+from ltlswarm.drivers.sitl.server import DEFAULT_HOME, SitlServer
 
 SPEEDUP = 10.0
 

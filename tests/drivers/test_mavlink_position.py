@@ -8,9 +8,9 @@ import random
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.base import Site
-from drivers.geo import GeoPoint, displacement, offset
-from drivers.mavlink_position import PositionTracker
+from ltlswarm.drivers.base import Site
+from ltlswarm.drivers.geo import GeoPoint, displacement, offset
+from ltlswarm.drivers.mavlink_position import PositionTracker
 
 HOME = GeoPoint(-35.363261, 149.165230, 584.0)
 
@@ -144,8 +144,8 @@ def test_stale_after_must_be_positive() -> None:
 def test_config_keys_for_local_position() -> None:
     """make_driver takes local_origin (any origin form) and position_timeout; a bad timeout
     is an error naming it."""
-    from drivers.config import make_driver
-    from drivers.mavlink_driver import MavlinkDriver
+    from ltlswarm.drivers.config import make_driver
+    from ltlswarm.drivers.mavlink_driver import MavlinkDriver
 
     driver = make_driver({"id": "indoor", "driver": "mavlink", "connection": "tcp:127.0.0.1:5760",
                           "local_origin": "-35.36,149.16,580", "position_timeout": 1.5})

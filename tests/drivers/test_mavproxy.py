@@ -14,8 +14,9 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
-from drivers.sitl.server import instance_port
-from tests.drivers.conftest import free_instances, start_sitl_process
+from ltlswarm.drivers.sitl.server import instance_port
+
+from helpers.sitl import free_instances, start_sitl_process
 
 MAVPROXY = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "mavproxy.py"
 

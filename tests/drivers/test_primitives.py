@@ -8,16 +8,17 @@ from typing import Any
 
 import pytest
 
-from drivers.base import Health, OutcomeStatus, Site
-from drivers.config import make_driver
-from drivers.kinematic import KinematicDriver
-from drivers.mavlink_driver import MavlinkDriver
-from drivers.primitives import SkillRefused, execute_plan, perform_skill, plan_skill
-from drivers.quadruped.driver import QuadrupedDriver
-from drivers.quadruped.server import QuadrupedServer
-from drivers.sitl.server import SitlServer
-from planners.subtasks.domain import load_domain
-from tests.paper_tables import TABLE_S2
+from ltlswarm.drivers.base import Health, OutcomeStatus, Site
+from ltlswarm.drivers.config import make_driver
+from ltlswarm.drivers.kinematic import KinematicDriver
+from ltlswarm.drivers.mavlink_driver import MavlinkDriver
+from ltlswarm.drivers.primitives import SkillRefused, execute_plan, perform_skill, plan_skill
+from ltlswarm.drivers.quadruped.driver import QuadrupedDriver
+from ltlswarm.drivers.quadruped.server import QuadrupedServer
+from ltlswarm.drivers.sitl.server import SitlServer
+from ltlswarm.planners.subtasks.domain import load_domain
+
+from helpers.paper_tables import TABLE_S2
 
 ALL_SKILLS = set().union(*TABLE_S2.values())
 
@@ -199,7 +200,7 @@ def test_make_driver_from_config_dicts() -> None:
 
 async def test_simulated_fleet_of_every_robot_type() -> None:
     """start_fleet: one simulator per robot type, drivers from its configs, all reach sites."""
-    from drivers.fleet import start_fleet
+    from ltlswarm.drivers.fleet import start_fleet
 
     robots: list[dict[str, Any]] = [{"id": f"{kind}1", "type": kind, "x": 5.0 * i,
                                      "y": -3.0 * i} for i, kind in enumerate(TABLE_S2)]

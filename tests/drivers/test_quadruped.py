@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.base import OutcomeStatus, Site
-from drivers.quadruped.codec import (
+from ltlswarm.drivers.base import OutcomeStatus, Site
+from ltlswarm.drivers.quadruped.codec import (
     MAX_FRAME,
     FrameDecoder,
     FrameTooLarge,
@@ -24,9 +24,9 @@ from drivers.quadruped.codec import (
     encode_frame,
     parse_request,
 )
-from drivers.quadruped.driver import QuadrupedDriver
-from drivers.quadruped.robot import QuadrupedRobot, Refused
-from drivers.quadruped.server import QuadrupedServer
+from ltlswarm.drivers.quadruped.driver import QuadrupedDriver
+from ltlswarm.drivers.quadruped.robot import QuadrupedRobot, Refused
+from ltlswarm.drivers.quadruped.server import QuadrupedServer
 
 
 class BridgeClient:
@@ -234,7 +234,7 @@ async def test_driver_goto_over_the_bridge(quadruped: QuadrupedServer) -> None:
 async def test_configured_speed_limit_is_used_by_robot_and_driver() -> None:
     """A faster robot (--max-speed 4.5, driver max_speed 4.5) walks a straight leg at about
     4.5 m/s of simulated time; the table S2 default caps it at 2 m/s."""
-    from drivers.config import make_driver
+    from ltlswarm.drivers.config import make_driver
 
     times = {}
     for top in (2.0, 4.5):
@@ -254,7 +254,7 @@ async def test_configured_speed_limit_is_used_by_robot_and_driver() -> None:
 
 def test_driver_config_refuses_a_bad_speed_limit() -> None:
     """make_driver names a non-positive quadruped max_speed."""
-    from drivers.config import make_driver
+    from ltlswarm.drivers.config import make_driver
 
     with pytest.raises(ValueError, match="max_speed must be positive"):
         make_driver({"id": "dog", "driver": "quadruped", "max_speed": -1})

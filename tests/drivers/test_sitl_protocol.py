@@ -12,8 +12,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from drivers.geo import offset
-from drivers.sitl.server import SitlServer
+from ltlswarm.drivers.geo import offset
+from ltlswarm.drivers.sitl.server import SitlServer
 
 
 class Client:

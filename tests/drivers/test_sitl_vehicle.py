@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from drivers.geo import GeoPoint, displacement, offset
-from drivers.sitl.vehicle import (
+from ltlswarm.drivers.geo import GeoPoint, displacement, offset
+from ltlswarm.drivers.sitl.vehicle import (
     NAV_TAKEOFF,
     NAV_WAYPOINT,
     Battery,

@@ -7,11 +7,12 @@ import asyncio
 
 import pytest
 
-from drivers.base import OutcomeStatus, Site, wait_for
-from drivers.quadruped.driver import QuadrupedDriver
-from drivers.quadruped.server import QuadrupedServer
-from drivers.sitl.server import SitlServer
-from tests.drivers.test_mavlink_driver import connected
+from ltlswarm.drivers.base import OutcomeStatus, Site, wait_for
+from ltlswarm.drivers.quadruped.driver import QuadrupedDriver
+from ltlswarm.drivers.quadruped.server import QuadrupedServer
+from ltlswarm.drivers.sitl.server import SitlServer
+
+from helpers.sitl import connected
 
 
 async def test_wait_for_raises_a_cancel_that_came_with_the_result() -> None:

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from planners.ltl.examples import S1, S1_TASKS
-from tools.cli import main
-from tools.ltl_cmd import parse_word
+from ltlswarm.planners.ltl.examples import S1, S1_TASKS
+from ltlswarm.tools.cli import main
+from ltlswarm.tools.ltl_cmd import parse_word
 
 
 def test_translate_hoa_prints_one_automaton_per_conjunct(capsys: pytest.CaptureFixture[str]
@@ -108,8 +108,8 @@ def test_bench_ltl_runs_at_a_small_size(tmp_path: Path, capsys: pytest.CaptureFi
 def test_bench_ltl_without_lbt_exits_2(monkeypatch: pytest.MonkeyPatch,
                                        capsys: pytest.CaptureFixture[str]) -> None:
     """No lbt binary: a one-line reason and exit 2, not a traceback."""
-    import tools.bench.ltl as bench
-    from tools.lbt_oracle import run_lbt
+    import ltlswarm.tools.bench.ltl as bench
+    from ltlswarm.tools.lbt_oracle import run_lbt
 
     monkeypatch.setattr(bench, "run_lbt",
                         lambda formula, **kw: run_lbt(formula, binary="/nonexistent/lbt"))

@@ -8,7 +8,7 @@ import random
 
 import pytest
 
-from planners.ltl import (
+from ltlswarm.planners.ltl import (
     MissionAutomata,
     ProductTooLarge,
     TranslationTooLarge,
@@ -17,9 +17,10 @@ from planners.ltl import (
     parse,
     translate,
 )
-from planners.ltl.examples import S1, S1_TASKS
-from planners.ltl.syntax import conjunction
-from tests.ltl.formulas import random_formula, random_lasso
+from ltlswarm.planners.ltl.examples import S1, S1_TASKS
+from ltlswarm.planners.ltl.syntax import conjunction
+
+from helpers.formulas import random_formula, random_lasso
 
 
 def test_decompose_splits_top_level_and_globally_conjunctions() -> None:

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from planners.ltl import MissionAutomata, Monitor
-from planners.ltl.examples import S1
+from ltlswarm.planners.ltl import MissionAutomata, Monitor
+from ltlswarm.planners.ltl.examples import S1
 
 
 @pytest.fixture(scope="module")

@@ -5,11 +5,12 @@ from __future__ import annotations
 import random
 import re
 
-from planners.ltl import holds_on_lasso, parse, translate
-from planners.ltl.buchi import lasso_accepts
-from planners.ltl.dot import to_dot
-from planners.ltl.hoa import to_hoa
-from tests.ltl.formulas import random_formulas, random_lasso
+from ltlswarm.planners.ltl import holds_on_lasso, parse, translate
+from ltlswarm.planners.ltl.buchi import lasso_accepts
+from ltlswarm.planners.ltl.dot import to_dot
+from ltlswarm.planners.ltl.hoa import to_hoa
+
+from helpers.formulas import random_formulas, random_lasso
 
 
 def _read_hoa(text: str) -> tuple[list[str], list[int], set[int], dict[int, list[tuple[str, int]]]]:

@@ -6,9 +6,9 @@ import random
 
 import pytest
 
-from planners.ltl import LtlSyntaxError, parse
-from planners.ltl.parser import is_proposition_name
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl import LtlSyntaxError, parse
+from ltlswarm.planners.ltl.parser import is_proposition_name
+from ltlswarm.planners.ltl.syntax import (
     And,
     Equiv,
     Finally,
@@ -23,8 +23,9 @@ from planners.ltl.syntax import (
     Until,
     WeakUntil,
 )
-from tests.ltl.formulas import random_formula
-from tests.ltl.patterns import DAC_PATTERNS
+
+from helpers.formulas import random_formula
+from helpers.patterns import DAC_PATTERNS
 
 a, b, c = Prop("a"), Prop("b"), Prop("c")
 

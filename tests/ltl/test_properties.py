@@ -5,9 +5,9 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.ltl import holds_on_lasso, parse, translate
-from planners.ltl.rewrite import normalize, to_nnf
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl import holds_on_lasso, parse, translate
+from ltlswarm.planners.ltl.rewrite import normalize, to_nnf
+from ltlswarm.planners.ltl.syntax import (
     FALSE,
     TRUE,
     And,
@@ -83,7 +83,7 @@ def test_printing_round_trips(formula: Formula) -> None:
 def test_violated_means_no_continuation_satisfies(formula: Formula, prefix: list,
                                                   continuations: list) -> None:
     """If the monitor says violated after a prefix, no continuation of it satisfies f."""
-    from planners.ltl import MissionAutomata
+    from ltlswarm.planners.ltl import MissionAutomata
 
     mission = MissionAutomata.from_formula(formula)
     if not mission.is_violated(mission.run(prefix)):
@@ -96,8 +96,8 @@ def test_violated_means_no_continuation_satisfies(formula: Formula, prefix: list
 @given(st.lists(formulas, min_size=1, max_size=3))
 def test_rposet_relations_stay_within_the_tasks(parts: list) -> None:
     """rposet never fails and relates only tasks, never a task to itself."""
-    from planners.ltl import MissionAutomata, rposet
-    from planners.ltl.syntax import conjunction
+    from ltlswarm.planners.ltl import MissionAutomata, rposet
+    from ltlswarm.planners.ltl.syntax import conjunction
 
     mission = MissionAutomata.from_formula(conjunction(parts))
     poset = rposet(mission)

@@ -6,8 +6,8 @@ import json
 
 import networkx as nx
 
-from planners.ltl import MissionAutomata, holds_on_lasso, parse, rposet
-from planners.ltl.examples import S1, S1_HAZARD_TASKS, S1_RESCUE_TASKS, S1_TASKS
+from ltlswarm.planners.ltl import MissionAutomata, holds_on_lasso, parse, rposet
+from ltlswarm.planners.ltl.examples import S1, S1_HAZARD_TASKS, S1_RESCUE_TASKS, S1_TASKS
 
 
 def test_s1_gives_fig_s2() -> None:

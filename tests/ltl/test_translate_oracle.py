@@ -15,11 +15,12 @@ import shutil
 
 import pytest
 
-from planners.ltl import holds_on_lasso, parse, translate
-from planners.ltl.syntax import Formula
-from tests.ltl.formulas import random_formulas, random_lasso
-from tests.ltl.patterns import DAC_PATTERNS
-from tools.lbt_oracle import LbtFailure, run_lbt
+from ltlswarm.planners.ltl import holds_on_lasso, parse, translate
+from ltlswarm.planners.ltl.syntax import Formula
+from ltlswarm.tools.lbt_oracle import LbtFailure, run_lbt
+
+from helpers.formulas import random_formulas, random_lasso
+from helpers.patterns import DAC_PATTERNS
 
 WORDS_PER_FORMULA = 60
 BATCHES = 8
@@ -99,7 +100,7 @@ def test_semantics_oracle_on_hand_checked_words() -> None:
 
 def test_lbt_adapter_parses_a_known_automaton() -> None:
     """The lbt output reader handles lbt's documented format (no lbt needed)."""
-    from tools.lbt_oracle import parse_lbt_output
+    from ltlswarm.tools.lbt_oracle import parse_lbt_output
 
     text = "2 1\n0 1 -1\n1 p0\n-1\n1 0 0 -1\n1 t\n-1\n"  # F p0
     automaton = parse_lbt_output(text, {"a": "p0"}, state_cap=10)

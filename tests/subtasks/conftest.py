@@ -8,8 +8,8 @@ import networkx as nx
 import pytest
 import structlog
 
-from planners.subtasks import Domain, load_domain
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks import Domain, load_domain
+from ltlswarm.planners.subtasks.models import (
     GroupProfile,
     PerceptionContext,
     ResourceSighting,
@@ -43,7 +43,7 @@ def seen_water() -> PerceptionContext:
 @pytest.fixture(scope="session")
 def embedding_model():
     """The packaged embedding model, loaded once for the whole test session."""
-    from planners.subtasks.retrieval import load_model
+    from ltlswarm.planners.subtasks.retrieval import load_model
 
     return load_model()
 

@@ -6,12 +6,17 @@ import json
 
 import pytest
 
-from planners.subtasks.backends import OllamaChat, OpenAIChat
-from planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, by_stage, scripted
-from planners.subtasks.generator import SchemeGenerator
-from planners.subtasks.llm_protocol import LlmBackendError
-from planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
-from planners.subtasks.offline import OFFLINE_REASONER_NAME
+from ltlswarm.planners.subtasks.backends import OllamaChat, OpenAIChat
+from ltlswarm.planners.subtasks.backends.fake_server import (
+    FakeLlmServer,
+    FakeReply,
+    by_stage,
+    scripted,
+)
+from ltlswarm.planners.subtasks.generator import SchemeGenerator
+from ltlswarm.planners.subtasks.llm_protocol import LlmBackendError
+from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
+from ltlswarm.planners.subtasks.offline import OFFLINE_REASONER_NAME
 
 TASK = TaskRequest("fire1", "alkane gas flame near a pipe", "alkane_gas_flame", (1.0, 2.0))
 CONTEXT = PerceptionContext(resources=(ResourceSighting("water", (4.0, 4.0)),),
@@ -225,7 +230,7 @@ async def test_llm_budget_bounds_the_whole_path(domain, alpha):
 
 def test_settings_from_env_and_factory():
     """LTLSWARM_LLM_* select the backend; the API is inferred from the endpoint."""
-    from planners.subtasks.backends import LlmSettings, make_chat_model
+    from ltlswarm.planners.subtasks.backends import LlmSettings, make_chat_model
 
     assert make_chat_model(LlmSettings.from_env({})) is None
     ollama = make_chat_model(LlmSettings.from_env({
@@ -253,8 +258,8 @@ def test_settings_from_env_and_factory():
 
 def test_bench_llm_against_an_endpoint(tmp_path, domain, monkeypatch):
     """With --endpoint the bench measures that server (here the expert-answering fake)."""
-    from planners.subtasks.backends.fake_server import expert_responder
-    from tools.cli import main
+    from ltlswarm.planners.subtasks.backends.fake_server import expert_responder
+    from ltlswarm.tools.cli import main
 
     monkeypatch.delenv("LTLSWARM_LLM_ENDPOINT", raising=False)
     out = tmp_path / "bench.json"
@@ -283,7 +288,7 @@ async def test_openai_server_without_json_schema_is_asked_with_json_object():
 
 async def test_make_generator_from_settings(domain, alpha):
     """make_generator wires domain, retriever and the configured backend."""
-    from planners.subtasks.backends import LlmSettings, make_generator
+    from ltlswarm.planners.subtasks.backends import LlmSettings, make_generator
 
     offline = make_generator(domain, LlmSettings(), retriever="keyword")
     assert offline.generate(TASK, alpha, CONTEXT).schemes

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tools.cli import main
+from ltlswarm.tools.cli import main
 
 
 def test_subtasks_text_output(capsys):
@@ -76,7 +76,7 @@ def test_subtasks_group_that_cannot_do_it_exits_1(capsys):
 
 def test_subtasks_against_fake_llm(capsys):
     """--endpoint uses the HTTP backend (here the scripted fake server)."""
-    from planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, by_stage
+    from ltlswarm.planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, by_stage
 
     answer = json.dumps({"schemes": [{"steps": [
         {"id": "s1", "required_skill": "inspection", "resource": "", "dependency": []}]}]})
@@ -120,7 +120,7 @@ def test_import_dexter_command(tmp_path, capsys):
     """--import-dexter prints the quirks and writes a loadable domain."""
     from pathlib import Path
 
-    from planners.subtasks import load_domain
+    from ltlswarm.planners.subtasks import load_domain
 
     reference = Path("/work/shared/reference/dexter-llm-plus")
     if not (reference / "config.json").is_file():

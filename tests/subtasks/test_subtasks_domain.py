@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from planners.subtasks import DEFAULT_DOMAIN_DIR, DomainError, load_domain
-from tests.paper_tables import TABLE_S2
+from ltlswarm.planners.subtasks import DEFAULT_DOMAIN_DIR, DomainError, load_domain
+
+from helpers.paper_tables import TABLE_S2
 
 # Table S3 of the paper, verbatim (its skill names; counts in its order).
 TABLE_S3 = {

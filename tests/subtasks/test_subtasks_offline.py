@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import pytest
 
-from planners.subtasks.generator import SchemeGenerator
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks.generator import SchemeGenerator
+from ltlswarm.planners.subtasks.models import (
     GroupProfile,
     PerceptionContext,
     ResourceSighting,
     TaskRequest,
     to_assignment_subtasks,
 )
-from planners.subtasks.offline import NO_LLM_NOTE, OFFLINE_REASONER_NAME
-from planners.subtasks.plan_text import Action, read_plan
+from ltlswarm.planners.subtasks.offline import NO_LLM_NOTE, OFFLINE_REASONER_NAME
+from ltlswarm.planners.subtasks.plan_text import Action, read_plan
 
 ALL_RESOURCES = PerceptionContext(resources=tuple(
     ResourceSighting(r, (float(i), 1.0)) for i, r in enumerate(
@@ -143,7 +143,7 @@ def test_plan_reader_phrasings(domain):
 
 def test_unreadable_plan_falls_back_to_table_s3(domain, alpha):
     """A plan with no recognisable action uses the task's required skills of table S3."""
-    from planners.subtasks.offline import OfflineReasoner
+    from ltlswarm.planners.subtasks.offline import OfflineReasoner
 
     plan = domain.plans_for("trapped_person")[0]
     blank = type(plan)(plan.id, plan.task_type, "Do what must be done.")
@@ -155,7 +155,7 @@ def test_unreadable_plan_falls_back_to_table_s3(domain, alpha):
 
 def test_assignment_export(domain, alpha, seen_water):
     """Schemes convert to planners/assignment subtasks with prefixed ids and `after`."""
-    from planners.assignment.instance import parse_instance
+    from ltlswarm.planners.assignment.instance import parse_instance
 
     task = TaskRequest("fire1", "gas flame", "alkane_gas_flame", (5.0, 6.0))
     result = SchemeGenerator(domain).generate(task, alpha, seen_water)
@@ -179,7 +179,7 @@ async def test_generate_async_runs_retrieval_off_the_loop(domain, alpha):
     import asyncio
     import threading
 
-    from planners.subtasks.retrieval import KeywordRetriever
+    from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
     threads = []
 
@@ -209,7 +209,7 @@ def test_regeneration_after_failed_exploration(domain, alpha):
 
 def test_scheme_estimates(domain, alpha):
     """Critical path and success estimate follow the DAG (checked by hand)."""
-    from planners.subtasks.validation import Origin, validate_answer
+    from ltlswarm.planners.subtasks.validation import Origin, validate_answer
 
     answer = {"schemes": [{"steps": [
         {"id": "a", "required_skill": "inspection", "resource": "", "dependency": [],
@@ -228,7 +228,7 @@ def test_scheme_estimates(domain, alpha):
 
 def test_missing_embedding_model_falls_back_to_keywords(domain, alpha, tmp_path):
     """An embedding model that is not on disk degrades retrieval, with an event."""
-    from planners.subtasks.retrieval import EmbeddingRetriever
+    from ltlswarm.planners.subtasks.retrieval import EmbeddingRetriever
 
     retriever = EmbeddingRetriever(domain.plans, "no-such/model", cache_dir=tmp_path)
     task = TaskRequest("t", "gas flame", "alkane_gas_flame", (0.0, 0.0))

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from planners.subtasks import prompts
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks import prompts
+from ltlswarm.planners.subtasks.models import (
     GroupProfile,
     PerceptionContext,
     ResourceSighting,

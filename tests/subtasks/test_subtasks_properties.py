@@ -7,14 +7,14 @@ import itertools
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planners.subtasks.generator import SchemeGenerator
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks.generator import SchemeGenerator
+from ltlswarm.planners.subtasks.models import (
     GroupProfile,
     PerceptionContext,
     ResourceSighting,
     TaskRequest,
 )
-from planners.subtasks.plan_text import read_plan
+from ltlswarm.planners.subtasks.plan_text import read_plan
 
 # (skill, resource) -> a way to say it in a plan
 PHRASES = {

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.subtasks import build_domain
-from planners.subtasks.dexter_import import import_dexter
-from planners.subtasks.domain_model import ExpertScheme, ExpertStep
-from planners.subtasks.similarity import (
+from ltlswarm.planners.subtasks import build_domain
+from ltlswarm.planners.subtasks.dexter_import import import_dexter
+from ltlswarm.planners.subtasks.domain_model import ExpertScheme, ExpertStep
+from ltlswarm.planners.subtasks.similarity import (
     PlainStep,
     matched_weight,
     pair_weight,
@@ -124,8 +124,8 @@ def test_similarity_identity_and_disjoint():
 
 def test_set_quality_against_expert_schemes(domain, alpha):
     """The offline reasoner scores well but not perfectly against the authors' schemes."""
-    from planners.subtasks.generator import SchemeGenerator
-    from planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
+    from ltlswarm.planners.subtasks.generator import SchemeGenerator
+    from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
 
     context = PerceptionContext(resources=tuple(ResourceSighting(r) for r in domain.resources))
     task = TaskRequest("t", "gas flame", "alkane_gas_flame", (0.0, 0.0))

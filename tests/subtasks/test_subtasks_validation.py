@@ -7,13 +7,13 @@ import json
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.subtasks.models import (
+from ltlswarm.planners.subtasks.models import (
     GroupProfile,
     PerceptionContext,
     ResourceSighting,
     TaskRequest,
 )
-from planners.subtasks.validation import Origin, validate_answer
+from ltlswarm.planners.subtasks.validation import Origin, validate_answer
 
 TASK = TaskRequest("fire1", "alkane gas flame", "alkane_gas_flame", (0.0, 0.0))
 ORIGIN = Origin("test", True)
@@ -199,7 +199,7 @@ def test_hostile_answers_are_malformed_not_crashes():
     """Huge or absurdly nested answers are refused with a reason."""
     import pytest
 
-    from planners.subtasks.llm_protocol import MalformedAnswer, parse_json_answer
+    from ltlswarm.planners.subtasks.llm_protocol import MalformedAnswer, parse_json_answer
 
     with pytest.raises(MalformedAnswer, match="nested too deeply"):
         parse_json_answer("[" * 100_000 + "]" * 100_000)

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from protocols.clock import SimClock
+from ltlswarm.protocols.clock import SimClock
 
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
 speeds = st.floats(min_value=0.01, max_value=1000.0)

@@ -6,12 +6,18 @@ import asyncio
 
 import pytest
 
-from actors.mission_cloud import CloudSettings, MissionCloud
-from actors.store import Store
-from protocols.messages import AdaptationEvent, GroupPlan, OperatorRequest, OperatorResponse
-from protocols.mission import MissionStatus, ModuleTiming, TaskStatus
-from protocols.telemetry import Heartbeat
-from tests.system.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
+from ltlswarm.actors.store import Store
+from ltlswarm.protocols.messages import (
+    AdaptationEvent,
+    GroupPlan,
+    OperatorRequest,
+    OperatorResponse,
+)
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
+from ltlswarm.protocols.telemetry import Heartbeat
+
+from helpers.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
 
 pytestmark = pytest.mark.timeout(90)
 ASKING = {"ask_operator_new_types": True, "operator_timeouts": {"new_task_type": 3.0}}
@@ -259,7 +265,7 @@ async def test_absent_operator_the_default_approves_at_the_deadline(rig):
 
 async def test_operator_mission_needs_known_propositions(rig):
     """A MissionSpec over unknown propositions is rejected naming them; a good one monitored."""
-    from protocols.messages import MissionSpec
+    from ltlswarm.protocols.messages import MissionSpec
 
     await rig.start()
     planned = await _three_tasks(rig)
@@ -299,8 +305,8 @@ async def test_bad_input_is_ignored_or_rejected(rig):
 
 async def test_resource_reports_are_stored(rig):
     """ResourceReport on group/<g>/resources lands in the repository."""
-    from protocols.messages import Position
-    from protocols.mission import ResourceReport
+    from ltlswarm.protocols.messages import Position
+    from ltlswarm.protocols.mission import ResourceReport
 
     cloud = await rig.start()
     rig.probe.publish(rig.config.keys.resources("g1"), ResourceReport(
@@ -439,7 +445,7 @@ async def test_an_early_start_waits_while_the_predecessors_completion_is_in_flig
 async def test_escalation_follows_the_edges_preferred_group(rig):
     """An overloaded edge names the group that would start soonest: the cloud moves the
     task there, not to its own pick; an unknown preference falls back to the search."""
-    from tests.system.cloud_helpers import small_swarm
+    from helpers.cloud_helpers import small_swarm
 
     rig.config = small_swarm(rig.config.deployment, groups=("g1", "g2", "g3"))
     await rig.start()

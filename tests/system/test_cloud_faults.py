@@ -6,13 +6,14 @@ import asyncio
 
 import pytest
 
-from actors.base import Actor
-from actors.mission_cloud import CloudSettings, MissionCloud
-from actors.supervisor import RestartPolicy, Supervisor
-from protocols.messages import GroupPlan
-from protocols.mission import MissionStatus, TaskStatus
-from protocols.telemetry import GroupStatus, MemberStatus
-from tests.system.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+from ltlswarm.actors.base import Actor
+from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
+from ltlswarm.actors.supervisor import RestartPolicy, Supervisor
+from ltlswarm.protocols.messages import GroupPlan
+from ltlswarm.protocols.mission import MissionStatus, TaskStatus
+from ltlswarm.protocols.telemetry import GroupStatus, MemberStatus
+
+from helpers.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
 
 pytestmark = pytest.mark.timeout(90)
 
@@ -215,9 +216,9 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
     """150 random (schema-valid, semantically wild) messages: the cloud keeps working."""
     import random
 
-    from planners.subtasks.domain import load_domain
-    from protocols.messages import MissionSpec, OperatorResponse, Position, TaskInstance
-    from protocols.mission import ResourceReport
+    from ltlswarm.planners.subtasks.domain import load_domain
+    from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, Position, TaskInstance
+    from ltlswarm.protocols.mission import ResourceReport
 
     rng = random.Random(seed)
     domain = load_domain()
@@ -283,7 +284,7 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
 
 def test_build_actor_makes_a_mission_cloud_with_default_settings(tmp_path, monkeypatch):
     """The deployment's single actor factory builds a MissionCloud storing under the run dir."""
-    from actors.swarm_config import build_actor
+    from ltlswarm.actors.swarm_config import build_actor
 
     monkeypatch.setenv("LTLSWARM_RUN_DIR", str(tmp_path / "run"))
     config = small_swarm("faults-build")

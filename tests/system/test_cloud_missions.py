@@ -7,13 +7,13 @@ import random
 
 import pytest
 
-from actors.cloud_allocation import (
+from ltlswarm.actors.cloud_allocation import (
     allocate_batch,
     best_group_for,
     nearest_placements,
     queue_end,
 )
-from actors.missions_builder import (
+from ltlswarm.actors.missions_builder import (
     MissionBuildError,
     PropositionNamer,
     TaskFacts,
@@ -23,9 +23,9 @@ from actors.missions_builder import (
     template_formula,
     type_precedence,
 )
-from planners.allocation import Group, Task
-from planners.ltl import MissionAutomata, Monitor, rposet
-from planners.subtasks.domain import load_domain
+from ltlswarm.planners.allocation import Group, Task
+from ltlswarm.planners.ltl import MissionAutomata, Monitor, rposet
+from ltlswarm.planners.subtasks.domain import load_domain
 
 DOMAIN = load_domain()
 CATEGORIES = {
@@ -176,14 +176,14 @@ def test_escalation_and_fallback_helpers():
 
 def test_cloud_state_round_trips_through_the_store(tmp_path):
     """Tasks and missions come back from SQLite exactly (the restart path)."""
-    from actors.cloud_state import (
+    from ltlswarm.actors.cloud_state import (
         CloudTask,
         MissionRun,
         mission_from_record,
         plan_tasks,
         task_from_record,
     )
-    from actors.store import Store
+    from ltlswarm.actors.store import Store
 
     tasks = [
         CloudTask("r", "trapped_person", "casualty_rescue", "tp", "tp_1", (1.0, 2.0),

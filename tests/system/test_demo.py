@@ -8,11 +8,12 @@ import json
 
 import pytest
 
-from actors.mission_faults import fault_schedule
-from actors.mission_runtime import MissionSetup
-from tests.system.edge_rig import edge_rig
-from tests.system.mission_helpers import SWARM_TWO, feature, small_scenario
-from tools import demo_cmd
+from ltlswarm.actors.mission_faults import fault_schedule
+from ltlswarm.actors.mission_runtime import MissionSetup
+from ltlswarm.tools import demo_cmd
+
+from helpers.edge_rig import edge_rig
+from helpers.mission_helpers import SWARM_TWO, feature, small_scenario
 
 FEATURES = (
     feature("f001", "alkane_gas_flame", 150, 150)
@@ -56,13 +57,13 @@ async def test_demo_runs_a_small_mission_and_writes_the_report(tmp_path, operato
 async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_path) -> None:
     """The LLM endpoint returns garbage: schemes come from the offline plan reader and the
     task still gets done."""
-    from planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, scripted
+    from ltlswarm.planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, scripted
 
     nonsense = scripted([FakeReply(content="the fire is sad {{{ not json")] * 50)
     async with FakeLlmServer(nonsense) as server:
         scenario = small_scenario(tmp_path, FEATURES)
         async with edge_rig(scenario) as rig:
-            from actors.mission_runtime import make_generator
+            from ltlswarm.actors.mission_runtime import make_generator
 
             rig.edge.generator = make_generator(
                 rig.setup.domain, server.url + "/v1", "fake", "keyword"
@@ -124,7 +125,7 @@ def test_the_printed_summary_counts_what_the_report_counts(tmp_path) -> None:
     inflate the summary: its counts are the report's; the late count is kept aside."""
     import json as _json
 
-    from actors.mission_parts import _as_reported
+    from ltlswarm.actors.mission_parts import _as_reported
 
     report = tmp_path / "report.json"
     report.write_text(

@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-from actors.mission_process import (
+from ltlswarm.actors.mission_process import (
     hosted_actors,
     is_mission_config,
     load_mission_deploy,
@@ -23,8 +23,9 @@ from actors.mission_process import (
     process_faults,
     process_names,
 )
-from actors.swarm_config import ConfigError
-from tests.zenoh_ports import free_port
+from ltlswarm.actors.swarm_config import ConfigError
+
+from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "configs" / "scenarios" / "plant_hard.toml"
@@ -135,7 +136,7 @@ def test_bad_faults_table_stops_deploy_before_launch(tmp_path: Path, capsys) -> 
     the field named) before any process starts."""
     import argparse
 
-    from tools import deploy_cmd
+    from ltlswarm.tools import deploy_cmd
 
     text = SCENARIO.read_text().replace("[faults]", "[faults]\nexplode_at_s = 3.0", 1)
     for name in ("swarm_paper.toml", "effects_plant.toml"):  # paths relative to the scenario
@@ -155,7 +156,7 @@ def test_bad_mission_config_or_process_name_exits_2(tmp_path: Path, capsys) -> N
     the reason, before starting anything."""
     import argparse
 
-    from tools import actor_cmd, deploy_cmd
+    from ltlswarm.tools import actor_cmd, deploy_cmd
 
     bad = _deploy_file(tmp_path, f'[mission]\nscenario = "{SCENARIO}"\nspeedup = 0\n')
     parser = argparse.ArgumentParser()
@@ -191,7 +192,7 @@ async def test_busy_robot_is_killed_by_its_host_only(setup) -> None:  # type: ig
     """Across processes, only the host of the first busy robot (swarm order, type filter)
     stops it; a process whose own robots are idle defers to the remote busy robot's host;
     the first robot's process says so when no robot is busy."""
-    from actors.mission_process import ProcessRun
+    from ltlswarm.actors.mission_process import ProcessRun
 
     robots = setup.config.robots
     uavs = [r.robot_id for r in robots if r.robot_type == "uav"]
@@ -251,7 +252,7 @@ def _start(
         f'router = "tcp/127.0.0.1:{port}"\n[mission]\nscenario = "{SCENARIO}"\n'
         f"speedup = {SPEEDUP}\nstartup_s = {startup}\nduration_s = {duration}\n{extra}",
     )
-    command = [sys.executable, "-m", "tools.cli", "deploy", str(config), "--report",
+    command = [sys.executable, "-m", "ltlswarm.tools.cli", "deploy", str(config), "--report",
                str(run_dir), "--log-dir", str(run_dir / "logs")]
     return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -279,7 +280,7 @@ def _assert_nothing_left(pids: dict[str, int]) -> None:
 
 def _simulated(setup) -> tuple[list[Any], str]:  # type: ignore[no-untyped-def]
     """The vehicle plan on free ports, and the config lines that select it."""
-    from actors.mission_vehicles import vehicle_plan
+    from ltlswarm.actors.mission_vehicles import vehicle_plan
 
     plan = vehicle_plan(setup, free_port() // 2 + 20000)
     return plan, f'vehicles = "simulated"\nsim_base_port = {plan[0].port}\n'
@@ -308,8 +309,9 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
     assert "no vehicle" not in robot_logs
     demo_dir = tmp_path / "demo"
     demo = subprocess.run(
-        [sys.executable, "-m", "tools.cli", "demo", "--scenario", str(SCENARIO), "--speedup",
-         str(SPEEDUP), "--duration", str(DURATION), "--report", str(demo_dir), "--quiet"],
+        [sys.executable, "-m", "ltlswarm.tools.cli", "demo", "--scenario", str(SCENARIO),
+         "--speedup", str(SPEEDUP), "--duration", str(DURATION), "--report", str(demo_dir),
+         "--quiet"],
         cwd=ROOT, capture_output=True, text=True, timeout=120,
     )
     assert demo.returncode == 0, demo.stderr

@@ -11,8 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.zenoh_ports import free_port
-from tools.deploy_mission import selected
+from ltlswarm.tools.deploy_mission import selected
+
+from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "configs" / "scenarios" / "plant_hard.toml"
@@ -31,7 +32,8 @@ def test_only_selects_named_processes_in_start_order() -> None:
 
 
 def _deploy(config: Path, run_dir: Path, only: str, clock_start: float) -> subprocess.Popen[str]:
-    command = [sys.executable, "-m", "tools.cli", "deploy", str(config), "--report", str(run_dir),
+    command = [sys.executable, "-m", "ltlswarm.tools.cli", "deploy", str(config),
+               "--report", str(run_dir),
                "--log-dir", str(run_dir / "logs"), "--only", only,
                "--clock-start", repr(clock_start)]
     return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True,

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from actors.context import ContextAnalyzer, proposition_for
-from actors.scheme_to_subtasks import (
+from ltlswarm.actors.context import ContextAnalyzer, proposition_for
+from ltlswarm.actors.scheme_to_subtasks import (
     generation_context,
     rank_schemes,
     safe_chunk,
@@ -15,12 +15,13 @@ from actors.scheme_to_subtasks import (
     search_pattern,
     subtask_message,
 )
-from planners.subtasks import GroupProfile, SchemeGenerator, TaskRequest
-from planners.subtasks.retrieval import KeywordRetriever
-from protocols.keys import check_chunk
-from protocols.messages import Position
-from protocols.telemetry import Observation
-from tests.system.world_helpers import domain
+from ltlswarm.planners.subtasks import GroupProfile, SchemeGenerator, TaskRequest
+from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
+from ltlswarm.protocols.keys import check_chunk
+from ltlswarm.protocols.messages import Position
+from ltlswarm.protocols.telemetry import Observation
+
+from helpers.world_helpers import domain
 
 
 def obs(
@@ -162,7 +163,7 @@ def test_safe_chunk_replaces_what_keys_cannot_carry() -> None:
 
 def test_reserved_types_are_offered_only_their_own_skills() -> None:
     """Dogs keep rescue, fixing and operation; other types keep everything."""
-    from actors.scheme_to_subtasks import offered_skills
+    from ltlswarm.actors.scheme_to_subtasks import offered_skills
 
     reserved = {"dog": ("rescue", "fixing", "operation")}
     dog = sorted(domain().robot_types["dog"].skills)

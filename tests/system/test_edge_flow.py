@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from actors.mission_runtime import MissionSetup
-from tests.system.mission_helpers import (
+from ltlswarm.actors.mission_runtime import MissionSetup
+
+from helpers.mission_helpers import (
     AnsweringOperator,
     ScriptedCloud,
     feature,

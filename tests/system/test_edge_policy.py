@@ -10,11 +10,12 @@ from typing import Any
 
 import pytest
 
-from actors.edge_parts import EdgeTask
-from actors.edge_policy import HANDOFF_MARGIN_S, HOLDER_TASK_S, RESERVED, EdgePolicy
-from actors.mission_runtime import SCENARIOS, MissionSetup
-from actors.scheme_to_subtasks import offered_skills
-from tests.system.world_helpers import domain
+from ltlswarm.actors.edge_parts import EdgeTask
+from ltlswarm.actors.edge_policy import HANDOFF_MARGIN_S, HOLDER_TASK_S, RESERVED, EdgePolicy
+from ltlswarm.actors.mission_runtime import SCENARIOS, MissionSetup
+from ltlswarm.actors.scheme_to_subtasks import offered_skills
+
+from helpers.world_helpers import domain
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import asyncio
 
-from tests.system.edge_rig import edge_rig
-from tests.system.mission_helpers import feature, small_scenario
+from helpers.edge_rig import edge_rig
+from helpers.mission_helpers import feature, small_scenario
 
 ACTIONS = ("liquid_spray", "operation", "gas_spray", "solid_spray")
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from tests.system.edge_rig import edge_rig
-from tests.system.mission_helpers import feature, small_scenario
+from helpers.edge_rig import edge_rig
+from helpers.mission_helpers import feature, small_scenario
 
 pytestmark = pytest.mark.slow
 

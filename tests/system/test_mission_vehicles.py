@@ -9,11 +9,11 @@ from typing import Any
 
 import pytest
 
-from actors.mission_process import load_mission_deploy, load_setup, start_lead_s
-from actors.mission_vehicles import TRAVEL_ATTEMPTS, DrivenMissionRobot, vehicle_plan
-from drivers.base import Outcome, OutcomeStatus, VehicleState
-from drivers.sitl.vehicle import draw_amps
-from protocols.messages import Dispatch, Position, Subtask
+from ltlswarm.actors.mission_process import load_mission_deploy, load_setup, start_lead_s
+from ltlswarm.actors.mission_vehicles import TRAVEL_ATTEMPTS, DrivenMissionRobot, vehicle_plan
+from ltlswarm.drivers.base import Outcome, OutcomeStatus, VehicleState
+from ltlswarm.drivers.sitl.vehicle import draw_amps
+from ltlswarm.protocols.messages import Dispatch, Position, Subtask
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -6,14 +6,20 @@ import asyncio
 
 import pytest
 
-from actors.base import Actor, Envelope
-from actors.operator import OperatorActor
-from protocols.keys import KeySpace
-from protocols.messages import OperatorRequest, OperatorResponse
-from protocols.operator_flow import KIND_SPECS, OperatorFlow, RequestKind, choice_for_decision
-from protocols.operator_script import ScriptedOperator
-from protocols.schema import Message
-from tests.system.cloud_helpers import Probe, Running, fast_clock, two_sessions
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.operator import OperatorActor
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
+from ltlswarm.protocols.operator_flow import (
+    KIND_SPECS,
+    OperatorFlow,
+    RequestKind,
+    choice_for_decision,
+)
+from ltlswarm.protocols.operator_script import ScriptedOperator
+from ltlswarm.protocols.schema import Message
+
+from helpers.cloud_helpers import Probe, Running, fast_clock, two_sessions
 
 pytestmark = pytest.mark.timeout(60)
 SCRIPT = {

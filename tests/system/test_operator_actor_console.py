@@ -7,12 +7,13 @@ import io
 
 import pytest
 
-from actors.bus import loopback_peer
-from protocols.keys import KeySpace
-from protocols.messages import OperatorRequest, OperatorResponse
-from tests.system.cloud_helpers import Probe, Running, fast_clock
-from tests.zenoh_ports import free_port
-from tools import operator_cmd
+from ltlswarm.actors.bus import loopback_peer
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
+from ltlswarm.tools import operator_cmd
+
+from helpers.cloud_helpers import Probe, Running, fast_clock
+from helpers.zenoh_ports import free_port
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -24,7 +25,7 @@ def _request(request_id: str, kind: str, subject: str = "f1") -> OperatorRequest
 
 async def test_console_publishes_typed_answers():
     """Requests are printed, numbered; typed lines answer them; bad lines get a hint."""
-    from actors.bus import Bus
+    from ltlswarm.actors.bus import Bus
 
     keys = KeySpace("op-console")
     clock = fast_clock(1.0)

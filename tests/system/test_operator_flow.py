@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from protocols.operator_flow import (
+from ltlswarm.protocols.operator_flow import (
     FINAL_STATES,
     KIND_SPECS,
     TRANSITIONS,
@@ -18,7 +18,7 @@ from protocols.operator_flow import (
     RequestKind,
     RequestState,
 )
-from protocols.operator_script import ScriptedOperator, ScriptRule
+from ltlswarm.protocols.operator_script import ScriptedOperator, ScriptRule
 
 
 def test_table_defines_every_state_event_pair() -> None:
@@ -208,7 +208,7 @@ def test_script_config_errors_are_named() -> None:
 
 def test_decisions_map_to_options_and_back() -> None:
     """accept/edit/reject map onto each kind's options one-to-one; defaults are accept-like."""
-    from protocols.operator_flow import (
+    from ltlswarm.protocols.operator_flow import (
         DECISIONS,
         MESSAGE_KINDS,
         choice_for_decision,
@@ -230,7 +230,7 @@ def test_message_kinds_are_valid_operator_request_kinds() -> None:
     """Every mapped kind is one the OperatorRequest message accepts."""
     import typing
 
-    from protocols.messages import OperatorRequestKind
-    from protocols.operator_flow import MESSAGE_KINDS
+    from ltlswarm.protocols.messages import OperatorRequestKind
+    from ltlswarm.protocols.operator_flow import MESSAGE_KINDS
 
     assert set(MESSAGE_KINDS.values()) <= set(typing.get_args(OperatorRequestKind))

@@ -9,17 +9,17 @@ from typing import Any
 
 import pytest
 
-from actors.base import Actor, Envelope
-from actors.bus import Bus, loopback_peer
-from actors.edge import EdgeActor
-from actors.outbox import DeliverySettings
-from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
-from protocols.clock import SimClock
-from protocols.keys import KeySpace
-from protocols.links import LinkModel, Outage
-from protocols.messages import AdaptationEvent
-from protocols.schema import Message
-from protocols.telemetry import Ping
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.edge import EdgeActor
+from ltlswarm.actors.outbox import DeliverySettings
+from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.links import LinkModel, Outage
+from ltlswarm.protocols.messages import AdaptationEvent
+from ltlswarm.protocols.schema import Message
+from ltlswarm.protocols.telemetry import Ping
 
 KEYS = KeySpace("outboxtest")
 
@@ -142,7 +142,7 @@ async def test_a_bad_delivery_tag_is_rejected_and_the_actor_carries_on(tmp_path)
         rx, tx = Receiver(clock, settings), Sender(clock, settings)
         rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
         try:
-            from protocols.codec import encode
+            from ltlswarm.protocols.codec import encode
 
             bus.put(KEYS.event("ping"), encode(Ping(nonce=99, sent_at=0.0)), attachment=b"\xc1")
             tx.ping(5)
@@ -155,8 +155,8 @@ async def test_a_bad_delivery_tag_is_rejected_and_the_actor_carries_on(tmp_path)
 async def test_garbage_and_foreign_acks_change_nothing(tmp_path) -> None:
     """Undecodable bytes on ack/tx are rejected (counted); an ack of another epoch or for
     someone else settles nothing; the real ack still does."""
-    from protocols.codec import encode
-    from protocols.delivery import DeliveryAck
+    from ltlswarm.protocols.codec import encode
+    from ltlswarm.protocols.delivery import DeliveryAck
 
     clock = SimClock(wall_start=time.time(), speedup=1.0)
     settings = _settings()
@@ -249,9 +249,10 @@ async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(
     """g1's edge <-> robots link goes down as the first dispatch is sent, for 60 simulated s:
     dispatches wait and go when it returns, each robot works its subtask once, Progress
     reaches the edge, the task completes, and no robot is taken for failed."""
-    from actors.mission_edge import MissionEdge
-    from actors.mission_runtime import MissionSetup
-    from tests.system.mission_helpers import (
+    from ltlswarm.actors.mission_edge import MissionEdge
+    from ltlswarm.actors.mission_runtime import MissionSetup
+
+    from helpers.mission_helpers import (
         AnsweringOperator,
         ScriptedCloud,
         feature,
@@ -310,8 +311,8 @@ async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(
 async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed() -> None:
     """The cloud keeps an edge whose heartbeat stopped (token present) alive while a planned
     contact is ahead; past the contact's end plus the grace it is lost (edge_failure)."""
-    from actors.cloud import CloudActor
-    from protocols.rendezvous import Contact
+    from ltlswarm.actors.cloud import CloudActor
+    from ltlswarm.protocols.rendezvous import Contact
 
     clock = SimClock(wall_start=time.time(), speedup=1.0)
     edge, _ = _edge_with_one_robot(clock)
@@ -334,7 +335,7 @@ async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed(
 def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
     """A link_down entry becomes an Outage (sides, base ranges, contact windows); an unknown
     group, peer or field, or an empty window, is refused naming it."""
-    from actors.mission_faults import link_outage
+    from ltlswarm.actors.mission_faults import link_outage
 
     edge, _ = _edge_with_one_robot(SimClock(wall_start=time.time()))
     config = edge.config
@@ -374,7 +375,7 @@ def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
 def test_an_idle_robot_that_lost_its_edge_goes_back_to_base_instead_of_patrolling() -> None:
     """Edge heartbeat silent: the idle robot heads for its start position (the rendezvous)
     and stops there; heard again, it patrols on."""
-    from actors.mission_robot import MissionRobot
+    from ltlswarm.actors.mission_robot import MissionRobot
 
     clock = SimClock(wall_start=time.time(), speedup=20.0)
     edge, _ = _edge_with_one_robot(clock)
@@ -401,8 +402,8 @@ def test_an_idle_robot_that_lost_its_edge_goes_back_to_base_instead_of_patrollin
 def test_delivery_totals_sum_counters_and_take_the_longest_latency() -> None:
     """The recorder sums each actor's delivery.* counters, keeps the max latency, lists the
     actors that resent or hold something, and ignores unparsable values."""
-    from actors.recorder import delivery_totals
-    from protocols.telemetry import ActorStatus
+    from ltlswarm.actors.recorder import delivery_totals
+    from ltlswarm.protocols.telemetry import ActorStatus
 
     def status(actor: str, **detail: str) -> ActorStatus:
         return ActorStatus(

@@ -7,12 +7,12 @@ import json
 
 import pytest
 
-from actors.base import Actor
-from actors.mission_cloud import CloudSettings, MissionCloud
-from actors.operator import OperatorActor
-from actors.recorder import RecorderActor
-from protocols.keys import KeySpace
-from protocols.messages import (
+from ltlswarm.actors.base import Actor
+from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
+from ltlswarm.actors.operator import OperatorActor
+from ltlswarm.actors.recorder import RecorderActor
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import (
     AdaptationEvent,
     Dispatch,
     GroupPlan,
@@ -23,10 +23,11 @@ from protocols.messages import (
     Progress,
     Subtask,
 )
-from protocols.mission import MissionStatus, ModuleTiming
-from protocols.operator_script import ScriptedOperator
-from protocols.telemetry import RobotState
-from tests.system.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming
+from ltlswarm.protocols.operator_script import ScriptedOperator
+from ltlswarm.protocols.telemetry import RobotState
+
+from helpers.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
 
 pytestmark = pytest.mark.timeout(90)
 

@@ -8,9 +8,10 @@ import re
 
 import pytest
 
-from actors.world import World
-from tests.system.world_helpers import SCENARIOS, domain
-from tools.report import PICTURES, RunRecorder, progress_line, summarize, write_report
+from ltlswarm.actors.world import World
+from ltlswarm.tools.report import PICTURES, RunRecorder, progress_line, summarize, write_report
+
+from helpers.world_helpers import SCENARIOS, domain
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

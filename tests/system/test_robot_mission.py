@@ -8,17 +8,18 @@ import time
 
 import pytest
 
-from actors.base import Actor, Envelope
-from actors.bus import Bus, loopback_peer
-from actors.mission_robot import MissionRobot
-from actors.mission_runtime import shared_config
-from actors.world import World, load_swarm
-from actors.world.actor import WorldActor
-from protocols.clock import SimClock
-from protocols.messages import Dispatch, Position, Progress, Subtask
-from protocols.telemetry import Observation
-from tests.system.mission_helpers import feature, small_scenario
-from tests.system.world_helpers import domain
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.mission_robot import MissionRobot
+from ltlswarm.actors.mission_runtime import shared_config
+from ltlswarm.actors.world import World, load_swarm
+from ltlswarm.actors.world.actor import WorldActor
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.messages import Dispatch, Position, Progress, Subtask
+from ltlswarm.protocols.telemetry import Observation
+
+from helpers.mission_helpers import feature, small_scenario
+from helpers.world_helpers import domain
 
 
 class Listener(Actor):
@@ -185,7 +186,7 @@ async def test_an_order_taken_back_stops_and_reports_cancelled(rig) -> None:
     """DispatchCancel for the current order: the robot stops it (no world action) and
     reports it cancelled with the reason; one for an order it no longer has changes
     nothing."""
-    from protocols.messages import DispatchCancel
+    from ltlswarm.protocols.messages import DispatchCancel
 
     _world, robot, listener, config, clock = rig
     far = Subtask(subtask_id="f003.s.step_3", task_id="f003", skill="inspection",

@@ -6,9 +6,10 @@ from typing import Any
 
 import pytest
 
-from actors.scheme_to_subtasks import without_done_steps
-from tests.system.edge_rig import edge_rig
-from tests.system.mission_helpers import feature, small_scenario
+from ltlswarm.actors.scheme_to_subtasks import without_done_steps
+
+from helpers.edge_rig import edge_rig
+from helpers.mission_helpers import feature, small_scenario
 
 
 def step(sid: str, skill: str, after: tuple[str, ...] = (), layer: int = 0, **extra: Any) -> dict:

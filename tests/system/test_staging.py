@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from actors.scheme_to_subtasks import acting_steps
-from tests.system.edge_rig import edge_rig
-from tests.system.mission_helpers import feature, small_scenario
+from ltlswarm.actors.scheme_to_subtasks import acting_steps
+
+from helpers.edge_rig import edge_rig
+from helpers.mission_helpers import feature, small_scenario
 
 OBSERVING = ("inspection", "local_exploration")
 
@@ -71,7 +72,7 @@ async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(t
 def test_the_dispatch_objective_and_aging_come_from_the_run_table(tmp_path) -> None:
     """`[run] dispatch_objective` / `dispatch_aging_s` reach the dispatcher; a bad
     objective is refused when the edge is built, naming the setting."""
-    from actors.mission_runtime import MissionSetup
+    from ltlswarm.actors.mission_runtime import MissionSetup
 
     def edge_of(run: str):
         path = small_scenario(tmp_path, feature("f001", "water", 10, 10), extra=run)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from actors.store import (
+from ltlswarm.actors.store import (
     SCHEMA_VERSION,
     MissionRecord,
     ResourceRecord,
@@ -174,7 +174,7 @@ def test_wal_lets_readers_read_during_a_write_transaction(tmp_path) -> None:
 _KILLED_WRITER = """
 import os, signal, sys
 sys.path.insert(0, {root!r})
-from actors.store import Store, TaskRecord, MissionRecord
+from ltlswarm.actors.store import Store, TaskRecord, MissionRecord
 store = Store({path!r})
 for i in range(50):
     store.upsert_task(TaskRecord(f"t{{i}}", "damaged_tank", "found", created_at=float(i)))
@@ -209,7 +209,7 @@ def test_kill_and_reopen_resumes(tmp_path) -> None:
 _READER = """
 import sys, time
 sys.path.insert(0, {root!r})
-from actors.store import Store
+from ltlswarm.actors.store import Store
 store = Store({path!r}, readonly=True)
 last = -1
 reads = 0
@@ -247,7 +247,7 @@ def test_concurrent_reader_process_never_sees_a_locked_or_shrinking_store(tmp_pa
 def test_mission_monitor_resumes_from_the_store(tmp_path) -> None:
     """A real LTL mission advanced halfway, stored, reopened and continued ends in the same
     state as the uninterrupted run."""
-    from planners.ltl import MissionAutomata
+    from ltlswarm.planners.ltl import MissionAutomata
 
     formula = "F af & G(tp -> F af) & (!poi U af) & F tank"
     mission = MissionAutomata.from_formula(formula)

@@ -7,16 +7,17 @@ import time
 
 import pytest
 
-from actors.base import Actor, RequestError
-from actors.bus import Bus, loopback_peer
-from actors.world import World
-from actors.world.actor import WorldActor
-from protocols.clock import SimClock
-from protocols.keys import KeySpace
-from protocols.messages import Position
-from protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest
-from tests.system.mission_helpers import feature, small_scenario
-from tests.system.world_helpers import domain
+from ltlswarm.actors.base import Actor, RequestError
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.world import World
+from ltlswarm.actors.world.actor import WorldActor
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import Position
+from ltlswarm.protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest
+
+from helpers.mission_helpers import feature, small_scenario
+from helpers.world_helpers import domain
 
 KEYS = KeySpace("worldtest")
 

@@ -6,7 +6,7 @@ from collections import Counter
 
 import pytest
 
-from actors.world import (
+from ltlswarm.actors.world import (
     ScenarioError,
     SwarmConfig,
     group_capability_gaps,
@@ -14,8 +14,9 @@ from actors.world import (
     load_swarm,
     make_operator,
 )
-from protocols.operator_flow import RequestKind
-from tests.system.world_helpers import SCENARIOS, domain, write_scenario
+from ltlswarm.protocols.operator_flow import RequestKind
+
+from helpers.world_helpers import SCENARIOS, domain, write_scenario
 
 
 def test_paper_swarm_has_40_robots_in_5_groups() -> None:
@@ -101,7 +102,7 @@ def test_bad_scenarios_name_the_problem(tmp_path, edit, message: str) -> None:
 
 def test_bad_explicit_feature_is_named(tmp_path) -> None:
     """A [[feature]] outside the plant or of an unknown type is refused."""
-    from actors.world import World
+    from ltlswarm.actors.world import World
 
     for table, message in [
         ('type = "water"\nposition = [2000.0, 1.0]', "inside the plant"),

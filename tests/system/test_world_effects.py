@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from actors.world.config import read_toml
-from actors.world.effects import EffectRulesError, parse_effect_rules
-from tests.system.world_helpers import SCENARIOS, domain, world
+from ltlswarm.actors.world.config import read_toml
+from ltlswarm.actors.world.effects import EffectRulesError, parse_effect_rules
+
+from helpers.world_helpers import SCENARIOS, domain, world
 
 ROBOTS = {
     "uav1": "uav",
@@ -251,7 +252,7 @@ def test_breadth_first_plans_agree_with_the_fixed_point_oracle() -> None:
     type and every subset of the nine resource types; every plan really completes the task."""
     import itertools
 
-    from actors.world.effects import plan_steps
+    from ltlswarm.actors.world.effects import plan_steps
 
     d = domain()
     rules = parse_effect_rules(
@@ -283,7 +284,7 @@ def test_random_action_sequences_keep_the_world_consistent(tmp_path) -> None:
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from tests.system.world_helpers import write_scenario
+    from helpers.world_helpers import write_scenario
 
     d = domain()
     scenario_path = write_scenario(
@@ -320,7 +321,7 @@ def test_random_action_sequences_keep_the_world_consistent(tmp_path) -> None:
         )
     )
     def run(actions: list) -> None:
-        from actors.world import World
+        from ltlswarm.actors.world import World
 
         built = World.from_config(scenario_path, d)
         built.robots = dict(ROBOTS)

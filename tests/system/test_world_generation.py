@@ -8,9 +8,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from actors.world import World, WorldError
-from actors.world.layout import clark_evans_ratio, dispersion_index, place_points
-from tests.system.world_helpers import SCENARIOS, domain
+from ltlswarm.actors.world import World, WorldError
+from ltlswarm.actors.world.layout import clark_evans_ratio, dispersion_index, place_points
+
+from helpers.world_helpers import SCENARIOS, domain
 
 DIFFICULTY = {"easy": (100, "sparse"), "medium": (200, "even"), "hard": (400, "clustered")}
 
@@ -135,7 +136,7 @@ def test_every_task_type_is_achievable_with_the_resources_present(worlds, diffic
 @pytest.mark.parametrize("difficulty", list(DIFFICULTY))
 def test_every_task_can_be_reached_and_worked_within_the_mission(worlds, difficulty) -> None:
     """Appearance + drive from the nearest group base (ground speed) + 150 s of work <= 660 s."""
-    from actors.world import load_swarm
+    from ltlswarm.actors.world import load_swarm
 
     swarm = load_swarm(SCENARIOS / "swarm_paper.toml", domain())
     bases = [robots[0].start for robots in swarm.groups.values()]
@@ -149,8 +150,9 @@ def test_every_task_can_be_reached_and_worked_within_the_mission(worlds, difficu
 
 def test_given_cluster_centres_are_used(tmp_path) -> None:
     """Clustered points gather around the configured centres; bad centres are refused."""
-    from actors.world import ScenarioError, load_scenario
-    from tests.system.world_helpers import write_scenario
+    from ltlswarm.actors.world import ScenarioError, load_scenario
+
+    from helpers.world_helpers import write_scenario
 
     path = write_scenario(tmp_path, plant_features=300)
     text = path.read_text().replace(

@@ -8,11 +8,12 @@ import math
 
 import pytest
 
-from actors.store import Store, TaskRecord
-from actors.world import World, load_swarm
-from actors.world.effects import plan_steps
-from tests.system.world_helpers import SCENARIOS, domain
-from tools.report import RunRecorder, write_report
+from ltlswarm.actors.store import Store, TaskRecord
+from ltlswarm.actors.world import World, load_swarm
+from ltlswarm.actors.world.effects import plan_steps
+from ltlswarm.tools.report import RunRecorder, write_report
+
+from helpers.world_helpers import SCENARIOS, domain
 
 
 def _available(world: World, task, now: float) -> frozenset[str]:

@@ -6,8 +6,9 @@ import math
 
 import pytest
 
-from actors.world import WorldError
-from tests.system.world_helpers import domain, world
+from ltlswarm.actors.world import WorldError
+
+from helpers.world_helpers import domain, world
 
 RANGES = {"uheli": 150.0, "uav": 80.0, "ugv": 25.0, "tugv": 25.0, "dog": 20.0}
 
@@ -133,8 +134,9 @@ def test_bad_perception_calls_are_named(tmp_path) -> None:
 
 def test_perceive_matches_a_brute_force_oracle_on_the_hard_plant() -> None:
     """Vectorised perception sees exactly the features a plain loop finds in range and present."""
-    from actors.world import World
-    from tests.system.world_helpers import SCENARIOS
+    from ltlswarm.actors.world import World
+
+    from helpers.world_helpers import SCENARIOS
 
     built = World.from_config(SCENARIOS / "plant_hard.toml", domain())
     built.apply(
@@ -169,7 +171,7 @@ def test_perceive_matches_a_brute_force_oracle_on_the_hard_plant() -> None:
 _DIGEST = """
 import hashlib, sys
 sys.path.insert(0, {root!r})
-from actors.world import World
+from ltlswarm.actors.world import World
 world = World.from_config({path!r})
 parts = [repr(sorted(world.features.items()))]
 for robot in ("g1_uheli1", "g3_uav2", "g5_dog1"):
@@ -185,7 +187,7 @@ def test_world_is_identical_across_processes_and_hash_seeds() -> None:
     import sys
     from pathlib import Path
 
-    from tests.system.world_helpers import SCENARIOS
+    from helpers.world_helpers import SCENARIOS
 
     root = str(Path(__file__).resolve().parents[2])
     code = _DIGEST.format(root=root, path=str(SCENARIOS / "plant_hard.toml"))
@@ -217,8 +219,8 @@ def test_a_single_robot_id_string_is_one_robot(tmp_path) -> None:
 
 def test_detections_become_valid_observation_messages(tmp_path) -> None:
     """to_observation builds an Observation that survives the msgpack codec round trip."""
-    from actors.world import to_observation
-    from protocols.codec import decode, encode
+    from ltlswarm.actors.world import to_observation
+    from ltlswarm.protocols.codec import decode, encode
 
     built = world(tmp_path, _grid(5), rate=0.0)
     [first, *_] = built.perceive("g1_uav1", (497, 497), "uav", 12.5)

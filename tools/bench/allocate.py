@@ -1,6 +1,6 @@
 """`ltlswarm bench allocate`: tree-search allocation vs the greedy baseline, one run.
 
-The paper-sized case (`planners.allocation.scenarios.paper_instance`): 41 task instances
+The paper-sized case (`ltlswarm.planners.allocation.scenarios.paper_instance`): 41 task instances
 (rescue tp/poi, fires af/htlf/hvf, leak h2s, tank, exploration), 5 groups built from the
 paper's 20 robots, 6 missions. For each seed: time to build (compile missions, explain
 checks), time to the first feasible plan and to the final (best) plan, both measured from
@@ -26,13 +26,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from actors.logs import configure_logging
-from planners.allocation.exhaustive import exhaustive_optimum
-from planners.allocation.greedy import greedy_allocation
-from planners.allocation.instance import Mission
-from planners.allocation.scenarios import paper_instance, random_small_instance
-from planners.allocation.search import Allocator
-from planners.allocation.verify import plan_problems
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.planners.allocation.exhaustive import exhaustive_optimum
+from ltlswarm.planners.allocation.greedy import greedy_allocation
+from ltlswarm.planners.allocation.instance import Mission
+from ltlswarm.planners.allocation.scenarios import paper_instance, random_small_instance
+from ltlswarm.planners.allocation.search import Allocator
+from ltlswarm.planners.allocation.verify import plan_problems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -144,12 +144,12 @@ def run(args: argparse.Namespace) -> int:
         return 2
     clock = time.process_time if args.clock == "cpu" else time.perf_counter
     started = clock()
-    importlib.import_module("planners.ltl")  # paid once per process, not per allocation
+    importlib.import_module("ltlswarm.planners.ltl")  # paid once per process, not per allocation
     imported = clock() - started
     rows = [_paper_case(seed, args.budget, clock) for seed in range(args.seeds)]
     print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s "
           f"({args.clock} clock; load average {os.getloadavg()[0]:.1f}; importing "
-          f"planners.ltl once: {imported:.3f} s, not counted below)")
+          f"ltlswarm.planners.ltl once: {imported:.3f} s, not counted below)")
     print(f"{'seed':>4} {'status':>9} {'build s':>8} {'first s':>8} {'final s':>8} "
           f"{'exp':>6} {'nodes':>7} {'makespan':>9} {'greedy':>8} {'ratio':>6} "
           f"{'greedy(w)':>9} {'monitor':>7}")

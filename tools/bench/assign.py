@@ -25,12 +25,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from actors.logs import configure_logging
-from planners.assignment.checker import check
-from planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
-from planners.assignment.generate import realistic_instance
-from planners.assignment.instance import TICKS_PER_SECOND, Instance, Result, parse_instance
-from planners.assignment.milp_literal import solve_literal
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
+from ltlswarm.planners.assignment.generate import realistic_instance
+from ltlswarm.planners.assignment.instance import TICKS_PER_SECOND, Instance, Result, parse_instance
+from ltlswarm.planners.assignment.milp_literal import solve_literal
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

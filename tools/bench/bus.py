@@ -26,13 +26,13 @@ from pathlib import Path
 import msgpack
 import zenoh
 
-from actors.base import Actor, Envelope
-from actors.bus import MSGPACK, Bus, loopback_peer
-from actors.logs import configure_logging
-from actors.supervisor import Supervisor
-from protocols import KeySpace, Ping, Pong, Position, RobotState, encode
-from protocols.schema import Message
-from tools.arg_types import count_at_least
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import MSGPACK, Bus, loopback_peer
+from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.protocols import KeySpace, Ping, Pong, Position, RobotState, encode
+from ltlswarm.protocols.schema import Message
+from ltlswarm.tools.arg_types import count_at_least
 
 KEYS = KeySpace("bench")
 PLAIN_ECHO, PLAIN_SINK, PLAIN_COUNT = "bench/plain/echo", "bench/plain/sink", "bench/plain/count"
@@ -233,7 +233,7 @@ async def _run_bench(args: argparse.Namespace) -> list[dict]:
         await asyncio.sleep(0.3)
         # across processes: the responder in a child process
         child = subprocess.Popen(
-            [sys.executable, "-m", "tools.cli", "bench", "bus", "--serve", str(port)],
+            [sys.executable, "-m", "ltlswarm.tools.cli", "bench", "bus", "--serve", str(port)],
             cwd=ROOT,
             stdin=subprocess.PIPE,
         )

@@ -11,12 +11,12 @@ import argparse
 import importlib
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
-    "bus": ("tools.bench.bus", "actor request/reply latency and publish rate vs plain zenoh"),
-    "ltl": ("tools.bench.ltl", "automaton sizes and translation times vs Debian's lbt"),
-    "allocate": ("tools.bench.allocate", "tree-search allocation vs the greedy baseline"),
-    "llm": ("tools.bench.llm", "scheme validity and stage times of an LLM endpoint (Table 1)"),
-    "assign": ("tools.bench.assign", "CP-SAT assignment vs the paper's literal MILP"),
-    "mission": ("tools.bench.mission", "whole demo missions beside the paper's figures (S4)"),
+    "bus": ("bus", "actor request/reply latency and publish rate vs plain zenoh"),
+    "ltl": ("ltl", "automaton sizes and translation times vs Debian's lbt"),
+    "allocate": ("allocate", "tree-search allocation vs the greedy baseline"),
+    "llm": ("llm", "scheme validity and stage times of an LLM endpoint (Table 1)"),
+    "assign": ("assign", "CP-SAT assignment vs the paper's literal MILP"),
+    "mission": ("mission", "whole demo missions beside the paper's figures (S4)"),
 }
 
 
@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     module_name, help_ = BENCHMARKS[args.benchmark]
-    module = importlib.import_module(module_name)
+    module = importlib.import_module(f"ltlswarm.tools.bench.{module_name}")
     parser = argparse.ArgumentParser(prog=f"ltlswarm bench {args.benchmark}", description=help_)
     module.add_arguments(parser)
     return int(module.run(parser.parse_args(args.options)) or 0)

@@ -101,9 +101,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(args: argparse.Namespace) -> int:
-    from planners.subtasks import load_domain
-    from planners.subtasks.backends import LlmSettings, make_chat_model
-    from planners.subtasks.groups import resolve_group
+    from ltlswarm.planners.subtasks import load_domain
+    from ltlswarm.planners.subtasks.backends import LlmSettings, make_chat_model
+    from ltlswarm.planners.subtasks.groups import resolve_group
 
     try:
         domain = load_domain(args.domain)
@@ -134,8 +134,8 @@ async def _main(args: argparse.Namespace) -> int:
         rows.append(await _measure(_label(chat.name, args), chat, args, domain, group,
                                    task_types, retriever))
     else:
-        from planners.subtasks.backends import OllamaChat
-        from planners.subtasks.backends.fake_server import FakeLlmServer, expert_responder
+        from ltlswarm.planners.subtasks.backends import OllamaChat
+        from ltlswarm.planners.subtasks.backends.fake_server import FakeLlmServer, expert_responder
 
         responder = expert_responder(domain.expert_schemes, FAULTS, fault_every=3)
         async with FakeLlmServer(responder) as server:
@@ -159,7 +159,7 @@ def _label(name: str, args: argparse.Namespace) -> str:
 
 
 def _retriever(args: argparse.Namespace, domain):
-    from planners.subtasks.retrieval import EmbeddingRetriever, KeywordRetriever
+    from ltlswarm.planners.subtasks.retrieval import EmbeddingRetriever, KeywordRetriever
 
     if args.retriever == "keyword":
         return KeywordRetriever(domain.plans)
@@ -167,9 +167,9 @@ def _retriever(args: argparse.Namespace, domain):
 
 
 async def _measure(name, chat, args, domain, group, task_types, retriever) -> Row:
-    from planners.subtasks.generator import SchemeGenerator
-    from planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
-    from planners.subtasks.similarity import plain_steps, set_quality
+    from ltlswarm.planners.subtasks.generator import SchemeGenerator
+    from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
+    from ltlswarm.planners.subtasks.similarity import plain_steps, set_quality
 
     generator = SchemeGenerator(domain, retriever, chat, max_repairs=args.max_repairs,
                                 use_rag=not args.no_rag, single_stage=args.single_stage)
@@ -203,8 +203,8 @@ async def _measure(name, chat, args, domain, group, task_types, retriever) -> Ro
 
 
 def _retrieval_accuracy(domain, retriever) -> dict[str, Any]:
-    from planners.subtasks.domain import load_paraphrases
-    from planners.subtasks.retrieval import KeywordRetriever
+    from ltlswarm.planners.subtasks.domain import load_paraphrases
+    from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
     queries = {q: t for q, t in load_paraphrases().items() if t in domain.task_types()}
     out = {}
@@ -242,6 +242,6 @@ def _print(report: dict[str, Any]) -> None:
 
 
 def _configure_logs() -> None:
-    from actors.logs import configure_logging
+    from ltlswarm.actors.logs import configure_logging
 
     configure_logging("warning")

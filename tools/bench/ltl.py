@@ -18,11 +18,11 @@ import sys
 import time
 from pathlib import Path
 
-from planners.ltl import MissionAutomata, decompose, parse, translate
-from planners.ltl.examples import S1
-from planners.ltl.syntax import Formula
-from planners.ltl.translate import clear_caches
-from tools.lbt_oracle import LbtFailure, run_lbt
+from ltlswarm.planners.ltl import MissionAutomata, decompose, parse, translate
+from ltlswarm.planners.ltl.examples import S1
+from ltlswarm.planners.ltl.syntax import Formula
+from ltlswarm.planners.ltl.translate import clear_caches
+from ltlswarm.tools.lbt_oracle import LbtFailure, run_lbt
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -6,8 +6,8 @@ builds a backend from `LlmSettings` (config or LTLSWARM_LLM_* environment); the 
 `make_generator()` builds a ready `SchemeGenerator` (domain, retriever, LLM from env).
 """
 
-from planners.subtasks.backends.factory import make_generator
-from planners.subtasks.backends.http_chat import OllamaChat, OpenAIChat
-from planners.subtasks.backends.settings import LlmSettings, make_chat_model
+from ltlswarm.planners.subtasks.backends.factory import make_generator
+from ltlswarm.planners.subtasks.backends.http_chat import OllamaChat, OpenAIChat
+from ltlswarm.planners.subtasks.backends.settings import LlmSettings, make_chat_model
 
 __all__ = ["LlmSettings", "OllamaChat", "OpenAIChat", "make_chat_model", "make_generator"]

@@ -6,7 +6,7 @@ import asyncio
 from collections.abc import Awaitable, Callable
 from typing import Any, TypeVar
 
-from planners.subtasks.llm_protocol import LlmBackendError
+from ltlswarm.planners.subtasks.llm_protocol import LlmBackendError
 
 T = TypeVar("T")
 

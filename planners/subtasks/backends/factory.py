@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from planners.subtasks.backends.settings import LlmSettings, make_chat_model
-from planners.subtasks.domain import load_domain
-from planners.subtasks.domain_model import Domain
-from planners.subtasks.generator import SchemeGenerator
-from planners.subtasks.retrieval import DEFAULT_MODEL, EmbeddingRetriever, KeywordRetriever
+from ltlswarm.planners.subtasks.backends.settings import LlmSettings, make_chat_model
+from ltlswarm.planners.subtasks.domain import load_domain
+from ltlswarm.planners.subtasks.domain_model import Domain
+from ltlswarm.planners.subtasks.generator import SchemeGenerator
+from ltlswarm.planners.subtasks.retrieval import DEFAULT_MODEL, EmbeddingRetriever, KeywordRetriever
 
 
 def make_generator(domain: Domain | None = None, settings: LlmSettings | None = None, *,

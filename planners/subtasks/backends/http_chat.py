@@ -22,7 +22,7 @@ from typing import Any
 import httpx
 import structlog
 
-from planners.subtasks.llm_protocol import LlmBackendError
+from ltlswarm.planners.subtasks.llm_protocol import LlmBackendError
 
 RETRYABLE_STATUS = frozenset({408, 425, 429, 500, 502, 503, 504})
 _log = structlog.get_logger(__name__)

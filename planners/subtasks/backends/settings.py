@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-from planners.subtasks.backends.http_chat import OllamaChat, OpenAIChat
+from ltlswarm.planners.subtasks.backends.http_chat import OllamaChat, OpenAIChat
 
 BACKENDS = ("offline", "ollama", "openai")
 

@@ -12,16 +12,17 @@ from collections.abc import Callable
 from contextlib import asynccontextmanager, suppress
 from typing import Any
 
-from actors.base import Actor
-from actors.bus import Bus, loopback_peer
-from actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
-from protocols.clock import SimClock
-from protocols.codec import decode
-from protocols.keys import KeySpace
-from protocols.messages import Position, TaskInstance
-from protocols.mission import TaskStatus
-from protocols.schema import Message, MessageError
-from tests.zenoh_ports import free_port
+from ltlswarm.actors.base import Actor
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from ltlswarm.protocols.clock import SimClock
+from ltlswarm.protocols.codec import decode
+from ltlswarm.protocols.keys import KeySpace
+from ltlswarm.protocols.messages import Position, TaskInstance
+from ltlswarm.protocols.mission import TaskStatus
+from ltlswarm.protocols.schema import Message, MessageError
+
+from helpers.zenoh_ports import free_port
 
 ROBOT_TYPES = ("uav", "uav", "dog", "dog", "tugv", "tugv", "ugv")
 

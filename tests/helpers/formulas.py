@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import random
 
-from planners.ltl.syntax import (
+from ltlswarm.planners.ltl.syntax import (
     FALSE,
     TRUE,
     And,

@@ -20,12 +20,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from actors.base import Actor, Envelope
-from actors.bus import Bus, loopback_peer
-from actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
-from protocols.messages import AdaptationEvent, GroupPlan, PlannedTask, TaskInstance
-from protocols.mission import ModuleTiming, TaskStatus
-from protocols.schema import Message
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
+from ltlswarm.protocols.messages import AdaptationEvent, GroupPlan, PlannedTask, TaskInstance
+from ltlswarm.protocols.mission import ModuleTiming, TaskStatus
+from ltlswarm.protocols.schema import Message
 
 
 class ScriptedCloud(Actor):
@@ -123,12 +123,12 @@ class AnsweringOperator(Actor):
         self.requests: list[Any] = []
 
     async def on_start(self) -> None:
-        from protocols.messages import OperatorRequest
+        from ltlswarm.protocols.messages import OperatorRequest
 
         self.listen(self.keys.operator_requests(), OperatorRequest)
 
     async def on_receive(self, envelope: Envelope) -> Message | None:
-        from protocols.messages import OperatorResponse
+        from ltlswarm.protocols.messages import OperatorResponse
 
         request = envelope.message
         self.requests.append(request)

@@ -10,13 +10,14 @@ from collections.abc import Callable
 from contextlib import asynccontextmanager
 from typing import Any
 
-from actors.base import Actor, Envelope
-from actors.bus import Bus, loopback_peer
-from actors.mission_runtime import MissionSetup
-from protocols.messages import Dispatch, DispatchCancel, Position, Progress
-from protocols.telemetry import Observation
-from tests.system.mission_helpers import AnsweringOperator, ScriptedCloud
-from tests.system.world_helpers import domain
+from ltlswarm.actors.base import Actor, Envelope
+from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.mission_runtime import MissionSetup
+from ltlswarm.protocols.messages import Dispatch, DispatchCancel, Position, Progress
+from ltlswarm.protocols.telemetry import Observation
+
+from helpers.mission_helpers import AnsweringOperator, ScriptedCloud
+from helpers.world_helpers import domain
 
 Policy = Callable[[Dispatch], tuple[str, str]]
 
@@ -44,7 +45,7 @@ class FakeRobot(Actor):
         self.every(0.1, self._state)
 
     def _state(self) -> None:
-        from protocols.telemetry import RobotState
+        from ltlswarm.protocols.telemetry import RobotState
 
         robot_type = self.actor_id.split("_")[1].rstrip("0123456789")
         self.publish(
@@ -110,7 +111,7 @@ class Rig:
         confidence: float = 0.95,
     ) -> None:
         """Publish an observation as if `robot_id` saw the feature."""
-        from protocols.codec import encode
+        from ltlswarm.protocols.codec import encode
 
         self._seq += 1
         kind = domain().feature_types[feature_type].kind

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from planners.allocation.instance import Group, Instance, Mission, Options, Task
+from ltlswarm.planners.allocation.instance import Group, Instance, Mission, Options, Task
 
 
 def task(task_id: str, proposition: str, site=(0.0, 0.0), duration=1.0, skills=()) -> Task:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from planners.assignment.checker import check
-from planners.assignment.cpsat_model import solve
-from planners.assignment.instance import parse_instance
-from planners.assignment.rolling import RollingDispatcher
+from ltlswarm.planners.assignment.checker import check
+from ltlswarm.planners.assignment.cpsat_model import solve
+from ltlswarm.planners.assignment.instance import parse_instance
+from ltlswarm.planners.assignment.rolling import RollingDispatcher
 
 SEED = 7
 WORKERS = 2
