@@ -1,8 +1,10 @@
 """Driver for robots with neither MAVLink nor a bridge: a kinematic body in process.
 
 The body moves in a straight line toward its goal at up to `max_speed` (simulated m/s),
-stepping every `period` wall seconds with `time_scale` simulated seconds per wall
-second; battery drains with distance and time. It understands the same actions as the
+stepping every `period` wall seconds by the time that passed (`time_scale` simulated
+seconds per wall second); battery drains with time. This is the one kinematic body of
+ltlswarm: the robot actor drives it like any vehicle (headings are compass degrees, as
+every driver reports them). It understands the same actions as the
 other drivers (wait, actuate, route; takeoff/land when aerial; operate/rescue/fix and
 postures when legged), so skill primitives run on it unchanged. `inject_failure()`
 simulates a vehicle failure for tests of the robot actor.
@@ -68,6 +70,11 @@ class KinematicDriver(Driver):
         self._publish(replace(self.state, stamp=time.monotonic(), **fields))
 
     async def _move_to(self, site: Site, speed: float) -> None:
+        """Step toward `site` every `period`, by the time that really passed (the loop's
+        clock: wall time, or a lockstep loop's virtual time), so a loaded loop does not
+        slow the body down."""
+        loop = asyncio.get_running_loop()
+        last = loop.time()
         while True:
             state = self.state
             target_z = site.z if self.aerial else 0.0
@@ -76,18 +83,23 @@ class KinematicDriver(Driver):
             if distance < 1e-6:
                 self._set(speed=0.0, mode="holding")
                 return
-            dt = self.period * self.time_scale
+            if state.mode != "moving":
+                self._set(speed=speed, mode="moving")
+            await asyncio.sleep(self.period)
+            now = loop.time()
+            dt = max(0.0, now - last) * self.time_scale
+            last = now
             step = min(distance, speed * dt)
-            drain = dt / self.endurance_s
             heading = math.degrees(math.atan2(dx, dy)) % 360.0 if math.hypot(dx, dy) > 1e-6 \
                 else state.heading_deg
             self._set(x=state.x + dx / distance * step, y=state.y + dy / distance * step,
-                      z=state.z + dz / distance * step, speed=step / dt, heading_deg=heading,
-                      battery=max(0.0, (state.battery or 0.0) - drain), mode="moving")
+                      z=state.z + dz / distance * step, speed=speed if dt > 0 else 0.0,
+                      heading_deg=heading,
+                      battery=max(0.0, (state.battery or 0.0) - dt / self.endurance_s),
+                      mode="moving")
             if (self.state.battery or 0.0) <= 0.0:
                 self._signal_failure(Health.FAILED, "battery empty")
                 return
-            await asyncio.sleep(self.period)
 
     async def goto(self, site: Site, *, speed: float | None = None, tolerance: float = 1.0,
                    timeout: float | None = None) -> Outcome:

@@ -11,21 +11,59 @@
   Without a fresh global fix (local NED only) the waypoints are flown as guided gotos.
 - set_speed(speed): DO_CHANGE_SPEED.
 - rtl(): return to launch.
+
+The actions see the driver through `ActionDriver` (what `MavlinkDriver` offers them), so
+this module does not import the driver that runs it.
 """
 
 from __future__ import annotations
 
 import asyncio
 import math
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from ltlswarm.drivers.base import Outcome, OutcomeStatus, Site
+from ltlswarm.drivers.base import Outcome, OutcomeStatus, Site, VehicleState
+from ltlswarm.drivers.geo import GeoPoint
+from ltlswarm.drivers.mavlink_command import CommandRefused
+from ltlswarm.drivers.mavlink_link import MavlinkLink
 from ltlswarm.drivers.mavlink_mission import MissionUploadError, Waypoint, upload
 
-if TYPE_CHECKING:
-    from ltlswarm.drivers.mavlink_driver import MavlinkDriver
+
+class ActionDriver(Protocol):
+    """The parts of `MavlinkDriver` the actions drive (see its methods for each)."""
+
+    cruise_altitude: float
+    max_speed: float
+    time_scale: float
+    command_timeout: float
+    command_retries: int
+    link: MavlinkLink
+    target: tuple[int, int] | None
+    reached: asyncio.Queue[int]
+    _mission_inbox: asyncio.Queue[Any]
+
+    @property
+    def state(self) -> VehicleState: ...
+    @property
+    def rel_alt(self) -> float: ...
+    @property
+    def has_global_fix(self) -> bool: ...
+    @property
+    def home(self) -> GeoPoint | None: ...
+    async def command(self, command: int, *params: float) -> None: ...
+    async def set_mode(self, name: str) -> None: ...
+    async def arm(self) -> None: ...
+    async def takeoff(self, altitude: float) -> None: ...
+    async def sim_sleep(self, sim_seconds: float) -> None: ...
+    async def _until(self, condition: Callable[[], bool], sim_seconds: float) -> None: ...
+    async def _hold(self) -> Outcome: ...
+    async def _airborne(self, altitude: float) -> None: ...
+    async def _goto(self, site: Site, speed: float | None, tolerance: float) -> Outcome: ...
+    def _site_height(self, site: Site) -> float: ...
+    def _site_geo(self, site: Site) -> tuple[float, float, float]: ...
 
 
 def _number(args: dict[str, Any], key: str, default: float | None = None,
@@ -40,7 +78,7 @@ def _number(args: dict[str, Any], key: str, default: float | None = None,
     return float(value)
 
 
-async def _takeoff(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+async def _takeoff(driver: ActionDriver, args: dict[str, Any]) -> None:
     altitude = _number(args, "altitude", driver.cruise_altitude, 0.5, 500.0)
     if driver.rel_alt >= 0.5:
         raise ValueError("already flying")
@@ -50,18 +88,18 @@ async def _takeoff(driver: MavlinkDriver, args: dict[str, Any]) -> None:
     await driver.takeoff(altitude)
 
 
-async def _land(driver: MavlinkDriver, _args: dict[str, Any]) -> None:
+async def _land(driver: ActionDriver, _args: dict[str, Any]) -> None:
     await driver.set_mode("LAND")
     await driver._until(lambda: driver.rel_alt < 0.2, driver.rel_alt + 5.0)
 
 
-async def _wait(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+async def _wait(driver: ActionDriver, args: dict[str, Any]) -> None:
     seconds = _number(args, "seconds", 0.0)
     await driver._hold()
     await driver.sim_sleep(seconds)
 
 
-async def _actuate(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+async def _actuate(driver: ActionDriver, args: dict[str, Any]) -> None:
     seconds = _number(args, "seconds", 0.0)
     relay = int(_number(args, "relay", 0, 0, 15))
     await driver.command(mavlink.MAV_CMD_DO_SET_RELAY, relay, 1)
@@ -71,7 +109,7 @@ async def _actuate(driver: MavlinkDriver, args: dict[str, Any]) -> None:
         await driver.command(mavlink.MAV_CMD_DO_SET_RELAY, relay, 0)
 
 
-async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+async def _route(driver: ActionDriver, args: dict[str, Any]) -> None:
     raw = args.get("waypoints")
     if not isinstance(raw, (list, tuple)) or not raw:
         raise ValueError("route needs a non-empty list of waypoints")
@@ -97,7 +135,7 @@ async def _route(driver: MavlinkDriver, args: dict[str, Any]) -> None:
             pass
 
 
-async def upload_route(driver: MavlinkDriver, sites: list[Site], accept_radius: float) -> None:
+async def upload_route(driver: ActionDriver, sites: list[Site], accept_radius: float) -> None:
     """Upload a route (home + one waypoint per site) with the mission protocol."""
     assert driver.target is not None and driver.home is not None
     items = [Waypoint(driver.home.lat, driver.home.lon, 0.0)]
@@ -108,7 +146,7 @@ async def upload_route(driver: MavlinkDriver, sites: list[Site], accept_radius: 
                  timeout=driver.command_timeout * 1.5, retries=driver.command_retries + 2)
 
 
-async def _route_guided(driver: MavlinkDriver, sites: list[Site], radius: float) -> None:
+async def _route_guided(driver: ActionDriver, sites: list[Site], radius: float) -> None:
     """Without a global fix there is no lat/lon for mission items: goto each site in turn."""
     for number, site in enumerate(sites, 1):
         outcome = await driver._goto(site, None, radius)
@@ -118,12 +156,12 @@ async def _route_guided(driver: MavlinkDriver, sites: list[Site], radius: float)
             raise ValueError(f"waypoint {number}: {outcome.reason}")
 
 
-async def _set_speed(driver: MavlinkDriver, args: dict[str, Any]) -> None:
+async def _set_speed(driver: ActionDriver, args: dict[str, Any]) -> None:
     speed = _number(args, "speed", None, 0.05, 100.0)
     await driver.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 1, speed, -1)
 
 
-async def _rtl(driver: MavlinkDriver, _args: dict[str, Any]) -> None:
+async def _rtl(driver: ActionDriver, _args: dict[str, Any]) -> None:
     await driver.set_mode("RTL")
 
 
@@ -131,10 +169,8 @@ ACTIONS = {"takeoff": _takeoff, "land": _land, "wait": _wait, "actuate": _actuat
            "route": _route, "set_speed": _set_speed, "rtl": _rtl}
 
 
-async def run_action(driver: MavlinkDriver, action: str, args: dict[str, Any]) -> Outcome:
+async def run_action(driver: ActionDriver, action: str, args: dict[str, Any]) -> Outcome:
     """Run one action; refusals and timeouts become outcomes with reasons."""
-    from ltlswarm.drivers.mavlink_driver import CommandRefused
-
     try:
         await ACTIONS[action](driver, args)
     except (CommandRefused, MissionUploadError, ValueError) as exc:

@@ -32,6 +32,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from ltlswarm.drivers.base import Health, Outcome, OutcomeStatus, Site, wait_for
 from ltlswarm.drivers.geo import GeoPoint
+from ltlswarm.drivers.mavlink_actions import run_action
+from ltlswarm.drivers.mavlink_command import CommandRefused, command_name, refusal_reason
 from ltlswarm.drivers.mavlink_link import MavlinkLink
 from ltlswarm.drivers.mavlink_mission import MissionUploadError
 from ltlswarm.drivers.mavlink_position import PositionTracker
@@ -40,7 +42,6 @@ from ltlswarm.drivers.sitl.modes import MODES
 
 log = structlog.get_logger(__name__)
 
-MAV_RESULT = {e: v.name for e, v in mavlink.enums["MAV_RESULT"].items()}
 TARGET_MASK_POSITION = 0b0000_1111_1111_1000  # use x/y/z only
 # Position at 4 Hz (GLOBAL_POSITION_INT, LOCAL_POSITION_NED), battery and attitude at 1 Hz,
 # no VFR_HUD (EXTRA2: nothing we read). 0 stops a stream.
@@ -50,10 +51,6 @@ STREAM_RATES_HZ = {
     mavlink.MAV_DATA_STREAM_EXTRA1: 1,
     mavlink.MAV_DATA_STREAM_EXTRA2: 0,
 }
-
-
-class CommandRefused(Exception):
-    """A command the vehicle would not take: the reason is the message."""
 
 
 class MavlinkDriver(MavlinkTelemetry):
@@ -170,8 +167,7 @@ class MavlinkDriver(MavlinkTelemetry):
         """Send COMMAND_LONG until acknowledged; raise CommandRefused with the reason."""
         assert self.target is not None
         values = [*params, *([0.0] * (7 - len(params)))]
-        name = mavlink.enums["MAV_CMD"][command].name if command in mavlink.enums["MAV_CMD"] \
-            else str(command)
+        name = command_name(command)
         texts_before = self.text_count
         for confirmation in range(self.command_retries):
             future: asyncio.Future[int] = asyncio.get_running_loop().create_future()
@@ -191,10 +187,8 @@ class MavlinkDriver(MavlinkTelemetry):
                 await asyncio.sleep(self.command_timeout / 2)
                 continue
             await asyncio.sleep(0.05)  # the STATUSTEXT with the reason follows the ack
-            reason = f"{name} {MAV_RESULT.get(result, result)}"
-            if self.text_count > texts_before:
-                reason = f"{reason}: {self.status_texts[-1]}"
-            raise CommandRefused(reason)
+            text = self.status_texts[-1] if self.text_count > texts_before else None
+            raise CommandRefused(refusal_reason(name, result, text))
         raise CommandRefused(f"{name}: no COMMAND_ACK after {self.command_retries} attempts")
 
     async def set_mode(self, name: str) -> None:
@@ -321,8 +315,6 @@ class MavlinkDriver(MavlinkTelemetry):
         if action not in self.actions:
             return Outcome.refused(action, f"{self.platform} cannot perform {action!r}; "
                                    f"it can: {', '.join(sorted(self.actions))}")
-        from ltlswarm.drivers.mavlink_actions import run_action
-
         return await self._supervised(action, run_action(self, action, args),
                                       args.get("timeout"))
 

@@ -10,8 +10,8 @@ simulated time `now`. Links are up unless an `Outage` covers the pair:
 - `windows`: planned contact windows (start, end) inside the outage during which the link
   works (e.g. a backhaul pass); the same windows go into the actors' `RendezvousPlan`.
 
-The transport (`ltlswarm.actors.outbox`) drops what the model says does not pass: planners never
-see the model.
+The transport (`ltlswarm.actors.runtime.outbox`) drops what the model says does not pass:
+planners never see the model.
 """
 
 from __future__ import annotations

@@ -297,6 +297,10 @@ class OperatorFlow:
         """Every resolution so far, in opening order (for the report)."""
         return [e.resolution for e in self._entries.values() if e.resolution is not None]
 
+    def request(self, request_id: str) -> OperatorRequest:
+        """The request opened as `request_id` (OperatorFlowError if unknown)."""
+        return self._entry(request_id).request
+
     def _entry(self, request_id: str) -> _Entry:
         try:
             return self._entries[request_id]

@@ -2,7 +2,7 @@
 
 Pure state machines (no I/O, no clock: every call takes the time `now`, in one clock the
 caller keeps — the running system uses simulated seconds). The actors' transport
-(`ltlswarm.actors.outbox`) persists the outbox and moves the bytes.
+(`ltlswarm.actors.runtime.outbox`) persists the outbox and moves the bytes.
 
 Protocol, per channel (sender -> peer):
 - the sender numbers each message `seq = 1, 2, ...` and keeps it pending until the peer

@@ -7,3 +7,15 @@ import os
 # Never reach a model hub: the embedding model ships inside a PyPI package.
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
+
+
+def pytest_asyncio_loop_factories(config, item):  # type: ignore[no-untyped-def]
+    """Tests marked `virtual_time` run on the lockstep loop (actors.runtime.timebase): their
+    sleeps and timers cost no wall time and their event order does not depend on load."""
+    import asyncio
+
+    if item.get_closest_marker("virtual_time") is None:
+        return {"asyncio": asyncio.new_event_loop}
+    from ltlswarm.actors.runtime.timebase import VirtualTimeLoop
+
+    return {"virtual": VirtualTimeLoop}

@@ -8,9 +8,10 @@ from typing import Any
 import pytest
 from structlog.testing import capture_logs
 
-from ltlswarm.actors.base import Actor, Envelope, RequestError
-from ltlswarm.actors.bus import Bus, loopback_peer
-from ltlswarm.actors.supervisor import RestartPolicy, Supervisor
+from ltlswarm.actors.runtime.actor import Actor, Envelope, RequestError
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
+from ltlswarm.actors.runtime.supervisor import RestartPolicy, Supervisor
 from ltlswarm.protocols import (
     ActorFailure,
     ActorStatus,
@@ -68,8 +69,8 @@ class Recorder(Actor):
 
 async def _pair() -> tuple[Bus, Bus]:
     port = free_port()
-    first = await Bus.open(loopback_peer(listen_port=port))
-    second = await Bus.open(loopback_peer(connect_ports=[port]))
+    first = await ZenohBus.open(loopback_peer(listen_port=port))
+    second = await ZenohBus.open(loopback_peer(connect_ports=[port]))
     await asyncio.sleep(0.3)
     return first, second
 

@@ -11,8 +11,9 @@ from typing import Any
 
 import pytest
 
-from ltlswarm.actors.bus import Bus, loopback_peer
-from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import loopback_peer
+from ltlswarm.actors.runtime.supervisor import Supervisor
 from ltlswarm.actors.swarm_config import build_actor, load_swarm_config, parse_swarm_config
 from ltlswarm.protocols import (
     ActorStatus,
@@ -76,7 +77,7 @@ async def test_edge_state_lookup_cloud_view_and_robot_execution() -> None:
         }
     )
     keys = config.keys
-    async with await Bus.open(loopback_peer(listen_port=free_port())) as bus:
+    async with await ZenohBus.open(loopback_peer(listen_port=free_port())) as bus:
         supervisor = Supervisor(bus, keys)
         clock = SimClock(wall_start=time.time())
         for actor_id in config.actor_ids:

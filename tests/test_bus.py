@@ -7,7 +7,8 @@ import asyncio
 
 import pytest
 
-from ltlswarm.actors.bus import Bus, BusQuery, BusSample, loopback_peer
+from ltlswarm.actors.runtime.bus import ZenohBus, zenoh_config
+from ltlswarm.actors.runtime.bus_types import Bus, BusQuery, BusSample, loopback_peer
 from ltlswarm.protocols import Ping, Pong, decode, encode
 from ltlswarm.tools.zenoh_args import add_zenoh_arguments, parse_cfg, settings_from_args
 
@@ -18,8 +19,8 @@ pytestmark = pytest.mark.timeout(60)
 
 async def _pair() -> tuple[Bus, Bus]:
     port = free_port()
-    first = await Bus.open(loopback_peer(listen_port=port))
-    second = await Bus.open(loopback_peer(connect_ports=[port]))
+    first = await ZenohBus.open(loopback_peer(listen_port=port))
+    second = await ZenohBus.open(loopback_peer(connect_ports=[port]))
     await asyncio.sleep(0.3)  # let the link come up
     return first, second
 
@@ -138,7 +139,7 @@ def test_option_chain_builds_settings_in_order(capsys: pytest.CaptureFixture[str
     assert settings.connect == ("tcp/127.0.0.1:7447",)
     assert settings.listen == ("tcp/127.0.0.1:9000",)
     assert settings.cfg == (("scouting/gossip/enabled", "false"),)
-    config = settings.to_config()
+    config = zenoh_config(settings)
     assert config.get_json("scouting/gossip/enabled") == "false"
     assert config.get_json("scouting/multicast/enabled") == "false"
     assert config.get_json("mode") == '"client"'

@@ -13,7 +13,8 @@ from typing import Any
 
 import pytest
 
-from ltlswarm.actors.bus import Bus, BusSample, client_of
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, BusSample, client_of
 from ltlswarm.actors.swarm_config import ConfigError, load_deploy_config, parse_swarm_config
 from ltlswarm.protocols import ActorStatus, AdaptationEvent, KeySpace, StatusQuery, decode, encode
 
@@ -134,7 +135,7 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
             if line.startswith("deploy: started"):
                 _, _, name, _, pid = line.split()
                 pids[name] = int(pid)
-        bus = await Bus.open(client_of(endpoint))
+        bus = await ZenohBus.open(client_of(endpoint))
         events: list[AdaptationEvent] = []
 
         def on_event(sample: BusSample) -> None:

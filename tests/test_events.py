@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ltlswarm.actors.events import MAX_DETAIL, EventSource
+from ltlswarm.actors.runtime.events import MAX_DETAIL, EventSource
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import AdaptationEvent
 from ltlswarm.protocols.mission import ModuleTiming

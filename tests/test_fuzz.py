@@ -13,8 +13,9 @@ import msgpack
 import pytest
 from structlog.testing import capture_logs
 
-from ltlswarm.actors.bus import Bus, loopback_peer
-from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import loopback_peer
+from ltlswarm.actors.runtime.supervisor import Supervisor
 from ltlswarm.actors.swarm_config import build_actor, parse_swarm_config
 from ltlswarm.protocols import SCHEMA_VERSION, Dispatch, Progress, Subtask, decode, encode
 from ltlswarm.protocols.clock import SimClock
@@ -116,8 +117,8 @@ ACCEPTS = {  # key expression -> the tag its actor accepts there
 async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() -> None:
     """Thousands of bad payloads: all actors survive, metrics and logs match one-to-one."""
     port = free_port()
-    actors_bus = await Bus.open(loopback_peer(listen_port=port))
-    attacker = await Bus.open(loopback_peer(connect_ports=[port]))
+    actors_bus = await ZenohBus.open(loopback_peer(listen_port=port))
+    attacker = await ZenohBus.open(loopback_peer(connect_ports=[port]))
     supervisor = Supervisor(actors_bus, KEYS)
     clock = SimClock(wall_start=time.time())
     rng = random.Random(20261213)

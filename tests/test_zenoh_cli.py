@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
 from ltlswarm.protocols import Ping, decode, encode, to_json
 from ltlswarm.protocols.samples import sample_messages
 from ltlswarm.protocols.zenoh_cli_codec import decode_msgpack
@@ -67,7 +68,7 @@ async def _read_lines_while_publishing(process, bus: Bus, key: str, wanted: int)
 async def test_real_zenoh_cli_decodes_our_traffic() -> None:
     """`zenoh subscribe --decoder msgpack` prints each message type as our JSON, garbage too."""
     port = free_port()
-    bus = await Bus.open(loopback_peer(listen_port=port))
+    bus = await ZenohBus.open(loopback_peer(listen_port=port))
     process = await asyncio.create_subprocess_exec(
         str(ZENOH_CLI),
         "--connect",
@@ -100,7 +101,7 @@ async def test_real_zenoh_cli_decodes_our_traffic() -> None:
 async def test_ltlswarm_watch_prints_one_json_line_per_message() -> None:
     """`ltlswarm watch KEYEXPR` prints key + decoded message per line, and stops after --count."""
     port = free_port()
-    bus = await Bus.open(loopback_peer(listen_port=port))
+    bus = await ZenohBus.open(loopback_peer(listen_port=port))
     samples = sample_messages()
     process = await asyncio.create_subprocess_exec(
         sys.executable,
@@ -136,7 +137,7 @@ async def test_ltlswarm_watch_prints_one_json_line_per_message() -> None:
 async def test_ltlswarm_watch_liveliness_lists_tokens() -> None:
     """`ltlswarm watch --liveliness` prints present tokens as {"key", "alive": true} lines."""
     port = free_port()
-    bus = await Bus.open(loopback_peer(listen_port=port))
+    bus = await ZenohBus.open(loopback_peer(listen_port=port))
     bus.declare_token("ltlswarm/livetest/alive/robot/uav-1")
     process = await asyncio.create_subprocess_exec(
         sys.executable,

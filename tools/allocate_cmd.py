@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.planners.allocation.instance import InstanceError, load_instance
 from ltlswarm.planners.allocation.result import AllocationResult
 from ltlswarm.planners.allocation.search import Allocator

@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.planners.assignment.checker import check
 from ltlswarm.planners.assignment.instance import InstanceError, parse_instance
 

@@ -1,8 +1,8 @@
 """`ltlswarm demo`: the chemical-plant mission of the 40-robot swarm in one process.
 
-Builds every actor from scenario + swarm + domain (`ltlswarm.actors.mission_runtime`): world,
-cloud, 5 edges, 40 robots, operator, recorder, on one loopback peer session (multicast
-scouting off), runs the scenario's mission (660 s simulated) at `--speedup`, applies the
+Builds every actor with the one builder (`actors.deploy`): world, cloud, 5 edges, 40
+robots, operator, recorder, on one loopback peer session (multicast scouting off; with
+`--lockstep` on an in-memory bus in virtual time instead), runs the scenario's mission (660 s simulated) at `--speedup`, applies the
 scenario's `[faults]`, shows a progress bar on stderr and writes report.json, the PNGs and
 report.html into `--report`. Exit 0 when the run reached its end and the report was
 written; 1 when actors crashed for good or no report could be written; 2 on bad arguments.
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ltlswarm.actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
+from ltlswarm.actors.deploy.builder import SCENARIOS, MissionSetup
 
 DIFFICULTIES = ("easy", "medium", "hard")
 
@@ -46,11 +46,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="scripted operator of the scenario, or nobody answers",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="run on virtual time over an in-memory bus: as fast as the CPUs allow, the "
+        "same events whatever the machine's load (nothing to watch with zenoh tools)",
+    )
     parser.add_argument("--log-level", default="error", help="JSON log level on stderr")
 
 
 def run(args: argparse.Namespace) -> int:
-    from ltlswarm.actors.logs import configure_logging
+    from ltlswarm.actors.runtime.logs import configure_logging
 
     configure_logging(args.log_level)
     scenario = Path(args.scenario) if args.scenario else SCENARIOS / f"plant_{args.difficulty}.toml"
@@ -66,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
             llm_endpoint=args.llm_endpoint,
             llm_model=args.llm_model,
             duration_s=args.duration,
-            bodies="kinematic",  # simulated vehicles run under `ltlswarm deploy`
             operator_policy=args.operator,
         )
     except (ValueError, OSError) as error:
@@ -74,49 +79,64 @@ def run(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.report)
     out.mkdir(parents=True, exist_ok=True)
-    return asyncio.run(main(setup, out, faults=args.faults == "on", quiet=args.quiet))
+    work = main(setup, out, faults=args.faults == "on", quiet=args.quiet, lockstep=args.lockstep)
+    if args.lockstep:
+        from ltlswarm.actors.runtime.timebase import run_virtual
+
+        return run_virtual(work)
+    return asyncio.run(work)
 
 
 async def main(
-    setup: MissionSetup, out: Path, *, faults: bool = True, quiet: bool = False, stream: Any = None
+    setup: MissionSetup, out: Path, *, faults: bool = True, quiet: bool = False, stream: Any = None,
+    lockstep: bool = False,
 ) -> int:
-    """Run the mission; write the report into `out`; return the exit status."""
-    from ltlswarm.actors.bus import Bus, loopback_peer
-    from ltlswarm.actors.mission_parts import DemoObserver, mission_extras
+    """Run the mission; write the report into `out`; return the exit status.
+
+    `lockstep`: on the in-memory bus (call it on a `VirtualTimeLoop`: `run_virtual`)."""
+    from ltlswarm.actors.deploy.builder import clear_run
+    from ltlswarm.actors.deploy.run import MissionRun
+    from ltlswarm.actors.recorder.observer import MissionObserver, finish_report
+    from ltlswarm.actors.runtime.bus import ZenohBus
+    from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
+    from ltlswarm.actors.runtime.memory import MemoryBus
+    from ltlswarm.actors.runtime.timebase import monotonic, wall_time
 
     stream = stream or sys.stderr
-    bus = await Bus.open(loopback_peer())
+    bus: Bus = MemoryBus() if lockstep else await ZenohBus.open(loopback_peer())
     wall_started = time.monotonic()
-    extras, recorder = mission_extras(setup, out)
-    observer = DemoObserver(bus, setup)
-    setup.restart_clock(time.time() + 0.5)
+    clear_run(out)
+    observer = MissionObserver(bus, setup)
+    setup.restart_clock(wall_time() + 0.5)
     # Watchdog: a run whose event loop stops (it was seen once, under heavy load) must not
     # hang forever. Past three times its expected wall time plus two minutes, print every
     # thread's stack and exit 1; a C thread does it, so it works even if Python is stuck.
     expected_wall = setup.duration_s / max(setup.clock.speedup, 1e-9)
-    faulthandler.dump_traceback_later(3 * expected_wall + 120.0, exit=True)
-    run = MissionRun(setup, bus, extras)
+    if not lockstep:
+        faulthandler.dump_traceback_later(3 * expected_wall + 120.0, exit=True)
+    run = MissionRun(setup, bus, out)
     stop = asyncio.Event()
     status = 0
+    summary: dict[str, Any] = {}
     try:
         run.start()
         fault_task = asyncio.ensure_future(run.run_faults(stop)) if faults else None
-        while setup.clock.now(time.time()) < setup.duration_s:
-            if not quiet:
-                print(
-                    "\r" + observer.line(setup.clock.now(time.time())),
-                    end="",
-                    file=stream,
-                    flush=True,
-                )
+        last_line = -1.0
+        while setup.clock.now(wall_time()) < setup.duration_s:
+            if not quiet and monotonic() - last_line >= 0.5:
+                last_line = monotonic()
+                print("\r" + observer.line(setup.clock.now(wall_time())), end="", file=stream,
+                      flush=True)
             await asyncio.sleep(0.5)
         stop.set()
         if fault_task is not None:
             await fault_task
-        report = await recorder.finish(run, observer)
+        world = run.actor("world")
+        snapshot = world.snapshot() if world is not None else setup.world.snapshot()
+        summary = await finish_report(run, observer, out, snapshot)
     finally:
-        # a shutdown that hangs says where, then exits 1 instead of hanging
-        faulthandler.dump_traceback_later(90.0, exit=True)
+        if not lockstep:  # a shutdown that hangs says where, then exits 1 instead of hanging
+            faulthandler.dump_traceback_later(90.0, exit=True)
         try:
             await asyncio.wait_for(run.stop(), 30.0)
         except TimeoutError:
@@ -127,9 +147,7 @@ async def main(
         faulthandler.cancel_dump_traceback_later()
     if not quiet:
         print("\r" + observer.line(setup.duration_s), file=stream, flush=True)
-    wall = time.monotonic() - wall_started
-    summary = report.get("summary", {})
-    summary["wall_s"] = round(wall, 1)
+    summary["wall_s"] = round(time.monotonic() - wall_started, 1)
     (out / "run_summary.json").write_text(json.dumps(summary, indent=2))
     print(_summary_text(summary, run, out), file=stream, flush=True)
     if any(f.gave_up for f in run.supervisor.failures) or not (out / "report.json").exists():
@@ -137,7 +155,7 @@ async def main(
     return status
 
 
-def _summary_text(summary: dict[str, Any], run: MissionRun, out: Path) -> str:
+def _summary_text(summary: dict[str, Any], run: Any, out: Path) -> str:
     lines = [
         f"demo: {summary.get('scenario')}: tasks found {summary.get('found')}, completed "
         f"{summary.get('completed')} ({100 * summary.get('success_rate', 0.0):.1f}%), failed "

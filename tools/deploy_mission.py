@@ -71,7 +71,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
         chosen = selected(process_names(setup), getattr(args, "only", None))
         names = [n for n in chosen if n != "router"]
         if deploy.faults:
-            from ltlswarm.actors.mission_faults import fault_schedule
+            from ltlswarm.actors.deploy.faults import fault_schedule
 
             # a bad [faults] table is refused here (link faults read the swarm from the run)
             fault_schedule(setup.faults, SimpleNamespace(setup=setup))

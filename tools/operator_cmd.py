@@ -24,9 +24,10 @@ from collections.abc import AsyncIterator
 from dataclasses import dataclass
 from typing import TextIO
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.bus import Bus, ZenohSettings
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import ZenohSettings
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.keys import KeySpace, KeySpaceError, check_chunk
 from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
@@ -182,7 +183,7 @@ async def main(
 ) -> int:
     """Run the console until quit or end of input; return the exit status."""
     try:
-        bus = await Bus.open(settings)
+        bus = await ZenohBus.open(settings)
     except Exception as error:
         print(f"operator: cannot open the Zenoh session ({error})", file=sys.stderr)
         return 2

@@ -8,7 +8,7 @@ import math
 import sys
 from dataclasses import replace
 
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.drivers.quadruped.codec import DEFAULT_LIMITS
 from ltlswarm.drivers.quadruped.server import DEFAULT_PORT, QuadrupedServer
 from ltlswarm.tools.stop_signals import until_stop_signal

@@ -12,8 +12,9 @@ import argparse
 import asyncio
 import sys
 
-from ltlswarm.actors.bus import Bus, ZenohSettings
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import ZenohSettings
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.tools.stop_signals import install_stop_signals
 from ltlswarm.tools.zenoh_args import DEFAULT_ROUTER, add_zenoh_arguments, settings_from_args
 
@@ -28,7 +29,7 @@ async def main(settings: ZenohSettings) -> int:
     stop = asyncio.Event()
     install_stop_signals(stop)
     try:
-        bus = await Bus.open(settings)
+        bus = await ZenohBus.open(settings)
     except Exception as error:
         print(
             f"router: cannot start ({error}); is {', '.join(settings.listen)} in use?",

@@ -10,7 +10,7 @@ import argparse
 import asyncio
 import sys
 
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.drivers.geo import parse_geo
 from ltlswarm.drivers.sitl.server import DEFAULT_HOME, SitlServer, instance_port
 from ltlswarm.tools.stop_signals import until_stop_signal

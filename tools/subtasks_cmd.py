@@ -93,15 +93,16 @@ def _point(text: str) -> tuple[float, float]:
 
 
 def _build(args: argparse.Namespace, domain):
-    from ltlswarm.planners.subtasks.backends import LlmSettings, make_chat_model
-    from ltlswarm.planners.subtasks.generator import SchemeGenerator
-    from ltlswarm.planners.subtasks.groups import resolve_group
-    from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
-    from ltlswarm.planners.subtasks.retrieval import (
+    from ltlswarm.drivers.llm import (
         DEFAULT_MODEL,
         EmbeddingRetriever,
-        KeywordRetriever,
+        LlmSettings,
+        make_chat_model,
+        scheme_generator,
     )
+    from ltlswarm.planners.subtasks.groups import resolve_group
+    from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
+    from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
     group = resolve_group(args.group, domain)
     sightings = []
@@ -127,9 +128,9 @@ def _build(args: argparse.Namespace, domain):
                  EmbeddingRetriever(domain.plans, args.embedding_model or DEFAULT_MODEL))
     settings = LlmSettings.from_env().merged(backend=args.backend, endpoint=args.endpoint,
                                              model=args.llm_model, timeout_s=args.timeout)
-    generator = SchemeGenerator(domain, retriever, make_chat_model(settings),
-                                top_k=args.top_k, max_repairs=args.max_repairs,
-                                use_rag=not args.no_rag, single_stage=args.single_stage)
+    generator = scheme_generator(domain, retriever, make_chat_model(settings),
+                                 top_k=args.top_k, max_repairs=args.max_repairs,
+                                 use_rag=not args.no_rag, single_stage=args.single_stage)
     return generator, task, group, context
 
 
@@ -163,6 +164,7 @@ def _render(result) -> str:
 
 
 def _import(args: argparse.Namespace, domain) -> int:
+    from ltlswarm.drivers.llm.embedding import model_vocabulary
     from ltlswarm.planners.subtasks.dexter_import import import_dexter
 
     folder = Path(args.import_dexter)
@@ -171,7 +173,8 @@ def _import(args: argparse.Namespace, domain) -> int:
         print(f"ltlswarm subtasks: {config} not found", file=sys.stderr)
         return 2
     kb = folder / "knowledge_base.json"
-    result = import_dexter(config, domain, kb if kb.is_file() else None)
+    result = import_dexter(config, domain, kb if kb.is_file() else None,
+                           english_words=model_vocabulary())
     print(f"imported {config}: {len(result.expert_schemes)} task types with expert schemes, "
           f"{len(result.plans)} plans, {len(result.instances)} feature instances")
     print(f"{len(result.quirks)} quirk(s):")
@@ -189,6 +192,6 @@ def _import(args: argparse.Namespace, domain) -> int:
 
 
 def _configure_logs() -> None:
-    from ltlswarm.actors.logs import configure_logging
+    from ltlswarm.actors.runtime.logs import configure_logging
 
     configure_logging("warning")

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from ltlswarm.actors.bus import Bus, BusSample, ZenohSettings
-from ltlswarm.actors.logs import configure_logging
-from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, BusSample, ZenohSettings
+from ltlswarm.actors.runtime.logs import configure_logging
+from ltlswarm.actors.runtime.supervisor import Supervisor
 from ltlswarm.actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.codec import decode
@@ -150,7 +151,7 @@ async def main(
     stop = asyncio.Event()
     remove_signals = install_stop_signals(stop)  # before opening: Ctrl-C never strands a session
     try:
-        bus = await Bus.open(settings)
+        bus = await ZenohBus.open(settings)
     except Exception as error:
         remove_signals()
         print(

@@ -19,8 +19,9 @@ import json
 import sys
 from typing import TextIO
 
-from ltlswarm.actors.bus import Bus, BusSample, ZenohSettings
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import BusSample, ZenohSettings
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.protocols.codec import describe_payload
 from ltlswarm.tools.arg_types import count_at_least, non_negative_seconds
 from ltlswarm.tools.stop_signals import install_stop_signals
@@ -71,7 +72,7 @@ async def main(
             stop.set()
 
     try:
-        bus = await Bus.open(settings)
+        bus = await ZenohBus.open(settings)
     except Exception as error:  # zenoh raises its own ZError
         where = ", ".join(settings.connect or settings.listen)
         print(f"watch: cannot open the Zenoh session ({error}); is anything on {where}?",

@@ -4,16 +4,16 @@
     --config FILE --cfg KEY:VALUE... [--multicast-scouting]
 
 `add_zenoh_arguments(parser, ...)` declares them; `settings_from_args(args)` turns them into
-`ltlswarm.actors.bus.ZenohSettings`, which applies them in one order: file, mode, connect, listen,
-scouting, then every --cfg (so --cfg wins). Tools keep their `main(settings, ...)` apart
-from argument parsing.
+`ltlswarm.actors.runtime.bus_types.ZenohSettings`, which the Zenoh adapter applies in one
+order: file, mode, connect, listen, scouting, then every --cfg (so --cfg wins). Tools keep
+their `main(settings, ...)` apart from argument parsing.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from ltlswarm.actors.bus import ZenohSettings
+from ltlswarm.actors.runtime.bus_types import ZenohSettings
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.world import World, WorldError, to_observation
-from ltlswarm.actors.world.types import Appearance
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.planners.world import World, WorldError, to_observation
+from ltlswarm.planners.world.types import Appearance
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.mission import ApplyReply, ApplyRequest, SenseReply, SenseRequest

@@ -12,11 +12,19 @@ datagram; a UDP writer looks enough like an asyncio StreamWriter for `GcsLink`.
 from __future__ import annotations
 
 import asyncio
-from typing import Any
+from typing import Any, Protocol
 
 import structlog
 
+from ltlswarm.drivers.sitl.link import GcsLink, VehicleHost
+
 log = structlog.get_logger(__name__)
+
+
+class LinkServer(VehicleHost, Protocol):
+    """A simulator that keeps the set of its live links (`SitlServer`)."""
+
+    links: set[GcsLink]
 
 
 class UdpWriter:
@@ -42,15 +50,14 @@ class UdpWriter:
 
 
 class _Protocol(asyncio.DatagramProtocol):
-    def __init__(self, server: Any, follow_sender: bool, peer: tuple[str, int] | None) -> None:
+    def __init__(self, server: LinkServer, follow_sender: bool,
+                 peer: tuple[str, int] | None) -> None:
         self.server = server
         self.follow_sender = follow_sender
         self.peer = peer
         self.link: Any = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
-        from ltlswarm.drivers.sitl.server import GcsLink
-
         writer = UdpWriter(transport, self.peer)  # type: ignore[arg-type]
         self.link = GcsLink(self.server, None, writer)  # type: ignore[arg-type]
         self.server.links.add(self.link)
@@ -67,14 +74,14 @@ class _Protocol(asyncio.DatagramProtocol):
         self.server.links.discard(self.link)
 
 
-async def udp_client(server: Any, host: str, port: int) -> None:
+async def udp_client(server: LinkServer, host: str, port: int) -> None:
     """Send to a ground station at host:port."""
     loop = asyncio.get_running_loop()
     await loop.create_datagram_endpoint(lambda: _Protocol(server, False, (host, port)),
                                         local_addr=("127.0.0.1", 0))
 
 
-async def udp_server(server: Any, host: str, port: int) -> int:
+async def udp_server(server: LinkServer, host: str, port: int) -> int:
     """Listen on host:port; returns the bound port."""
     loop = asyncio.get_running_loop()
     transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(server, True, None),

@@ -10,18 +10,48 @@ letter is checked against the missions and the completion oracle, exactly as in
 expansion) and offered as a complete node; the first improvement is kept and the pass
 restarts. It is an addition to the paper's four stages, used only once an incumbent
 exists; it never changes what counts as feasible or optimal.
+
+What it needs from the search is the `Improvable` protocol below (`search.Allocator`
+provides it), so this module does not depend on the search that calls it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterator, Sequence
+from typing import Protocol
 
 from ltlswarm.planners.allocation.frontier import Node
 
-if TYPE_CHECKING:
-    from ltlswarm.planners.allocation.search import Allocator
+
+class Improvable(Protocol):
+    """The search as the neighbourhood search sees it: its incumbent and its moves."""
+
+    @property
+    def incumbent(self) -> Node | None:
+        """The best complete node so far."""
+        ...
+
+    @property
+    def incumbent_objective(self) -> float:
+        """chi of the incumbent (inf when there is none)."""
+        ...
+
+    def capable(self, t: int) -> Sequence[int]:
+        """Indices of the groups that can do task t."""
+        ...
+
+    def child(self, node: Node, t: int, g: int) -> Node | None:
+        """The child appending task t to group g, or None if its letter is not allowed."""
+        ...
+
+    def better_than_incumbent(self, node: Node) -> bool:
+        """Whether a complete node would replace the incumbent."""
+        ...
+
+    def offer_complete(self, node: Node) -> None:
+        """Offer a complete node built outside expansion."""
+        ...
 
 SHIFT = 3
 """How many places a step may move earlier or later in the trace."""
@@ -37,7 +67,7 @@ def _path(node: Node) -> list[Node]:
     return path  # path[k] is the node after k steps
 
 
-def _replay(allocator: Allocator, start: Node, steps: list[tuple[int, int]]) -> Node | None:
+def _replay(allocator: Improvable, start: Node, steps: list[tuple[int, int]]) -> Node | None:
     node = start
     for t, g in steps:
         child = allocator.child(node, t, g)
@@ -48,7 +78,7 @@ def _replay(allocator: Allocator, start: Node, steps: list[tuple[int, int]]) -> 
 
 
 def _candidates(
-    allocator: Allocator, steps: list[tuple[int, int]], critical: int
+    allocator: Improvable, steps: list[tuple[int, int]], critical: int
 ) -> Iterator[tuple[int, list[tuple[int, int]]]]:
     """(first changed position, new step list) for moves of the critical group's steps."""
     for i in range(len(steps) - 1, -1, -1):
@@ -67,7 +97,7 @@ def _candidates(
                 yield min(i, j), moved
 
 
-def improve_incumbent(allocator: Allocator, expired: Callable[[], bool]) -> int:
+def improve_incumbent(allocator: Improvable, expired: Callable[[], bool]) -> int:
     """Hill-climb on the incumbent until no move helps or `expired()`; returns improvements."""
     improvements = 0
     while allocator.incumbent is not None and not expired():

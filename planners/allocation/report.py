@@ -1,11 +1,19 @@
-"""Turn the allocator's incumbent into an `AllocationResult` (LP-scheduled, explained)."""
+"""Turn the allocator's incumbent into an `AllocationResult` (LP-scheduled, explained).
+
+What it reads from the search is the `Reportable` protocol below (`search.Allocator`
+provides it), so this module does not depend on the search that calls it.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Protocol
 
 import structlog
 
+from ltlswarm.planners.allocation.frontier import Node
+from ltlswarm.planners.allocation.instance import Group, Options, Task
+from ltlswarm.planners.allocation.missions import MissionBank, SyncConstraints
 from ltlswarm.planners.allocation.result import (
     AllocationResult,
     Explanation,
@@ -15,13 +23,33 @@ from ltlswarm.planners.allocation.result import (
 )
 from ltlswarm.planners.allocation.schedule_lp import solve_schedule_lp
 
-if TYPE_CHECKING:
-    from ltlswarm.planners.allocation.search import Allocator
-
 log = structlog.get_logger(__name__)
 
 
-def _verdicts(allocator: Allocator, state: int) -> tuple[MissionVerdict, ...]:
+class Reportable(Protocol):
+    """The search state a result is built from."""
+
+    @property
+    def options(self) -> Options: ...
+    @property
+    def tasks(self) -> Sequence[Task]: ...
+    @property
+    def groups(self) -> Sequence[Group]: ...
+    @property
+    def sync(self) -> SyncConstraints: ...
+    @property
+    def bank(self) -> MissionBank: ...
+    @property
+    def root(self) -> Node: ...
+    @property
+    def incumbent(self) -> Node | None: ...
+    @property
+    def explanations(self) -> Sequence[Explanation]:
+        """Why the instance is infeasible (empty when it may be feasible)."""
+        ...
+
+
+def _verdicts(allocator: Reportable, state: int) -> tuple[MissionVerdict, ...]:
     bank = allocator.bank
     distances = bank.distances(state)
     states = bank.states_of(state)
@@ -32,7 +60,7 @@ def _verdicts(allocator: Allocator, state: int) -> tuple[MissionVerdict, ...]:
     )
 
 
-def build(allocator: Allocator, stats: SearchStats) -> AllocationResult:
+def build(allocator: Reportable, stats: SearchStats) -> AllocationResult:
     """The result for the allocator's current state."""
     if allocator.explanations:
         return AllocationResult("infeasible", None, None,

@@ -2,7 +2,7 @@
 
 A task's scheme may repeat steps another scheme of it already did (a regenerated scheme, or a
 backup offered beside a scheme that was dropped). `done_prefix` finds them: the edge leaves
-them out of a regenerated scheme (`ltlswarm.actors.scheme_to_subtasks.without_done_steps`), the
+them out of a regenerated scheme (`ltlswarm.planners.edge.schemes.without_done_steps`), the
 dispatcher counts them done in a backup (`RollingDispatcher`, `credited`). `is_exploration`
 tells a search step (never reused) from the others, for both.
 """

@@ -4,7 +4,10 @@
 task arrived, a subtask completed or failed, a robot failed, joined or moved, a resource
 changed a subtask's location, or a plain tick; see `rolling_events`), re-solves the
 assignment for the current eligibility set and returns the subtasks to send to robots now.
-It does no I/O and keeps no clock: every event carries its time. Five calls change state
+It does no I/O and keeps no clock: every event carries its time. `update` is `begin(event)`
+(apply the event; returns the `SolveJob`, immutable, for a worker thread) then
+`finish(job.run())` (dispatch what the plan says, checked against the state then), so an
+actor never shares the dispatcher with a thread. Five calls change state
 without a re-plan (the next event re-plans): `withdraw_task(task, reason)` abandons a
 task's pending subtasks (the caller gave it up: done otherwise, cancelled, a false
 detection), `relocate_idle(positions)` moves idle robots to where they were last seen,
@@ -91,6 +94,24 @@ def _settings_problem(budget: float, seconds: float, horizon: int, workers: int,
     return None
 
 
+@dataclass(frozen=True)
+class SolveJob:
+    """One re-plan's solve, over immutable data only (safe in a worker thread)."""
+
+    solve: Solver
+    instance: Instance
+    seconds: float
+    workers: int
+    seed: int
+    previous: Result | None
+    extra: tuple[tuple[str, Any], ...] = ()
+
+    def run(self) -> Result:
+        """Solve the instance (warm-started from the previous plan)."""
+        return self.solve(self.instance, seconds=self.seconds, workers=self.workers,
+                          seed=self.seed, previous=self.previous, **dict(self.extra))
+
+
 @dataclass
 class _Running:
     robots: tuple[str, ...]
@@ -133,12 +154,24 @@ class RollingDispatcher:
         self.history: list[ScheduledSubtask] = []
         self.withdrawals: list[Withdrawal] = []
         self._recalls: list[Recall] = []
+        self._in_update = False  # between begin() and finish()
         for raw in robots:
             self._add_robot(raw)
 
     # ------------------------------------------------------------------ events
     def update(self, event: Event) -> list[Decision]:
         """Apply `event`, re-plan, and return what to withdraw and what to dispatch now."""
+        job = self.begin(event)
+        return self.finish(job.run() if job is not None else None)
+
+    def begin(self, event: Event) -> SolveJob | None:
+        """The first half of `update`: apply `event` and return the solve it calls for
+        (None: nothing is eligible). The job holds only immutable data, so it may run in
+        a worker thread while the caller goes on; `finish(job.run())` completes the update.
+        Between the two, the caller may withdraw tasks, change skills or priorities: what
+        `finish` dispatches is checked against the state then. One update at a time."""
+        if self._in_update:
+            raise RollingError("an update is already in progress (finish it first)")
         self.now = max(self.now, event.time)
         handler: Callable[[Any], None] = {  # type: ignore[assignment]
             TaskAdded: self._task_added, SubtaskCompleted: self._completed,
@@ -147,8 +180,27 @@ class RollingDispatcher:
             Tick: lambda e: None,
         }[type(event)]
         handler(event)
+        self._in_update = True
+        instance = self.instance()
+        if not instance.subtasks:
+            return None
+        extra = {} if self.options is None else {"options": self.options}
+        return SolveJob(self._solve, instance, self.seconds, self.workers, self.seed,
+                        self.plan, tuple(extra.items()))
+
+    def finish(self, plan: Result | None) -> list[Decision]:
+        """The second half of `update`: take the solve's plan (None: none was needed) and
+        return the recalls of the update's event, then what to dispatch now."""
+        self._in_update = False
         recalls, self._recalls = self._recalls, []
-        return [*recalls, *self._replan()]
+        if plan is None:
+            return list(recalls)
+        self.plan = plan
+        decisions: list[Decision] = list(self._decisions(plan))
+        log.info("assignment.rolling.replanned", time=self.now, eligible=len(plan.schedule),
+                 status=plan.status, dispatched=[d.subtask for d in decisions],
+                 seconds=round(plan.solve_seconds, 4))
+        return [*recalls, *decisions]
 
     def _task_added(self, event: TaskAdded) -> None:
         parsed = parse_instance({"time": self.now, "robots": [], "subtasks": list(event.subtasks)})
@@ -395,25 +447,15 @@ class RollingDispatcher:
                      *(self.done_at.get(a, self.now) for a in s.after)])
         return min(MAX_PRIORITY, s.priority * (1.0 + max(0.0, self.now - since) / self.aging_s))
 
-    def _replan(self) -> list[Decision]:
-        instance = self.instance()
-        if not instance.subtasks:
-            return []
-        extra = {} if self.options is None else {"options": self.options}
-        self.plan = self._solve(instance, seconds=self.seconds, workers=self.workers,
-                                seed=self.seed, previous=self.plan, **extra)
-        decisions: list[Decision] = list(self._decisions(self.plan))
-        log.info("assignment.rolling.replanned", time=self.now, eligible=len(instance.subtasks),
-                 status=self.plan.status, dispatched=[d.subtask for d in decisions],
-                 seconds=round(self.plan.solve_seconds, 4))
-        return decisions
-
     def _decisions(self, plan: Result) -> list[ScheduledSubtask]:
         claimed: set[str] = {r for running in self.running.values() for r in running.robots}
         decisions: list[ScheduledSubtask] = []
         for entry in sorted(plan.schedule, key=lambda e: (e.start, e.subtask)):
-            ready = all(self.state.get(a) in ("done", "dispatched") for a in
-                        self.subtasks[entry.subtask].after)
+            subtask = self.subtasks.get(entry.subtask)
+            if subtask is None or not self._open(subtask) \
+                    or not all(r in self.robots for r in entry.robots):
+                continue  # withdrawn, dropped or its robot lost while the plan was made
+            ready = all(self.state.get(a) in ("done", "dispatched") for a in subtask.after)
             free = not claimed.intersection(entry.robots)
             claimed.update(entry.robots)
             if ready and free:

@@ -3,13 +3,15 @@
 Public API (see docs/subtasks.md):
 
     domain = load_domain()                                   # configs/domain/chemical_plant
-    generator = SchemeGenerator(domain, EmbeddingRetriever(domain.plans), reasoner=None)
+    generator = SchemeGenerator(domain, KeywordRetriever(domain.plans), reasoner=None)
     result = generator.generate(TaskRequest(...), GroupProfile(...), PerceptionContext(...))
-    result = await generator.generate_async(...)            # the edge actor's path
     subtasks = to_assignment_subtasks(result.schemes[0], task, context)
 
-`reasoner=None` is the offline reasoner (no LLM); an LLM backend comes from
-`ltlswarm.planners.subtasks.backends.make_chat_model(LlmSettings.from_env())`.
+Everything here is pure. `reasoner=None` is the offline reasoner (no LLM). The I/O parts
+live in `ltlswarm.drivers.llm`: the HTTP LLM backends (`make_chat_model(LlmSettings.
+from_env())`), the sentence-transformers `EmbeddingRetriever`, and `scheme_generator(...)`
+/ `make_generator()`, generators wired for an event loop (`await generator.generate_async
+(...)`, the edge actor's path).
 """
 
 from ltlswarm.planners.subtasks.domain import (
@@ -49,25 +51,20 @@ from ltlswarm.planners.subtasks.models import (
 )
 from ltlswarm.planners.subtasks.offline import OFFLINE_REASONER_NAME, OfflineReasoner
 from ltlswarm.planners.subtasks.retrieval import (
-    DEFAULT_MODEL,
     EmbeddingModelError,
-    EmbeddingRetriever,
     KeywordRetriever,
     Retriever,
-    load_model,
 )
 from ltlswarm.planners.subtasks.similarity import scheme_similarity, set_quality
 from ltlswarm.planners.subtasks.validation import validate_answer
 
 __all__ = [
     "DEFAULT_DOMAIN_DIR",
-    "DEFAULT_MODEL",
     "OFFLINE_REASONER_NAME",
     "ChatModel",
     "Domain",
     "DomainError",
     "EmbeddingModelError",
-    "EmbeddingRetriever",
     "ExpertScheme",
     "ExpertStep",
     "FeatureType",
@@ -94,7 +91,6 @@ __all__ = [
     "TaskRequest",
     "build_domain",
     "load_domain",
-    "load_model",
     "load_paraphrases",
     "resolve_group",
     "scheme_similarity",

@@ -10,6 +10,10 @@ as a step's `target`. Each quirk says what was found and what the import did wit
 Outputs: the expert schemes in canonical names (ground truth for plan quality; written to
 `configs/domain/<domain>/expert_schemes.json`), the corrected plan texts, the feature
 instances as a scenario, and `domain_data()`: a one-file domain built from their data.
+
+Misspellings are words close to a skill or resource word that are not English words; the
+caller supplies the English word list (`english_words`; the embedding model's vocabulary,
+`ltlswarm.drivers.llm.embedding.model_vocabulary()`, is what the CLI passes).
 """
 
 from __future__ import annotations
@@ -18,12 +22,13 @@ import difflib
 import itertools
 import json
 import re
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ltlswarm.planners.subtasks.domain_model import Domain
-from ltlswarm.planners.subtasks.retrieval import DEFAULT_MODEL, KeywordRetriever, resolve_model_path
+from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
 
 @dataclass(frozen=True)
@@ -86,8 +91,12 @@ class DexterImport:
 
 
 def import_dexter(config_path: str | Path, domain: Domain,
-                  knowledge_base_path: str | Path | None = None) -> DexterImport:
-    """Read the authors' config (and plan library) against `domain`; quirks reported."""
+                  knowledge_base_path: str | Path | None = None, *,
+                  english_words: Collection[str] = frozenset()) -> DexterImport:
+    """Read the authors' config (and plan library) against `domain`; quirks reported.
+
+    `english_words`: words never taken for misspellings in the plan texts (without them
+    an inflection such as "rescued" may be "corrected")."""
     config_path = Path(config_path)
     config = json.loads(config_path.read_text(encoding="utf-8"))
     result = DexterImport(source=config_path.name)
@@ -98,7 +107,7 @@ def import_dexter(config_path: str | Path, domain: Domain,
     if knowledge_base_path is not None:
         result.source += f" + {Path(knowledge_base_path).name}"
         texts = json.loads(Path(knowledge_base_path).read_text(encoding="utf-8"))
-        _plans(texts, domain, result)
+        _plans(texts, domain, result, english_words)
     return result
 
 
@@ -226,9 +235,9 @@ def _instances(config: dict, result: DexterImport) -> None:
                                  "visibility": spec.get("visibility", "")})
 
 
-def _plans(texts: list[str], domain: Domain, result: DexterImport) -> None:
+def _plans(texts: list[str], domain: Domain, result: DexterImport,
+           english: Collection[str]) -> None:
     words, phrases = _vocabulary(domain)
-    english = _english_words()
     matcher = KeywordRetriever(domain.plans)
     for index, text in enumerate(texts):
         where = f"knowledge_base[{index}]"
@@ -267,16 +276,6 @@ def _vocabulary(domain: Domain) -> tuple[set[str], set[str]]:
         if len(parts) == 2:
             phrases.add(" ".join(parts))
     return words, phrases
-
-
-def _english_words() -> set[str]:
-    """Whole words of the packaged embedding model's vocabulary (empty if unavailable)."""
-    try:
-        folder = Path(resolve_model_path(DEFAULT_MODEL))
-        lines = (folder / "vocab.txt").read_text(encoding="utf-8").split()
-    except (OSError, RuntimeError):
-        return set()
-    return {w for w in lines if w.isalpha()}
 
 
 def _close(text: str, vocabulary: set[str]) -> str | None:

@@ -12,9 +12,12 @@ fails, the task falls back to the offline reasoner and a `fallback` event is rec
 Every scheme returned has passed `validation.validate_answer`; a result may hold no
 scheme (the group cannot do the task), never an invalid one.
 
-`generate_async` runs retrieval (CPU-heavy embedding) off the event loop through
-`asyncio.to_thread` (imported from `backends.aio`, the one place asyncio may live), so an
-actor's loop never stalls; LLM calls are awaited. `generate` is the same code driven
+The pipeline is one coroutine and imports no event loop: how to run a blocking call
+(retrieval: CPU-heavy embedding) and how to bound an awaitable in time are injected as
+`offload` and `within`. `ltlswarm.drivers.llm` builds generators with the asyncio ones
+(`asyncio.to_thread`, `asyncio.wait_for`), so `generate_async` keeps an actor's loop
+free; LLM calls are awaited. Without them `generate_async` runs retrieval inline and
+`llm_budget_s` is refused (it could not be enforced). `generate` is the same code driven
 synchronously; it works with reasoners that do no I/O (the offline reasoner) and raises
 `RuntimeError` for an LLM reasoner.
 """
@@ -24,7 +27,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Awaitable, Callable
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import structlog
 
@@ -48,8 +51,18 @@ from ltlswarm.planners.subtasks.offline import OfflineReasoner
 from ltlswarm.planners.subtasks.retrieval import EmbeddingModelError, KeywordRetriever, Retriever
 from ltlswarm.planners.subtasks.validation import AnswerCheck, Origin, validate_answer
 
+T = TypeVar("T")
 Offload = Callable[..., Awaitable[Any]]
+"""`await offload(fn, *args)`: the value of `fn(*args)`, computed without stalling the loop."""
 _log = structlog.get_logger(__name__)
+
+
+class Within(Protocol):
+    """`await within(awaitable, seconds, what)`: its value, or LlmBackendError naming `what`
+    once `seconds` have passed (None: no limit)."""
+
+    def __call__(self, awaitable: Awaitable[T], seconds: float | None, what: str
+                 ) -> Awaitable[T]: ...
 
 
 async def _inline(fn: Callable[..., Any], *args: Any) -> Any:
@@ -64,13 +77,17 @@ class SchemeGenerator:
                  max_repairs: int = 2,
                  use_rag: bool = True, single_stage: bool = False,
                  fallback: OfflineReasoner | None = None,
-                 llm_budget_s: float | None = None) -> None:
+                 llm_budget_s: float | None = None, offload: Offload | None = None,
+                 within: Within | None = None) -> None:
         if top_k < 1:
             raise ValueError(f"top_k must be at least 1, got {top_k}")
         if max_repairs < 0:
             raise ValueError(f"max_repairs must be at least 0, got {max_repairs}")
         if llm_budget_s is not None and not llm_budget_s > 0:
             raise ValueError(f"llm_budget_s must be positive, got {llm_budget_s}")
+        if llm_budget_s is not None and within is None:
+            raise ValueError("llm_budget_s needs a `within` helper to enforce it "
+                             "(ltlswarm.drivers.llm.scheme_generator gives the asyncio one)")
         self.domain = domain
         self.retriever = retriever or KeywordRetriever(domain.plans)
         self.reasoner: Any = reasoner or OfflineReasoner()
@@ -78,6 +95,8 @@ class SchemeGenerator:
         self.top_k, self.max_repairs = top_k, max_repairs
         self.use_rag, self.single_stage = use_rag, single_stage
         self.llm_budget_s = llm_budget_s  # whole LLM path (all stages and repairs)
+        self.offload: Offload = offload or _inline  # runs retrieval in generate_async
+        self.within = within
 
     def generate(self, task: TaskRequest, group: GroupProfile,
                  context: PerceptionContext | None = None) -> GenerationResult:
@@ -94,17 +113,16 @@ class SchemeGenerator:
 
     async def generate_async(self, task: TaskRequest, group: GroupProfile,
                              context: PerceptionContext | None = None) -> GenerationResult:
-        """Generate inside an event loop; retrieval runs in a worker thread."""
-        from ltlswarm.planners.subtasks.backends.aio import run_in_thread
-
-        return await self._run(task, group, context or PerceptionContext(), run_in_thread,
+        """Generate inside an event loop; retrieval runs through `offload` (a worker
+        thread in generators from `ltlswarm.drivers.llm`)."""
+        return await self._run(task, group, context or PerceptionContext(), self.offload,
                                self._with_budget)
 
     async def _with_budget(self, run: _Run) -> AnswerCheck | None:
-        from ltlswarm.planners.subtasks.backends.aio import within
-
+        if self.within is None:
+            return await self._llm(run)
         try:
-            return await within(self._llm(run), self.llm_budget_s, "the LLM path")
+            return await self.within(self._llm(run), self.llm_budget_s, "the LLM path")
         except LlmBackendError as exc:
             run.event("backend_error", str(exc))
             return None

@@ -1,9 +1,10 @@
 """What subtask generation needs from an LLM backend, and how its answers are read.
 
-A backend (see `ltlswarm.planners.subtasks.backends`) is any object with `name`, `uses_llm = True`
-and `async chat(messages, schema) -> str` returning the model's message content, raising
-`LlmBackendError` when the endpoint fails (timeout, HTTP error, bad envelope) after its
-own bounded retries. This module is pure: it only parses what the backend returned.
+A backend (the HTTP clients are in `ltlswarm.drivers.llm`) is any object with `name`,
+`uses_llm = True` and `async chat(messages, schema) -> str` returning the model's message
+content, raising `LlmBackendError` when the endpoint fails (timeout, HTTP error, bad
+envelope) after its own bounded retries. This module is pure: it only parses what the
+backend returned.
 """
 
 from __future__ import annotations

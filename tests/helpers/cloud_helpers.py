@@ -12,8 +12,9 @@ from collections.abc import Callable
 from contextlib import asynccontextmanager, suppress
 from typing import Any
 
-from ltlswarm.actors.base import Actor
-from ltlswarm.actors.bus import Bus, loopback_peer
+from ltlswarm.actors.runtime.actor import Actor
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
 from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.codec import decode
@@ -111,8 +112,8 @@ class Probe(Actor):
 async def two_sessions():
     """Two connected loopback peer sessions (multicast scouting off), closed at the end."""
     port = free_port()
-    first = await Bus.open(loopback_peer(listen_port=port))
-    second = await Bus.open(loopback_peer(connect_ports=[port]))
+    first = await ZenohBus.open(loopback_peer(listen_port=port))
+    second = await ZenohBus.open(loopback_peer(connect_ports=[port]))
     await asyncio.sleep(0.3)
     try:
         yield first, second

@@ -10,9 +10,10 @@ from collections.abc import Callable
 from contextlib import asynccontextmanager
 from typing import Any
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.bus import Bus, loopback_peer
 from ltlswarm.actors.mission_runtime import MissionSetup
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
 from ltlswarm.protocols.messages import Dispatch, DispatchCancel, Position, Progress
 from ltlswarm.protocols.telemetry import Observation
 
@@ -157,7 +158,7 @@ async def edge_rig(
     """Run edge g1 with fake members, a scripted cloud and (optionally) an operator."""
     setup = MissionSetup.load(scenario, speedup=speedup)
     setup.restart_clock(time.time())
-    bus = await Bus.open(loopback_peer())
+    bus = await ZenohBus.open(loopback_peer())
     edge = setup.edge(setup.config.edges[0])
     cloud = ScriptedCloud(setup, assign_to="g1")
     members = robots if robots is not None else edge.member_ids

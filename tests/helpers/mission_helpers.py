@@ -20,9 +20,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.bus import Bus, loopback_peer
 from ltlswarm.actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import loopback_peer
 from ltlswarm.protocols.messages import AdaptationEvent, GroupPlan, PlannedTask, TaskInstance
 from ltlswarm.protocols.mission import ModuleTiming, TaskStatus
 from ltlswarm.protocols.schema import Message
@@ -226,7 +227,7 @@ async def run_mission(
     faults: bool = False,
 ) -> MissionRun:
     """Run the setup's actors on a loopback session until `until(run)` or the limit."""
-    bus = await Bus.open(loopback_peer())
+    bus = await ZenohBus.open(loopback_peer())
     setup.restart_clock(time.time())
     run = MissionRun(setup, bus, extra)
     stop = asyncio.Event()

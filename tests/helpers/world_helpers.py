@@ -6,8 +6,8 @@ import functools
 import textwrap
 from pathlib import Path
 
-from ltlswarm.actors.world import World
 from ltlswarm.planners.subtasks.domain import load_domain
+from ltlswarm.planners.world import World
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 

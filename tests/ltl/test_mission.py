@@ -18,9 +18,8 @@ from ltlswarm.planners.ltl import (
     translate,
 )
 from ltlswarm.planners.ltl.examples import S1, S1_TASKS
+from ltlswarm.planners.ltl.random_formulas import random_formula, random_lasso
 from ltlswarm.planners.ltl.syntax import conjunction
-
-from helpers.formulas import random_formula, random_lasso
 
 
 def test_decompose_splits_top_level_and_globally_conjunctions() -> None:

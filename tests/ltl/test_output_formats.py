@@ -9,8 +9,7 @@ from ltlswarm.planners.ltl import holds_on_lasso, parse, translate
 from ltlswarm.planners.ltl.buchi import lasso_accepts
 from ltlswarm.planners.ltl.dot import to_dot
 from ltlswarm.planners.ltl.hoa import to_hoa
-
-from helpers.formulas import random_formulas, random_lasso
+from ltlswarm.planners.ltl.random_formulas import random_formulas, random_lasso
 
 
 def _read_hoa(text: str) -> tuple[list[str], list[int], set[int], dict[int, list[tuple[str, int]]]]:

@@ -8,6 +8,8 @@ import pytest
 
 from ltlswarm.planners.ltl import LtlSyntaxError, parse
 from ltlswarm.planners.ltl.parser import is_proposition_name
+from ltlswarm.planners.ltl.patterns import DAC_PATTERNS
+from ltlswarm.planners.ltl.random_formulas import random_formula
 from ltlswarm.planners.ltl.syntax import (
     And,
     Equiv,
@@ -23,9 +25,6 @@ from ltlswarm.planners.ltl.syntax import (
     Until,
     WeakUntil,
 )
-
-from helpers.formulas import random_formula
-from helpers.patterns import DAC_PATTERNS
 
 a, b, c = Prop("a"), Prop("b"), Prop("c")
 

@@ -16,11 +16,10 @@ import shutil
 import pytest
 
 from ltlswarm.planners.ltl import holds_on_lasso, parse, translate
+from ltlswarm.planners.ltl.patterns import DAC_PATTERNS
+from ltlswarm.planners.ltl.random_formulas import random_formulas, random_lasso
 from ltlswarm.planners.ltl.syntax import Formula
 from ltlswarm.tools.lbt_oracle import LbtFailure, run_lbt
-
-from helpers.formulas import random_formulas, random_lasso
-from helpers.patterns import DAC_PATTERNS
 
 WORDS_PER_FORMULA = 60
 BATCHES = 8

@@ -43,7 +43,7 @@ def seen_water() -> PerceptionContext:
 @pytest.fixture(scope="session")
 def embedding_model():
     """The packaged embedding model, loaded once for the whole test session."""
-    from ltlswarm.planners.subtasks.retrieval import load_model
+    from ltlswarm.drivers.llm.embedding import load_model
 
     return load_model()
 

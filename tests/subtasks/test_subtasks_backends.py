@@ -6,14 +6,13 @@ import json
 
 import pytest
 
-from ltlswarm.planners.subtasks.backends import OllamaChat, OpenAIChat
-from ltlswarm.planners.subtasks.backends.fake_server import (
+from ltlswarm.drivers.llm import OllamaChat, OpenAIChat, scheme_generator
+from ltlswarm.drivers.llm.fake_server import (
     FakeLlmServer,
     FakeReply,
     by_stage,
     scripted,
 )
-from ltlswarm.planners.subtasks.generator import SchemeGenerator
 from ltlswarm.planners.subtasks.llm_protocol import LlmBackendError
 from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
 from ltlswarm.planners.subtasks.offline import OFFLINE_REASONER_NAME
@@ -46,7 +45,7 @@ BAD = {"malformed": (MALFORMED, "not valid JSON"),
 
 
 def _generator(domain, chat, **kw):
-    return SchemeGenerator(domain, reasoner=chat, **kw)
+    return scheme_generator(domain, reasoner=chat, **kw)
 
 
 @pytest.mark.parametrize("api", sorted(APIS))
@@ -228,9 +227,20 @@ async def test_llm_budget_bounds_the_whole_path(domain, alpha):
     assert not result.used_llm and result.schemes
 
 
+async def test_plain_generator_needs_injected_helpers_for_a_budget(domain, alpha):
+    """planners' SchemeGenerator imports no event loop: a budget needs an injected `within`,
+    and without helpers generate_async still works (retrieval inline)."""
+    from ltlswarm.planners.subtasks.generator import SchemeGenerator
+
+    with pytest.raises(ValueError, match="needs a `within` helper"):
+        SchemeGenerator(domain, llm_budget_s=1.0)
+    result = await SchemeGenerator(domain).generate_async(TASK, alpha, CONTEXT)
+    assert result.schemes and not result.used_llm
+
+
 def test_settings_from_env_and_factory():
     """LTLSWARM_LLM_* select the backend; the API is inferred from the endpoint."""
-    from ltlswarm.planners.subtasks.backends import LlmSettings, make_chat_model
+    from ltlswarm.drivers.llm import LlmSettings, make_chat_model
 
     assert make_chat_model(LlmSettings.from_env({})) is None
     ollama = make_chat_model(LlmSettings.from_env({
@@ -258,7 +268,7 @@ def test_settings_from_env_and_factory():
 
 def test_bench_llm_against_an_endpoint(tmp_path, domain, monkeypatch):
     """With --endpoint the bench measures that server (here the expert-answering fake)."""
-    from ltlswarm.planners.subtasks.backends.fake_server import expert_responder
+    from ltlswarm.drivers.llm.fake_server import expert_responder
     from ltlswarm.tools.cli import main
 
     monkeypatch.delenv("LTLSWARM_LLM_ENDPOINT", raising=False)
@@ -288,7 +298,7 @@ async def test_openai_server_without_json_schema_is_asked_with_json_object():
 
 async def test_make_generator_from_settings(domain, alpha):
     """make_generator wires domain, retriever and the configured backend."""
-    from ltlswarm.planners.subtasks.backends import LlmSettings, make_generator
+    from ltlswarm.drivers.llm import LlmSettings, make_generator
 
     offline = make_generator(domain, LlmSettings(), retriever="keyword")
     assert offline.generate(TASK, alpha, CONTEXT).schemes

@@ -76,7 +76,7 @@ def test_subtasks_group_that_cannot_do_it_exits_1(capsys):
 
 def test_subtasks_against_fake_llm(capsys):
     """--endpoint uses the HTTP backend (here the scripted fake server)."""
-    from ltlswarm.planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, by_stage
+    from ltlswarm.drivers.llm.fake_server import FakeLlmServer, FakeReply, by_stage
 
     answer = json.dumps({"schemes": [{"steps": [
         {"id": "s1", "required_skill": "inspection", "resource": "", "dependency": []}]}]})

@@ -179,6 +179,7 @@ async def test_generate_async_runs_retrieval_off_the_loop(domain, alpha):
     import asyncio
     import threading
 
+    from ltlswarm.drivers.llm import scheme_generator
     from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
     threads = []
@@ -188,7 +189,7 @@ async def test_generate_async_runs_retrieval_off_the_loop(domain, alpha):
             threads.append(threading.get_ident())
             return super().search(query, k)
 
-    generator = SchemeGenerator(domain, Recording(domain.plans))
+    generator = scheme_generator(domain, Recording(domain.plans))
     tasks = [TaskRequest(f"t{i}", text, None, (0.0, 0.0))
              for i, text in enumerate(["gas flame", "damaged storage tank"])]
     results = await asyncio.gather(*(generator.generate_async(t, alpha, ALL_RESOURCES)
@@ -228,7 +229,7 @@ def test_scheme_estimates(domain, alpha):
 
 def test_missing_embedding_model_falls_back_to_keywords(domain, alpha, tmp_path):
     """An embedding model that is not on disk degrades retrieval, with an event."""
-    from ltlswarm.planners.subtasks.retrieval import EmbeddingRetriever
+    from ltlswarm.drivers.llm.embedding import EmbeddingRetriever
 
     retriever = EmbeddingRetriever(domain.plans, "no-such/model", cache_dir=tmp_path)
     task = TaskRequest("t", "gas flame", "alkane_gas_flame", (0.0, 0.0))

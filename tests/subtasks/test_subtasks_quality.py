@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ltlswarm.drivers.llm.embedding import model_vocabulary
 from ltlswarm.planners.subtasks import build_domain
 from ltlswarm.planners.subtasks.dexter_import import import_dexter
 from ltlswarm.planners.subtasks.domain_model import ExpertScheme, ExpertStep
@@ -22,6 +23,7 @@ from ltlswarm.planners.subtasks.similarity import (
 )
 
 REFERENCE = Path("/work/shared/reference/dexter-llm-plus")
+ENGLISH = model_vocabulary()  # the importer's English word list, as the CLI gives it
 needs_reference = pytest.mark.skipif(not (REFERENCE / "config.json").is_file(),
                                      reason="authors' reference data not on this machine")
 
@@ -52,7 +54,7 @@ def test_importer_reports_quirks_of_a_small_config(domain, tmp_path):
     kb = tmp_path / "kb.json"
     kb.write_text(json.dumps(["For electrical flames inspect, then lay a mental net and "
                               "carefully rescure people."]))
-    result = import_dexter(config, domain, kb)
+    result = import_dexter(config, domain, kb, english_words=ENGLISH)
     text = "\n".join(str(q) for q in result.quirks)
     assert "skill 'inspect' is table S2's 'inspection'" in text
     assert "uses skills missing from the skill list: ['local_explore'" in text
@@ -76,14 +78,15 @@ def test_importer_leaves_inflections_alone(domain, tmp_path):
     config.write_text(json.dumps({"skills": {}, "agent_types": {}, "feature_types": {}}))
     kb = tmp_path / "kb.json"
     kb.write_text(json.dumps(["Monitor until rescued; solid sprays; cut the power supply."]))
-    result = import_dexter(config, domain, kb)
+    result = import_dexter(config, domain, kb, english_words=ENGLISH)
     assert not [q for q in result.quirks if q.where.startswith("knowledge_base")]
 
 
 @needs_reference
 def test_authors_data_imports_and_loads(domain):
     """The authors' config imports with its known quirks and makes a loadable domain."""
-    result = import_dexter(REFERENCE / "config.json", domain, REFERENCE / "knowledge_base.json")
+    result = import_dexter(REFERENCE / "config.json", domain, REFERENCE / "knowledge_base.json",
+                           english_words=ENGLISH)
     text = "\n".join(str(q) for q in result.quirks)
     for expected in ("'mental_net'", "'inspect' is table S2's 'inspection'", "global_explore",
                      "'high_temperature_liquid_flame'", "lacking ['ignition']", "'rescure'"):

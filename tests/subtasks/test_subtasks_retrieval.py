@@ -9,14 +9,9 @@ from dataclasses import replace
 
 import pytest
 
+from ltlswarm.drivers.llm.embedding import EmbeddingRetriever, load_model, resolve_model_path
 from ltlswarm.planners.subtasks.domain import load_paraphrases
-from ltlswarm.planners.subtasks.retrieval import (
-    EmbeddingModelError,
-    EmbeddingRetriever,
-    KeywordRetriever,
-    load_model,
-    resolve_model_path,
-)
+from ltlswarm.planners.subtasks.retrieval import EmbeddingModelError, KeywordRetriever
 
 
 def test_torch_is_the_cpu_build():
@@ -29,7 +24,7 @@ def test_torch_is_the_cpu_build():
 
 def test_model_loads_offline_in_a_fresh_process(tmp_path):
     """With HF_HUB_OFFLINE=1 and an empty HF cache the packaged model loads and embeds."""
-    code = ("from ltlswarm.planners.subtasks.retrieval import load_model; "
+    code = ("from ltlswarm.drivers.llm.embedding import load_model; "
             "m = load_model(); v = m.encode(['electrical fire']); print(v.shape[1])")
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_HOME": str(tmp_path / "hf"),
            "HF_HUB_DISABLE_TELEMETRY": "1", "NO_PROXY": "127.0.0.1,localhost",

@@ -6,8 +6,8 @@ import asyncio
 
 import pytest
 
+from ltlswarm.actors.cloud.store import Store
 from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
-from ltlswarm.actors.store import Store
 from ltlswarm.protocols.messages import (
     AdaptationEvent,
     GroupPlan,

@@ -6,9 +6,9 @@ import asyncio
 
 import pytest
 
-from ltlswarm.actors.base import Actor
 from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
-from ltlswarm.actors.supervisor import RestartPolicy, Supervisor
+from ltlswarm.actors.runtime.actor import Actor
+from ltlswarm.actors.runtime.supervisor import RestartPolicy, Supervisor
 from ltlswarm.protocols.messages import GroupPlan
 from ltlswarm.protocols.mission import MissionStatus, TaskStatus
 from ltlswarm.protocols.telemetry import GroupStatus, MemberStatus

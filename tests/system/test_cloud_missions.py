@@ -7,13 +7,14 @@ import random
 
 import pytest
 
-from ltlswarm.actors.cloud_allocation import (
+from ltlswarm.planners.allocation import Group, Task
+from ltlswarm.planners.cloud.allocation import (
     allocate_batch,
     best_group_for,
     nearest_placements,
     queue_end,
 )
-from ltlswarm.actors.missions_builder import (
+from ltlswarm.planners.cloud.missions import (
     MissionBuildError,
     PropositionNamer,
     TaskFacts,
@@ -23,7 +24,6 @@ from ltlswarm.actors.missions_builder import (
     template_formula,
     type_precedence,
 )
-from ltlswarm.planners.allocation import Group, Task
 from ltlswarm.planners.ltl import MissionAutomata, Monitor, rposet
 from ltlswarm.planners.subtasks.domain import load_domain
 
@@ -176,14 +176,14 @@ def test_escalation_and_fallback_helpers():
 
 def test_cloud_state_round_trips_through_the_store(tmp_path):
     """Tasks and missions come back from SQLite exactly (the restart path)."""
-    from ltlswarm.actors.cloud_state import (
+    from ltlswarm.actors.cloud.store import Store
+    from ltlswarm.planners.cloud.state import (
         CloudTask,
         MissionRun,
         mission_from_record,
         plan_tasks,
         task_from_record,
     )
-    from ltlswarm.actors.store import Store
 
     tasks = [
         CloudTask("r", "trapped_person", "casualty_rescue", "tp", "tp_1", (1.0, 2.0),

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from ltlswarm.actors.mission_faults import fault_schedule
+from ltlswarm.actors.deploy.faults import fault_schedule
 from ltlswarm.actors.mission_runtime import MissionSetup
 from ltlswarm.tools import demo_cmd
 
@@ -57,7 +57,7 @@ async def test_demo_runs_a_small_mission_and_writes_the_report(tmp_path, operato
 async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_path) -> None:
     """The LLM endpoint returns garbage: schemes come from the offline plan reader and the
     task still gets done."""
-    from ltlswarm.planners.subtasks.backends.fake_server import FakeLlmServer, FakeReply, scripted
+    from ltlswarm.drivers.llm.fake_server import FakeLlmServer, FakeReply, scripted
 
     nonsense = scripted([FakeReply(content="the fire is sad {{{ not json")] * 50)
     async with FakeLlmServer(nonsense) as server:

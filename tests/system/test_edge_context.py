@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from ltlswarm.actors.context import ContextAnalyzer, proposition_for
-from ltlswarm.actors.scheme_to_subtasks import (
+from ltlswarm.planners.edge.context import ContextAnalyzer, proposition_for
+from ltlswarm.planners.edge.schemes import (
     generation_context,
     rank_schemes,
     safe_chunk,
@@ -163,7 +163,7 @@ def test_safe_chunk_replaces_what_keys_cannot_carry() -> None:
 
 def test_reserved_types_are_offered_only_their_own_skills() -> None:
     """Dogs keep rescue, fixing and operation; other types keep everything."""
-    from ltlswarm.actors.scheme_to_subtasks import offered_skills
+    from ltlswarm.planners.edge.schemes import offered_skills
 
     reserved = {"dog": ("rescue", "fixing", "operation")}
     dog = sorted(domain().robot_types["dog"].skills)

@@ -13,7 +13,7 @@ import pytest
 from ltlswarm.actors.edge_parts import EdgeTask
 from ltlswarm.actors.edge_policy import HANDOFF_MARGIN_S, HOLDER_TASK_S, RESERVED, EdgePolicy
 from ltlswarm.actors.mission_runtime import SCENARIOS, MissionSetup
-from ltlswarm.actors.scheme_to_subtasks import offered_skills
+from ltlswarm.planners.edge.schemes import offered_skills
 
 from helpers.world_helpers import domain
 

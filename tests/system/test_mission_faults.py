@@ -5,7 +5,7 @@ from __future__ import annotations
 import asyncio
 import time
 
-from ltlswarm.actors.mission_faults import BUSY_WAIT_S, NOBODY_BUSY, apply_faults, sleep_until
+from ltlswarm.actors.deploy.faults import BUSY_WAIT_S, NOBODY_BUSY, apply_faults, sleep_until
 
 
 class WallClock:

@@ -6,8 +6,8 @@ import asyncio
 
 import pytest
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.operator import OperatorActor
+from ltlswarm.actors.operator.actor import OperatorActor
+from ltlswarm.actors.runtime.actor import Actor, Envelope
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
 from ltlswarm.protocols.operator_flow import (

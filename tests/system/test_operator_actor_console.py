@@ -7,7 +7,7 @@ import io
 
 import pytest
 
-from ltlswarm.actors.bus import loopback_peer
+from ltlswarm.actors.runtime.bus_types import loopback_peer
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import OperatorRequest, OperatorResponse
 from ltlswarm.tools import operator_cmd
@@ -25,12 +25,12 @@ def _request(request_id: str, kind: str, subject: str = "f1") -> OperatorRequest
 
 async def test_console_publishes_typed_answers():
     """Requests are printed, numbered; typed lines answer them; bad lines get a hint."""
-    from ltlswarm.actors.bus import Bus
+    from ltlswarm.actors.runtime.bus import ZenohBus
 
     keys = KeySpace("op-console")
     clock = fast_clock(1.0)
     port = free_port()
-    bus = await Bus.open(loopback_peer(listen_port=port))
+    bus = await ZenohBus.open(loopback_peer(listen_port=port))
     running = Running()
     probe = running.start(Probe(keys, clock), bus)
     out = io.StringIO()

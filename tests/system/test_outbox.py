@@ -9,10 +9,11 @@ from typing import Any
 
 import pytest
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.bus import Bus, loopback_peer
 from ltlswarm.actors.edge import EdgeActor
-from ltlswarm.actors.outbox import DeliverySettings
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
+from ltlswarm.actors.runtime.outbox import DeliverySettings
 from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.keys import KeySpace
@@ -81,7 +82,7 @@ async def test_messages_sent_while_the_link_is_down_arrive_once_in_order(tmp_pat
     clock = SimClock(wall_start=time.time(), speedup=1.0)
     links = LinkModel()
     settings = _settings(links=links)
-    async with await Bus.open(loopback_peer()) as bus:
+    async with await ZenohBus.open(loopback_peer()) as bus:
         rx, tx = Receiver(clock, settings), Sender(clock, settings)
         rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
         try:
@@ -109,7 +110,7 @@ async def test_a_restarted_sender_resends_its_pending_outbox(tmp_path) -> None:
     resends them at start and the receiver gets each once."""
     clock = SimClock(wall_start=time.time(), speedup=1.0)
     settings = _settings(store_dir=tmp_path)
-    async with await Bus.open(loopback_peer()) as bus:
+    async with await ZenohBus.open(loopback_peer()) as bus:
         tx = Sender(clock, settings)
         tx_task = await _start(tx, bus)
         for nonce in (7, 8, 9):
@@ -138,7 +139,7 @@ async def test_a_bad_delivery_tag_is_rejected_and_the_actor_carries_on(tmp_path)
     """A sample whose attachment is not a DeliveryTag is rejected (counted), not handled."""
     clock = SimClock(wall_start=time.time(), speedup=1.0)
     settings = _settings()
-    async with await Bus.open(loopback_peer()) as bus:
+    async with await ZenohBus.open(loopback_peer()) as bus:
         rx, tx = Receiver(clock, settings), Sender(clock, settings)
         rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
         try:
@@ -160,7 +161,7 @@ async def test_garbage_and_foreign_acks_change_nothing(tmp_path) -> None:
 
     clock = SimClock(wall_start=time.time(), speedup=1.0)
     settings = _settings()
-    async with await Bus.open(loopback_peer()) as bus:
+    async with await ZenohBus.open(loopback_peer()) as bus:
         tx = Sender(clock, settings)
         tx_task = await _start(tx, bus)
         try:
@@ -335,7 +336,7 @@ async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed(
 def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
     """A link_down entry becomes an Outage (sides, base ranges, contact windows); an unknown
     group, peer or field, or an empty window, is refused naming it."""
-    from ltlswarm.actors.mission_faults import link_outage
+    from ltlswarm.actors.deploy.faults import link_outage
 
     edge, _ = _edge_with_one_robot(SimClock(wall_start=time.time()))
     config = edge.config
@@ -402,7 +403,7 @@ def test_an_idle_robot_that_lost_its_edge_goes_back_to_base_instead_of_patrollin
 def test_delivery_totals_sum_counters_and_take_the_longest_latency() -> None:
     """The recorder sums each actor's delivery.* counters, keeps the max latency, lists the
     actors that resent or hold something, and ignores unparsable values."""
-    from ltlswarm.actors.recorder import delivery_totals
+    from ltlswarm.actors.recorder.actor import delivery_totals
     from ltlswarm.protocols.telemetry import ActorStatus
 
     def status(actor: str, **detail: str) -> ActorStatus:

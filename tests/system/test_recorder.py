@@ -7,10 +7,10 @@ import json
 
 import pytest
 
-from ltlswarm.actors.base import Actor
 from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
-from ltlswarm.actors.operator import OperatorActor
-from ltlswarm.actors.recorder import RecorderActor
+from ltlswarm.actors.operator.actor import OperatorActor
+from ltlswarm.actors.recorder.actor import RecorderActor
+from ltlswarm.actors.runtime.actor import Actor
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import (
     AdaptationEvent,

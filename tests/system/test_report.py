@@ -8,8 +8,14 @@ import re
 
 import pytest
 
-from ltlswarm.actors.world import World
-from ltlswarm.tools.report import PICTURES, RunRecorder, progress_line, summarize, write_report
+from ltlswarm.actors.recorder.report import (
+    PICTURES,
+    RunRecorder,
+    progress_line,
+    summarize,
+    write_report,
+)
+from ltlswarm.planners.world import World
 
 from helpers.world_helpers import SCENARIOS, domain
 

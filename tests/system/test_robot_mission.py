@@ -8,12 +8,13 @@ import time
 
 import pytest
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.bus import Bus, loopback_peer
 from ltlswarm.actors.mission_robot import MissionRobot
 from ltlswarm.actors.mission_runtime import shared_config
-from ltlswarm.actors.world import World, load_swarm
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import loopback_peer
 from ltlswarm.actors.world.actor import WorldActor
+from ltlswarm.planners.world import World, load_swarm
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.messages import Dispatch, Position, Progress, Subtask
 from ltlswarm.protocols.telemetry import Observation
@@ -53,7 +54,7 @@ async def rig(tmp_path):
         swarm, domain(), "robottest", 40.0, state_hz=10.0, speeds={"uav": 20.0, "dog": 10.0}
     )
     clock = SimClock(wall_start=time.time(), speedup=40.0)
-    bus = await Bus.open(loopback_peer())
+    bus = await ZenohBus.open(loopback_peer())
     spec = next(r for r in config.robots if r.robot_id == "g1_uav1")
     robot = MissionRobot(
         spec,

@@ -6,7 +6,7 @@ from typing import Any
 
 import pytest
 
-from ltlswarm.actors.scheme_to_subtasks import without_done_steps
+from ltlswarm.planners.edge.schemes import without_done_steps
 
 from helpers.edge_rig import edge_rig
 from helpers.mission_helpers import feature, small_scenario

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from ltlswarm.actors.scheme_to_subtasks import acting_steps
+from ltlswarm.planners.edge.schemes import acting_steps
 
 from helpers.edge_rig import edge_rig
 from helpers.mission_helpers import feature, small_scenario

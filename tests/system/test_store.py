@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from ltlswarm.actors.store import (
+from ltlswarm.actors.cloud.store import (
     SCHEMA_VERSION,
     MissionRecord,
     ResourceRecord,
@@ -174,7 +174,7 @@ def test_wal_lets_readers_read_during_a_write_transaction(tmp_path) -> None:
 _KILLED_WRITER = """
 import os, signal, sys
 sys.path.insert(0, {root!r})
-from ltlswarm.actors.store import Store, TaskRecord, MissionRecord
+from ltlswarm.actors.cloud.store import Store, TaskRecord, MissionRecord
 store = Store({path!r})
 for i in range(50):
     store.upsert_task(TaskRecord(f"t{{i}}", "damaged_tank", "found", created_at=float(i)))
@@ -209,7 +209,7 @@ def test_kill_and_reopen_resumes(tmp_path) -> None:
 _READER = """
 import sys, time
 sys.path.insert(0, {root!r})
-from ltlswarm.actors.store import Store
+from ltlswarm.actors.cloud.store import Store
 store = Store({path!r}, readonly=True)
 last = -1
 reads = 0

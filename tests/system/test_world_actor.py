@@ -7,10 +7,11 @@ import time
 
 import pytest
 
-from ltlswarm.actors.base import Actor, RequestError
-from ltlswarm.actors.bus import Bus, loopback_peer
-from ltlswarm.actors.world import World
+from ltlswarm.actors.runtime.actor import Actor, RequestError
+from ltlswarm.actors.runtime.bus import ZenohBus
+from ltlswarm.actors.runtime.bus_types import loopback_peer
 from ltlswarm.actors.world.actor import WorldActor
+from ltlswarm.planners.world import World
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import Position
@@ -31,7 +32,7 @@ async def running(tmp_path):
     features = feature("f001", "alkane_gas_flame", 100, 100) + feature("f002", "water", 110, 100)
     world = World.from_config(small_scenario(tmp_path, features), domain())
     clock = SimClock(wall_start=time.time(), speedup=20.0)
-    bus = await Bus.open(loopback_peer())
+    bus = await ZenohBus.open(loopback_peer())
     actor = WorldActor(world, keys=KEYS, clock=clock)
     asker = Asker("asker", keys=KEYS, clock=clock)
     tasks = [asyncio.ensure_future(actor.run(bus)), asyncio.ensure_future(asker.run(bus))]

@@ -6,7 +6,7 @@ from collections import Counter
 
 import pytest
 
-from ltlswarm.actors.world import (
+from ltlswarm.planners.world import (
     ScenarioError,
     SwarmConfig,
     group_capability_gaps,
@@ -102,7 +102,7 @@ def test_bad_scenarios_name_the_problem(tmp_path, edit, message: str) -> None:
 
 def test_bad_explicit_feature_is_named(tmp_path) -> None:
     """A [[feature]] outside the plant or of an unknown type is refused."""
-    from ltlswarm.actors.world import World
+    from ltlswarm.planners.world import World
 
     for table, message in [
         ('type = "water"\nposition = [2000.0, 1.0]', "inside the plant"),

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from ltlswarm.actors.world.config import read_toml
-from ltlswarm.actors.world.effects import EffectRulesError, parse_effect_rules
+from ltlswarm.planners.world.config import read_toml
+from ltlswarm.planners.world.effects import EffectRulesError, parse_effect_rules
 
 from helpers.world_helpers import SCENARIOS, domain, world
 
@@ -252,7 +252,7 @@ def test_breadth_first_plans_agree_with_the_fixed_point_oracle() -> None:
     type and every subset of the nine resource types; every plan really completes the task."""
     import itertools
 
-    from ltlswarm.actors.world.effects import plan_steps
+    from ltlswarm.planners.world.effects import plan_steps
 
     d = domain()
     rules = parse_effect_rules(
@@ -321,7 +321,7 @@ def test_random_action_sequences_keep_the_world_consistent(tmp_path) -> None:
         )
     )
     def run(actions: list) -> None:
-        from ltlswarm.actors.world import World
+        from ltlswarm.planners.world import World
 
         built = World.from_config(scenario_path, d)
         built.robots = dict(ROBOTS)

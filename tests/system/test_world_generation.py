@@ -8,8 +8,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from ltlswarm.actors.world import World, WorldError
-from ltlswarm.actors.world.layout import clark_evans_ratio, dispersion_index, place_points
+from ltlswarm.planners.world import World, WorldError
+from ltlswarm.planners.world.layout import clark_evans_ratio, dispersion_index, place_points
 
 from helpers.world_helpers import SCENARIOS, domain
 
@@ -136,7 +136,7 @@ def test_every_task_type_is_achievable_with_the_resources_present(worlds, diffic
 @pytest.mark.parametrize("difficulty", list(DIFFICULTY))
 def test_every_task_can_be_reached_and_worked_within_the_mission(worlds, difficulty) -> None:
     """Appearance + drive from the nearest group base (ground speed) + 150 s of work <= 660 s."""
-    from ltlswarm.actors.world import load_swarm
+    from ltlswarm.planners.world import load_swarm
 
     swarm = load_swarm(SCENARIOS / "swarm_paper.toml", domain())
     bases = [robots[0].start for robots in swarm.groups.values()]
@@ -150,7 +150,7 @@ def test_every_task_can_be_reached_and_worked_within_the_mission(worlds, difficu
 
 def test_given_cluster_centres_are_used(tmp_path) -> None:
     """Clustered points gather around the configured centres; bad centres are refused."""
-    from ltlswarm.actors.world import ScenarioError, load_scenario
+    from ltlswarm.planners.world import ScenarioError, load_scenario
 
     from helpers.world_helpers import write_scenario
 

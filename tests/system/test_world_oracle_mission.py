@@ -8,10 +8,10 @@ import math
 
 import pytest
 
-from ltlswarm.actors.store import Store, TaskRecord
-from ltlswarm.actors.world import World, load_swarm
-from ltlswarm.actors.world.effects import plan_steps
-from ltlswarm.tools.report import RunRecorder, write_report
+from ltlswarm.actors.cloud.store import Store, TaskRecord
+from ltlswarm.actors.recorder.report import RunRecorder, write_report
+from ltlswarm.planners.world import World, load_swarm
+from ltlswarm.planners.world.effects import plan_steps
 
 from helpers.world_helpers import SCENARIOS, domain
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from ltlswarm.actors.world import WorldError
+from ltlswarm.planners.world import WorldError
 
 from helpers.world_helpers import domain, world
 
@@ -134,7 +134,7 @@ def test_bad_perception_calls_are_named(tmp_path) -> None:
 
 def test_perceive_matches_a_brute_force_oracle_on_the_hard_plant() -> None:
     """Vectorised perception sees exactly the features a plain loop finds in range and present."""
-    from ltlswarm.actors.world import World
+    from ltlswarm.planners.world import World
 
     from helpers.world_helpers import SCENARIOS
 
@@ -171,7 +171,7 @@ def test_perceive_matches_a_brute_force_oracle_on_the_hard_plant() -> None:
 _DIGEST = """
 import hashlib, sys
 sys.path.insert(0, {root!r})
-from ltlswarm.actors.world import World
+from ltlswarm.planners.world import World
 world = World.from_config({path!r})
 parts = [repr(sorted(world.features.items()))]
 for robot in ("g1_uheli1", "g3_uav2", "g5_dog1"):
@@ -219,7 +219,7 @@ def test_a_single_robot_id_string_is_one_robot(tmp_path) -> None:
 
 def test_detections_become_valid_observation_messages(tmp_path) -> None:
     """to_observation builds an Observation that survives the msgpack codec round trip."""
-    from ltlswarm.actors.world import to_observation
+    from ltlswarm.planners.world import to_observation
     from ltlswarm.protocols.codec import decode, encode
 
     built = world(tmp_path, _grid(5), rate=0.0)

@@ -26,7 +26,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.planners.allocation.exhaustive import exhaustive_optimum
 from ltlswarm.planners.allocation.greedy import greedy_allocation
 from ltlswarm.planners.allocation.instance import Mission

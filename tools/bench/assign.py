@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ltlswarm.actors.logs import configure_logging
+from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.planners.assignment.checker import check
 from ltlswarm.planners.assignment.cpsat_model import BASELINE, SolverOptions, solve
 from ltlswarm.planners.assignment.generate import realistic_instance

@@ -26,10 +26,11 @@ from pathlib import Path
 import msgpack
 import zenoh
 
-from ltlswarm.actors.base import Actor, Envelope
-from ltlswarm.actors.bus import MSGPACK, Bus, loopback_peer
-from ltlswarm.actors.logs import configure_logging
-from ltlswarm.actors.supervisor import Supervisor
+from ltlswarm.actors.runtime.actor import Actor, Envelope
+from ltlswarm.actors.runtime.bus import MSGPACK, ZenohBus
+from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
+from ltlswarm.actors.runtime.logs import configure_logging
+from ltlswarm.actors.runtime.supervisor import Supervisor
 from ltlswarm.protocols import KeySpace, Ping, Pong, Position, RobotState, encode
 from ltlswarm.protocols.schema import Message
 from ltlswarm.tools.arg_types import count_at_least
@@ -218,14 +219,14 @@ def _free_port() -> int:
 async def _run_bench(args: argparse.Namespace) -> list[dict]:
     port = _free_port()
     results = []
-    async with await Bus.open(loopback_peer(listen_port=port)) as bus:
+    async with await ZenohBus.open(loopback_peer(listen_port=port)) as bus:
         client_supervisor = Supervisor(bus, KEYS)
         client_supervisor.start("bench-client", lambda: Requester("bench-client", keys=KEYS))
         while "bench-client" not in client_supervisor.actors:
             await asyncio.sleep(0.01)
         requester = client_supervisor.actors["bench-client"]
         # one process: the responder on a second session of this process
-        async with await Bus.open(loopback_peer(connect_ports=[port])) as responder_bus:
+        async with await ZenohBus.open(loopback_peer(connect_ports=[port])) as responder_bus:
             supervisor, _plain = await _start_responder(responder_bus)
             await asyncio.sleep(0.5)
             results.append(await _measure("one process", bus, requester, args))
@@ -252,7 +253,7 @@ async def _run_bench(args: argparse.Namespace) -> list[dict]:
 
 async def _serve(port: int) -> None:
     """Child side: responder until stdin closes."""
-    async with await Bus.open(loopback_peer(connect_ports=[port])) as bus:
+    async with await ZenohBus.open(loopback_peer(connect_ports=[port])) as bus:
         supervisor, _plain = await _start_responder(bus)
         await asyncio.to_thread(sys.stdin.read)
         await supervisor.stop_all()

@@ -101,8 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(args: argparse.Namespace) -> int:
+    from ltlswarm.drivers.llm import LlmSettings, make_chat_model
     from ltlswarm.planners.subtasks import load_domain
-    from ltlswarm.planners.subtasks.backends import LlmSettings, make_chat_model
     from ltlswarm.planners.subtasks.groups import resolve_group
 
     try:
@@ -134,8 +134,8 @@ async def _main(args: argparse.Namespace) -> int:
         rows.append(await _measure(_label(chat.name, args), chat, args, domain, group,
                                    task_types, retriever))
     else:
-        from ltlswarm.planners.subtasks.backends import OllamaChat
-        from ltlswarm.planners.subtasks.backends.fake_server import FakeLlmServer, expert_responder
+        from ltlswarm.drivers.llm import OllamaChat
+        from ltlswarm.drivers.llm.fake_server import FakeLlmServer, expert_responder
 
         responder = expert_responder(domain.expert_schemes, FAULTS, fault_every=3)
         async with FakeLlmServer(responder) as server:
@@ -159,7 +159,8 @@ def _label(name: str, args: argparse.Namespace) -> str:
 
 
 def _retriever(args: argparse.Namespace, domain):
-    from ltlswarm.planners.subtasks.retrieval import EmbeddingRetriever, KeywordRetriever
+    from ltlswarm.drivers.llm import EmbeddingRetriever
+    from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
     if args.retriever == "keyword":
         return KeywordRetriever(domain.plans)
@@ -167,12 +168,12 @@ def _retriever(args: argparse.Namespace, domain):
 
 
 async def _measure(name, chat, args, domain, group, task_types, retriever) -> Row:
-    from ltlswarm.planners.subtasks.generator import SchemeGenerator
+    from ltlswarm.drivers.llm import scheme_generator
     from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
     from ltlswarm.planners.subtasks.similarity import plain_steps, set_quality
 
-    generator = SchemeGenerator(domain, retriever, chat, max_repairs=args.max_repairs,
-                                use_rag=not args.no_rag, single_stage=args.single_stage)
+    generator = scheme_generator(domain, retriever, chat, max_repairs=args.max_repairs,
+                                 use_rag=not args.no_rag, single_stage=args.single_stage)
     context = PerceptionContext(tuple(ResourceSighting(r, (0.0, 0.0)) for r in domain.resources))
     row = Row(name)
     for task_type in task_types:
@@ -242,6 +243,6 @@ def _print(report: dict[str, Any]) -> None:
 
 
 def _configure_logs() -> None:
-    from ltlswarm.actors.logs import configure_logging
+    from ltlswarm.actors.runtime.logs import configure_logging
 
     configure_logging("warning")

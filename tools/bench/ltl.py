@@ -33,9 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _formula_sets(count: int, seed: int) -> dict[str, list[Formula]]:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-    from tests.ltl.formulas import random_formulas
-    from tests.ltl.patterns import DAC_PATTERNS
+    from ltlswarm.planners.ltl.patterns import DAC_PATTERNS
+    from ltlswarm.planners.ltl.random_formulas import random_formulas
 
     return {
         "random": random_formulas(count, seed=seed),

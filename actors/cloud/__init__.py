@@ -1,0 +1,1 @@
+"""The cloud actor (the shell of `planners.cloud.core`) and its SQLite repository."""

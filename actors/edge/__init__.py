@@ -1,0 +1,1 @@
+"""The edge actor: the shell of `planners.edge.core` for one robot group."""

@@ -1,0 +1,1 @@
+"""The operator actor: the scripted (or absent) operator of unattended runs."""

@@ -1,0 +1,1 @@
+"""The recorder: the run report built from the traffic (actor, observer, report, plots)."""

@@ -1,0 +1,1 @@
+"""The robot actor and how it executes subtasks (through its driver)."""

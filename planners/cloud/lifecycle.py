@@ -1,0 +1,261 @@
+"""The task lifecycle at the cloud: edges' reports, the monitor, withdrawals, escalation.
+
+`TaskStatus` from an edge moves a task along `protocols.lifecycle` (allocated ->
+scheduled -> executing -> completed | failed | cancelled). A completion advances every
+mission that reads its proposition (module monitoring) and a violation withdraws the task;
+a task that reports `running` while its completion would violate a mission is withdrawn
+before it completes, unless a predecessor's completion may still be in flight (edges hear
+each other while a link to the cloud is down). `escalated` (or a lost edge) re-allocates
+a task to another capable group, else it fails with the cause; a failed or cancelled task
+leaves its batch mission, whose formula is rebuilt over the rest.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+from ltlswarm.planners.cloud.allocation import best_group_for
+from ltlswarm.planners.cloud.base import CloudBase, Persist
+from ltlswarm.planners.cloud.batches import facts
+from ltlswarm.planners.cloud.missions import batch_formula
+from ltlswarm.planners.cloud.state import OPEN_STATES, CloudTask, MissionRun
+from ltlswarm.planners.ltl import MissionAutomata, MissionState
+from ltlswarm.protocols.mission import TaskStatus
+
+Flow = Generator[Any, Any, None]
+
+
+@dataclass(frozen=True)
+class Recheck:
+    """Timer: look again whether an early start still violates a mission."""
+
+    task_id: str
+
+
+@dataclass(frozen=True)
+class CompleteIfOpen:
+    """Timer: try a completion letter that waited for a predecessor's in flight."""
+
+    task_id: str
+
+
+@dataclass(frozen=True)
+class EvacuateIfLost:
+    """Timer: a lost edge's grace is over; move its tasks if it is still lost."""
+
+    edge_id: str
+    group: str
+
+
+def on_task_status(cloud: CloudBase, msg: TaskStatus) -> Flow:
+    """An edge's report on one task (see the module docstring)."""
+    task = cloud.tasks.get(msg.task_id)
+    if task is None:
+        cloud.log("info", "cloud.status_of_unknown_task", task=msg.task_id, group=msg.group_id)
+        return
+    if task.final and not (msg.state == "completed" and task.state != "completed"):
+        return  # duplicates, and the echo of our own withdrawals
+    if msg.state != "completed" and task.group and msg.group_id != task.group:
+        return  # stale: from a group that no longer holds it
+    task.updated_at = max(0.0, cloud.now)
+    if msg.state == "completed":
+        yield from complete_task(cloud, task)
+    elif msg.state in ("failed", "cancelled"):
+        yield from drop_task(cloud, task, msg.state, msg.detail or f"{msg.state} by {msg.group_id}")
+    elif msg.state == "escalated":
+        yield from escalate(cloud, task, msg.group_id, msg.missing_skills, msg.detail,
+                            prefer=msg.prefer_group)
+    elif msg.state == "running":
+        task.state = "executing"
+        task.attested = tuple(a for a in msg.after_done if a in task.after)
+        cloud.persist("task_status", [task])
+        if (yield from violating_missions(cloud, task)):
+            # statuses of different groups may arrive out of order: look again a bit later
+            cloud.later(cloud.settings.precedence_grace_s, Recheck(task.task_id))
+    elif task.state != "executing":
+        task.state = "scheduled"
+        cloud.persist("task_status", [task])
+
+
+def runs_of(cloud: CloudBase, task: CloudTask) -> list[MissionRun]:
+    """The missions that read `task`: its batch's, and operator missions naming it."""
+    runs = [cloud.missions[task.mission]] if task.mission in cloud.missions else []
+    runs += [r for r in cloud.missions.values()
+             if r.kind == "operator" and task.proposition in r.propositions]
+    return runs
+
+
+def _violated_after(checks: Sequence[tuple[str, MissionAutomata, MissionState]],
+                    letter: str) -> list[str]:
+    return [mission_id for mission_id, automata, state in checks
+            if automata.is_violated(automata.advance(state, letter))]
+
+
+def violating_missions(cloud: CloudBase, task: CloudTask) -> Generator[Any, Any, list[str]]:
+    """Missions that completing `task` now would violate (module monitoring)."""
+    checks = tuple((r.mission_id, r.automata, r.state) for r in runs_of(cloud, task))
+    return (yield from cloud.compute("monitoring", "task_running", _violated_after, checks,
+                                     task.proposition))
+
+
+def recheck(cloud: CloudBase, task_id: str) -> Flow:
+    """A task started too early, still so after the grace: withdraw it before it completes.
+    Unless a predecessor's completion may be in flight (`in_flight`): look again later."""
+    task = cloud.tasks.get(task_id)
+    if task is None or task.state != "executing":
+        return  # completed (the monitor judged it), withdrawn or moved meanwhile
+    bad = yield from violating_missions(cloud, task)
+    if not bad:
+        return
+    if in_flight(cloud, task):
+        cloud.later(cloud.settings.precedence_grace_s, Recheck(task.task_id))
+        return
+    detail = (f"{task.proposition} started before its predecessors; completing it would "
+              f"violate {', '.join(bad)}: withdrawn")
+    cloud.raise_event("ltl_violation", task.task_id, detail, task.group or "")
+    withdraw(cloud, task, f"ltl_violation prevented: {detail}")
+
+
+def in_flight(cloud: CloudBase, task: CloudTask) -> list[str]:
+    """Open predecessors of `task` whose completion may not have reached the cloud yet:
+    the task's edge saw them completed before it started (`TaskStatus.after_done`), or they
+    are held by another group whose edge is silent. (One edge's messages arrive in order:
+    a same-group predecessor is in flight only if attested.)"""
+    edges = {e.group: e.edge_id for e in cloud.roster.edges}
+    waiting = [cloud.tasks[a] for a in task.after if a in cloud.tasks]
+    return [t.task_id for t in waiting if t.open and (
+        t.task_id in task.attested
+        or (t.group in edges and t.group != task.group and cloud.edge_silent(edges[t.group])))]
+
+
+def dependent_groups(cloud: CloudBase, task_id: str) -> set[str]:
+    """Groups holding an open task that waits for `task_id`."""
+    return {t.group for t in cloud.tasks.values() if t.open and t.group and task_id in t.after}
+
+
+def withdraw(cloud: CloudBase, task: CloudTask, cause: str) -> None:
+    """Cancel a task: TaskStatus cancelled, plan revisions without it (and for its waiters)."""
+    group = task.group
+    task.state, task.cause = "cancelled", cause
+    cloud.publish_status(task, "cancelled", cause)
+    cloud.persist("withdraw", [task])
+    cloud.publish_plans(({group} if group else set()) | dependent_groups(cloud, task.task_id))
+
+
+def _advance_all(steps: Sequence[tuple[MissionAutomata, MissionState]], letter: str
+                 ) -> list[tuple[MissionState, bool, bool]]:
+    """(new state, was violated, is violated) per mission after `letter`."""
+    out = []
+    for automata, state in steps:
+        after = automata.advance(state, letter)
+        out.append((after, automata.is_violated(state), automata.is_violated(after)))
+    return out
+
+
+def complete_task(cloud: CloudBase, task: CloudTask) -> Flow:
+    """A completion letter: advance every mission that reads it, report, handle violation.
+    A letter that would violate a mission while a predecessor's completion may be in
+    flight (`in_flight`) waits, a grace at a time, for it (in memory only)."""
+    if task.state in OPEN_STATES and (held := in_flight(cloud, task)) \
+            and (yield from violating_missions(cloud, task)):
+        cloud.log("info", "cloud.completion_waits", task=task.task_id, predecessors=held)
+        cloud.later(cloud.settings.precedence_grace_s, CompleteIfOpen(task.task_id))
+        return
+    task.state, task.cause = "completed", ""
+    runs = runs_of(cloud, task)
+    now = max(0.0, cloud.now)
+    stepped = yield from cloud.compute("monitoring", "task_completed", _advance_all,
+                                       tuple((r.automata, r.state) for r in runs),
+                                       task.proposition)
+    for run, (state, _, _) in zip(runs, stepped, strict=True):
+        run.state = state
+        run.trace.append(task.proposition)
+        run.updated_at = now
+    cloud.persist("task_completed", [task], runs)
+    for run, (_, was_violated, violated) in zip(runs, stepped, strict=True):
+        if violated and not was_violated:
+            detail = f"completion of {task.task_id} ({task.proposition}) violates {run.formula}"
+            cloud.publish_mission(run, detail)
+            cloud.raise_event("ltl_violation", run.mission_id, detail, task.group or "")
+            withdraw(cloud, task, f"ltl_violation: {detail}")
+        else:
+            cloud.publish_mission(run, f"{task.proposition} completed")
+
+
+def complete_if_open(cloud: CloudBase, task_id: str) -> Flow:
+    """A waiting completion letter, tried again (unless withdrawn or moved meanwhile)."""
+    task = cloud.tasks.get(task_id)
+    if task is not None and task.state in OPEN_STATES:
+        yield from complete_task(cloud, task)
+
+
+def _revised(remaining: Sequence[Any]) -> tuple[str, MissionAutomata]:
+    formula = batch_formula(list(remaining))
+    return formula, MissionAutomata.from_formula(formula)
+
+
+def drop_task(cloud: CloudBase, task: CloudTask, state: str, cause: str) -> Flow:
+    """A task that will not complete: revise its batch mission and free its dependents."""
+    task.state, task.cause = state, cause
+    changed = {task.group} if task.group else set()
+    for other in cloud.tasks.values():
+        if task.task_id in other.after:
+            other.after = tuple(a for a in other.after if a != task.task_id)
+            if other.open and other.group:
+                changed.add(other.group)
+    runs: list[MissionRun] = []
+    run = cloud.missions.get(task.mission or "")
+    if run is not None and run.kind == "batch":
+        remaining = [cloud.tasks[t] for t in run.task_ids
+                     if t in cloud.tasks and cloud.tasks[t].state not in ("failed", "cancelled")]
+        formula, automata = yield from cloud.compute(
+            "task_reasoning", "task_dropped", _revised, tuple(facts(t) for t in remaining))
+        run.formula, run.automata = formula, automata
+        run.task_ids = tuple(t.task_id for t in remaining)
+        run.state = automata.run([p for p in run.trace if p in automata.propositions])
+        runs.append(run)
+    cloud.persist("task_dropped", [task], runs)
+    cloud.publish_plans({g for g in changed if g})
+    for revised in runs:
+        cloud.publish_mission(revised, f"{task.task_id} {state} ({cause}); mission revised")
+
+
+def _best_group(task: Any, views: Sequence[Any], budget_s: float) -> Any:
+    return best_group_for(task, views, budget_s=budget_s)
+
+
+def escalate(cloud: CloudBase, task: CloudTask, from_group: str, missing: tuple[str, ...],
+             detail: str, prefer: str = "") -> Flow:
+    """Re-allocate a task its group cannot do to another capable group, else fail it.
+    `prefer`: the group the reporting edge expects to start it soonest; used when that
+    group is live, untried and capable, else the search picks among all of them."""
+    now = max(0.0, cloud.now)
+    tried = tuple(dict.fromkeys((*task.tried, from_group)))
+    skills = task.skills | frozenset(missing)
+    views = cloud.group_views(now, exclude=set(tried))
+    wanted = replace(cloud.to_allocate(task), skills=skills)
+    views = [v for v in views if v.id == prefer and v.can_do(wanted)] or views
+    placement = yield from cloud.compute("task_reasoning", "escalated", _best_group, wanted,
+                                         tuple(views), cloud.settings.escalation_budget_s)
+    task.tried, task.skills = tried, skills
+    if placement is None:
+        cause = (f"escalated by {from_group} ({detail or 'missing ' + ', '.join(missing)}); "
+                 f"no other live group has {', '.join(sorted(skills))}")
+        cloud.publish_status(task, "failed", cause)
+        yield from drop_task(cloud, task, "failed", cause)
+        return
+    task.group, task.state = placement.group_id, "allocated"
+    task.start, task.end = placement.start, placement.end
+    cloud.log("info", "cloud.escalated", task=task.task_id, source=from_group, target=task.group)
+    cloud.emit(Persist(events=((now, "escalation", cloud.actor_id,
+                                {"task": task.task_id, "from": from_group, "to": task.group}),)))
+    cloud.persist("escalated", [task])
+    cloud.publish_plans({from_group, placement.group_id})
+
+
+def evacuate_group(cloud: CloudBase, group: str) -> Flow:
+    """A group's edge is gone: every open task of it is escalated to the others."""
+    for task in [t for t in cloud.tasks.values() if t.open and t.group == group]:
+        yield from escalate(cloud, task, group, (), f"edge of {group} lost")

@@ -1,0 +1,94 @@
+"""The group's plan at the edge: the cloud's `GroupPlan`s and every group's task statuses.
+
+A new revision brings tasks (`assigned`; a task's `blocks`, the tasks waiting for it, is
+its subtasks' priority) and withdraws those it no longer lists. A task whose `after` are
+all completed (any group's task_status) is released: generated, or, when it was staged,
+its held acting steps planned. A task still waiting is staged: generated at once, only its
+observing prefix (the domain's preparatory skills) may run until its predecessors are done.
+"""
+
+from __future__ import annotations
+
+from ltlswarm.planners.assignment import rolling
+from ltlswarm.planners.edge.assignment import assign, withdraw
+from ltlswarm.planners.edge.base import EdgeBase
+from ltlswarm.planners.edge.generation import generate
+from ltlswarm.planners.edge.tasks import EdgeTask
+from ltlswarm.protocols.messages import GroupPlan
+from ltlswarm.protocols.mission import TaskStatus
+
+
+def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
+    """A new revision of our group's plan."""
+    listed = {planned.task_id for planned in plan.tasks}
+    for planned in plan.tasks:
+        task = edge.tasks.get(planned.task_id)
+        if task is None:
+            task = new_task(edge, planned.task_id, planned.proposition)
+            if task is None:
+                continue
+            edge.tasks[task.task_id] = task
+            edge.status(task, "assigned", f"plan {plan.plan_id} rev {plan.revision}")
+        if not task.released:
+            task.after = tuple(planned.after)
+        task.tried = tuple(planned.tried)
+        if task.blocks != planned.blocks:
+            task.blocks = planned.blocks
+            if edge.dispatcher.set_priority(task.task_id, task.priority):
+                edge.log("info", "edge.task_priority", task=task.task_id, priority=task.priority)
+    for task in edge.tasks.values():
+        if task.open and task.task_id not in listed:
+            task.state = "cancelled"  # withdrawn by the cloud (re-allocated, violation)
+            withdraw(edge, task)
+    release_ready(edge)
+
+
+def new_task(edge: EdgeBase, task_id: str, proposition: str) -> EdgeTask | None:
+    """The edge's record of a planned task (None: its instance or type is unknown here)."""
+    instance = edge.instances.get(task_id)
+    if instance is None:
+        edge.log("warning", "edge.unknown_task", task_id=task_id)
+        return None
+    task_type = edge.domain.canonical_feature(instance.task_type) or instance.task_type
+    if task_type not in edge.domain.feature_types:
+        edge.log("warning", "edge.unknown_task_type", task_id=task_id, type=task_type)
+        return None
+    return EdgeTask(task_id, task_type, proposition or instance.proposition,
+                    (instance.position.x, instance.position.y))
+
+
+def on_task_status(edge: EdgeBase, status: TaskStatus) -> None:
+    """Any group's task status: precedence bookkeeping; the cloud may cancel ours."""
+    edge.task_states[status.task_id] = status.state
+    if status.state not in ("escalated", "cancelled") or (
+            edge.task_groups.get(status.task_id, ("", ""))[0] == status.group_id):
+        edge.task_groups[status.task_id] = (status.group_id, status.state)
+    task = edge.tasks.get(status.task_id)
+    if status.state == "cancelled" and task is not None and task.open:
+        task.state = "cancelled"
+        withdraw(edge, task)
+    if status.state == "completed":
+        release_ready(edge)
+
+
+def release_ready(edge: EdgeBase) -> None:
+    """Release the tasks whose `after` are all completed; stage the others (see above)."""
+    for task in edge.tasks.values():
+        if not task.open or task.released:
+            continue
+        if all(edge.task_states.get(dep) == "completed" for dep in task.after):
+            task.released = True
+            if not task.staged:
+                edge.start(generate(edge, task, "group_plan"), f"generate {task.task_id}")
+                continue
+            held = edge.dispatcher.release_held(task.task_id)
+            edge.log("info", "edge.task_released", task=task.task_id, held=len(held))
+            if any(edge.dispatcher.state.get(sid) in ("dispatched", "done")
+                   for sid in task.steps) and task.state == "scheduled":
+                edge.status(task, "running", "predecessors done; preparation under way")
+            if held:
+                edge.start(assign(edge, rolling.Tick(max(0.0, edge.now)), "group_plan"),
+                           f"release {task.task_id}")
+        elif not task.staged and edge.domain.preparatory_skills:
+            task.staged = True
+            edge.start(generate(edge, task, "group_plan"), f"stage {task.task_id}")
