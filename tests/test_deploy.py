@@ -1,4 +1,5 @@
-"""Multi-process deployment: router + one process per actor; kill one, see it gone and back."""
+"""Multi-process deployment of the first-run mission: a router and one process per part;
+kill or hang a process, see its actors reported gone, bring it back, see them rejoin."""
 
 from __future__ import annotations
 
@@ -9,44 +10,21 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 import pytest
 
+from ltlswarm.actors.deploy.config import ConfigError, load_deploy
 from ltlswarm.actors.runtime.bus import ZenohBus
 from ltlswarm.actors.runtime.bus_types import Bus, BusSample, client_of
-from ltlswarm.actors.swarm_config import ConfigError, load_deploy_config, parse_swarm_config
 from ltlswarm.protocols import ActorStatus, AdaptationEvent, KeySpace, StatusQuery, decode, encode
 
 from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
-SWARM = """
-deployment = "deploytest"
-state_hz = 10.0
-status_hz = 2.0
-[cloud]
-id = "cloud"
-[[edges]]
-id = "edge-a"
-group = "a"
-[[edges]]
-id = "edge-b"
-group = "b"
-[[robots]]
-id = "uav-1"
-type = "uav"
-group = "a"
-[[robots]]
-id = "ugv-1"
-type = "ugv"
-group = "a"
-[[robots]]
-id = "dog-1"
-type = "dog"
-group = "b"
-"""
-KEYS = KeySpace("deploytest")
+SCENARIO = ROOT / "configs" / "scenarios" / "first_run.toml"
+KEYS = KeySpace("plant")
+ALPHA = ("alpha_uav1", "alpha_ugv1", "alpha_dog1", "alpha_tugv1")
+BRAVO = ("bravo_uheli1", "bravo_uav1", "bravo_ugv1", "bravo_tugv1")
 
 
 def _pid_alive(pid: int) -> bool:
@@ -57,34 +35,27 @@ def _pid_alive(pid: int) -> bool:
     return state != "Z"
 
 
-def _actor_process(swarm: Path, actor_id: str, endpoint: str) -> subprocess.Popen[bytes]:
-    return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ltlswarm.tools.cli",
-            "actor",
-            "--swarm",
-            str(swarm),
-            "--id",
-            actor_id,
-            "--connect",
-            endpoint,
-        ],
-        cwd=ROOT,
-        stdin=subprocess.DEVNULL,
-    )
-
-
-def _start_deploy(tmp_path: Path, endpoint: str) -> tuple[Path, subprocess.Popen[str]]:
-    """Write the test swarm and a deployment on `endpoint`; start `ltlswarm deploy` on it."""
-    swarm = tmp_path / "swarm.toml"
-    swarm.write_text(SWARM)
+def _deploy_file(tmp_path: Path, endpoint: str) -> Path:
     deploy_file = tmp_path / "deploy.toml"
-    deploy_file.write_text(f'swarm = "swarm.toml"\nrouter = "{endpoint}"\n')
-    command = [sys.executable, "-m", "ltlswarm.tools.cli", "deploy", str(deploy_file),
-               "--log-dir", str(tmp_path / "logs")]
-    return swarm, subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    deploy_file.write_text(f'router = "{endpoint}"\n[mission]\nscenario = "{SCENARIO}"\n'
+                           f'report = "{tmp_path / "run"}"\nfaults = false\n')
+    return deploy_file
+
+
+def _start_deploy(tmp_path: Path, endpoint: str) -> subprocess.Popen[str]:
+    """`ltlswarm deploy` of the first-run mission on `endpoint`, long enough for the test."""
+    command = [sys.executable, "-m", "ltlswarm.tools.cli", "deploy",
+               str(_deploy_file(tmp_path, endpoint)), "--log-dir", str(tmp_path / "logs"),
+               "--startup", "3", "--mission-duration", "4000"]
+    return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+
+
+def _restart(line: str, name: str) -> subprocess.Popen[bytes]:
+    """Start process `name` again with the command deploy printed."""
+    argv = line.split("with: ltlswarm ", 1)[1].split()
+    argv = [a if a != "NAME" else name for a in argv]
+    return subprocess.Popen([sys.executable, "-m", "ltlswarm.tools.cli", *argv], cwd=ROOT,
+                            stdin=subprocess.DEVNULL)
 
 
 async def _cloud_view(bus: Bus, actor: str = "cloud") -> tuple[str, ...]:
@@ -120,21 +91,25 @@ async def _until(predicate, timeout: float) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(150)
 async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
-    """Killed robot/edge processes are reported within 2 s, hung ones too; all rejoin."""
+    """A killed robots or edge process is reported within 2 s, a hung one from its silence;
+    started again with the command deploy printed, all rejoin."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    swarm, deploy = _start_deploy(tmp_path, endpoint)
+    deploy = _start_deploy(tmp_path, endpoint)
     pids: dict[str, int] = {}
     restarted: list[subprocess.Popen[bytes]] = []
     bus = None
+    again = ""
     try:
-        while len(pids) < 6:  # router + cloud + 2 edges + 3 robots
+        while not again:
             line = deploy.stdout.readline()  # type: ignore[union-attr]
             assert line, "deploy ended early"
             if line.startswith("deploy: started"):
                 _, _, name, _, pid = line.split()
                 pids[name] = int(pid)
+            elif line.startswith("deploy: bring a process back"):
+                again = line.strip()
         bus = await ZenohBus.open(client_of(endpoint))
         events: list[AdaptationEvent] = []
 
@@ -144,43 +119,36 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
                 events.append(msg)
 
         bus.subscribe(KEYS.event(), on_event)
-        everyone = ("cloud", "dog-1", "edge-a", "edge-b", "ugv-1", "uav-1")
+        everyone = ("cloud", "edge_alpha", "edge_bravo", *ALPHA, *BRAVO)
         await _until(lambda: _has_all(bus, everyone), 60)
 
         def reported(kind: str, subject: str, source: str) -> bool:
-            return any(
-                e.kind == kind and e.subject == subject and e.source == source for e in events
-            )
+            return any(e.kind == kind and e.subject == subject and e.source == source
+                       for e in events)
 
-        # the tokens being visible here does not mean the edge has seen ugv-1's first state yet;
-        # a member it never saw alive cannot be reported lost, so wait for its own view
-        await _until(_view_has(bus, "edge-a", "ugv-1"), 30)
-        await _until(_view_has(bus, "cloud", "edge-b"), 30)
-        os.kill(pids["ugv-1"], signal.SIGKILL)
-        took = await _until(lambda: reported("robot_failure", "ugv-1", "edge-a"), 5)
+        # the tokens being visible here does not mean the edge has seen the robots' first
+        # states yet; a member it never saw alive cannot be reported lost: wait for its view
+        await _until(_view_has(bus, "edge_alpha", "alpha_ugv1"), 30)
+        await _until(_view_has(bus, "cloud", "edge_bravo"), 30)
+        os.kill(pids["robots-alpha"], signal.SIGKILL)
+        took = await _until(lambda: reported("robot_failure", "alpha_ugv1", "edge_alpha"), 5)
         assert took < 2.0
-        assert "ugv-1" not in await _cloud_view(bus)
-        os.kill(pids["edge-b"], signal.SIGKILL)
-        took = await _until(lambda: reported("edge_failure", "edge-b", "cloud"), 5)
+        assert "alpha_ugv1" not in await _cloud_view(bus)
+        os.kill(pids["edge_bravo"], signal.SIGKILL)
+        took = await _until(lambda: reported("edge_failure", "edge_bravo", "cloud"), 5)
         assert took < 2.0
 
-        # a hung robot (stopped, socket still open) is reported from its silence
-        os.kill(pids["uav-1"], signal.SIGSTOP)
-        await _until(lambda: reported("robot_failure", "uav-1", "edge-a"), 10)
-        os.kill(pids["uav-1"], signal.SIGCONT)
-        await _until(lambda: reported("robot_recovered", "uav-1", "edge-a"), 10)
+        # a hung edge: the cloud notices its heartbeat stopped, then that it is back
+        os.kill(pids["edge_alpha"], signal.SIGSTOP)
+        await _until(lambda: reported("edge_failure", "edge_alpha", "cloud"), 15)
+        os.kill(pids["edge_alpha"], signal.SIGCONT)
+        await _until(lambda: reported("edge_recovered", "edge_alpha", "cloud"), 15)
 
-        # a hung edge: the cloud notices its heartbeat stopped
-        os.kill(pids["edge-a"], signal.SIGSTOP)
-        await _until(lambda: reported("edge_failure", "edge-a", "cloud"), 10)
-        os.kill(pids["edge-a"], signal.SIGCONT)
-        await _until(lambda: reported("edge_recovered", "edge-a", "cloud"), 10)
-
-        restarted.append(_actor_process(swarm, "ugv-1", endpoint))
-        restarted.append(_actor_process(swarm, "edge-b", endpoint))
-        await _until(lambda: reported("robot_recovered", "ugv-1", "edge-a"), 30)
-        await _until(lambda: reported("edge_recovered", "edge-b", "cloud"), 30)
-        await _until(lambda: _has_all(bus, everyone), 10)
+        restarted.append(_restart(again, "robots-alpha"))
+        restarted.append(_restart(again, "edge_bravo"))
+        await _until(lambda: reported("robot_recovered", "alpha_ugv1", "edge_alpha"), 40)
+        await _until(lambda: reported("edge_recovered", "edge_bravo", "cloud"), 40)
+        await _until(lambda: _has_all(bus, everyone), 20)
     finally:
         if bus is not None:
             await bus.close()
@@ -190,8 +158,8 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
         rest, _ = deploy.communicate(timeout=30)
         for process in restarted:
             process.wait(10)
-    assert deploy.returncode == 0
-    assert "ugv-1 (pid" in rest and "not restarted" in rest  # deploy restarts nothing itself
+    assert deploy.returncode in (0, 1)  # stopped before the mission's end: no report
+    assert "robots-alpha (pid" in rest and "not restarted" in rest  # deploy restarts nothing
     assert rest.rstrip().endswith("deploy: stopped")
     assert not [name for name, pid in pids.items() if _pid_alive(pid)], "orphaned children"
 
@@ -199,19 +167,18 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.timeout(60)
 def test_ctrl_c_stops_every_child(tmp_path: Path) -> None:
-    """SIGINT (Ctrl-C) to deploy stops the router and all actor processes, leaving none."""
-    _, deploy = _start_deploy(tmp_path, f"tcp/127.0.0.1:{free_port()}")
+    """SIGINT (Ctrl-C) to deploy stops the router and all processes, leaving none."""
+    deploy = _start_deploy(tmp_path, f"tcp/127.0.0.1:{free_port()}")
     pids = []
     for line in deploy.stdout:  # type: ignore[union-attr]
         if line.startswith("deploy: started"):
             pids.append(int(line.split()[-1]))
-        if line.startswith("deploy: 6 actors"):
+        if line.startswith("deploy: 8 mission processes"):
             break
     time.sleep(1.0)
     deploy.send_signal(signal.SIGINT)
     deploy.communicate(timeout=30)
-    assert deploy.returncode == 0
-    assert len(pids) == 7 and not [pid for pid in pids if _pid_alive(pid)]
+    assert len(pids) == 9 and not [pid for pid in pids if _pid_alive(pid)]
 
 
 async def _has_all(bus: Bus, everyone: tuple[str, ...]) -> bool:
@@ -219,68 +186,28 @@ async def _has_all(bus: Bus, everyone: tuple[str, ...]) -> bool:
 
 
 def test_deploy_config_errors_name_the_field(tmp_path: Path) -> None:
-    """Bad deployment and swarm configs raise ConfigError naming the field."""
+    """Bad deploy configs raise ConfigError naming the field."""
     bad = tmp_path / "bad.toml"
-    bad.write_text('swarm = "nope.toml"\n')
-    with pytest.raises(ConfigError, match=r"nope\.toml"):
-        load_deploy_config(bad)
-    bad.write_text('swarm = "x.toml"\nrouter = 5\n')
-    with pytest.raises(ConfigError, match="router"):
-        load_deploy_config(bad)
-    cases: dict[str, dict[str, Any]] = {
-        "robots[0].group": {
-            "edges": [{"id": "e", "group": "g"}],
-            "robots": [{"id": "r", "type": "uav", "group": "h"}],
-        },
-        "robots[0].type": {
-            "edges": [{"id": "e", "group": "g"}],
-            "robots": [{"id": "r", "type": "boat", "group": "g"}],
-        },
-        "unique": {
-            "edges": [{"id": "r", "group": "g"}],
-            "robots": [{"id": "r", "type": "uav", "group": "g"}],
-        },
-        "edges": {"robots": [{"id": "r", "type": "uav", "group": "g"}]},
-        "state_hz": {
-            "state_hz": 0,
-            "edges": [{"id": "e", "group": "g"}],
-            "robots": [{"id": "r", "type": "uav", "group": "g"}],
-        },
-        "robots[0].id": {
-            "edges": [{"id": "e", "group": "g"}],
-            "robots": [{"id": "r/1", "type": "uav", "group": "g"}],
-        },
+    cases = {
+        "mission": 'router = "tcp/127.0.0.1:7447"\n',
+        "router": 'router = 5\n[mission]\nscenario = "x.toml"\n',
+        "mission.scenario": '[mission]\nscenario = "nope.toml"\n',
+        "mission.speedup": f'[mission]\nscenario = "{SCENARIO}"\nspeedup = 0\n',
+        "mission.operator": f'[mission]\nscenario = "{SCENARIO}"\noperator = "ghost"\n',
+        "mission.vehicles": f'[mission]\nscenario = "{SCENARIO}"\nvehicles = "boats"\n',
+        "mission.swarm_file": f'[mission]\nscenario = "{SCENARIO}"\nswarm_file = "x"\n',
+        "start_router": f'start_router = "yes"\n[mission]\nscenario = "{SCENARIO}"\n',
     }
-    for field, data in cases.items():
-        with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
-            parse_swarm_config(data)
+    for field, text in cases.items():
+        bad.write_text(text)
+        with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+            load_deploy(bad)
 
 
-def test_shipped_configs_load() -> None:
-    """configs/swarm.toml has a cloud, 2 edges, 8 robots; the local deployment points at it."""
-    deploy = load_deploy_config(ROOT / "configs" / "deploy" / "local.toml")
-    from ltlswarm.actors.swarm_config import load_swarm_config
-
-    swarm = load_swarm_config(deploy.swarm_path)
-    assert len(swarm.edges) == 2 and len(swarm.robots) == 8
-    assert deploy.router == "tcp/127.0.0.1:7447"
-
-
-def test_build_actor_takes_replacement_classes() -> None:
-    """A later capability plugs its own actor classes into build_actor by role."""
-    import time
-
-    from ltlswarm.actors.robot import RobotActor
-    from ltlswarm.actors.swarm_config import build_actor, load_swarm_config
-    from ltlswarm.protocols.clock import SimClock
-
-    class FancyRobot(RobotActor):
-        pass
-
-    swarm = load_swarm_config(ROOT / "configs" / "swarm.toml")
-    clock = SimClock(wall_start=time.time())
-    robot = build_actor(swarm, "uav-1", clock, classes={"robot": FancyRobot})
-    assert type(robot) is FancyRobot and robot.spec.group == "alpha"
-    assert type(build_actor(swarm, "ugv-1", clock)) is RobotActor
-    with pytest.raises(ConfigError, match="nobody"):
-        build_actor(swarm, "nobody", clock)
+def test_shipped_deploy_configs_load() -> None:
+    """Every shipped deploy config loads; the local one runs the first-run mission."""
+    for path in sorted((ROOT / "configs" / "deploy").glob("*.toml")):
+        deploy = load_deploy(path)
+        assert deploy.scenario.is_file() and deploy.router.startswith("tcp/")
+    local = load_deploy(ROOT / "configs" / "deploy" / "local.toml")
+    assert local.scenario.name == "first_run.toml" and local.vehicles == "kinematic"

@@ -1,41 +1,33 @@
-"""Hostile input: >=1000 random and malformed payloads on every key each actor subscribes to."""
+"""Hostile input: >=1000 random and malformed payloads on every key each actor subscribes to.
+
+The first-run mission's world, cloud, one edge and its four robots, built by the one
+builder, on the in-memory bus in virtual time; an attacker session floods every key."""
 
 from __future__ import annotations
 
 import asyncio
-import functools
 import random
-import time
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import msgpack
 import pytest
 from structlog.testing import capture_logs
 
-from ltlswarm.actors.runtime.bus import ZenohBus
-from ltlswarm.actors.runtime.bus_types import loopback_peer
+from ltlswarm.actors.deploy.builder import SCENARIOS, MissionSetup
+from ltlswarm.actors.deploy.parts import factories
+from ltlswarm.actors.runtime.memory import MemoryNetwork, matches
 from ltlswarm.actors.runtime.supervisor import Supervisor
-from ltlswarm.actors.swarm_config import build_actor, parse_swarm_config
 from ltlswarm.protocols import SCHEMA_VERSION, Dispatch, Progress, Subtask, decode, encode
-from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.samples import sample_messages
 
-from helpers.zenoh_ports import free_port
-
 PER_KEY = 1000
-SWARM = parse_swarm_config(
-    {
-        "deployment": "fuzz",
-        "cloud": {"id": "cloud"},
-        "edges": [{"id": "edge-a", "group": "a"}],
-        "robots": [
-            {"id": "uav-1", "type": "uav", "group": "a"},
-            {"id": "ugv-1", "type": "ugv", "group": "a"},
-        ],
-    }
-)
-KEYS = SWARM.keys
+SETUP = MissionSetup.load(SCENARIOS / "first_run.toml", deployment="fuzz")
+KEYS = SETUP.roster.keys
+ACTORS = ("world", "cloud", "edge_alpha", "alpha_uav1", "alpha_ugv1", "alpha_dog1",
+          "alpha_tugv1")
+pytestmark = pytest.mark.virtual_time
 
 
 # message types accepted beside the main one on the same key (a robot's dispatch key also
@@ -104,35 +96,42 @@ def _concrete(key_expr: str) -> str:
     return key_expr.replace("**", "x").replace("*", "fuzzed")
 
 
-ACCEPTS = {  # key expression -> the tag its actor accepts there
+ACCEPTS = {  # key expression -> the tag its actors accept there
     KEYS.robot_state(): "robot_state",
+    KEYS.robot_observation(): "observation",
+    KEYS.robot_progress(): "progress",
     KEYS.group_status(): "group_status",
+    KEYS.group_plan("alpha"): "group_plan",
     KEYS.heartbeat("edge", "*"): "heartbeat",
-    KEYS.dispatch_to("uav-1"): "dispatch",
-    KEYS.dispatch_to("ugv-1"): "dispatch",
+    KEYS.tasks(): "task_instance",
+    KEYS.task_status(): "task_status",
+    KEYS.resources(): "resource_report",
+    KEYS.missions(): "mission_spec",
+    KEYS.operator_responses(): "operator_response",
+    KEYS.operator_responses("alpha"): "operator_response",
+    **{KEYS.dispatch_to(r): "dispatch" for r in ACTORS if r.startswith("alpha_")},
 }
 
 
 @pytest.mark.timeout(120)
 async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() -> None:
     """Thousands of bad payloads: all actors survive, metrics and logs match one-to-one."""
-    port = free_port()
-    actors_bus = await ZenohBus.open(loopback_peer(listen_port=port))
-    attacker = await ZenohBus.open(loopback_peer(connect_ports=[port]))
+    network = MemoryNetwork()
+    actors_bus, attacker = network.session(), network.session()
     supervisor = Supervisor(actors_bus, KEYS)
-    clock = SimClock(wall_start=time.time())
     rng = random.Random(20261213)
     progress: list[Progress] = []
     attacker.subscribe(
-        KEYS.robot_progress("uav-1"), lambda s: progress.append(decode(s.payload, Progress))
+        KEYS.robot_progress("alpha_uav1"), lambda s: progress.append(decode(s.payload, Progress))
     )
+    made = factories(SETUP, Path("unused"), SETUP.delivery(None))
     try:
-        for actor_id in SWARM.actor_ids:
-            supervisor.start(actor_id, functools.partial(build_actor, SWARM, actor_id, clock))
+        for actor_id in ACTORS:
+            supervisor.start(actor_id, made[actor_id])
         await _until(
             lambda: (
-                len(supervisor.actors) == 4
-                and all(a.subscribed for a in supervisor.actors.values())
+                len(supervisor.actors) == len(ACTORS)
+                and all(a.subscribed or a.served for a in supervisor.actors.values())
             ),
             10,
         )
@@ -143,12 +142,12 @@ async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() ->
         expected: Counter[str] = Counter()
         with capture_logs() as logs:
             for key_expr, tag in ACCEPTS.items():
-                payloads = malformed_payloads(rng, PER_KEY + 50, tag)
+                payloads = malformed_payloads(rng, PER_KEY + 100, tag)
                 assert len(payloads) >= PER_KEY
                 for payload in payloads:
                     attacker.put_raw(_concrete(key_expr), payload, block=True)
-                for actor_id, actor in actors.items():
-                    if key_expr in actor.subscribed:
+                for actor_id, actor in actors.items():  # each actor counts what reaches it
+                    if any(matches(mine, _concrete(key_expr)) for mine in actor.subscribed):
                         expected[actor_id] += len(payloads)
             # garbage requests on every actor's rpc queryable
             for actor_id in actors:
@@ -168,22 +167,25 @@ async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() ->
         for weird in ("alive/robot", "alive/robot/uav-9/extra", "alive/pirate/x", "alive/a/b/c"):
             attacker.declare_token(f"{KEYS.prefix}/{weird}")
         await asyncio.sleep(0.3)
-        assert set(actors["cloud"].alive) == set(SWARM.actor_ids)
+        assert set(actors["cloud"].alive_view()) >= set(ACTORS) - {"world"}
         assert supervisor.failures == []
         assert all(supervisor.running(a) and supervisor.actors[a] is actors[a] for a in actors)
         # still working: a valid dispatch is executed, states still flow to the edge
         order = Dispatch(
             dispatch_id="d-fuzz",
-            robot_id="uav-1",
-            group_id="a",
-            subtask=Subtask(subtask_id="st-f", task_id="t", skill="hover", duration=0.2),
+            robot_id="alpha_uav1",
+            group_id="alpha",
+            subtask=Subtask(subtask_id="st-f", task_id="t", skill="inspection", duration=0.2),
             start_at=0.0,
         )
-        attacker.put(KEYS.dispatch("a", "uav-1"), encode(order))
-        await _until(lambda: any(p.state == "succeeded" for p in progress), 10)
-        samples_before = sum(actors["edge-a"].samples.values())
+        attacker.put(KEYS.dispatch("alpha", "alpha_uav1"), encode(order))
+        # executed to the world's verdict (there is no task "t": failed, with its cause)
+        await _until(lambda: any(p.state in ("succeeded", "failed") for p in progress), 30)
+        assert [p.state for p in progress][:2] == ["pending", "running"]
+        edge = actors["edge_alpha"].core
+        samples_before = sum(edge.samples.values())
         await asyncio.sleep(0.5)
-        assert sum(actors["edge-a"].samples.values()) > samples_before
+        assert sum(edge.samples.values()) > samples_before
     finally:
         await supervisor.stop_all()
         await attacker.close()

@@ -1,4 +1,4 @@
-"""The in-memory bus and the lockstep loop: Zenoh's semantics without Zenoh, time without waiting."""
+"""The in-memory bus and the lockstep loop: Zenoh's semantics without Zenoh, time unwaited."""
 
 from __future__ import annotations
 

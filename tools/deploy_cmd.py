@@ -1,23 +1,19 @@
-"""`ltlswarm deploy CONFIG`: the router and one OS process per actor of a swarm.
+"""`ltlswarm deploy CONFIG`: one mission as OS processes through one Zenoh router.
 
 Starts the embedded router (unless the config says one already runs), waits until it
-accepts connections, then starts `ltlswarm actor` for the cloud, every edge and every
-robot, all sharing one simulated clock. It prints one line per child (`deploy: started
-<id> pid <pid>`), reports a child that exits, and restarts nothing by itself: bring an
-actor back with the `ltlswarm actor` command it prints.
+accepts connections, then `ltlswarm actor --deploy CONFIG --id NAME` for every process of
+the mission (`actors.deploy.process`: world, cloud, operator, one edge per group, one
+robots process per group, the recorder) and one simulator per simulated vehicle, all with
+one `--clock-start` (simulated time 0 is `startup_s` after launch). It prints one line per
+child (`deploy: started <id> pid <pid>`), reports a child that exits, and restarts nothing
+by itself: bring a process back with the `ltlswarm actor` command it prints. When the
+recorder has written the report into the run directory at the mission's end, deploy stops
+everything and prints the summary; exit 0 when report.json was written.
 
 All children live in one process group of their own, and each asks the kernel to send it
 SIGTERM if deploy dies (PR_SET_PDEATHSIG), so nothing is orphaned even if deploy is killed.
-On Ctrl-C or SIGTERM, deploy sends SIGTERM to the actors, then to the router, waits up to
-`--grace` seconds, kills what is left, and exits.
-
-A config with a `[mission]` table (configs/deploy/plant.toml) deploys the chemical-plant
-mission instead (`ltlswarm.actors.mission_process`): one process each for the world, the cloud, the
-operator, every edge and the recorder, and one per group for that group's robots
-(`robots-<g>`). Simulated time 0 is `startup_s` after launch (every child gets the same
-`--clock-start`); when the recorder has written the report into the run directory at the
-mission's end, deploy stops everything and prints the summary; exit 0 when report.json
-was written.
+On Ctrl-C or SIGTERM, deploy sends SIGTERM to the processes, then to the router, waits up
+to `--grace` seconds, kills what is left, and exits.
 """
 
 from __future__ import annotations
@@ -34,9 +30,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ltlswarm.actors.swarm_config import ConfigError, load_deploy_config, load_swarm_config
 from ltlswarm.tools.arg_types import non_negative_seconds
-from ltlswarm.tools.stop_signals import record_stop_signals
 
 _PR_SET_PDEATHSIG = 1
 
@@ -51,7 +45,7 @@ class Child:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("config", help="deployment config (TOML), e.g. configs/deploy/local.toml")
+    parser.add_argument("config", help="deploy config (TOML), e.g. configs/deploy/plant.toml")
     parser.add_argument(
         "--duration",
         type=non_negative_seconds,
@@ -70,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="write each child's stderr to DIR/<id>.log (default: inherit)",
     )
     parser.add_argument("--log-level", default="warning", help="children's JSON log level")
-    mission = parser.add_argument_group("mission deployment (configs with a [mission] table)")
+    mission = parser.add_argument_group("the mission")
     mission.add_argument("--report", help="run directory for report.json (default: config's)")
     mission.add_argument("--mission-duration", type=float, help="simulated seconds of the mission")
     mission.add_argument("--speedup", type=float, help="simulated seconds per wall second")
@@ -144,7 +138,6 @@ class Deployment:
             stderr=stderr,
             preexec_fn=_die_with_parent,
             process_group=0 if self.group is None else self.group,
-            cwd=Path(__file__).resolve().parent.parent,
         )
         if self.group is None:
             self.group = process.pid
@@ -186,62 +179,6 @@ class Deployment:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ltlswarm.actors.mission_process import is_mission_config
+    from ltlswarm.tools.deploy_mission import run_mission
 
-    if is_mission_config(args.config):
-        from ltlswarm.tools.deploy_mission import run_mission
-
-        return run_mission(args, Deployment, _wait_for_port)
-    try:
-        deploy = load_deploy_config(args.config)
-        swarm = load_swarm_config(deploy.swarm_path)
-    except ConfigError as error:
-        print(f"deploy: {error}", file=sys.stderr)
-        return 2
-    stop_requested, restore_signals = record_stop_signals()
-    deployment = Deployment(Path(args.log_dir) if args.log_dir else None, args.log_level)
-    clock_start = time.time()
-    status = 0
-    try:
-        router = None
-        if deploy.start_router:
-            router = deployment.start("router", ["router", "--listen", deploy.router])
-        if not _wait_for_port(deploy.router, 15.0, router):
-            print(f"deploy: no router answers on {deploy.router}", file=sys.stderr)
-            return 2
-        for actor_id in swarm.actor_ids:
-            deployment.start(
-                actor_id,
-                [
-                    "actor",
-                    "--swarm",
-                    str(deploy.swarm_path),
-                    "--id",
-                    actor_id,
-                    "--connect",
-                    deploy.router,
-                    "--clock-start",
-                    repr(clock_start),
-                ],
-            )
-        print(
-            f"deploy: {len(swarm.actor_ids)} actors through {deploy.router}; bring one back "
-            f"with: ltlswarm actor --swarm {deploy.swarm_path} --id ID --connect "
-            f"{deploy.router} --clock-start {clock_start!r}",
-            flush=True,
-        )
-        started = time.monotonic()
-        while not stop_requested:
-            if args.duration and time.monotonic() - started >= args.duration:
-                break
-            deployment.report_exits()
-            if router is not None and router.process.poll() is not None:
-                print("deploy: the router exited; stopping", file=sys.stderr)
-                status = 1
-                break
-            time.sleep(0.1)
-    finally:
-        deployment.stop(args.grace)
-        restore_signals()
-    print("deploy: stopped", flush=True)
-    return status
+    return run_mission(args, Deployment, _wait_for_port)

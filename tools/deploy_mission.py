@@ -1,5 +1,4 @@
-"""The mission half of `ltlswarm deploy`: router + the processes of
-`ltlswarm.actors.mission_process`.
+"""What `ltlswarm deploy` does with a config: router + the processes of `actors.deploy.process`.
 
 `run_mission(args, deployment_class, wait_for_port)` is called by `ltlswarm.tools.deploy_cmd` for a
 config with a `[mission]` table. It reads the config (command-line overrides win), starts
@@ -26,15 +25,14 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from ltlswarm.actors.mission_process import (
+from ltlswarm.actors.deploy.builder import clear_run
+from ltlswarm.actors.deploy.config import ConfigError, load_deploy, with_overrides
+from ltlswarm.actors.deploy.process import (
     SUMMARY,
-    load_mission_deploy,
     load_setup,
     process_names,
-    store_files,
-    with_overrides,
+    simulated_vehicles,
 )
-from ltlswarm.actors.swarm_config import ConfigError
 from ltlswarm.tools.stop_signals import record_stop_signals
 
 END_GRACE_S = 30.0  # wall s after the mission's end before a machine without the recorder stops
@@ -60,7 +58,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
     """Deploy the mission of `args.config`; exit 0 when the report was written."""
     try:
         deploy = with_overrides(
-            load_mission_deploy(args.config),
+            load_deploy(args.config),
             report=Path(args.report).resolve() if args.report else None,
             duration_s=args.mission_duration,
             speedup=args.speedup,
@@ -77,20 +75,18 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             fault_schedule(setup.faults, SimpleNamespace(setup=setup))
         vehicles = []
         if deploy.vehicles == "simulated":
-            from ltlswarm.actors.mission_vehicles import vehicle_plan
-
             hosted = {n.removeprefix("robots-") for n in names if n.startswith("robots-")}
-            groups = {r.robot_id: r.group for r in setup.config.robots}
-            vehicles = [
-                v for v in vehicle_plan(setup, deploy.sim_base_port) if groups[v.robot_id] in hosted
-            ]
+            groups = {r.robot_id: r.group for r in setup.roster.robots}
+            vehicles = [v for v in simulated_vehicles(setup, deploy)
+                        if groups[v.robot_id] in hosted]
     except (ConfigError, ValueError, OSError) as error:
         print(f"deploy: {error}", file=sys.stderr)
         return 2
     deploy.report.mkdir(parents=True, exist_ok=True)
     stale = [deploy.report / n for n in (SUMMARY, "report.json", "faults.txt")]
-    for path in [*stale, *store_files(deploy.report)]:
+    for path in stale:
         path.unlink(missing_ok=True)
+    clear_run(deploy.report)
     stop_requested, restore_signals = record_stop_signals()
     log_dir = Path(args.log_dir) if args.log_dir else None
     deployment = deployment_class(log_dir, args.log_level)
@@ -108,7 +104,7 @@ def run_mission(args: argparse.Namespace, deployment_class: Any, wait_for_port: 
             print(f"deploy: no router answers on {deploy.router}", file=sys.stderr)
             return 2
         common = [
-            "--mission", str(Path(args.config).resolve()), "--connect", deploy.router,
+            "--deploy", str(Path(args.config).resolve()), "--connect", deploy.router,
             "--clock-start", repr(clock_start), "--report", str(deploy.report),
             "--speedup", repr(deploy.speedup),
         ]

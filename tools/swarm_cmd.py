@@ -1,12 +1,14 @@
-"""`ltlswarm swarm`: cloud, edges and robots of a swarm config in one process.
+"""`ltlswarm swarm`: the first-run mission in one process, to watch who is alive.
 
-All actors share one peer session (by default listening on tcp/127.0.0.1:7447, so
-`ltlswarm watch` and `zenoh ... subscribe` can connect and watch). Every two seconds a
-summary line shows each group's alive members and state rate; adaptation events print as
-they happen. `--kill ID@T[:T2]` stops an actor T seconds after start (its liveliness token
-vanishes, as if its process died) and restarts it at T2; the run then checks that the
-loss and the rejoin were reported. Ctrl-C or SIGTERM stops everything cleanly.
-Exit status: 0 when every actor ran to the end and every kill was reported, else 1.
+Runs a scenario (default: configs/scenarios/first_run.toml — a small plant, a cloud, two
+edges, eight robots) with the same actors as the demo (`actors.deploy`), all on one peer
+session (by default listening on tcp/127.0.0.1:7447, so `ltlswarm watch` and
+`zenoh ... subscribe` can connect and watch). Every two seconds a summary line shows each
+group's alive members and state samples; adaptation events print as they happen.
+`--kill ID@T[:T2]` stops an actor T wall seconds after start (its liveliness token
+vanishes, as if its process died) and restarts it at T2; the run then checks that the loss
+and the rejoin were reported. Ctrl-C or SIGTERM stops everything cleanly. Exit status: 0
+when every actor ran to the end and every kill was reported, else 1.
 """
 
 from __future__ import annotations
@@ -14,19 +16,17 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import functools
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TextIO
 
+from ltlswarm.actors.deploy.builder import SCENARIOS, MissionSetup
+from ltlswarm.actors.deploy.run import MissionRun
 from ltlswarm.actors.runtime.bus import ZenohBus
 from ltlswarm.actors.runtime.bus_types import Bus, BusSample, ZenohSettings
 from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.actors.runtime.supervisor import Supervisor
-from ltlswarm.actors.swarm_config import ConfigError, SwarmConfig, build_actor, load_swarm_config
-from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.codec import decode
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import AdaptationEvent
@@ -36,7 +36,7 @@ from ltlswarm.tools.arg_types import non_negative_seconds
 from ltlswarm.tools.stop_signals import install_stop_signals
 from ltlswarm.tools.zenoh_args import add_zenoh_arguments, settings_from_args
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "swarm.toml"
+DEFAULT_SCENARIO = SCENARIOS / "first_run.toml"
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ def parse_kill(text: str) -> Kill:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--swarm", default=str(DEFAULT_CONFIG), help="swarm config (TOML)")
+    parser.add_argument("--scenario", default=str(DEFAULT_SCENARIO), help="scenario (TOML)")
     parser.add_argument(
         "--duration",
         type=non_negative_seconds,
@@ -138,48 +138,36 @@ class SwarmObserver:
         self._print(self.summary())
 
 
-async def main(
-    settings: ZenohSettings,
-    config: SwarmConfig,
-    duration: float,
-    kills: list[Kill],
-    out: TextIO = sys.stdout,
-) -> int:
-    """Run the swarm; return the exit status."""
+async def main(settings: ZenohSettings, setup: MissionSetup, duration: float,
+               kills: list[Kill], out: TextIO = sys.stdout) -> int:
+    """Run the mission's actors; return the exit status."""
     for kill in kills:
-        config.role_of(kill.actor_id)  # unknown ids fail before anything starts
+        setup.roster.role_of(kill.actor_id)  # unknown ids fail before anything starts
     stop = asyncio.Event()
     remove_signals = install_stop_signals(stop)  # before opening: Ctrl-C never strands a session
     try:
         bus = await ZenohBus.open(settings)
     except Exception as error:
         remove_signals()
-        print(
-            f"swarm: cannot open the Zenoh session ({error}); is another run listening on "
-            f"{', '.join(settings.listen)}? Pass --listen tcp/127.0.0.1:PORT.",
-            file=sys.stderr,
-        )
+        print(f"swarm: cannot open the Zenoh session ({error}); is another run listening on "
+              f"{', '.join(settings.listen)}? Pass --listen tcp/127.0.0.1:PORT.",
+              file=sys.stderr)
         return 2
     started = time.monotonic()
-    supervisor = Supervisor(bus, config.keys)
-    observer = SwarmObserver(bus, config.keys, out, started)
-    clock = SimClock(wall_start=time.time(), speedup=config.speedup)
-    factories = {i: functools.partial(build_actor, config, i, clock) for i in config.actor_ids}
+    keys = setup.roster.keys
+    observer = SwarmObserver(bus, keys, out, started)
+    setup.restart_clock(time.time())
+    run = MissionRun(setup, bus, None)
     try:
-        for actor_id, factory in factories.items():
-            supervisor.start(actor_id, factory)
-        print(
-            f"swarm: {len(factories)} actors on {', '.join(settings.listen) or 'peer'}; "
-            f"keys under {config.keys.prefix}/",
-            file=out,
-            flush=True,
-        )
-        await _drive(supervisor, factories, observer, kills, duration, stop, started)
+        run.start()
+        print(f"swarm: {len(run.factories)} actors on {', '.join(settings.listen) or 'peer'}; "
+              f"keys under {keys.prefix}/", file=out, flush=True)
+        await _drive(run.supervisor, run.factories, observer, kills, duration, stop, started)
     finally:
-        await supervisor.stop_all()
+        await run.stop()
         await bus.close()
         remove_signals()
-    return _verdict(supervisor, observer, config, kills, out)
+    return _verdict(run.supervisor, observer, setup, kills, out)
 
 
 async def _drive(
@@ -214,16 +202,11 @@ async def _drive(
             await asyncio.wait_for(stop.wait(), 0.1)
 
 
-def _verdict(
-    supervisor: Supervisor,
-    observer: SwarmObserver,
-    config: SwarmConfig,
-    kills: list[Kill],
-    out: TextIO,
-) -> int:
+def _verdict(supervisor: Supervisor, observer: SwarmObserver, setup: MissionSetup,
+             kills: list[Kill], out: TextIO) -> int:
     problems = [f"{f.actor_id} failed: {f.error}" for f in supervisor.failures]
     for kill in kills:
-        role = config.role_of(kill.actor_id)
+        role = setup.roster.role_of(kill.actor_id)
         if role == "cloud":
             continue
         lost, back = (
@@ -245,10 +228,10 @@ def _verdict(
 def run(args: argparse.Namespace) -> int:
     configure_logging(args.log_level)
     try:
-        config = load_swarm_config(args.swarm)
+        setup = MissionSetup.load(args.scenario)
         for kill in args.kill:
-            config.role_of(kill.actor_id)
-    except ConfigError as error:
+            setup.roster.role_of(kill.actor_id)
+    except (ValueError, OSError) as error:
         print(f"swarm: {error}", file=sys.stderr)
         return 2
-    return asyncio.run(main(settings_from_args(args), config, args.duration, args.kill))
+    return asyncio.run(main(settings_from_args(args), setup, args.duration, args.kill))

@@ -26,6 +26,18 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ltlswarm.actors.cloud.store_rows import (
+    MIGRATIONS,
+    SCHEMA_VERSION,
+    StoreError,
+    StoreVersionError,
+    checked_choice,
+    columns_xy,
+    mission_row,
+    resource_row,
+    task_row,
+    to_json,
+)
 from ltlswarm.protocols.records import (
     MISSION_STATUSES,
     RESOURCE_STATES,
@@ -36,68 +48,6 @@ from ltlswarm.protocols.records import (
     SchemeRecord,
     TaskRecord,
 )
-
-SCHEMA_VERSION = 1
-MIGRATIONS: Mapping[int, Sequence[str]] = {
-    1: (
-        "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
-        """CREATE TABLE tasks (task_id TEXT PRIMARY KEY, type TEXT NOT NULL, state TEXT NOT NULL,
-            group_id TEXT, feature_id TEXT, x REAL, y REAL, proposition TEXT,
-            created_at REAL NOT NULL, updated_at REAL NOT NULL, cause TEXT NOT NULL,
-            data TEXT NOT NULL)""",
-        "CREATE INDEX tasks_by_state ON tasks (state)",
-        """CREATE TABLE resources (resource_id TEXT PRIMARY KEY, type TEXT NOT NULL,
-            state TEXT NOT NULL, x REAL, y REAL, found_at REAL NOT NULL, group_id TEXT,
-            data TEXT NOT NULL)""",
-        """CREATE TABLE schemes (scheme_id TEXT PRIMARY KEY, task_id TEXT NOT NULL,
-            group_id TEXT, rank INTEGER NOT NULL, chosen INTEGER NOT NULL, source TEXT NOT NULL,
-            created_at REAL NOT NULL, steps TEXT NOT NULL)""",
-        "CREATE INDEX schemes_by_task ON schemes (task_id, rank)",
-        """CREATE TABLE missions (mission_id TEXT PRIMARY KEY, formula TEXT NOT NULL,
-            automaton_state TEXT NOT NULL, status TEXT NOT NULL, distance REAL,
-            completed_tasks TEXT NOT NULL, updated_at REAL NOT NULL)""",
-        """CREATE TABLE events (seq INTEGER PRIMARY KEY AUTOINCREMENT, time REAL NOT NULL,
-            kind TEXT NOT NULL, source TEXT NOT NULL, data TEXT NOT NULL)""",
-        "CREATE INDEX events_by_kind ON events (kind, seq)",
-    ),
-}
-
-
-class StoreError(RuntimeError):
-    """The store cannot do what was asked; the message says which file, table or field."""
-
-
-class StoreVersionError(StoreError):
-    """The file's schema version is newer than this code understands."""
-
-
-def _json(value: Any, name: str) -> str:
-    try:
-        return json.dumps(value, sort_keys=True, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise StoreError(f"field {name!r} is not JSON-serialisable: {exc}") from None
-
-
-def _choice(value: str, allowed: Sequence[str], name: str) -> str:
-    if value not in allowed:
-        raise StoreError(f"field {name!r} must be one of {list(allowed)}, got {value!r}")
-    return value
-
-
-def _xy(position: Sequence[float] | None, name: str) -> tuple[float | None, float | None]:
-    if position is None:
-        return None, None
-    try:
-        x, y = float(position[0]), float(position[1])
-    except (TypeError, ValueError, IndexError):
-        raise StoreError(f"field {name!r} must be (x, y), got {position!r}") from None
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise StoreError(f"field {name!r} must be finite, got {position!r}")
-    return x, y
-
-
-def _pos(x: float | None, y: float | None) -> tuple[float, float] | None:
-    return None if x is None or y is None else (x, y)
 
 
 class Store:
@@ -202,8 +152,8 @@ class Store:
 
     def upsert_task(self, task: TaskRecord) -> None:
         """Insert or replace a task."""
-        _choice(task.state, TASK_STATES, "state")
-        x, y = _xy(task.position, "position")
+        checked_choice(task.state, TASK_STATES, "state")
+        x, y = columns_xy(task.position, "position")
         self._write(
             "INSERT OR REPLACE INTO tasks VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
             (
@@ -218,7 +168,7 @@ class Store:
                 task.created_at,
                 task.updated_at,
                 task.cause,
-                _json(dict(task.data), "data"),
+                to_json(dict(task.data), "data"),
             ),
         )
 
@@ -232,7 +182,7 @@ class Store:
                 raise StoreError(f"unknown task {task_id!r}")
             updated = replace(
                 task,
-                state=_choice(state, TASK_STATES, "state"),
+                state=checked_choice(state, TASK_STATES, "state"),
                 updated_at=now,
                 cause=cause or task.cause,
                 group=group or task.group,
@@ -242,8 +192,8 @@ class Store:
 
     def upsert_resource(self, resource: ResourceRecord) -> None:
         """Insert or replace a resource."""
-        _choice(resource.state, RESOURCE_STATES, "state")
-        x, y = _xy(resource.position, "position")
+        checked_choice(resource.state, RESOURCE_STATES, "state")
+        x, y = columns_xy(resource.position, "position")
         self._write(
             "INSERT OR REPLACE INTO resources VALUES (?,?,?,?,?,?,?,?)",
             (
@@ -254,7 +204,7 @@ class Store:
                 y,
                 resource.found_at,
                 resource.group,
-                _json(dict(resource.data), "data"),
+                to_json(dict(resource.data), "data"),
             ),
         )
 
@@ -270,7 +220,7 @@ class Store:
                 int(scheme.chosen),
                 scheme.source,
                 scheme.created_at,
-                _json(list(scheme.steps), "steps"),
+                to_json(list(scheme.steps), "steps"),
             ),
         )
 
@@ -286,7 +236,7 @@ class Store:
 
     def save_mission(self, mission: MissionRecord) -> None:
         """Insert or replace a mission's monitor state."""
-        _choice(mission.status, MISSION_STATUSES, "status")
+        checked_choice(mission.status, MISSION_STATUSES, "status")
         distance = mission.distance
         if distance is not None and math.isinf(distance):
             distance = None if distance < 0 else 1e308  # JSON/SQLite-safe infinity
@@ -295,10 +245,10 @@ class Store:
             (
                 mission.mission_id,
                 mission.formula,
-                _json([sorted(s) for s in mission.automaton_state], "automaton_state"),
+                to_json([sorted(s) for s in mission.automaton_state], "automaton_state"),
                 mission.status,
                 distance,
-                _json(list(mission.completed_tasks), "completed_tasks"),
+                to_json(list(mission.completed_tasks), "completed_tasks"),
                 mission.updated_at,
             ),
         )
@@ -309,13 +259,13 @@ class Store:
         """Log an event; returns its sequence number (strictly increasing)."""
         cursor = self._write(
             "INSERT INTO events (time, kind, source, data) VALUES (?,?,?,?)",
-            (time, kind, source, _json(dict(data or {}), "data")),
+            (time, kind, source, to_json(dict(data or {}), "data")),
         )
         return int(cursor.lastrowid or 0)
 
     def put_meta(self, key: str, value: Any) -> None:
         """Store a JSON value under `key` (clock, allocation checkpoint, ...)."""
-        self._write("INSERT OR REPLACE INTO meta VALUES (?,?)", (key, _json(value, key)))
+        self._write("INSERT OR REPLACE INTO meta VALUES (?,?)", (key, to_json(value, key)))
 
     # ------------------------------------------------------------------ reads
     def _rows(self, sql: str, params: Sequence[Any] = ()) -> list[tuple]:
@@ -328,21 +278,22 @@ class Store:
     def task(self, task_id: str) -> TaskRecord | None:
         """One task, or None."""
         rows = self._rows("SELECT * FROM tasks WHERE task_id = ?", (task_id,))
-        return _task(rows[0]) if rows else None
+        return task_row(rows[0]) if rows else None
 
     def tasks(self, state: str | None = None, group: str | None = None) -> list[TaskRecord]:
         """Tasks, optionally of one state and/or group, by creation time."""
         sql, params = "SELECT * FROM tasks WHERE 1=1", []
         if state is not None:
-            sql, params = sql + " AND state = ?", [*params, _choice(state, TASK_STATES, "state")]
+            wanted = checked_choice(state, TASK_STATES, "state")
+            sql, params = sql + " AND state = ?", [*params, wanted]
         if group is not None:
             sql, params = sql + " AND group_id = ?", [*params, group]
-        return [_task(r) for r in self._rows(sql + " ORDER BY created_at, task_id", params)]
+        return [task_row(r) for r in self._rows(sql + " ORDER BY created_at, task_id", params)]
 
     def resource(self, resource_id: str) -> ResourceRecord | None:
         """One resource, or None."""
         rows = self._rows("SELECT * FROM resources WHERE resource_id = ?", (resource_id,))
-        return _resource(rows[0]) if rows else None
+        return resource_row(rows[0]) if rows else None
 
     def resources(self, type: str | None = None) -> list[ResourceRecord]:
         """Resources, optionally of one type, by discovery time."""
@@ -352,7 +303,7 @@ class Store:
             rows = self._rows(
                 "SELECT * FROM resources WHERE type = ? ORDER BY found_at, resource_id", (type,)
             )
-        return [_resource(r) for r in rows]
+        return [resource_row(r) for r in rows]
 
     def schemes(self, task_id: str) -> list[SchemeRecord]:
         """Candidate schemes of a task, best rank first."""
@@ -371,11 +322,11 @@ class Store:
     def mission(self, mission_id: str) -> MissionRecord | None:
         """One mission's state, or None."""
         rows = self._rows("SELECT * FROM missions WHERE mission_id = ?", (mission_id,))
-        return _mission(rows[0]) if rows else None
+        return mission_row(rows[0]) if rows else None
 
     def missions(self) -> list[MissionRecord]:
         """All missions, by id."""
-        return [_mission(r) for r in self._rows("SELECT * FROM missions ORDER BY mission_id")]
+        return [mission_row(r) for r in self._rows("SELECT * FROM missions ORDER BY mission_id")]
 
     def events(
         self, since: int = 0, kind: str | None = None, limit: int | None = None
@@ -402,28 +353,3 @@ class Store:
             table: int(self._rows(f"SELECT COUNT(*) FROM {table}")[0][0])
             for table in ("tasks", "resources", "schemes", "missions", "events")
         }
-
-
-def _task(r: tuple) -> TaskRecord:
-    return TaskRecord(
-        r[0], r[1], r[2], r[3], r[4], _pos(r[5], r[6]), r[7], r[8], r[9], r[10], json.loads(r[11])
-    )
-
-
-def _resource(r: tuple) -> ResourceRecord:
-    return ResourceRecord(r[0], r[1], r[2], _pos(r[3], r[4]), r[5], r[6], json.loads(r[7]))
-
-
-def _mission(r: tuple) -> MissionRecord:
-    distance = r[4]
-    if distance is not None and distance >= 1e308:
-        distance = math.inf
-    return MissionRecord(
-        r[0],
-        r[1],
-        tuple(tuple(s) for s in json.loads(r[2])),
-        r[3],
-        distance,
-        tuple(json.loads(r[5])),
-        r[6],
-    )

@@ -1,8 +1,8 @@
 """The recorder actor: builds the run report from the deployment's traffic only.
 
 `RecorderActor` subscribes to the keys of a deployment and feeds a
-`actors.recorder.report.RunRecorder` from what goes over the wire, so the single-process demo and the multi-process deployment
-build the same report the same way:
+`actors.recorder.report.RunRecorder` from what goes over the wire, so the single-process
+demo and the multi-process deployment build the same report the same way:
 
 - `TaskInstance` (cloud/tasks): task found (type, feature id);
 - `GroupPlan` (group/*/plan): task assigned to the group (re-allocation overwrites);

@@ -10,8 +10,6 @@ into `ReportData`; `write_report(data, out_dir)` writes `report.json`, four PNGs
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 import math
 from collections import Counter
@@ -19,6 +17,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+from ltlswarm.actors.recorder.html import render_html
 
 REPORT_SCHEMA = "ltlswarm.report/1"
 PICTURES = ("tasks_gantt.png", "subtasks_gantt.png", "trajectories.png", "automata.png")
@@ -329,7 +329,7 @@ def write_report(data: ReportData, out_dir: str | Path) -> dict[str, Path]:
     summary["files"] = sorted([p.name for p in pictures.values()] + ["report.html"])
     paths = {"json": out / "report.json", "html": out / "report.html", **pictures}
     paths["json"].write_text(json.dumps(_clean(summary), indent=2, allow_nan=False))
-    paths["html"].write_text(_html(summary, pictures), encoding="utf-8")
+    paths["html"].write_text(render_html(summary, pictures), encoding="utf-8")
     return paths
 
 
@@ -344,67 +344,6 @@ def _clean(value: Any) -> Any:
     if isinstance(value, list | tuple | set | frozenset):
         return [_clean(v) for v in value]
     return str(value)
-
-
-def _rows(pairs: Mapping[str, Any]) -> str:
-    return "".join(
-        f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_fmt(v))}</td></tr>"
-        for k, v in pairs.items()
-    )
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        return f"{value:.3g}"
-    if isinstance(value, dict):
-        return ", ".join(f"{k}: {_fmt(v)}" for k, v in value.items()) or "—"
-    return "—" if value is None else str(value)
-
-
-def _html(summary: dict[str, Any], pictures: Mapping[str, Path]) -> str:
-    tasks, ops, msgs = summary["tasks"], summary["operator"], summary["messages"]
-    headline = {
-        "tasks found": tasks["found"],
-        "completed": tasks["completed"],
-        "failed": tasks["failed"],
-        "success rate": tasks["success_rate"],
-        "failure causes": tasks["failed_causes"],
-        "subtasks": summary["subtasks"]["total"],
-        "LTL violations": summary["ltl"]["violations"],
-        "operator interactions": ops["interactions"],
-        "answered by": ops["by"],
-        "messages sent": msgs["sent"],
-        "messages rejected": msgs["rejected"],
-        "reliable delivery": {
-            k: v for k, v in msgs.get("delivery", {}).items() if k != "by_actor"
-        },
-        "rejections": msgs["rejected_by_reason"],
-    }
-    modules = "".join(
-        f"<tr><th>{html.escape(n)}</th><td>{m['invocations']}</td><td>{m['mean_s']:.3g}</td></tr>"
-        for n, m in summary["modules"].items()
-    )
-    images = "".join(
-        f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,"
-        f"{base64.b64encode(path.read_bytes()).decode()}'><figcaption>{html.escape(name)}"
-        "</figcaption></figure>"
-        for name, path in pictures.items()
-    )
-    title = html.escape(f"ltlswarm report — {summary['meta'].get('scenario', 'run')}")
-    return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
-<style>body{{font-family:sans-serif;margin:2em;max-width:1200px}}
-table{{border-collapse:collapse;margin:1em 0}}th,td{{border:1px solid #ccc;padding:4px 8px;
-text-align:left}}img{{max-width:100%}}figure{{margin:1em 0}}</style></head><body>
-<h1>{title}</h1>
-<table>{_rows(summary["meta"])}</table>
-<h2>Outcome</h2><table>{_rows(headline)}</table>
-<h2>Events by kind</h2><table>{_rows(summary["events"]["by_kind"])}</table>
-<h2>Module invocations</h2><table><tr><th>module</th><th>calls</th><th>mean s</th></tr>
-{modules}</table>
-<h2>Charts</h2>{images}
-</body></html>
-"""
 
 
 def progress_line(now: float, duration: float, found: int, completed: int, width: int = 30) -> str:

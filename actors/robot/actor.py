@@ -38,6 +38,7 @@ from ltlswarm.protocols.schema import Message
 from ltlswarm.protocols.telemetry import Heartbeat, Observation, RobotMode, RobotState
 
 IDLE_TOLERANCE_M = 3.0  # patrol waypoints and the base count as reached this close
+TRAVEL_ATTEMPTS = 3  # gotos a vehicle may refuse before the subtask fails
 CONNECT_ATTEMPTS = 20  # a simulator process may still be starting (0.5 s apart)
 
 
@@ -167,7 +168,7 @@ class RobotActor(Actor):
             self.position = Position(x=state.x, y=state.y, z=self.position.z)
             self.heading = math.radians(90.0 - state.heading_deg)
 
-    async def travel_to(self, target: Position, attempts: int = 3) -> None:
+    async def travel_to(self, target: Position, attempts: int = TRAVEL_ATTEMPTS) -> None:
         """Drive there through the driver; TravelFailed after `attempts` refusals, and
         RuntimeError when the vehicle is lost."""
         assert self.driver is not None

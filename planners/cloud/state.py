@@ -3,10 +3,10 @@
 `CloudTask` is one task instance as the cloud tracks it (type facts, proposition, group,
 scheduled window, mission, `after` list, groups that escalated it); `MissionRun` is one
 mission with its automata and monitor state. `to_record` / `task_from_record` map tasks to
-`ltlswarm.actors.cloud.store.TaskRecord` (the extra fields travel in its JSON `data`), `mission_record`
-/ `mission_from_record` do the same for missions, so a restarted cloud rebuilds exactly
-what it had. `plan_tasks(tasks, group)` is the ordered open work of one group as
-`PlannedTask`s (finished predecessors are dropped from `after`).
+`protocols.records.TaskRecord` (the extra fields travel in its JSON `data`),
+`mission_record` / `mission_from_record` do the same for missions, so a restarted cloud
+rebuilds exactly what it had. `plan_tasks(tasks, group)` is the ordered open work of one
+group as `PlannedTask`s (finished predecessors are dropped from `after`).
 """
 
 from __future__ import annotations

@@ -1,35 +1,44 @@
 """Test help for the cloud, operator and recorder actors (not a test module).
 
-`Probe` is a test actor on its own loopback session: it records every message on the
-deployment's keys and publishes scripted ones. `small_swarm()` is a two-group swarm config
-whose groups can each do every task of the chemical-plant domain.
+`Probe` is a test actor on its own session: it records every message on the deployment's
+keys and publishes scripted ones. `small_swarm()` is a two-group `Roster` whose groups can
+each do every task of the chemical-plant domain; `cloud_settings(roster, ...)` the cloud's
+settings for it, as a deployment derives them. `two_sessions()` gives two sessions of one
+in-memory network (`actors.runtime.memory`): with the `virtual_time` marker a test on
+them costs no wall time and its order of events does not depend on the machine's load.
+The actors are the same on Zenoh; `Probe` and `Running` work on any `Bus`.
 """
 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 from collections.abc import Callable
 from contextlib import asynccontextmanager, suppress
+from functools import cache
 from typing import Any
 
+from ltlswarm.actors.cloud.actor import settings_for
 from ltlswarm.actors.runtime.actor import Actor
-from ltlswarm.actors.runtime.bus import ZenohBus
-from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
-from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from ltlswarm.actors.runtime.bus_types import Bus
+from ltlswarm.actors.runtime.memory import MemoryBus, MemoryNetwork
+from ltlswarm.actors.runtime.timebase import wall_time
+from ltlswarm.planners.cloud.base import CloudSettings
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.codec import decode
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.messages import Position, TaskInstance
 from ltlswarm.protocols.mission import TaskStatus
+from ltlswarm.protocols.roster import EdgeSpec, RobotSpec, Roster
 from ltlswarm.protocols.schema import Message, MessageError
-
-from helpers.zenoh_ports import free_port
 
 ROBOT_TYPES = ("uav", "uav", "dog", "dog", "tugv", "tugv", "ugv")
 
 
-def small_swarm(deployment: str, groups: tuple[str, ...] = ("g1", "g2")) -> SwarmConfig:
-    """Groups g1, g2 (bases 100 m apart), each with 2 uav, 2 dog, 2 tugv, 1 ugv."""
+def small_swarm(deployment: str, groups: tuple[str, ...] = ("g1", "g2"),
+                speedup: float = 10.0) -> Roster:
+    """Groups g1, g2 (bases 100 m apart), each with 2 uav, 2 dog, 2 tugv, 1 ugv; edges
+    `edge-<g>`, cloud `cloud`, 1 Hz status, `speedup` simulated seconds per wall second."""
     robots = []
     for index, group in enumerate(groups):
         for k, robot_type in enumerate(ROBOT_TYPES):
@@ -37,19 +46,36 @@ def small_swarm(deployment: str, groups: tuple[str, ...] = ("g1", "g2")) -> Swar
                 RobotSpec(f"{group}_{robot_type}{k}", robot_type, group,
                           (100.0 * index + k, 0.0, 0.0), 2.0)
             )
-    return SwarmConfig(
+    return Roster(
         deployment=deployment,
         cloud_id="cloud",
         edges=tuple(EdgeSpec(f"edge-{g}", g) for g in groups),
         robots=tuple(robots),
+        speedup=speedup,
     )
 
 
-def fast_clock(speedup: float = 10.0) -> SimClock:
-    """A clock starting now at `speedup` simulated seconds per wall second."""
-    import time
+@cache
+def domain() -> Any:
+    """The shipped chemical-plant domain (loaded once per test process)."""
+    from ltlswarm.planners.subtasks.domain import load_domain
 
-    return SimClock(wall_start=time.time(), speedup=speedup)
+    return load_domain()
+
+
+def cloud_settings(roster: Roster, **options: Any) -> CloudSettings:
+    """The cloud's settings as a deployment derives them for `roster` (`settings_for`);
+    `edge_grace_s`, when given, is kept exactly (settings_for would raise it to at least
+    10 wall seconds)."""
+    grace = options.pop("edge_grace_s", None)
+    settings = settings_for(roster, domain(), **options)
+    return settings if grace is None else dataclasses.replace(settings, edge_grace_s=grace)
+
+
+def fast_clock(speedup: float = 10.0) -> SimClock:
+    """A clock starting now at `speedup` simulated seconds per wall second (the virtual
+    loop's now inside a `virtual_time` test: call it there, not at import)."""
+    return SimClock(wall_start=wall_time(), speedup=speedup)
 
 
 class Probe(Actor):
@@ -73,7 +99,8 @@ class Probe(Actor):
         return [m for _, m in self.seen if isinstance(m, kind) and where(m)]
 
     async def until(self, predicate: Callable[[], Any], timeout: float = 20.0) -> Any:
-        """Wait until `predicate()` is truthy; return its value (AssertionError on timeout)."""
+        """Wait until `predicate()` is truthy; return its value (AssertionError on timeout;
+        the loop's seconds: virtual ones under the `virtual_time` marker)."""
         loop = asyncio.get_running_loop()
         deadline = loop.time() + timeout
         while True:
@@ -109,12 +136,10 @@ class Probe(Actor):
 
 
 @asynccontextmanager
-async def two_sessions():
-    """Two connected loopback peer sessions (multicast scouting off), closed at the end."""
-    port = free_port()
-    first = await ZenohBus.open(loopback_peer(listen_port=port))
-    second = await ZenohBus.open(loopback_peer(connect_ports=[port]))
-    await asyncio.sleep(0.3)
+async def two_sessions(network: MemoryNetwork | None = None):
+    """Two sessions of one in-memory network (a fresh one by default), closed at the end."""
+    network = network or MemoryNetwork()
+    first, second = MemoryBus(network), MemoryBus(network)
     try:
         yield first, second
     finally:

@@ -3,28 +3,41 @@
 - `ScriptedCloud`: a minimal cloud for edge tests: every new TaskInstance goes to the
   group of the robot that found it (or `assign_to`), with `after` taken from `precedence`;
   it publishes the group's GroupPlan and records every TaskStatus, MissionStatus-free.
+- `AnsweringOperator`: answers every operator request at once.
 - `small_scenario(tmp, features, swarm)`: a 400 x 400 m plant with hand-placed features and
-  a one- or two-group swarm, so a mission runs in a few wall seconds.
-- `run_mission(setup, extra, until)`: start a run on a loopback peer session, wait until
-  `until(run)` or the mission's duration, stop everything, return the run.
+  a one- or two-group swarm, so a mission is short.
+- `run_mission(setup, replace, until)`: every actor of the setup on an in-memory network
+  (`actors.runtime.memory`), the scripted ones swapped in; waits until `until(run)` or the
+  mission's duration, stops everything, returns the run. Call it from a test marked
+  `virtual_time`: the mission then runs on the lockstep loop, its waits cost no wall time.
+
+The scripted actors read the setup's clock when they start (`on_start`), so a clock the
+setup restarts after they were made (`run_mission` does) is the one they use.
 """
 
 from __future__ import annotations
 
 import asyncio
 import textwrap
-import time
 from collections import defaultdict
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ltlswarm.actors.mission_runtime import SCENARIOS, MissionRun, MissionSetup
+from ltlswarm.actors.deploy.builder import SCENARIOS, MissionSetup
+from ltlswarm.actors.deploy.run import MissionRun
 from ltlswarm.actors.runtime.actor import Actor, Envelope
-from ltlswarm.actors.runtime.bus import ZenohBus
-from ltlswarm.actors.runtime.bus_types import loopback_peer
-from ltlswarm.protocols.messages import AdaptationEvent, GroupPlan, PlannedTask, TaskInstance
+from ltlswarm.actors.runtime.memory import MemoryNetwork
+from ltlswarm.actors.runtime.timebase import monotonic, wall_time
+from ltlswarm.protocols.messages import (
+    AdaptationEvent,
+    GroupPlan,
+    OperatorRequest,
+    OperatorResponse,
+    PlannedTask,
+    TaskInstance,
+)
 from ltlswarm.protocols.mission import ModuleTiming, TaskStatus
 from ltlswarm.protocols.schema import Message
 
@@ -41,12 +54,12 @@ class ScriptedCloud(Actor):
         assign_to: str | None = None,
         precedence: Mapping[str, tuple[str, ...]] | None = None,
     ) -> None:
-        super().__init__("cloud", keys=setup.config.keys, clock=setup.clock)
+        super().__init__(setup.roster.cloud_id, keys=setup.roster.keys, clock=setup.clock)
         self.setup = setup
         self.assign_to = assign_to
         self.precedence = dict(precedence or {})
         self.blocks: dict[str, int] = {}  # task id -> PlannedTask.blocks (default 0)
-        self.group_of_robot = {r.robot_id: r.group for r in setup.config.robots}
+        self.group_of_robot = {r.robot_id: r.group for r in setup.roster.robots}
         self.plans: dict[str, list[PlannedTask]] = defaultdict(list)
         self.revision: dict[str, int] = defaultdict(int)
         self.instances: dict[str, TaskInstance] = {}
@@ -56,6 +69,7 @@ class ScriptedCloud(Actor):
         self.completed_order: list[str] = []
 
     async def on_start(self) -> None:
+        self.clock = self.setup.clock
         self.listen(self.keys.tasks(), TaskInstance)
         self.listen(self.keys.task_status(), TaskStatus)
         self.listen(self.keys.event(), AdaptationEvent)
@@ -70,8 +84,8 @@ class ScriptedCloud(Actor):
                 PlannedTask(
                     task_id=msg.task_id,
                     proposition=msg.proposition,
-                    earliest_start=self.now(),
-                    expected_end=self.now() + 100.0,
+                    earliest_start=max(0.0, self.now()),
+                    expected_end=max(0.0, self.now()) + 100.0,
                     after=self.precedence.get(msg.task_id, ()),
                     blocks=self.blocks.get(msg.task_id, 0),
                 )
@@ -119,18 +133,16 @@ class AnsweringOperator(Actor):
     role = "operator"
 
     def __init__(self, setup: MissionSetup, choices: Mapping[str, str] | None = None) -> None:
-        super().__init__("operator", keys=setup.config.keys, clock=setup.clock)
+        super().__init__("operator", keys=setup.roster.keys, clock=setup.clock)
+        self.setup = setup
         self.choices = dict(choices or {})
         self.requests: list[Any] = []
 
     async def on_start(self) -> None:
-        from ltlswarm.protocols.messages import OperatorRequest
-
+        self.clock = self.setup.clock
         self.listen(self.keys.operator_requests(), OperatorRequest)
 
     async def on_receive(self, envelope: Envelope) -> Message | None:
-        from ltlswarm.protocols.messages import OperatorResponse
-
         request = envelope.message
         self.requests.append(request)
         choice = self.choices.get(request.kind, request.options[0] if request.options else None)
@@ -221,22 +233,27 @@ def feature(fid: str, ftype: str, x: float, y: float, appear: float = 0.0) -> st
 
 async def run_mission(
     setup: MissionSetup,
-    extra: Mapping[str, Callable[[], Actor]],
+    replace: Mapping[str, Callable[[], Actor]],
     until: Callable[[MissionRun], bool],
-    wall_limit: float = 60.0,
+    *,
+    run_dir: Path | None = None,
+    limit_s: float = 60.0,
     faults: bool = False,
 ) -> MissionRun:
-    """Run the setup's actors on a loopback session until `until(run)` or the limit."""
-    bus = await ZenohBus.open(loopback_peer())
-    setup.restart_clock(time.time())
-    run = MissionRun(setup, bus, extra)
+    """Run the setup's actors (the `replace`d ones scripted) on an in-memory network until
+    `until(run)`, the mission's duration, or `limit_s` loop seconds (virtual seconds on the
+    lockstep loop)."""
+    network = MemoryNetwork()
+    bus = network.session()
+    setup.restart_clock(wall_time())
+    run = MissionRun(setup, bus, run_dir, replace=replace)
     stop = asyncio.Event()
     try:
         run.start()
         fault_task = asyncio.ensure_future(run.run_faults(stop)) if faults else None
-        deadline = time.monotonic() + wall_limit
-        while time.monotonic() < deadline and not until(run):
-            if setup.clock.now(time.time()) > setup.duration_s:
+        deadline = monotonic() + limit_s
+        while monotonic() < deadline and not until(run):
+            if setup.clock.now(wall_time()) > setup.duration_s:
                 break
             await asyncio.sleep(0.1)
         stop.set()

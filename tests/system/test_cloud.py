@@ -1,4 +1,5 @@
-"""The mission cloud over real loopback Zenoh sessions, driven by a scripted test actor."""
+"""The mission cloud actor on the in-memory bus in virtual time, driven by a scripted test
+actor (the core's decisions alone: tests/cloud/test_cloud_core.py)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,9 @@ import asyncio
 
 import pytest
 
+from ltlswarm.actors.cloud.actor import CloudActor
 from ltlswarm.actors.cloud.store import Store
-from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
+from ltlswarm.planners.cloud.core import CloudCore
 from ltlswarm.protocols.messages import (
     AdaptationEvent,
     GroupPlan,
@@ -17,38 +19,41 @@ from ltlswarm.protocols.messages import (
 from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
 from ltlswarm.protocols.telemetry import Heartbeat
 
-from helpers.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+from helpers.cloud_helpers import (
+    Probe,
+    Running,
+    cloud_settings,
+    fast_clock,
+    small_swarm,
+    two_sessions,
+)
 
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.virtual_time, pytest.mark.timeout(60)]
 ASKING = {"ask_operator_new_types": True, "operator_timeouts": {"new_task_type": 3.0}}
 
 
 class Rig:
     """A mission cloud on one session and a probe on the other."""
 
-    def __init__(self, cloud_bus, probe_bus, tmp_path, deployment: str, **settings) -> None:
-        self.config = small_swarm(deployment)
-        self.clock = fast_clock(10.0)
+    def __init__(self, cloud_bus, probe_bus, tmp_path, **settings) -> None:
+        self.roster = small_swarm("cloud-test")
+        self.clock = fast_clock(self.roster.speedup)
         self.cloud_bus, self.probe_bus = cloud_bus, probe_bus
-        self.settings = CloudSettings(
-            store_path=tmp_path / "cloud.sqlite",
-            batch_window_s=2.0,
-            allocation_budget_s=0.1,
-            escalation_budget_s=0.05,
-            **settings,
-        )
+        self.store_path = tmp_path / "cloud.sqlite"
+        self.options = {"batch_window_s": 2.0, "allocation_budget_s": 0.1,
+                        "escalation_budget_s": 0.05, **settings}
         self.running = Running()
-        self.probe = Probe(self.config.keys, self.clock)
-        self.cloud: MissionCloud | None = None
+        self.probe = Probe(self.roster.keys, self.clock)
+        self.cloud: CloudActor | None = None
 
-    async def start(self) -> MissionCloud:
-        self.cloud = MissionCloud(
-            "cloud", config=self.config, clock=self.clock, settings=self.settings
-        )
+    async def start(self) -> CloudCore:
+        """A cloud on the rig's store, running; returns its core (what it knows)."""
+        self.cloud = CloudActor(self.roster, cloud_settings(self.roster, **self.options),
+                                store_path=self.store_path, clock=self.clock)
         self.running.start(self.cloud, self.cloud_bus)
         await self.probe.until(lambda: self.cloud.store is not None and self.cloud.subscribed)
         await asyncio.sleep(0.3)
-        return self.cloud
+        return self.cloud.core
 
     def plans(self, group: str | None = None) -> list[GroupPlan]:
         return self.probe.of(GroupPlan, lambda p: group is None or p.group_id == group)
@@ -79,7 +84,7 @@ class Rig:
 async def rig(tmp_path, request):
     async with two_sessions() as (cloud_bus, probe_bus):
         settings = getattr(request, "param", {"ask_operator_new_types": False})
-        made = Rig(cloud_bus, probe_bus, tmp_path, f"cloud-{request.node.name[:40]}", **settings)
+        made = Rig(cloud_bus, probe_bus, tmp_path, **settings)
         made.running.start(made.probe, probe_bus)
         await asyncio.sleep(0.2)
         try:
@@ -206,8 +211,8 @@ async def test_restart_resumes_tasks_missions_and_automaton_states(rig):
     before_state = cloud.missions["m1"].state
     before_tasks = {t: (c.state, c.group, c.after) for t, c in cloud.tasks.items()}
     revisions = dict(cloud.revisions)
-    await rig.running.stop(cloud)
-    with Store(rig.settings.store_path, readonly=True) as store:
+    await rig.running.stop(rig.cloud)
+    with Store(rig.store_path, readonly=True) as store:
         assert store.counts()["tasks"] == 3 and store.counts()["missions"] == 1
     again = await rig.start()
     assert again is not cloud
@@ -240,7 +245,7 @@ async def test_new_type_waits_for_the_operator_and_rejection_cancels(rig):
     assert len(rig.probe.of(OperatorRequest)) == 1  # one question per type
     assert not rig.plans()
     rig.probe.publish(
-        rig.config.keys.operator_responses("g1"),
+        rig.roster.keys.operator_responses("g1"),
         OperatorResponse(request_id=requests[0].request_id, operator_id="op", decision="reject",
                          time=rig.probe.now()),
     )
@@ -269,7 +274,7 @@ async def test_operator_mission_needs_known_propositions(rig):
 
     await rig.start()
     planned = await _three_tasks(rig)
-    keys = rig.config.keys
+    keys = rig.roster.keys
     rig.probe.publish(keys.missions(), MissionSpec(mission_id="op1", formula="F nope_3 & F tp_1"))
     rejected = await rig.probe.until(
         lambda: rig.probe.of(MissionStatus, lambda m: m.mission_id == "op1"))
@@ -293,9 +298,9 @@ async def test_bad_input_is_ignored_or_rejected(rig):
     rig.probe.status("T-ghost", "g1", "completed")
     wrong = "g2" if planned["T-tp"][0] == "g1" else "g1"
     rig.probe.status("T-tp", wrong, "failed", detail="not mine")
-    rig.probe.bus.put_raw(rig.config.keys.task_status("g1"), b"\xc1garbage", block=True)
-    rig.probe.bus.put_raw(rig.config.keys.tasks(), b"\x93\x01\x02\x03", block=True)
-    await rig.probe.until(lambda: sum(cloud.metrics.rejected.values()) >= 2)
+    rig.probe.bus.put_raw(rig.roster.keys.task_status("g1"), b"\xc1garbage", block=True)
+    rig.probe.bus.put_raw(rig.roster.keys.tasks(), b"\x93\x01\x02\x03", block=True)
+    await rig.probe.until(lambda: sum(rig.cloud.metrics.rejected.values()) >= 2)
     await asyncio.sleep(0.2)
     assert cloud.tasks["T-tp"].state == "allocated"
     assert "T-ghost" not in cloud.tasks
@@ -308,12 +313,12 @@ async def test_resource_reports_are_stored(rig):
     from ltlswarm.protocols.messages import Position
     from ltlswarm.protocols.mission import ResourceReport
 
-    cloud = await rig.start()
-    rig.probe.publish(rig.config.keys.resources("g1"), ResourceReport(
+    await rig.start()
+    rig.probe.publish(rig.roster.keys.resources("g1"), ResourceReport(
         resource_id="f042", resource_type="water", position=Position(x=1.0, y=2.0),
         group_id="g1", reported_by="g1_uav0", time=5.0))
-    await rig.probe.until(lambda: cloud.store.resource("f042") is not None)
-    assert cloud.store.resource("f042").type == "water"
+    await rig.probe.until(lambda: rig.cloud.store.resource("f042") is not None)
+    assert rig.cloud.store.resource("f042").type == "water"
     assert rig.timings("data_management")[-1].trigger == "resource_report"
 
 
@@ -364,16 +369,16 @@ async def test_tasks_found_by_different_groups_form_different_batches(rig):
                          indirect=True, ids=["asking_slowly"])
 async def test_restart_asks_again_about_a_held_type(rig):
     """A type still waiting for the operator when the cloud stops is asked about again."""
-    cloud = await rig.start()
+    await rig.start()
     rig.probe.task("T-tank", "damaged_tank", 10.0, 5.0, "g2_uav0")
     await rig.probe.until(lambda: rig.probe.of(OperatorRequest))
-    await rig.running.stop(cloud)
+    await rig.running.stop(rig.cloud)
     again = await rig.start()
     assert again.tasks["T-tank"].held
     requests = await rig.probe.until(lambda: len(rig.probe.of(OperatorRequest)) == 2 and
                                      rig.probe.of(OperatorRequest))
     assert "restart" in requests[1].prompt and requests[1].group_id == "g2"
-    rig.probe.publish(rig.config.keys.operator_responses("g2"), OperatorResponse(
+    rig.probe.publish(rig.roster.keys.operator_responses("g2"), OperatorResponse(
         request_id=requests[1].request_id, operator_id="op", decision="accept",
         time=rig.probe.now()))
     await rig.probe.until(lambda: "T-tank" in rig.planned())
@@ -398,7 +403,7 @@ async def test_an_early_start_overtaken_by_its_predecessor_is_kept(rig):
 def _beat(rig: Rig, group: str) -> None:
     """One heartbeat of `group`'s edge, as the edge would send it."""
     edge = f"edge-{group}"
-    rig.probe.publish(rig.config.keys.heartbeat("edge", edge),
+    rig.probe.publish(rig.roster.keys.heartbeat("edge", edge),
                       Heartbeat(actor_id=edge, role="edge", time=max(0.0, rig.probe.now())))
 
 
@@ -447,7 +452,7 @@ async def test_escalation_follows_the_edges_preferred_group(rig):
     task there, not to its own pick; an unknown preference falls back to the search."""
     from helpers.cloud_helpers import small_swarm
 
-    rig.config = small_swarm(rig.config.deployment, groups=("g1", "g2", "g3"))
+    rig.roster = small_swarm(rig.roster.deployment, groups=("g1", "g2", "g3"))
     await rig.start()
     planned = await _three_tasks(rig)
     holder = planned["T-tp"][0]

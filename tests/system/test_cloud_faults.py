@@ -1,4 +1,5 @@
-"""The mission cloud under faults: a lost edge, lost robots, a crash under the supervisor."""
+"""The mission cloud under faults: a lost edge, lost robots, a crash under the supervisor,
+random traffic (the cloud actor on the in-memory bus, in virtual time)."""
 
 from __future__ import annotations
 
@@ -6,16 +7,23 @@ import asyncio
 
 import pytest
 
-from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
+from ltlswarm.actors.cloud.actor import CloudActor
 from ltlswarm.actors.runtime.actor import Actor
 from ltlswarm.actors.runtime.supervisor import RestartPolicy, Supervisor
 from ltlswarm.protocols.messages import GroupPlan
 from ltlswarm.protocols.mission import MissionStatus, TaskStatus
 from ltlswarm.protocols.telemetry import GroupStatus, MemberStatus
 
-from helpers.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+from helpers.cloud_helpers import (
+    Probe,
+    Running,
+    cloud_settings,
+    fast_clock,
+    small_swarm,
+    two_sessions,
+)
 
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.virtual_time, pytest.mark.timeout(60)]
 
 
 class FakeEdge(Actor):
@@ -55,11 +63,12 @@ class BusyDogsEdge(FakeEdge):
                                  members=members))
 
 
-def _settings(tmp_path, grace: float = 3.0) -> CloudSettings:
-    return CloudSettings(store_path=tmp_path / "cloud.sqlite", batch_window_s=1.0,
-                         allocation_budget_s=0.1, escalation_budget_s=0.05,
-                         ask_operator_new_types=False, edge_grace_s=grace,
-                         edge_grace_wall_s=0.0)
+def _cloud(roster, clock, tmp_path, grace: float = 3.0, kind: type = CloudActor) -> CloudActor:
+    """A cloud storing in `tmp_path`; a lost edge gets exactly `grace` simulated seconds."""
+    settings = cloud_settings(roster, batch_window_s=1.0, allocation_budget_s=0.1,
+                              escalation_budget_s=0.05, ask_operator_new_types=False,
+                              edge_grace_s=grace)
+    return kind(roster, settings, store_path=tmp_path / "cloud.sqlite", clock=clock)
 
 
 def _latest(probe: Probe) -> dict[str, tuple[str, object]]:
@@ -73,34 +82,34 @@ def _latest(probe: Probe) -> dict[str, tuple[str, object]]:
 @pytest.mark.parametrize("comes_back", [False, True], ids=["gone", "back_in_grace"])
 async def test_lost_edge_moves_its_tasks_to_the_other_group(tmp_path, comes_back):
     """Edge of g1 gone past the grace period: its open tasks move to g2; back in time: not."""
-    config = small_swarm(f"faults-edge-{comes_back}")
-    keys, clock = config.keys, fast_clock(10.0)
+    roster = small_swarm("faults-edge")
+    keys, clock = roster.keys, fast_clock(roster.speedup)
     async with two_sessions() as (first, second):
         running = Running()
         probe = running.start(Probe(keys, clock), second)
         edges = {e.group: running.start(FakeEdge(e.edge_id, keys=keys, clock=clock), second)
-                 for e in config.edges}
-        settings = _settings(tmp_path, grace=30.0 if comes_back else 3.0)
-        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
-                                           settings=settings), first)
-        await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(cloud.alive))
+                 for e in roster.edges}
+        cloud = running.start(_cloud(roster, clock, tmp_path, 30.0 if comes_back else 3.0),
+                              first)
+        members = cloud.core.members
+        await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(members.healthy))
         for k in range(3):  # near g1's base: the search puts them on g1
             probe.task(f"T{k}", "damaged_tank", 1.0 + k, 1.0, "g1_uav0")
         await probe.until(lambda: len(_latest(probe)) == 3)
         on_g1 = [t for t, (g, _) in _latest(probe).items() if g == "g1"]
         assert on_g1
         await running.stop(edges["g1"])
-        await probe.until(lambda: "edge-g1" in cloud.lost)
+        await probe.until(lambda: "edge-g1" in members.lost)
         if comes_back:
             running.start(FakeEdge("edge-g1", keys=keys, clock=clock), second)
-            await probe.until(lambda: "edge-g1" in cloud.alive)
+            await probe.until(lambda: "edge-g1" in members.healthy)
             await asyncio.sleep(3.5)  # past the 30 s (3 s wall) grace
             assert [t for t, (g, _) in _latest(probe).items() if g == "g1"] == on_g1
-            assert all(cloud.tasks[t].tried == () for t in on_g1)
+            assert all(cloud.core.tasks[t].tried == () for t in on_g1)
         else:
             await probe.until(lambda: all(g == "g2" for g, _ in _latest(probe).values())
                               and len(_latest(probe)) == 3)
-            assert all(cloud.tasks[t].tried == ("g1",) for t in on_g1)
+            assert all(cloud.core.tasks[t].tried == ("g1",) for t in on_g1)
         await running.stop_all()
 
 
@@ -116,21 +125,20 @@ async def test_a_group_whose_dogs_are_committed_gets_no_dog_task(
     """A repair next to g1's base goes to g1 while its dogs are free; when g1's edge reports
     its dogs committed for 5000 s (GroupStatus free_at), it goes to g2, 100 m on, whose dogs
     are free. A fire, which needs no dog, still goes to g1."""
-    config = small_swarm(f"faults-dogs-{task_type}-{dogs_busy}")
-    keys, clock = config.keys, fast_clock(10.0)
+    roster = small_swarm("faults-dogs")
+    keys, clock = roster.keys, fast_clock(roster.speedup)
     async with two_sessions() as (first, second):
         running = Running()
         probe = running.start(Probe(keys, clock), second)
-        members = tuple(r.robot_id for r in config.members("g1"))
+        members = tuple(r.robot_id for r in roster.members("g1"))
         g1 = (BusyDogsEdge("edge-g1", "g1", members, keys=keys, clock=clock) if dogs_busy
               else FakeEdge("edge-g1", keys=keys, clock=clock))
         running.start(g1, second)
         running.start(FakeEdge("edge-g2", keys=keys, clock=clock), second)
-        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
-                                           settings=_settings(tmp_path)), first)
-        await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(cloud.alive))
+        cloud = running.start(_cloud(roster, clock, tmp_path), first)
+        await probe.until(lambda: {"edge-g1", "edge-g2"} <= set(cloud.core.members.healthy))
         if dogs_busy:
-            await probe.until(lambda: "g1" in cloud.groups)
+            await probe.until(lambda: "g1" in cloud.core.groups)
         probe.task("T0", task_type, 1.0, 1.0, "g1_uav0")
         await probe.until(lambda: len(_latest(probe)) == 1)
         assert _latest(probe)["T0"][0] == expected
@@ -139,19 +147,19 @@ async def test_a_group_whose_dogs_are_committed_gets_no_dog_task(
 
 async def test_no_live_group_with_the_skill_fails_the_task_with_the_cause(tmp_path):
     """All dogs (the only rescuers) lost: a rescue fails naming the missing skill."""
-    config = small_swarm("faults-dogs")
-    keys, clock = config.keys, fast_clock(10.0)
-    dogs = [r.robot_id for r in config.robots if r.robot_type == "dog"]
+    roster = small_swarm("faults-dogs")
+    keys, clock = roster.keys, fast_clock(roster.speedup)
+    dogs = [r.robot_id for r in roster.robots if r.robot_type == "dog"]
     async with two_sessions() as (first, second):
         running = Running()
         probe = running.start(Probe(keys, clock), second)
         bodies = [running.start(FakeRobot(d, keys=keys, clock=clock), second) for d in dogs]
-        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
-                                           settings=_settings(tmp_path)), first)
-        await probe.until(lambda: set(dogs) <= set(cloud.alive))
+        cloud = running.start(_cloud(roster, clock, tmp_path), first)
+        members = cloud.core.members
+        await probe.until(lambda: set(dogs) <= set(members.healthy))
         for body in bodies:
             await running.stop(body)
-        await probe.until(lambda: set(dogs) <= set(cloud.lost))
+        await probe.until(lambda: set(dogs) <= set(members.lost))
         probe.task("T-tp", "trapped_person", 1.0, 1.0, "g1_uav0")
         probe.task("T-tank", "damaged_tank", 2.0, 1.0, "g1_uav0")  # needs fixing: dogs too
         probe.task("T-h2s", "hydrogen_sulfide_leakage", 3.0, 1.0, "g1_uav0")
@@ -166,7 +174,7 @@ async def test_no_live_group_with_the_skill_fails_the_task_with_the_cause(tmp_pa
         await running.stop_all()
 
 
-class CrashingCloud(MissionCloud):
+class CrashingCloud(CloudActor):
     """Crashes on a TaskStatus whose detail is 'boom' (once per instance)."""
 
     async def on_receive(self, envelope):
@@ -178,15 +186,13 @@ class CrashingCloud(MissionCloud):
 
 async def test_supervisor_restart_resumes_from_the_store(tmp_path):
     """A crashed cloud is restarted by the supervisor and carries on from SQLite."""
-    config = small_swarm("faults-crash")
-    keys, clock = config.keys, fast_clock(10.0)
-    settings = _settings(tmp_path)
+    roster = small_swarm("faults-crash")
+    keys, clock = roster.keys, fast_clock(roster.speedup)
     async with two_sessions() as (first, second):
         running = Running()
         probe = running.start(Probe(keys, clock), second)
         supervisor = Supervisor(first, keys, RestartPolicy(max_restarts=2, backoff=0.1))
-        supervisor.start("cloud", lambda: CrashingCloud("cloud", config=config, clock=clock,
-                                                        settings=settings))
+        supervisor.start("cloud", lambda: _cloud(roster, clock, tmp_path, kind=CrashingCloud))
         await probe.until(lambda: supervisor.actors.get("cloud") is not None
                           and supervisor.actors["cloud"].subscribed)
         await asyncio.sleep(0.3)
@@ -201,9 +207,9 @@ async def test_supervisor_restart_resumes_from_the_store(tmp_path):
         await probe.until(lambda: supervisor.failures and supervisor.actors.get("cloud")
                           not in (None, first_instance) and supervisor.actors["cloud"].subscribed)
         again = supervisor.actors["cloud"]
-        await asyncio.sleep(0.3)  # its subscriptions reach the probe's session
-        assert again.missions["m1"].trace == ["tp_1"]
-        assert again.tasks["T-tp"].state == "completed"
+        await asyncio.sleep(0.3)  # it has read its store
+        assert again.core.missions["m1"].trace == ["tp_1"]
+        assert again.core.tasks["T-tp"].state == "completed"
         probe.status("T-af", _latest(probe)["T-af"][0], "completed")
         done = await probe.until(lambda: probe.of(MissionStatus, lambda m: m.status == "satisfied"))
         assert done[0].trace == ("tp_1", "af_1")
@@ -216,24 +222,24 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
     """150 random (schema-valid, semantically wild) messages: the cloud keeps working."""
     import random
 
-    from ltlswarm.planners.subtasks.domain import load_domain
     from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, Position, TaskInstance
     from ltlswarm.protocols.mission import ResourceReport
 
+    from helpers.cloud_helpers import domain
+
     rng = random.Random(seed)
-    domain = load_domain()
-    types = [*domain.task_types(), "alien_goo", "x"]
-    skills = [*domain.skills, "teleportation"]
+    types = [*domain().task_types(), "alien_goo", "x"]
+    skills = [*domain().skills, "teleportation"]
     states = ["assigned", "generating", "scheduled", "running", "completed", "failed",
               "escalated", "cancelled"]
     tokens = ["tp_1", "af_2", "F", "G", "U", "!", "&", "|", "(", ")", "htlf_3", "X", "nope_9"]
-    config = small_swarm(f"faults-random-{seed}")
-    keys, clock = config.keys, fast_clock(10.0)
+    roster = small_swarm("faults-random")
+    keys, clock = roster.keys, fast_clock(roster.speedup)
     async with two_sessions() as (first, second):
         running = Running()
         probe = running.start(Probe(keys, clock), second)
-        cloud = running.start(MissionCloud("cloud", config=config, clock=clock,
-                                           settings=_settings(tmp_path)), first)
+        cloud = running.start(_cloud(roster, clock, tmp_path), first)
+        core = cloud.core
         runner = running.tasks[-1][1]
         await probe.until(lambda: cloud.subscribed)
         await asyncio.sleep(0.3)
@@ -258,7 +264,7 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
                                                            formula=formula))
             elif choice < 0.93:
                 probe.publish(keys.operator_responses(group), OperatorResponse(
-                    request_id=rng.choice(list(cloud.requests) or ["nothing"]),
+                    request_id=rng.choice(list(core.requests) or ["nothing"]),
                     operator_id="op", decision=rng.choice(["accept", "reject", "edit"]),
                     choice=rng.choice([None, "approve", "bogus"]), edits={"a": "b"},
                     time=float(step)))
@@ -273,24 +279,28 @@ async def test_random_valid_traffic_never_stops_the_cloud(tmp_path, seed):
         probe.task("FINAL", "damaged_tank", 5.0, 5.0, "g1_uav0")
         await probe.until(lambda: "FINAL" in _latest(probe), timeout=15.0)
         for task_id, (group, planned) in _latest(probe).items():
-            task = cloud.tasks[task_id]
+            task = core.tasks[task_id]
             # a plan lists open tasks of its group (a completion needs no new revision)
             assert task.state == "completed" or (task.open and task.group == group), task
             # nothing waits for a task that will never complete
-            assert all(cloud.tasks[a].state not in ("failed", "cancelled") for a in planned.after)
-        assert cloud.handler_failures == 0
+            assert all(core.tasks[a].state not in ("failed", "cancelled") for a in planned.after)
+        assert core.failures == 0
         await running.stop_all()
 
 
-def test_build_actor_makes_a_mission_cloud_with_default_settings(tmp_path, monkeypatch):
-    """The deployment's single actor factory builds a MissionCloud storing under the run dir."""
-    from ltlswarm.actors.swarm_config import build_actor
+def test_the_deployments_factory_makes_a_cloud_storing_in_the_run_dir(tmp_path):
+    """The builder's one cloud factory makes a CloudActor whose repository is the run
+    dir's cloud.sqlite, with its settings derived from the roster (a lost edge gets at
+    least 10 wall seconds) and the swarm's bases; nothing is opened before it runs."""
+    from ltlswarm.actors.deploy.builder import CLOUD_STORE, SCENARIOS, MissionSetup
+    from ltlswarm.actors.deploy.parts import factories
 
-    monkeypatch.setenv("LTLSWARM_RUN_DIR", str(tmp_path / "run"))
-    config = small_swarm("faults-build")
-    cloud = build_actor(config, "cloud", fast_clock(), classes={"cloud": MissionCloud})
-    assert isinstance(cloud, MissionCloud)
-    assert cloud.settings.store_path == tmp_path / "run" / "cloud.sqlite"
-    monkeypatch.delenv("LTLSWARM_RUN_DIR")
-    again = MissionCloud("cloud", config=config, clock=fast_clock())
-    assert str(again.settings.store_path) == "runs/faults-build/cloud.sqlite"
+    setup = MissionSetup.load(SCENARIOS / "first_run.toml", deployment="faults-build")
+    run_dir = tmp_path / "run"
+    cloud = factories(setup, run_dir, setup.delivery(run_dir))["cloud"]()
+    assert isinstance(cloud, CloudActor)
+    assert cloud.store_path == run_dir / CLOUD_STORE and not cloud.store_path.exists()
+    settings = cloud.core.settings
+    assert settings.edge_grace_s >= 10.0 * setup.roster.speedup
+    assert set(settings.group_bases) == set(setup.roster.groups)
+    assert cloud.core.roster is setup.roster and cloud.clock is setup.clock

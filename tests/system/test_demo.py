@@ -1,5 +1,9 @@
 """`ltlswarm demo` end to end on a small plant with the real cloud, operator and recorder;
-bad input it must survive (nonsense LLM, absent operator); the fault schedule parser."""
+bad input it must survive (nonsense LLM, absent operator); the fault schedule parser.
+
+The mission outcomes are checked on the lockstep loop (in-memory bus, virtual time), where
+they do not depend on the machine's load; one run over real Zenoh on the wall clock checks
+the demo's own path (session, progress, report) without counting on its timing."""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ import json
 import pytest
 
 from ltlswarm.actors.deploy.faults import fault_schedule
-from ltlswarm.actors.mission_runtime import MissionSetup
+from ltlswarm.actors.deploy.builder import MissionSetup
 from ltlswarm.tools import demo_cmd
 
 from helpers.edge_rig import edge_rig
@@ -30,15 +34,16 @@ kill_robot = [{ id = "g2_uav2", at_s = 60.0 }]
 """
 
 
-@pytest.mark.slow
+@pytest.mark.virtual_time
 @pytest.mark.parametrize("operator", ["scripted", "absent"])
 async def test_demo_runs_a_small_mission_and_writes_the_report(tmp_path, operator) -> None:
-    """Every task done, no violation, report files written; faults applied and reported."""
+    """Every task done, no violation, report files written; faults applied and reported
+    (lockstep: the same outcome however loaded the machine is)."""
     scenario = small_scenario(tmp_path, FEATURES, swarm=SWARM_TWO, duration=330.0, extra=FAULTS)
-    setup = MissionSetup.load(scenario, speedup=25.0, operator_policy=operator)
+    setup = MissionSetup.load(scenario, operator_policy=operator)
     out = tmp_path / "out"
     out.mkdir()
-    status = await demo_cmd.main(setup, out, quiet=True)
+    status = await demo_cmd.main(setup, out, quiet=True, lockstep=True)
     assert status == 0
     summary = json.loads((out / "run_summary.json").read_text())
     assert summary["found"] == 3 and summary["completed"] == 3, summary
@@ -54,6 +59,23 @@ async def test_demo_runs_a_small_mission_and_writes_the_report(tmp_path, operato
 
 
 @pytest.mark.slow
+@pytest.mark.zenoh
+async def test_demo_over_zenoh_on_the_wall_clock_writes_its_report(tmp_path) -> None:
+    """The demo's own path: a loopback Zenoh session, the wall clock, faults, the report
+    (its counts depend on the machine's load and are not checked here)."""
+    scenario = small_scenario(tmp_path, FEATURES, swarm=SWARM_TWO, duration=120.0, extra=FAULTS)
+    setup = MissionSetup.load(scenario, speedup=25.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    assert await demo_cmd.main(setup, out, quiet=True) == 0
+    summary = json.loads((out / "run_summary.json").read_text())
+    report = json.loads((out / "report.json").read_text())
+    assert summary["found"] == report["tasks"]["found"] >= 1
+    assert summary["violations"] == 0
+    assert report["messages"]["rejected"], "the malformed observations were counted"
+
+
+@pytest.mark.slow
 async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_path) -> None:
     """The LLM endpoint returns garbage: schemes come from the offline plan reader and the
     task still gets done."""
@@ -63,7 +85,7 @@ async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_
     async with FakeLlmServer(nonsense) as server:
         scenario = small_scenario(tmp_path, FEATURES)
         async with edge_rig(scenario) as rig:
-            from ltlswarm.actors.mission_runtime import make_generator
+            from ltlswarm.actors.deploy.builder import make_generator
 
             rig.edge.generator = make_generator(
                 rig.setup.domain, server.url + "/v1", "fake", "keyword"
@@ -110,8 +132,8 @@ def test_demo_refuses_bad_arguments(tmp_path, capsys) -> None:
 def test_setup_builds_the_papers_swarm() -> None:
     """The hard scenario: 5 edges, 40 robots, aircraft patrol loops inside the plant."""
     setup = MissionSetup.load("configs/scenarios/plant_hard.toml")
-    assert len(setup.config.edges) == 5 and len(setup.config.robots) == 40
-    for spec in setup.config.robots:
+    assert len(setup.roster.edges) == 5 and len(setup.roster.robots) == 40
+    for spec in setup.roster.robots:
         route = setup.patrol_route(spec)
         if spec.robot_type in ("uheli", "uav"):
             assert len(route) == 4 and all(0 <= x <= 1000 and 0 <= y <= 1000 for x, y in route)
@@ -125,7 +147,7 @@ def test_the_printed_summary_counts_what_the_report_counts(tmp_path) -> None:
     inflate the summary: its counts are the report's; the late count is kept aside."""
     import json as _json
 
-    from ltlswarm.actors.mission_parts import _as_reported
+    from ltlswarm.actors.recorder.observer import as_reported
 
     report = tmp_path / "report.json"
     report.write_text(
@@ -145,7 +167,7 @@ def test_the_printed_summary_counts_what_the_report_counts(tmp_path) -> None:
         "violations": 0,
         "events": {},
     }
-    summary = _as_reported(dict(observed), report)
+    summary = as_reported(dict(observed), report)
     assert (summary["completed"], summary["failed"]) == (27, 10)
     assert summary["counted_after_end"] == {"found": 37, "completed": 34}
     assert summary["events"] == {"robot_failure": 1}

@@ -15,15 +15,14 @@ from typing import Any
 
 import pytest
 
-from ltlswarm.actors.mission_process import (
+from ltlswarm.actors.deploy.config import ConfigError, load_deploy
+from ltlswarm.actors.deploy.process import (
     hosted_actors,
-    is_mission_config,
-    load_mission_deploy,
     load_setup,
-    process_faults,
     process_names,
+    simulated_vehicles,
 )
-from ltlswarm.actors.swarm_config import ConfigError
+from ltlswarm.actors.deploy.spread_faults import ProcessRun
 
 from helpers.zenoh_ports import free_port
 
@@ -42,7 +41,7 @@ def _deploy_file(tmp_path: Path, body: str) -> Path:
 @pytest.fixture(scope="module")
 def setup():  # type: ignore[no-untyped-def]
     """The hard scenario's MissionSetup, as every process builds it."""
-    deploy = load_mission_deploy(ROOT / "configs" / "deploy" / "plant.toml")
+    deploy = load_deploy(ROOT / "configs" / "deploy" / "plant.toml")
     return load_setup(deploy, time.time())
 
 
@@ -51,22 +50,21 @@ def test_shipped_configs_load() -> None:
     walk simulated vehicles."""
     for name in ("plant", "plant_easy", "plant_medium"):
         path = ROOT / "configs" / "deploy" / f"{name}.toml"
-        assert is_mission_config(path)
-        deploy = load_mission_deploy(path)
+        deploy = load_deploy(path)
         assert deploy.scenario.is_file() and deploy.speedup > 0
         assert deploy.vehicles == "simulated"
-    assert not is_mission_config(ROOT / "configs" / "deploy" / "local.toml")
+    assert load_deploy(ROOT / "configs" / "deploy" / "local.toml").vehicles == "kinematic"
 
 
 def test_simulated_vehicles_get_a_longer_startup_by_default(tmp_path: Path) -> None:
     """Without startup_s, simulated vehicles get 30 s before time 0 (kinematic 20 s); an
     explicit value wins."""
     head = f'[mission]\nscenario = "{SCENARIO}"\n'
-    assert load_mission_deploy(_deploy_file(tmp_path, head)).startup_s == 20.0
+    assert load_deploy(_deploy_file(tmp_path, head)).startup_s == 20.0
     simulated = head + 'vehicles = "simulated"\n'
-    assert load_mission_deploy(_deploy_file(tmp_path, simulated)).startup_s == 30.0
+    assert load_deploy(_deploy_file(tmp_path, simulated)).startup_s == 30.0
     explicit = simulated + "startup_s = 45.0\n"
-    assert load_mission_deploy(_deploy_file(tmp_path, explicit)).startup_s == 45.0
+    assert load_deploy(_deploy_file(tmp_path, explicit)).startup_s == 45.0
 
 
 @pytest.mark.parametrize(
@@ -90,7 +88,7 @@ def test_bad_configs_name_the_field(tmp_path: Path, body: str, field: str) -> No
     """Each malformed mission deploy config is refused with the field named."""
     path = _deploy_file(tmp_path, body.replace("{s}", str(SCENARIO)))
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
-        load_mission_deploy(path)
+        load_deploy(path)
 
 
 def test_every_actor_is_hosted_by_exactly_one_process(setup) -> None:  # type: ignore[no-untyped-def]
@@ -98,10 +96,10 @@ def test_every_actor_is_hosted_by_exactly_one_process(setup) -> None:  # type: i
     recorder): nothing missing, nothing twice."""
     hosted = [a for name in process_names(setup) for a in hosted_actors(setup, name)]
     expected = ["world", "cloud", "operator", "recorder"]
-    expected += [e.edge_id for e in setup.config.edges]
-    expected += [r.robot_id for r in setup.config.robots]
+    expected += [e.edge_id for e in setup.roster.edges]
+    expected += [r.robot_id for r in setup.roster.robots]
     assert sorted(hosted) == sorted(expected)
-    assert len(process_names(setup)) == 4 + 2 * len(setup.config.edges)
+    assert len(process_names(setup)) == 4 + 2 * len(setup.roster.edges)
     with pytest.raises(ConfigError, match="robots-nope"):
         hosted_actors(setup, "robots-nope")
 
@@ -110,7 +108,7 @@ def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None: 
     """Each kill_robot entry lands in the process hosting its robot, the malformed payloads
     in the first robot's process, and the busy-robot kill in every robots process (each
     decides from the traffic whether the first busy robot is its own)."""
-    first, other = setup.config.robots[0].robot_id, setup.config.robots[-1].robot_id
+    first, other = setup.roster.robots[0].robot_id, setup.roster.robots[-1].robot_id
     table = {
         "kill_busy_robot_at_s": 10.0,
         "kill_busy_robot_types": ["uav"],
@@ -119,7 +117,9 @@ def test_faults_are_applied_by_exactly_one_process(setup, monkeypatch) -> None: 
     }
     monkeypatch.setitem(setup.scenario.extra, "faults", table)
     names = [n for n in process_names(setup) if n.startswith("robots-")]
-    parts = {n: process_faults(setup, hosted_actors(setup, n)) for n in names}
+    runs = ProcessRun.__new__(ProcessRun)
+    runs.setup = setup
+    parts = {n: runs.faults_of(hosted_actors(setup, n)) for n in names}
     seen_kills = [k["id"] for part in parts.values() for k in part.get("kill_robot", [])]
     assert sorted(seen_kills) == sorted([first, other])
     assert [n for n, part in parts.items() if "malformed_observation_at_s" in part] == [
@@ -166,7 +166,7 @@ def test_bad_mission_config_or_process_name_exits_2(tmp_path: Path, capsys) -> N
     good = ROOT / "configs" / "deploy" / "plant.toml"
     parser = argparse.ArgumentParser()
     actor_cmd.add_arguments(parser)
-    args = parser.parse_args(["--mission", str(good), "--id", "robots-g9", "--report",
+    args = parser.parse_args(["--deploy", str(good), "--id", "robots-g9", "--report",
                               str(tmp_path / "run"), "--connect", "tcp/127.0.0.1:1"])
     assert actor_cmd.run(args) == 2
     assert "robots-g9" in capsys.readouterr().err
@@ -192,9 +192,7 @@ async def test_busy_robot_is_killed_by_its_host_only(setup) -> None:  # type: ig
     """Across processes, only the host of the first busy robot (swarm order, type filter)
     stops it; a process whose own robots are idle defers to the remote busy robot's host;
     the first robot's process says so when no robot is busy."""
-    from ltlswarm.actors.mission_process import ProcessRun
-
-    robots = setup.config.robots
+    robots = setup.roster.robots
     uavs = [r.robot_id for r in robots if r.robot_type == "uav"]
     first_group = robots[0].group
     g1 = [r.robot_id for r in robots if r.group == first_group]
@@ -280,9 +278,10 @@ def _assert_nothing_left(pids: dict[str, int]) -> None:
 
 def _simulated(setup) -> tuple[list[Any], str]:  # type: ignore[no-untyped-def]
     """The vehicle plan on free ports, and the config lines that select it."""
-    from ltlswarm.actors.mission_vehicles import vehicle_plan
+    from dataclasses import replace
 
-    plan = vehicle_plan(setup, free_port() // 2 + 20000)
+    deploy = load_deploy(ROOT / "configs" / "deploy" / "plant.toml")
+    plan = simulated_vehicles(setup, replace(deploy, sim_base_port=free_port() // 2 + 20000))
     return plan, f'vehicles = "simulated"\nsim_base_port = {plan[0].port}\n'
 
 
@@ -294,7 +293,7 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
     robot. Every driven robot connects, the report has the demo's tasks found, completed
     share and violations within noise, and every process (simulators too) is gone."""
     plan, extra = _simulated(setup)
-    types = {r.robot_id: r.robot_type for r in setup.config.robots}
+    types = {r.robot_id: r.robot_type for r in setup.roster.robots}
     assert {types[v.robot_id] for v in plan} == {"uheli", "uav", "dog"}
     assert len(plan) == sum(t in ("uheli", "uav", "dog") for t in types.values())
     run_dir = tmp_path / "deploy"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ltlswarm.actors.mission_runtime import MissionSetup
+from ltlswarm.actors.deploy.builder import MissionSetup
 
 from helpers.mission_helpers import (
     AnsweringOperator,
@@ -15,7 +15,7 @@ from helpers.mission_helpers import (
 )
 
 
-@pytest.mark.slow
+@pytest.mark.virtual_time
 async def test_two_tasks_complete_through_the_edge(tmp_path) -> None:
     """A gas flame next to water and a trapped person are found, planned, done in the world."""
     features = (
@@ -23,7 +23,8 @@ async def test_two_tasks_complete_through_the_edge(tmp_path) -> None:
         + feature("f002", "water", 170, 150)
         + feature("f003", "trapped_person", 120, 180)
     )
-    setup = MissionSetup.load(small_scenario(tmp_path, features), speedup=20.0)
+    setup = MissionSetup.load(small_scenario(tmp_path, features), speedup=20.0,
+                             solver_seconds=2.0)
     cloud = ScriptedCloud(setup)
     operator = AnsweringOperator(setup)
     done = {"f001", "f003"}
@@ -31,9 +32,8 @@ async def test_two_tasks_complete_through_the_edge(tmp_path) -> None:
     def finished(run) -> bool:
         return all(cloud.states().get(t) == "completed" for t in done)
 
-    run = await run_mission(
-        setup, {"cloud": lambda: cloud, "operator": lambda: operator}, finished, wall_limit=40.0
-    )
+    run = await run_mission(setup, {"cloud": lambda: cloud, "operator": lambda: operator},
+                            finished, run_dir=tmp_path, limit_s=40.0)
     states = cloud.states()
     assert states.get("f001") == "completed" and states.get("f003") == "completed", states
     truth = setup.world.feature_status()

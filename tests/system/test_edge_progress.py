@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import asyncio
 
+import pytest
+
 from helpers.edge_rig import edge_rig
 from helpers.mission_helpers import feature, small_scenario
+
+pytestmark = pytest.mark.virtual_time
 
 ACTIONS = ("liquid_spray", "operation", "gas_spray", "solid_spray")
 
@@ -24,7 +28,7 @@ async def test_a_confirmed_completion_withdraws_before_the_replan(tmp_path) -> N
     async with edge_rig(small_scenario(tmp_path, features), policy=world_confirms) as rig:
         rig.see("g1_uav1", "f002", "water", 310, 300)
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
-        await rig.until(lambda: rig.cloud.states().get("f003") == "completed", wall=20.0)
+        await rig.until(lambda: rig.cloud.states().get("f003") == "completed", within=20.0)
         await asyncio.sleep(1.0)  # a follow-up would be dispatched by now
         sent = [d.subtask for r in rig.robots.values() for d in r.dispatches]
         skills = [s.skill for s in sent if s.task_id == "f003"]
@@ -52,7 +56,7 @@ async def test_a_recalled_order_is_taken_back_from_its_robot(tmp_path) -> None:
     async with edge_rig(small_scenario(tmp_path, features), policy=searches_fail,
                         delay=delay) as rig:
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
-        await rig.until(lambda: any(r.cancels for r in rig.robots.values()), wall=20.0)
+        await rig.until(lambda: any(r.cancels for r in rig.robots.values()), within=20.0)
         for robot in rig.robots.values():
             sent = {d.dispatch_id: d for d in robot.dispatches}
             for cancel in robot.cancels:

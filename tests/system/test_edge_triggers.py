@@ -8,7 +8,7 @@ import pytest
 from helpers.edge_rig import edge_rig
 from helpers.mission_helpers import feature, small_scenario
 
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.virtual_time
 
 
 def scenario(tmp_path):
@@ -24,7 +24,7 @@ async def test_new_task_wakes_detection_generation_and_assignment(tmp_path) -> N
     """A confident task sighting: detection once, then generation and assignment; done."""
     async with edge_rig(scenario(tmp_path)) as rig:
         rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
-        await rig.until(lambda: rig.cloud.states().get("f001") == "completed", wall=15.0)
+        await rig.until(lambda: rig.cloud.states().get("f001") == "completed", within=15.0)
         assert rig.counts("detection") == 1
         assert rig.counts("subtask_generation", "group_plan") == 1
         assert rig.counts("subtask_assignment", "group_plan") == 1
@@ -45,7 +45,7 @@ async def test_resources_wake_context_analysis_only(tmp_path) -> None:
         assert rig.counts("context_analysis") == 2
         assert rig.counts("subtask_generation") == 0
         assert rig.counts("subtask_assignment") == before
-        assert set(rig.edge.analyzer.resources["water"]) == {"f002", "f009"}
+        assert set(rig.core.analyzer.resources["water"]) == {"f002", "f009"}
 
 
 async def test_robot_failure_wakes_assignment_not_generation(tmp_path) -> None:
@@ -54,7 +54,7 @@ async def test_robot_failure_wakes_assignment_not_generation(tmp_path) -> None:
         await rig.robots["g1_ugv1"].stop()
         await rig.until(lambda: "robot_failure" in rig.cloud.event_kinds())
         await rig.until(lambda: rig.counts("subtask_assignment", "robot_failure") == 1)
-        assert "g1_ugv1" not in rig.edge.dispatcher.robots
+        assert "g1_ugv1" not in rig.core.dispatcher.robots
         assert rig.counts("subtask_generation") == 0
 
 
@@ -68,7 +68,7 @@ async def test_exploration_timeout_switches_scheme(tmp_path) -> None:
     """Exploration fails: event, operator asked, the dispatcher moves to another scheme."""
     async with edge_rig(scenario(tmp_path), policy=fail_explorations) as rig:
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)  # no valve or water known
-        await rig.until(lambda: "exploration_timeout" in rig.cloud.event_kinds(), wall=15.0)
+        await rig.until(lambda: "exploration_timeout" in rig.cloud.event_kinds(), within=15.0)
         await rig.until(lambda: rig.counts("subtask_assignment", "exploration_timeout") >= 1)
         kinds = [r.kind for r in rig.operator.requests]
         await rig.until(lambda: "exploration_failure" in [r.kind for r in rig.operator.requests])
@@ -91,7 +91,7 @@ async def test_exploration_timeout_switches_scheme(tmp_path) -> None:
                 )
                 == 2
             ),
-            wall=15.0,
+            within=15.0,
         )
         assert explored  # the first scheme's search ran before the switch
 
@@ -101,7 +101,7 @@ async def test_malformed_observations_are_rejected_and_the_edge_carries_on(tmp_p
     import msgpack
 
     async with edge_rig(scenario(tmp_path)) as rig:
-        key = rig.setup.config.keys.robot_observation("g1_uav1")
+        key = rig.setup.roster.keys.robot_observation("g1_uav1")
         rig.bus.put(key, b"\xc1garbage")
         body = {
             "observation_id": "x",
@@ -122,8 +122,8 @@ async def test_an_absent_operator_gets_safe_defaults(tmp_path) -> None:
     at their deadlines, and the task still gets done."""
     async with edge_rig(scenario(tmp_path), operator=False, speedup=40.0) as rig:
         rig.see("g1_uav1", "f001", "trapped_person", 150, 150, confidence=0.5)
-        await rig.until(lambda: rig.cloud.states().get("f001") == "completed", wall=20.0)
-        resolutions = {r.kind.value: (r.by, r.choice) for r in rig.edge.desk.resolutions}
+        await rig.until(lambda: rig.cloud.states().get("f001") == "completed", within=20.0)
+        resolutions = {r.kind.value: (r.by, r.choice) for r in rig.core.desk.resolutions}
         assert resolutions["low_confidence_detection"] == ("default", "confirm")
         assert resolutions["scheme_confirmation"] == ("default", "accept")
 
@@ -136,15 +136,15 @@ async def test_new_resource_type_regenerates_a_waiting_task(tmp_path) -> None:
     async with edge_rig(scenario(tmp_path), robots=members, delay=60.0) as rig:
         rig.see("g1_uav1", "f004", "alkane_gas_flame", 170, 150)  # both uavs inspect it
         busy = ("g1_uav1", "g1_uav2")
-        await rig.until(lambda: all(rig.robots[r].dispatches for r in busy), wall=15.0)
+        await rig.until(lambda: all(rig.robots[r].dispatches for r in busy), within=15.0)
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
         await rig.until(lambda: rig.counts("subtask_generation", "group_plan") == 2)
-        await rig.until(lambda: rig.edge.tasks["f003"].scheme_index == 0)
-        schemes = rig.edge.tasks["f003"].schemes
+        await rig.until(lambda: rig.core.tasks["f003"].scheme_index == 0)
+        schemes = rig.core.tasks["f003"].schemes
         assert all(any(s.kind == "exploration" for s in sc.steps) for sc in schemes)
         rig.see("g1_uav1", "f010", "valve", 320, 300)
         await rig.until(lambda: rig.counts("subtask_generation", "new_resource_type") == 1)
-        regenerated = rig.edge.tasks["f003"].schemes
+        regenerated = rig.core.tasks["f003"].schemes
         steps = [s for sc in regenerated for s in sc.steps]
         assert not any(s.kind == "exploration" and s.resource == "valve" for s in steps)
         assert any(not any(s.kind == "exploration" for s in sc.steps) for sc in regenerated)
@@ -157,12 +157,12 @@ async def test_the_plan_s_waiting_tasks_weigh_a_task_s_subtasks(tmp_path) -> Non
     revision with nobody waiting brings it back to 1."""
 
     def priorities(rig) -> set[float]:
-        return {s.priority for s in rig.edge.dispatcher.subtasks.values() if s.task == "f001"}
+        return {s.priority for s in rig.core.dispatcher.subtasks.values() if s.task == "f001"}
 
     async with edge_rig(scenario(tmp_path)) as rig:
         rig.cloud.blocks["f001"] = 2
         rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
-        await rig.until(lambda: bool(priorities(rig)), wall=15.0)
+        await rig.until(lambda: bool(priorities(rig)), within=15.0)
         assert priorities(rig) == {3.0}
         rig.cloud.blocks["f001"] = 0
         rig.cloud.publish_plan("g1")
@@ -174,15 +174,15 @@ async def test_group_status_says_when_each_member_is_free(tmp_path) -> None:
     end; a member with nothing dispatched or planned is free now."""
     async with edge_rig(scenario(tmp_path)) as rig:
         rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
-        await rig.until(lambda: bool(rig.edge.dispatcher.running), wall=15.0)
-        running = dict(rig.edge.dispatcher.running)
-        status = rig.edge.group_status()
+        await rig.until(lambda: bool(rig.core.dispatcher.running), within=15.0)
+        running = dict(rig.core.dispatcher.running)
+        status = rig.core.group_status()
         free_at = {m.robot_id: m.free_at for m in status.members}
         busy = {r for run in running.values() for r in run.robots}
         for run in running.values():
             for robot in run.robots:
                 assert free_at[robot] is not None and free_at[robot] >= run.end - 1e-6
-        planned = {r for e in rig.edge.dispatcher.plan.schedule for r in e.robots}
-        idle = set(rig.edge.dispatcher.robots) - busy - planned
+        planned = {r for e in rig.core.dispatcher.plan.schedule for r in e.robots}
+        idle = set(rig.core.dispatcher.robots) - busy - planned
         assert idle and all(free_at[r] == pytest.approx(status.time, abs=1.0) for r in idle)
         assert max(free_at[r] for r in busy) > status.time

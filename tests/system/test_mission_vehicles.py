@@ -1,5 +1,6 @@
-"""Simulated vehicles of the deployment: the plan (battery, speed limits) and the driven robot's
-travel (a goto the vehicle does not make fails the subtask; it never claims to be there)."""
+"""Simulated vehicles of the deployment: the plan (battery, speed limits) and a robot's
+travel through its driver (a goto the vehicle does not make fails the subtask; it never
+claims to be there), its patrol and its return home when its edge is silent."""
 
 from __future__ import annotations
 
@@ -9,19 +10,23 @@ from typing import Any
 
 import pytest
 
-from ltlswarm.actors.mission_process import load_mission_deploy, load_setup, start_lead_s
-from ltlswarm.actors.mission_vehicles import TRAVEL_ATTEMPTS, DrivenMissionRobot, vehicle_plan
+from ltlswarm.actors.deploy.config import load_deploy
+from ltlswarm.actors.deploy.parts import robot_actor
+from ltlswarm.actors.deploy.process import load_setup, start_lead_s
+from ltlswarm.actors.deploy.vehicles import vehicle_plan
+from ltlswarm.actors.robot.actor import TRAVEL_ATTEMPTS, RobotActor
 from ltlswarm.drivers.base import Outcome, OutcomeStatus, VehicleState
 from ltlswarm.drivers.sitl.vehicle import draw_amps
 from ltlswarm.protocols.messages import Dispatch, Position, Subtask
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.virtual_time
 
 
 @pytest.fixture(scope="module")
 def setup():  # type: ignore[no-untyped-def]
     """The hard scenario's MissionSetup, as every process builds it."""
-    deploy = load_mission_deploy(ROOT / "configs" / "deploy" / "plant.toml")
+    deploy = load_deploy(ROOT / "configs" / "deploy" / "plant.toml")
     return load_setup(deploy, time.time())
 
 
@@ -33,9 +38,9 @@ def test_plan_sizes_batteries_and_speed_limits_for_the_mission(setup) -> None:  
     """Each copter's battery lasts the robots' lead plus the mission at cruise speed (with
     margin, checked against the sim's current draw); each quadruped's speed limit, in sim and
     driver, is the robot's cruise speed (not the table S2 default of 2 m/s)."""
-    speeds = {r.robot_id: r.speed for r in setup.config.robots}
+    speeds = {r.robot_id: r.speed for r in setup.roster.robots}
     flight_s = setup.duration_s + start_lead_s("robots-g1", "simulated") * setup.clock.speedup
-    plan = vehicle_plan(setup, 20000)
+    plan = vehicle_plan(setup.roster.robots, setup.clock.speedup, flight_s, 20000)
     assert [v.port for v in plan] == list(range(20000, 20000 + len(plan)))
     for vehicle in plan:
         speed = speeds[vehicle.robot_id]
@@ -67,16 +72,16 @@ class _Driver:
         return self.outcomes.pop(0) if self.outcomes else Outcome.success("goto")
 
 
-def _robot(setup, driver: _Driver) -> tuple[DrivenMissionRobot, list[tuple[str, str]]]:  # type: ignore[no-untyped-def]
-    spec = next(r for r in setup.config.robots if r.robot_type == "uav")
-    robot = DrivenMissionRobot.adopt(setup.robot(spec), {"driver": "mavlink"})
-    robot.driver = driver
+def _robot(setup, driver: _Driver) -> tuple[RobotActor, list[tuple[str, str]]]:  # type: ignore[no-untyped-def]
+    spec = next(r for r in setup.roster.robots if r.robot_type == "uav")
+    robot = robot_actor(setup, spec)
+    robot.driver = driver  # type: ignore[assignment]
     reports: list[tuple[str, str]] = []
-    robot._progress = lambda _d, state, _f, detail: reports.append((state, detail))  # type: ignore[method-assign]
+    robot.progress = lambda _d, state, _f, detail: reports.append((state, detail))  # type: ignore[method-assign]
     return robot, reports
 
 
-def _dispatch(robot: DrivenMissionRobot) -> Dispatch:
+def _dispatch(robot: RobotActor) -> Dispatch:
     subtask = Subtask(subtask_id="t1.s1", task_id="f001", skill="inspection", duration=1.0,
                       location=Position(x=900.0, y=900.0))
     return Dispatch(dispatch_id="d1", robot_id=robot.actor_id, group_id="g1", subtask=subtask,
@@ -89,7 +94,7 @@ async def test_refused_travel_fails_the_subtask_with_the_vehicles_reason(setup) 
     refusal = Outcome.refused("goto", "ARM FAILED: PreArm: Battery below minimum")
     driver = _Driver([refusal] * TRAVEL_ATTEMPTS)
     robot, reports = _robot(setup, driver)
-    await robot.execute(_dispatch(robot))
+    await robot.execution.execute(_dispatch(robot))
     assert driver.calls == TRAVEL_ATTEMPTS
     assert reports[0][0] == "pending"
     assert reports[-1][0] == "failed"
@@ -105,8 +110,8 @@ async def test_one_timed_out_goto_is_retried_and_the_subtask_goes_on(setup, monk
     async def applied(_dispatch: Dispatch) -> tuple[str, str]:
         return "succeeded", "inspected"
 
-    monkeypatch.setattr(robot, "_apply", applied)
-    await robot.execute(_dispatch(robot))
+    monkeypatch.setattr(robot.execution, "_apply", applied)
+    await robot.execution.execute(_dispatch(robot))
     assert driver.calls == 2
     assert [state for state, _ in reports] == ["pending", "running", "succeeded"]
 
@@ -116,14 +121,14 @@ async def test_lost_link_during_travel_stops_the_robot(setup) -> None:  # type: 
     driver = _Driver([Outcome(OutcomeStatus.LINK_LOST, "goto", "no HEARTBEAT")], lose_link=True)
     robot, _reports = _robot(setup, driver)
     with pytest.raises(RuntimeError, match="vehicle lost: no HEARTBEAT"):
-        await robot.execute(_dispatch(robot))
+        await robot.execution.execute(_dispatch(robot))
     assert driver.calls == 1
 
 
 class _MovingDriver(_Driver):
     """Gotos take a moment and move the robot there (its position follows, as from states)."""
 
-    def __init__(self, robot_holder: list[DrivenMissionRobot]) -> None:
+    def __init__(self, robot_holder: list[RobotActor]) -> None:
         super().__init__([])
         self.sites: list[tuple[float, float]] = []
         self.holder = robot_holder
@@ -141,11 +146,11 @@ class _MovingDriver(_Driver):
 async def _idle_sites(setup, robot_type: str, silent: bool, seconds: float = 0.6):  # type: ignore[no-untyped-def]
     import asyncio
 
-    spec = next(r for r in setup.config.robots if r.robot_type == robot_type)
-    robot = DrivenMissionRobot.adopt(setup.robot(spec), {"driver": "mavlink"})
+    spec = next(r for r in setup.roster.robots if r.robot_type == robot_type)
+    robot = robot_actor(setup, spec)
     holder = [robot]
     driver = _MovingDriver(holder)
-    robot.driver = driver
+    robot.driver = driver  # type: ignore[assignment]
     robot.position = Position(x=spec.position[0] + 100.0, y=spec.position[1], z=0.0)
     robot.edge_silent = lambda: silent  # type: ignore[method-assign]
     loop = asyncio.ensure_future(robot._idle_loop())
@@ -155,10 +160,10 @@ async def _idle_sites(setup, robot_type: str, silent: bool, seconds: float = 0.6
 
 
 async def test_idle_aircraft_patrols_and_goes_home_when_its_edge_is_silent(setup) -> None:  # type: ignore[no-untyped-def]
-    """An idle driven aircraft flies its patrol waypoints in turn; while its edge is silent it
-    flies to its base instead and stays there (the rendezvous of MissionRobot)."""
+    """An idle aircraft flies its patrol waypoints in turn; while its edge is silent it flies
+    to its base instead and stays there (the rendezvous its edge expects)."""
     spec, robot, sites = await _idle_sites(setup, "uav", silent=False)
-    route = robot._route
+    route = robot.patrol
     assert len(sites) >= 4 and sites[:4] == [tuple(p) for p in route[:4]]
     spec, robot, sites = await _idle_sites(setup, "uav", silent=True)
     assert sites == [(spec.position[0], spec.position[1])]
@@ -166,21 +171,8 @@ async def test_idle_aircraft_patrols_and_goes_home_when_its_edge_is_silent(setup
 
 
 async def test_idle_quadruped_waits_and_walks_home_when_its_edge_is_silent(setup) -> None:  # type: ignore[no-untyped-def]
-    """A driven legged robot has no patrol: idle, it stays put; cut off, it walks home."""
+    """A legged robot has no patrol: idle, it stays put; cut off, it walks home."""
     _spec, _robot, sites = await _idle_sites(setup, "dog", silent=False)
     assert sites == []
     spec, _robot, sites = await _idle_sites(setup, "dog", silent=True)
     assert sites == [(spec.position[0], spec.position[1])]
-
-
-def test_driven_robot_never_moves_its_position_by_itself(setup) -> None:  # type: ignore[no-untyped-def]
-    """MissionRobot's kinematic patrol / return-to-base step is off for a driven robot: only
-    the driver's states move it."""
-    spec = next(r for r in setup.config.robots if r.robot_type == "uav")
-    robot = DrivenMissionRobot.adopt(setup.robot(spec), {"driver": "mavlink"})
-    robot.position = Position(x=500.0, y=500.0, z=0.0)
-    robot.edge_silent = lambda: True  # type: ignore[method-assign]
-    for _ in range(3):
-        robot._patrol_step()
-        time.sleep(0.05)
-    assert (robot.position.x, robot.position.y) == (500.0, 500.0)

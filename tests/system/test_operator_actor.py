@@ -1,4 +1,5 @@
-"""The operator actor over loopback Zenoh: scripted answers with delay, the absent operator."""
+"""The operator actor (in-memory bus, virtual time): scripted answers with delay, the absent
+operator."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from ltlswarm.protocols.schema import Message
 
 from helpers.cloud_helpers import Probe, Running, fast_clock, two_sessions
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.virtual_time, pytest.mark.timeout(60)]
 SCRIPT = {
     "low_confidence_detection": {"use_truth": True, "delay_s": 3.0},
     "scheme_confirmation": {"choice": "accept", "delay_s": 4.0},
@@ -74,8 +75,8 @@ class Requester(Actor):
 
 
 @pytest.fixture
-async def setup(request):
-    keys = KeySpace(f"op-{request.node.name[:40]}")
+async def setup():
+    keys = KeySpace("op-test")
     clock = fast_clock(10.0)
     async with two_sessions() as (first, second):
         running = Running()

@@ -1,4 +1,8 @@
-"""`ltlswarm operator --group G`: typed answers become OperatorResponses on loopback Zenoh."""
+"""`ltlswarm operator --group G`: typed answers become OperatorResponses on loopback Zenoh.
+
+The console's `main` opens its own Zenoh session from the command's settings, so its one
+end-to-end test runs on real loopback sessions (the point of the command); the parsing
+rules need no bus."""
 
 from __future__ import annotations
 
@@ -23,6 +27,7 @@ def _request(request_id: str, kind: str, subject: str = "f1") -> OperatorRequest
                            subject=subject, time=1.0, options=(), deadline=21.0)
 
 
+@pytest.mark.zenoh
 async def test_console_publishes_typed_answers():
     """Requests are printed, numbered; typed lines answer them; bad lines get a hint."""
     from ltlswarm.actors.runtime.bus import ZenohBus

@@ -1,28 +1,38 @@
-"""Reliable delivery over a real Zenoh session (loopback): link windows, restarts, rendezvous."""
+"""Reliable delivery: link windows, restarts, bad tags and acks, rendezvous, link faults.
+
+The courier works on any bus; these run on the in-memory one in virtual time (the retry
+and link timings are then exact, whatever the load); test_bus.py and test_actor.py cover
+the Zenoh adapter itself."""
 
 from __future__ import annotations
 
 import asyncio
 import sqlite3
-import time
 from typing import Any
 
 import pytest
 
-from ltlswarm.actors.edge import EdgeActor
 from ltlswarm.actors.runtime.actor import Actor, Envelope
-from ltlswarm.actors.runtime.bus import ZenohBus
-from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
+from ltlswarm.actors.runtime.bus_types import Bus
+from ltlswarm.actors.runtime.memory import MemoryBus
 from ltlswarm.actors.runtime.outbox import DeliverySettings
-from ltlswarm.actors.swarm_config import EdgeSpec, RobotSpec, SwarmConfig
+from ltlswarm.actors.runtime.timebase import monotonic, wall_time
+from ltlswarm.planners.cloud.base import CloudSettings
+from ltlswarm.planners.cloud.core import CloudCore, Tick
+from ltlswarm.planners.edge.base import EdgeSettings
+from ltlswarm.planners.edge.core import EdgeCore, StaleCheck
+from ltlswarm.planners.effects import Liveliness, Publish, Received
 from ltlswarm.protocols.clock import SimClock
 from ltlswarm.protocols.keys import KeySpace
 from ltlswarm.protocols.links import LinkModel, Outage
 from ltlswarm.protocols.messages import AdaptationEvent
+from ltlswarm.protocols.rendezvous import Contact, RendezvousPlan
+from ltlswarm.protocols.roster import EdgeSpec, RobotSpec, Roster
 from ltlswarm.protocols.schema import Message
-from ltlswarm.protocols.telemetry import Ping
+from ltlswarm.protocols.telemetry import Heartbeat, Ping, Position, RobotState
 
 KEYS = KeySpace("outboxtest")
+pytestmark = pytest.mark.virtual_time
 
 
 class Receiver(Actor):
@@ -53,9 +63,9 @@ class Sender(Actor):
 
 
 async def _until(check, timeout: float = 15.0) -> None:
-    deadline = time.monotonic() + timeout
+    deadline = monotonic() + timeout
     while not check():
-        if time.monotonic() > deadline:
+        if monotonic() > deadline:
             raise AssertionError("condition not reached in time")
         await asyncio.sleep(0.05)
 
@@ -79,16 +89,16 @@ def _settings(**extra) -> DeliverySettings:
 async def test_messages_sent_while_the_link_is_down_arrive_once_in_order(tmp_path) -> None:
     """Pings put during a link window are dropped by the link model, resent, and handled
     exactly once, in order, after the link returns; the counters say so."""
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    clock = SimClock(wall_start=wall_time(), speedup=1.0)
     links = LinkModel()
     settings = _settings(links=links)
-    async with await ZenohBus.open(loopback_peer()) as bus:
+    async with MemoryBus() as bus:
         rx, tx = Receiver(clock, settings), Sender(clock, settings)
         rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
         try:
             tx.ping(1)
             await _until(lambda: rx.got == [1])
-            now = clock.now(time.time())
+            now = clock.now(wall_time())
             links.add(Outage(frozenset({"tx"}), frozenset({"rx"}), now, now + 1.5))
             for nonce in (2, 3, 4):
                 tx.ping(nonce)
@@ -108,9 +118,9 @@ async def test_messages_sent_while_the_link_is_down_arrive_once_in_order(tmp_pat
 async def test_a_restarted_sender_resends_its_pending_outbox(tmp_path) -> None:
     """Pings to an absent receiver wait in tx's SQLite outbox; a new tx on the same store
     resends them at start and the receiver gets each once."""
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    clock = SimClock(wall_start=wall_time(), speedup=1.0)
     settings = _settings(store_dir=tmp_path)
-    async with await ZenohBus.open(loopback_peer()) as bus:
+    async with MemoryBus() as bus:
         tx = Sender(clock, settings)
         tx_task = await _start(tx, bus)
         for nonce in (7, 8, 9):
@@ -137,9 +147,9 @@ async def test_a_restarted_sender_resends_its_pending_outbox(tmp_path) -> None:
 
 async def test_a_bad_delivery_tag_is_rejected_and_the_actor_carries_on(tmp_path) -> None:
     """A sample whose attachment is not a DeliveryTag is rejected (counted), not handled."""
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    clock = SimClock(wall_start=wall_time(), speedup=1.0)
     settings = _settings()
-    async with await ZenohBus.open(loopback_peer()) as bus:
+    async with MemoryBus() as bus:
         rx, tx = Receiver(clock, settings), Sender(clock, settings)
         rx_task, tx_task = await _start(rx, bus), await _start(tx, bus)
         try:
@@ -159,9 +169,9 @@ async def test_garbage_and_foreign_acks_change_nothing(tmp_path) -> None:
     from ltlswarm.protocols.codec import encode
     from ltlswarm.protocols.delivery import DeliveryAck
 
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
+    clock = SimClock(wall_start=wall_time(), speedup=1.0)
     settings = _settings()
-    async with await ZenohBus.open(loopback_peer()) as bus:
+    async with MemoryBus() as bus:
         tx = Sender(clock, settings)
         tx_task = await _start(tx, bus)
         try:
@@ -182,155 +192,79 @@ async def test_garbage_and_foreign_acks_change_nothing(tmp_path) -> None:
             await _stop((tx, tx_task))
 
 
-def _record_events(events: list[tuple[str, str]]) -> Any:
-    """A stand-in for Actor.publish that keeps (kind, subject) of each AdaptationEvent."""
-
-    def publish(key: str, msg: Message) -> None:
-        if isinstance(msg, AdaptationEvent):
-            events.append((msg.kind, msg.subject))
-
-    return publish
+ROSTER = Roster(
+    deployment="outboxtest", cloud_id="cloud", edges=(EdgeSpec(edge_id="edge_g1", group="g1"),),
+    robots=(RobotSpec(robot_id="r1", robot_type="ugv", group="g1", position=(0.0, 0.0, 0.0),
+                      speed=5.0),),
+    state_hz=4.0, status_hz=1.0)
 
 
-def _edge_with_one_robot(clock: SimClock) -> tuple[EdgeActor, list[tuple[str, str]]]:
-    config = SwarmConfig(
-        deployment="outboxtest",
-        cloud_id="cloud",
-        edges=(EdgeSpec(edge_id="edge_g1", group="g1"),),
-        robots=(
-            RobotSpec(
-                robot_id="r1", robot_type="ugv", group="g1", position=(0.0, 0.0, 0.0), speed=5.0
-            ),
-        ),
-        state_hz=4.0,
-        status_hz=1.0,
-    )
-    edge = EdgeActor(config.edges[0], config=config, clock=clock)
-    events: list[tuple[str, str]] = []
-    edge.publish = _record_events(events)  # type: ignore[method-assign]
-    return edge, events
+def _events(effects: list[Any]) -> list[tuple[str, str]]:
+    """(kind, subject) of the AdaptationEvents among `effects`."""
+    return [(e.message.kind, e.message.subject) for e in effects
+            if isinstance(e, Publish) and isinstance(e.message, AdaptationEvent)]
 
 
-async def test_a_silent_member_is_unreachable_until_its_rendezvous_then_failed() -> None:
+def _edge_core(contact_grace_s: float = 60.0) -> EdgeCore:
+    from helpers.world_helpers import domain
+
+    settings = EdgeSettings(domain=domain(), generator=None, robot_types={"r1": "ugv"},
+                            stale_after_s=5.0, contact_grace_s=contact_grace_s)
+    return EdgeCore("edge_g1", "g1", ROSTER, settings, incarnation="t",
+                    contacts=RendezvousPlan())
+
+
+def _healthy_member(edge: EdgeCore) -> None:
+    """r1's token is present and one state sample arrived at t = 0."""
+    edge.handle(Liveliness(KEYS.alive("robot", "r1"), True), 0.0)
+    state = RobotState(robot_id="r1", group_id="g1", robot_type="ugv",
+                       position=Position(x=0.0, y=0.0), time=0.0)
+    edge.handle(Received(KEYS.robot_state("r1"), state), 0.0)
+    assert "r1" in edge.members.healthy
+
+
+def test_a_silent_member_is_unreachable_until_its_rendezvous_then_failed() -> None:
     """Token present, samples stopped: the edge plans a return-to-base contact and raises
     no robot_failure until that contact plus the grace has passed; then it does."""
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
-    edge, events = _edge_with_one_robot(clock)
-    edge.contact_grace_s = 0.0
-    edge.alive.add("r1")
-    edge.healthy.add("r1")
-    edge._last_sample["r1"] = time.monotonic() - 60.0  # samples stopped a while ago
-    await edge._evaluate("r1")
-    contact = edge.unreachable["r1"]
-    assert "r1" in edge.healthy and events == []
-    assert contact.place == (0.0, 0.0) and contact in edge.delivery.plan.contacts
-    edge.clock = SimClock(wall_start=time.time() - contact.time - 1.0, speedup=1.0)
-    await edge._evaluate("r1")
-    assert events == [("robot_failure", "r1")] and "r1" not in edge.healthy
+    edge = _edge_core(contact_grace_s=0.0)
+    _healthy_member(edge)
+    assert _events(edge.handle(StaleCheck(), 60.0)) == []  # samples stopped a while ago
+    contact = edge.planned_contacts["r1"]
+    assert "r1" in edge.members.healthy
+    assert contact.place == (0.0, 0.0) and contact in edge.contacts.contacts
+    effects = edge.handle(StaleCheck(), contact.time + 1.0)
+    assert _events(effects) == [("robot_failure", "r1")] and "r1" not in edge.members.healthy
 
 
-async def test_a_vanished_token_is_a_failure_at_once_even_while_unreachable() -> None:
+def test_a_vanished_token_is_a_failure_at_once_even_while_unreachable() -> None:
     """Liveliness lost (the process died) is a robot_failure at once, rendezvous or not."""
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
-    edge, events = _edge_with_one_robot(clock)
-    edge.alive.add("r1")
-    edge.healthy.add("r1")
-    edge._last_sample["r1"] = time.monotonic() - 60.0
-    await edge._evaluate("r1")
-    assert events == []
-    edge.alive.discard("r1")
-    await edge._evaluate("r1")
-    assert events == [("robot_failure", "r1")] and "r1" not in edge.unreachable
+    edge = _edge_core()
+    _healthy_member(edge)
+    assert _events(edge.handle(StaleCheck(), 60.0)) == []
+    effects = edge.handle(Liveliness(KEYS.alive("robot", "r1"), False), 61.0)
+    assert _events(effects) == [("robot_failure", "r1")] and "r1" not in edge.planned_contacts
 
 
-@pytest.mark.slow
-async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(
-    tmp_path, monkeypatch
-) -> None:
-    """g1's edge <-> robots link goes down as the first dispatch is sent, for 60 simulated s:
-    dispatches wait and go when it returns, each robot works its subtask once, Progress
-    reaches the edge, the task completes, and no robot is taken for failed."""
-    from ltlswarm.actors.mission_edge import MissionEdge
-    from ltlswarm.actors.mission_runtime import MissionSetup
-
-    from helpers.mission_helpers import (
-        AnsweringOperator,
-        ScriptedCloud,
-        feature,
-        run_mission,
-        small_scenario,
-    )
-
-    features = feature("f003", "trapped_person", 120, 180)
-    setup = MissionSetup.load(small_scenario(tmp_path, features), speedup=20.0)
-    setup.options["outbox_dir"] = str(tmp_path / "outbox")
-    cloud = ScriptedCloud(setup)
-    operator = AnsweringOperator(setup)
-    window: dict[str, float] = {}
-    robots: dict[str, Any] = {}
-    links: list[LinkModel] = []
-    members = frozenset(r.robot_id for r in setup.config.robots)
-    original = MissionEdge._send
-
-    def send_under_outage(edge: Any, decision: Any) -> None:
-        if "start" not in window and links:  # the first dispatch goes out into a dead link
-            now = edge.now()
-            window.update(start=now, end=now + 60.0)
-            links[0].add(Outage(frozenset({"edge_g1"}), members, now, now + 60.0))
-        original(edge, decision)
-
-    monkeypatch.setattr(MissionEdge, "_send", send_under_outage)
-
-    def until(run) -> bool:
-        links[:] = [run.links]
-        for spec in setup.config.robots:
-            if (actor := run.actor(spec.robot_id)) is not None:
-                robots[spec.robot_id] = actor
-        return cloud.states().get("f003") == "completed"
-
-    run = await run_mission(
-        setup, {"cloud": lambda: cloud, "operator": lambda: operator}, until, wall_limit=60.0
-    )
-    assert "start" in window, "nothing was dispatched"
-    assert cloud.states().get("f003") == "completed", [(s.state, s.detail) for s in cloud.statuses]
-    running = [s.time for s in cloud.statuses if s.task_id == "f003" and s.state == "running"]
-    assert running and running[0] >= window["start"]  # dispatched while the link was down
-    applied = [a for a in setup.world.applications() if a.feature_id == "f003"]
-    done = [(rid, sid) for rid, robot in robots.items() for sid in robot.completed]
-    assert done and len(done) == len(set(done)), done  # no robot ran a subtask twice
-    # one world action per executed subtask, no duplicate (a refused action may be retried)
-    worked = [a for a in applied if a.ok or a.pending or "has no effect on" in a.cause]
-    assert len(worked) == len(done), [(a.skill, a.robots, a.ok, a.cause) for a in applied]
-    assert not run.supervisor.failures
-    assert run.links.dropped > 0
-    failures = [e for e in cloud.events if e.kind == "robot_failure"]
-    assert not failures, failures
-    completed = [s for s in cloud.statuses if s.task_id == "f003" and s.state == "completed"]
-    assert len(completed) == 1 and completed[0].time >= window["end"] - 1.0
-
-
-async def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed() -> None:
+def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed() -> None:
     """The cloud keeps an edge whose heartbeat stopped (token present) alive while a planned
     contact is ahead; past the contact's end plus the grace it is lost (edge_failure)."""
-    from ltlswarm.actors.cloud import CloudActor
-    from ltlswarm.protocols.rendezvous import Contact
+    from helpers.world_helpers import domain
 
-    clock = SimClock(wall_start=time.time(), speedup=1.0)
-    edge, _ = _edge_with_one_robot(clock)
-    cloud = CloudActor("cloud", config=edge.config, clock=clock)
-    events: list[tuple[str, str]] = []
-    cloud.publish = _record_events(events)  # type: ignore[method-assign]
-    cloud.delivery.plan.add(Contact(40.0, frozenset({"cloud", "edge_g1"}), duration=10.0))
-    cloud._roles["edge_g1"] = "edge"
-    cloud._tokens.add("edge_g1")
-    cloud.alive["edge_g1"] = "edge"
-    cloud._last_beat["edge_g1"] = time.monotonic() - 60.0
-    await cloud._evaluate("edge_g1")
-    assert "edge_g1" in cloud.alive and events == []
-    assert cloud.unreachable["edge_g1"] == 40.0 + 10.0 + cloud.contact_grace_s
-    cloud.clock = SimClock(wall_start=time.time() - 81.0, speedup=1.0)
-    await cloud._evaluate("edge_g1")
-    assert events == [("edge_failure", "edge_g1")] and "edge_g1" not in cloud.alive
+    contacts = RendezvousPlan()
+    contacts.add(Contact(40.0, frozenset({"cloud", "edge_g1"}), duration=10.0))
+    cloud = CloudCore(ROSTER, CloudSettings(domain=domain(), heartbeat_stale_s=3.0,
+                                            contact_grace_s=30.0),
+                      incarnation="t", contacts=contacts)
+    cloud.handle(Liveliness(KEYS.alive("edge", "edge_g1"), True), 0.0)
+    beat = Heartbeat(actor_id="edge_g1", role="edge", time=0.0, seq=1)
+    cloud.handle(Received(KEYS.heartbeat("edge", "edge_g1"), beat), 0.0)
+    assert "edge_g1" in cloud.members.healthy
+    assert _events(cloud.handle(Tick(), 10.0)) == []  # silent: the contact at 40 s is ahead
+    assert cloud.expected_by["edge_g1"] == 40.0 + 10.0 + 30.0
+    assert _events(cloud.handle(Tick(), 60.0)) == []
+    assert "edge_g1" in cloud.members.healthy
+    assert _events(cloud.handle(Tick(), 81.0)) == [("edge_failure", "edge_g1")]
+    assert "edge_g1" not in cloud.members.healthy
 
 
 def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
@@ -338,8 +272,7 @@ def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
     group, peer or field, or an empty window, is refused naming it."""
     from ltlswarm.actors.deploy.faults import link_outage
 
-    edge, _ = _edge_with_one_robot(SimClock(wall_start=time.time()))
-    config = edge.config
+    config = ROSTER
     robots = link_outage(
         {"group": "g1", "from_s": 10, "to_s": 50, "base_range_m": 30}, config, "link_down[0]"
     )
@@ -371,33 +304,6 @@ def test_link_down_faults_are_parsed_and_bad_ones_named() -> None:
     for spec, words in bad:
         with pytest.raises(ValueError, match=words):
             link_outage(spec, config, "link_down[9]")
-
-
-def test_an_idle_robot_that_lost_its_edge_goes_back_to_base_instead_of_patrolling() -> None:
-    """Edge heartbeat silent: the idle robot heads for its start position (the rendezvous)
-    and stops there; heard again, it patrols on."""
-    from ltlswarm.actors.mission_robot import MissionRobot
-
-    clock = SimClock(wall_start=time.time(), speedup=20.0)
-    edge, _ = _edge_with_one_robot(clock)
-    spec = edge.config.robots[0]
-    robot = MissionRobot(
-        spec, config=edge.config, clock=clock, patrol=((300.0, 0.0), (300.0, 300.0))
-    )
-    robot.position = type(robot.position)(x=200.0, y=0.0)
-    robot._edge_heard = time.monotonic() - 10.0  # no heartbeat for 10 s
-    assert robot.edge_silent()
-    robot._patrol_step()  # starts the step clock
-    time.sleep(0.05)
-    robot._patrol_step()
-    assert 0.0 <= robot.position.x < 200.0 and robot.position.y == 0.0  # towards (0, 0)
-    robot.position = type(robot.position)(x=0.5, y=0.0)
-    robot._patrol_step()
-    assert robot.mode == "idle"  # at the base: waits there
-    robot._edge_heard = time.monotonic()
-    time.sleep(0.05)
-    robot._patrol_step()
-    assert robot.position.x > 0.5 and robot.mode == "moving"  # heard again: patrols on
 
 
 def test_delivery_totals_sum_counters_and_take_the_longest_latency() -> None:

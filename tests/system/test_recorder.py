@@ -1,4 +1,4 @@
-"""The recorder actor builds the report from traffic only (loopback Zenoh sessions)."""
+"""The recorder actor builds the report from traffic only (in-memory bus, virtual time)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from ltlswarm.actors.mission_cloud import CloudSettings, MissionCloud
+from ltlswarm.actors.cloud.actor import CloudActor
 from ltlswarm.actors.operator.actor import OperatorActor
 from ltlswarm.actors.recorder.actor import RecorderActor
 from ltlswarm.actors.runtime.actor import Actor
@@ -27,9 +27,16 @@ from ltlswarm.protocols.mission import MissionStatus, ModuleTiming
 from ltlswarm.protocols.operator_script import ScriptedOperator
 from ltlswarm.protocols.telemetry import RobotState
 
-from helpers.cloud_helpers import Probe, Running, fast_clock, small_swarm, two_sessions
+from helpers.cloud_helpers import (
+    Probe,
+    Running,
+    cloud_settings,
+    fast_clock,
+    small_swarm,
+    two_sessions,
+)
 
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.virtual_time, pytest.mark.timeout(60)]
 
 
 class Talker(Actor):
@@ -137,16 +144,16 @@ async def test_report_from_scripted_traffic(tmp_path):
 
 async def test_report_of_a_cloud_run_matches_the_cloud(tmp_path):
     """Cloud + operator + recorder: the report shows what the cloud did, read off the wire."""
-    config = small_swarm("rec-cloud")
-    keys, clock = config.keys, fast_clock(10.0)
+    roster = small_swarm("rec-cloud")
+    keys, clock = roster.keys, fast_clock(roster.speedup)
     async with two_sessions() as (first, second):
         running = Running()
         recorder = running.start(RecorderActor(keys=keys, clock=clock), second)
         script = ScriptedOperator.from_config({"new_task_type": {"delay_s": 1.0}})
         running.start(OperatorActor(keys=keys, clock=clock, script=script), second)
-        cloud = running.start(MissionCloud("cloud", config=config, clock=clock, settings=(
-            CloudSettings(store_path=tmp_path / "cloud.sqlite", batch_window_s=1.0,
-                          allocation_budget_s=0.1))), first)
+        settings = cloud_settings(roster, batch_window_s=1.0, allocation_budget_s=0.1)
+        cloud = running.start(CloudActor(roster, settings, store_path=tmp_path / "cloud.sqlite",
+                                         clock=clock), first)
         probe = running.start(Probe(keys, clock), second)
         await _until(lambda: {"cloud", "operator", "probe"} <= set(recorder.seen_alive))
         await asyncio.sleep(0.3)
@@ -154,18 +161,15 @@ async def test_report_of_a_cloud_run_matches_the_cloud(tmp_path):
         probe.task("T2", "poisoned_person", 3.0, 2.0, "g1_uav0")
         await _until(lambda: len(recorder._group_of) == 2)
         for task_id in ("T1", "T2"):
-            probe.status(task_id, cloud.tasks[task_id].group, "completed")
+            probe.status(task_id, cloud.core.tasks[task_id].group, "completed")
         await _until(lambda: len(recorder.completed) == 2)
         await asyncio.sleep(0.3)
         data = await recorder.finish(None)
         await running.stop_all()
     assert {t.task_id: (t.status, t.group) for t in data.tasks} == {
-        t: ("completed", cloud.tasks[t].group) for t in ("T1", "T2")}
+        t: ("completed", cloud.core.tasks[t].group) for t in ("T1", "T2")}
     modules = {m: len(v) for m, v in data.module_durations.items()}
-    published = {}
-    for timing in cloud.timings:
-        published[timing.module] = published.get(timing.module, 0) + 1
-    assert modules == published
+    assert modules == cloud.core.module_counts  # every invocation the cloud timed
     assert [p[2] for p in data.automata["m1"]][-1] == "satisfied"
     assert sorted(o["by"] for o in data.operator) == ["operator", "operator"]
     assert {e["kind"] for e in data.events} == {"new_task_type"}

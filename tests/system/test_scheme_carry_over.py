@@ -83,6 +83,7 @@ def test_each_scheme_of_a_batch_is_judged_on_its_own() -> None:
     assert dropped == ["i", "b.i"] and len(kept) == 6
 
 
+@pytest.mark.virtual_time
 async def test_regenerated_scheme_does_not_inspect_again(tmp_path) -> None:
     """A gas flame is inspected while its searches fail; water then turns up, the schemes
     are regenerated, and the new scheme goes on from the inspection already done."""
@@ -93,7 +94,7 @@ async def test_regenerated_scheme_does_not_inspect_again(tmp_path) -> None:
 
     path = small_scenario(tmp_path, feature("f003", "alkane_gas_flame", 300, 300))
     async with edge_rig(path, policy=searches_fail, delay=0.3) as rig:
-        edge = rig.edge
+        edge = rig.core
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
 
         def inspected() -> bool:
@@ -103,10 +104,10 @@ async def test_regenerated_scheme_does_not_inspect_again(tmp_path) -> None:
                 for sid, (skill, _, _) in task.steps.items()
             )
 
-        await rig.until(inspected, wall=20.0)
+        await rig.until(inspected, within=20.0)
         rounds = edge.tasks["f003"].generation_round
         rig.see("g1_uav1", "f010", "water", 310, 300)
-        await rig.until(lambda: edge.tasks["f003"].generation_round > rounds, wall=20.0)
+        await rig.until(lambda: edge.tasks["f003"].generation_round > rounds, within=20.0)
         task = edge.tasks["f003"]
         await rig.until(lambda: any(f"r{task.generation_round}" in s for s in task.steps), 20.0)
         newest = [s for s in task.steps if f"r{task.generation_round}." in s]

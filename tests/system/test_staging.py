@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import pytest
 
+from ltlswarm.actors.deploy.builder import MissionSetup
+from ltlswarm.actors.deploy.parts import edge_actor
 from ltlswarm.planners.edge.schemes import acting_steps
+from ltlswarm.protocols.rendezvous import RendezvousPlan
 
 from helpers.edge_rig import edge_rig
 from helpers.mission_helpers import feature, small_scenario
@@ -39,7 +42,7 @@ def test_predecessors_outside_the_list_do_not_hold_a_step() -> None:
                         OBSERVING) == ("f",)
 
 
-@pytest.mark.slow
+@pytest.mark.virtual_time
 async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(tmp_path):
     """f003 waits for f001 (S1: rescue first). Seen first, f003 is generated and inspected
     at once, reports no `running` and finishes no acting step until f001 is completed;
@@ -52,16 +55,16 @@ async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(t
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
 
         def done_of(task: str) -> set[str]:
-            return {sid for sid, state in rig.edge.dispatcher.state.items()
+            return {sid for sid, state in rig.core.dispatcher.state.items()
                     if state == "done" and sid.startswith(task + ".")}
 
-        await rig.until(lambda: any(".step_1" in s for s in done_of("f003")), wall=15.0)
-        skills = {rig.edge.dispatcher.subtasks[s].skill for s in done_of("f003")}
+        await rig.until(lambda: any(".step_1" in s for s in done_of("f003")), within=15.0)
+        skills = {rig.core.dispatcher.subtasks[s].skill for s in done_of("f003")}
         assert skills <= set(rig.setup.domain.preparatory_skills), skills
-        assert rig.edge.dispatcher.held, "the acting steps are held"
+        assert rig.core.dispatcher.held, "the acting steps are held"
         assert "running" not in [s.state for s in rig.cloud.statuses if s.task_id == "f003"]
         rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
-        await rig.until(lambda: rig.cloud.states().get("f003") == "completed", wall=30.0)
+        await rig.until(lambda: rig.cloud.states().get("f003") == "completed", within=30.0)
         order = [(s.task_id, s.state) for s in rig.cloud.statuses]
         assert order.index(("f001", "completed")) < order.index(("f003", "running"))
         (running,) = [s for s in rig.cloud.statuses if (s.task_id, s.state) == ("f003", "running")]
@@ -72,12 +75,10 @@ async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(t
 def test_the_dispatch_objective_and_aging_come_from_the_run_table(tmp_path) -> None:
     """`[run] dispatch_objective` / `dispatch_aging_s` reach the dispatcher; a bad
     objective is refused when the edge is built, naming the setting."""
-    from ltlswarm.actors.mission_runtime import MissionSetup
-
     def edge_of(run: str):
         path = small_scenario(tmp_path, feature("f001", "water", 10, 10), extra=run)
         setup = MissionSetup.load(path)
-        return setup.edge(setup.config.edges[0])
+        return edge_actor(setup, setup.roster.edges[0], RendezvousPlan()).core
 
     default = edge_of("")
     assert not default.dispatcher.options.weighted_ends_first

@@ -154,7 +154,7 @@ def _one_run(
 def _scenario_seed(difficulty: str) -> int:
     import tomllib
 
-    from ltlswarm.actors.mission_runtime import SCENARIOS
+    from ltlswarm.actors.deploy.builder import SCENARIOS
 
     with open(SCENARIOS / f"plant_{difficulty}.toml", "rb") as handle:
         return int(tomllib.load(handle)["scenario"]["seed"])

@@ -1,0 +1,331 @@
+"""The cloud's decisions alone: `CloudCore.handle(event, now)` fed synthetic inputs, its jobs
+run inline (`helpers.core_driver`), its effects checked — plans sent to the edges, task
+statuses, mission verdicts, adaptation events and repository writes. No bus, no loop, no
+clock: what the cloud decides does not depend on how fast anything runs."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from ltlswarm.planners.cloud.base import Persist
+from ltlswarm.planners.cloud.core import CloudCore, Tick
+from ltlswarm.planners.cloud.lifecycle import EvacuateIfLost, Recheck
+from ltlswarm.planners.cloud.restore import Restored
+from ltlswarm.planners.cloud.state import plan_tasks
+from ltlswarm.planners.effects import Later, Liveliness, Received, Send
+from ltlswarm.protocols.messages import (
+    AdaptationEvent,
+    GroupPlan,
+    OperatorRequest,
+    OperatorResponse,
+    Position,
+    TaskInstance,
+)
+from ltlswarm.protocols.mission import MissionStatus, TaskStatus
+from ltlswarm.protocols.records import MissionRecord, TaskRecord
+from ltlswarm.protocols.roster import Roster
+from ltlswarm.protocols.telemetry import Heartbeat
+
+from helpers.cloud_helpers import cloud_settings, small_swarm
+from helpers.core_driver import CoreDriver
+
+ROSTER = small_swarm("core")
+KEYS = ROSTER.keys
+WINDOW = 2.0  # batch window, simulated seconds
+
+
+def cloud(incarnation: str = "a", **options: Any) -> CoreDriver:
+    """A fresh cloud core (an empty repository given back at start) under a driver."""
+    settings = cloud_settings(ROSTER, **{
+        "batch_window_s": WINDOW, "allocation_budget_s": 0.1, "escalation_budget_s": 0.05,
+        "ask_operator_new_types": False, "edge_grace_s": 10.0, **options})
+    driver = CoreDriver(CloudCore(ROSTER, settings, incarnation=incarnation,
+                                  stopwatch=lambda: 0.0))
+    driver.feed(Restored())
+    return driver
+
+
+def found(driver: CoreDriver, task_id: str, task_type: str, x: float, y: float = 5.0,
+          robot: str = "g1_uav0") -> list:
+    """An edge reports a confirmed task."""
+    return driver.feed(Received(KEYS.tasks(), TaskInstance(
+        task_id=task_id, task_type=task_type, category="other", site="plant",
+        position=Position(x=x, y=y), proposition="t", detected_by=robot,
+        detected_at=driver.now)))
+
+
+def status(driver: CoreDriver, task_id: str, state: str, group: str | None = None,
+           **fields: Any) -> list:
+    """The task's edge (by default the group holding it) reports a state."""
+    group = group or driver.core.tasks[task_id].group
+    return driver.feed(Received(KEYS.task_status(group), TaskStatus(
+        task_id=task_id, group_id=group, state=state,  # type: ignore[arg-type]
+        time=driver.now, **fields)))
+
+
+def edge_alive(driver: CoreDriver, group: str, alive: bool = True) -> list:
+    """The group's edge token appears (with a heartbeat) or vanishes."""
+    edge = ROSTER.edge_of(group)
+    assert edge is not None
+    effects = driver.feed(Liveliness(KEYS.alive("edge", edge), alive))
+    if alive:
+        effects += driver.feed(Received(KEYS.heartbeat("edge", edge), Heartbeat(
+            actor_id=edge, role="edge", time=driver.now)))
+    return effects
+
+
+def batch(driver: CoreDriver) -> list:
+    """Ticks until the batch window is over: the waiting tasks are allocated."""
+    return driver.feed(Tick()) + driver.advance(WINDOW, then=Tick())
+
+
+def three_tasks(driver: CoreDriver) -> list:
+    """A rescue, a gas flame and a liquid flame near g1, allocated as one batch."""
+    found(driver, "T-tp", "trapped_person", 10.0)
+    found(driver, "T-af", "alkane_gas_flame", 20.0)
+    found(driver, "T-lf", "high_temp_liquid_flame", 30.0)
+    return batch(driver)
+
+
+def latest_plans(driver: CoreDriver) -> dict[str, GroupPlan]:
+    """Each group's newest plan sent so far."""
+    latest: dict[str, GroupPlan] = {}
+    for plan in driver.sent(GroupPlan):
+        if plan.revision >= latest.get(plan.group_id, plan).revision:
+            latest[plan.group_id] = plan
+    return latest
+
+
+def planned(driver: CoreDriver) -> dict[str, tuple[str, Any]]:
+    """task id -> (group, PlannedTask) in every group's newest plan."""
+    return {t.task_id: (g, t) for g, p in latest_plans(driver).items() for t in p.tasks}
+
+
+def events(driver: CoreDriver, kind: str, effects: list | None = None) -> list[AdaptationEvent]:
+    return driver.sent(AdaptationEvent, effects, lambda e: e.kind == kind)
+
+
+def test_a_batch_of_three_tasks_becomes_one_mission_with_plans_for_the_edges():
+    """After the batch window 3 tasks form mission m1; each edge gets its plan with S1's `after`."""
+    driver = cloud()
+    found(driver, "T-tp", "trapped_person", 10.0)
+    found(driver, "T-af", "alkane_gas_flame", 20.0)
+    found(driver, "T-lf", "high_temp_liquid_flame", 30.0)
+    early = driver.feed(Tick()) + driver.advance(WINDOW / 2, then=Tick())
+    assert not driver.sent(GroupPlan, early)  # the window is not over
+    effects = driver.advance(WINDOW / 2, then=Tick())
+    plans = driver.sent(GroupPlan, effects)
+    assert plans and all(p.revision == 1 and p.mission_id == "m1" for p in plans)
+    sends = [e for e in effects if isinstance(e, Send) and isinstance(e.message, GroupPlan)]
+    assert all(e.to == ROSTER.edge_of(e.message.group_id) for e in sends)
+    assert all(e.key == KEYS.group_plan(e.message.group_id) for e in sends)
+    tasks = planned(driver)
+    assert {t: set(p.after) for t, (_, p) in tasks.items()} == {
+        "T-tp": set(), "T-af": {"T-tp"}, "T-lf": {"T-tp", "T-af"}}
+    assert {t: p.proposition for t, (_, p) in tasks.items()} == {
+        "T-tp": "tp_1", "T-af": "af_1", "T-lf": "htlf_1"}
+    (verdict,) = driver.sent(MissionStatus, effects)
+    assert (verdict.mission_id, verdict.status) == ("m1", "pending") and verdict.distance > 0
+    assert len(events(driver, "new_task_type")) == 3
+    written = [p for p in driver.of(Persist, effects) if p.trigger == "new_task_type"]
+    assert {r.task_id: r.state for p in written for r in p.tasks} == {
+        "T-tp": "allocated", "T-af": "allocated", "T-lf": "allocated"}
+    assert [m.mission_id for p in written for m, _ in p.missions] == ["m1"]
+
+
+def test_completions_in_order_drive_the_mission_to_satisfied():
+    """Completions in order grow the trace and shrink the distance until m1 is satisfied."""
+    driver = cloud()
+    three_tasks(driver)
+    verdicts = []
+    for task_id in ("T-tp", "T-af", "T-lf"):
+        effects = status(driver, task_id, "completed")
+        (verdict,) = driver.sent(MissionStatus, effects)
+        verdicts.append(verdict)
+        assert not driver.sent(GroupPlan, effects)
+        (record,) = [m for p in driver.of(Persist, effects) for m, _ in p.missions]
+        assert record.completed_tasks == verdict.trace
+    assert [v.trace for v in verdicts] == [
+        ("tp_1",), ("tp_1", "af_1"), ("tp_1", "af_1", "htlf_1")]
+    distances = [v.distance for v in verdicts]
+    assert distances == sorted(distances, reverse=True) and distances[-1] == 0.0
+    assert verdicts[-1].status == "satisfied"
+    assert not events(driver, "ltl_violation")
+    assert driver.core.tasks["T-lf"].state == "completed"
+
+
+def test_a_completion_that_violates_its_mission_is_withdrawn():
+    """A flame completed before its rescue violates m1: ltl_violation, cancelled, off the plan."""
+    driver = cloud()
+    three_tasks(driver)
+    group = driver.core.tasks["T-af"].group
+    effects = status(driver, "T-af", "completed")
+    (verdict,) = driver.sent(MissionStatus, effects)
+    assert verdict.status == "violated" and "T-af" in verdict.detail
+    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["m1"]
+    (cancel,) = driver.sent(TaskStatus, effects)
+    assert (cancel.task_id, cancel.state, cancel.group_id) == ("T-af", "cancelled", group)
+    assert "ltl_violation" in cancel.detail
+    assert "T-af" not in planned(driver)
+
+
+@pytest.mark.parametrize("overtaken", [False, True], ids=["withdrawn", "overtaken"])
+def test_an_early_start_is_withdrawn_after_the_grace_unless_its_predecessor_completes(
+    overtaken,
+):
+    """An early start is withdrawn when the grace ends, unless its rescue completes meanwhile."""
+    driver = cloud()
+    three_tasks(driver)
+    group = driver.core.tasks["T-af"].group
+    effects = status(driver, "T-af", "running")
+    grace = driver.core.settings.precedence_grace_s
+    assert driver.of(Later, effects) == [Later(grace, Recheck("T-af"))]
+    assert not driver.sent(TaskStatus, effects) and not events(driver, "ltl_violation")
+    if overtaken:
+        status(driver, "T-tp", "completed")
+    effects = driver.advance(grace)
+    if overtaken:
+        assert driver.core.tasks["T-af"].state == "executing"
+        assert not events(driver, "ltl_violation") and not driver.sent(TaskStatus, effects)
+        verdict = driver.sent(MissionStatus, status(driver, "T-af", "completed"))[0]
+        assert verdict.trace == ("tp_1", "af_1") and verdict.status == "pending"
+        return
+    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["T-af"]
+    (cancel,) = driver.sent(TaskStatus, effects)
+    assert (cancel.task_id, cancel.state, cancel.group_id) == ("T-af", "cancelled", group)
+    assert "T-af" not in planned(driver)
+    assert driver.sent(GroupPlan, effects)  # its group's (and its waiters') new revisions
+    assert not driver.sent(MissionStatus, where=lambda m: m.status == "violated")
+
+
+def test_escalation_moves_the_task_to_the_other_group_then_fails_it():
+    """An escalated rescue moves to the other group; escalated again it fails, freeing waiters."""
+    driver = cloud()
+    three_tasks(driver)
+    holder = driver.core.tasks["T-tp"].group
+    other = "g2" if holder == "g1" else "g1"
+    effects = status(driver, "T-tp", "escalated", missing_skills=("rescue",),
+                     detail="dog died")
+    assert planned(driver)["T-tp"][0] == other
+    assert {p.group_id for p in driver.sent(GroupPlan, effects)} == {holder, other}
+    moves = [data for p in driver.of(Persist, effects) for _, kind, _, data in p.events
+             if kind == "escalation"]
+    assert moves == [{"task": "T-tp", "from": holder, "to": other}]
+    assert driver.core.tasks["T-tp"].tried == (holder,)
+    effects = status(driver, "T-tp", "escalated", missing_skills=("rescue",))
+    (failed,) = driver.sent(TaskStatus, effects)
+    assert failed.state == "failed" and "no other live group" in failed.detail
+    assert "T-tp" not in planned(driver)
+    assert planned(driver)["T-af"][1].after == () and planned(driver)["T-lf"][1].after == (
+        "T-af",)
+    (revised,) = driver.sent(MissionStatus, effects)
+    assert revised.status == "pending" and "mission revised" in revised.detail
+
+
+@pytest.mark.parametrize("comes_back", [False, True], ids=["gone", "back_in_grace"])
+def test_a_lost_edge_has_its_tasks_moved_after_the_grace(comes_back):
+    """A vanished edge's tasks move to the other group when the grace ends, unless it is back."""
+    driver = cloud()
+    edge_alive(driver, "g1")
+    edge_alive(driver, "g2")
+    for k in range(3):  # near g1's base
+        found(driver, f"T{k}", "damaged_tank", 1.0 + k, 1.0)
+    batch(driver)
+    on_g1 = sorted(t for t, (g, _) in planned(driver).items() if g == "g1")
+    assert on_g1
+    effects = edge_alive(driver, "g1", alive=False)
+    assert [e.subject for e in events(driver, "edge_failure", effects)] == ["edge-g1"]
+    assert driver.timers == [(driver.now + 10.0, EvacuateIfLost("edge-g1", "g1"))]
+    if comes_back:
+        driver.advance(5.0)
+        effects = edge_alive(driver, "g1")
+        assert [e.subject for e in events(driver, "edge_recovered", effects)] == ["edge-g1"]
+    effects = driver.advance(10.0)
+    if comes_back:
+        assert not driver.sent(GroupPlan, effects)
+        assert sorted(t for t, (g, _) in planned(driver).items() if g == "g1") == on_g1
+        assert all(driver.core.tasks[t].tried == () for t in on_g1)
+        return
+    assert latest_plans(driver)["g1"].tasks == ()
+    assert {t for t, (g, _) in planned(driver).items() if g == "g2"} == {"T0", "T1", "T2"}
+    assert all(driver.core.tasks[t].tried == ("g1",) for t in on_g1)
+
+
+class Repository:
+    """What the shell's store keeps of the Persist effects (tasks, missions, meta)."""
+
+    def __init__(self) -> None:
+        self.tasks: dict[str, TaskRecord] = {}
+        self.missions: dict[str, tuple[MissionRecord, dict[str, Any]]] = {}
+        self.meta: dict[str, Any] = {}
+
+    def write(self, driver: CoreDriver) -> Repository:
+        for persist in driver.of(Persist):
+            self.tasks.update({r.task_id: r for r in persist.tasks})
+            self.missions.update({m.mission_id: (m, meta) for m, meta in persist.missions})
+            self.meta.update(dict(persist.meta))
+        return self
+
+    def restored(self, roster: Roster) -> Restored:
+        """The repository as a starting cloud reads it."""
+        return Restored(
+            tasks=tuple(self.tasks.values()), missions=tuple(self.missions.values()),
+            known_types=self.meta.get("known_types", {}),
+            mission_seq=self.meta.get("mission_seq", 0),
+            revisions={g: self.meta.get(f"plan_revision:{g}", 0) for g in roster.groups})
+
+
+def restarted(driver: CoreDriver, **options: Any) -> CoreDriver:
+    """A new cloud core that takes back what `driver`'s core wrote."""
+    again = CoreDriver(cloud("b", **options).core, now=driver.now)
+    again.feed(Repository().write(driver).restored(ROSTER))
+    return again
+
+
+def test_a_restarted_cloud_takes_back_its_tasks_and_missions_and_plans_again():
+    """A restarted cloud has its tasks, missions and numbering back and sends every plan again."""
+    first = cloud()
+    three_tasks(first)
+    status(first, "T-tp", "completed")
+    before = latest_plans(first)
+    again = restarted(first)
+    core = again.core
+    assert {t: (c.state, c.group, c.after) for t, c in core.tasks.items()} == {
+        t: (c.state, c.group, c.after) for t, c in first.core.tasks.items()}
+    assert core.missions["m1"].state == first.core.missions["m1"].state
+    assert core.missions["m1"].trace == ["tp_1"]
+    assert set(core.known_types) == {"tp", "af", "htlf"}
+    resent = latest_plans(again)
+    assert set(resent) == set(before)
+    for group, plan in resent.items():
+        assert plan.revision == before[group].revision + 1
+        assert plan.tasks == plan_tasks(first.core.tasks.values(), group)  # as it stood
+    verdict = again.sent(MissionStatus, status(again, "T-af", "completed"))[0]
+    assert verdict.trace == ("tp_1", "af_1")
+    found(again, "T-af2", "alkane_gas_flame", 40.0)
+    effects = batch(again)
+    assert planned(again)["T-af2"][1].proposition == "af_2"
+    assert [s.mission_id for s in again.sent(MissionStatus, effects)] == ["m2"]
+    assert [e.subject for e in events(again, "new_task_instance")] == ["T-af2"]
+
+
+def test_a_type_waiting_for_the_operator_is_asked_again_after_a_restart():
+    """A type awaiting the operator's verdict is asked about again after a restart, then planned."""
+    asking = {"ask_operator_new_types": True, "operator_timeouts": {"new_task_type": 60.0}}
+    first = cloud(**asking)
+    found(first, "T-tank", "damaged_tank", 110.0, robot="g2_uav0")
+    batch(first)
+    (asked,) = first.sent(OperatorRequest)
+    assert (asked.kind, asked.group_id) == ("new_task_type", "g2") and not planned(first)
+    again = restarted(first, **asking)
+    assert again.core.tasks["T-tank"].held
+    (asked_again,) = again.sent(OperatorRequest)
+    assert "restart" in asked_again.prompt and asked_again.request_id != asked.request_id
+    again.feed(Received(KEYS.operator_responses("g2"), OperatorResponse(
+        request_id=asked_again.request_id, operator_id="op", decision="accept",
+        time=again.now)))
+    batch(again)
+    assert "T-tank" in planned(again) and again.core.known_types == {
+        "tank": "equipment_protection"}
