@@ -129,6 +129,10 @@ class Core:
         self._jobs: dict[int, tuple[Process, str]] = {}
         self._waits: dict[Hashable, list[tuple[Process, str]]] = {}
 
+    def handle(self, event: Any, now: float) -> list[Effect]:
+        """Take one input at simulated time `now`; return what to do, in order."""
+        raise NotImplementedError
+
     # effects
     def emit(self, effect: Effect) -> None:
         """Queue one effect for the shell."""

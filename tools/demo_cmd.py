@@ -132,7 +132,7 @@ async def main(
         stop.set()
         if fault_task is not None:
             await fault_task
-        world = run.actor("world")
+        world: Any = run.actor("world")
         snapshot = world.snapshot() if world is not None else setup.world.snapshot()
         summary = await finish_report(run, observer, out, snapshot)
     finally:

@@ -282,7 +282,7 @@ class Store:
 
     def tasks(self, state: str | None = None, group: str | None = None) -> list[TaskRecord]:
         """Tasks, optionally of one state and/or group, by creation time."""
-        sql, params = "SELECT * FROM tasks WHERE 1=1", []
+        sql, params = "SELECT * FROM tasks WHERE 1=1", list[Any]()
         if state is not None:
             wanted = checked_choice(state, TASK_STATES, "state")
             sql, params = sql + " AND state = ?", [*params, wanted]
@@ -332,7 +332,7 @@ class Store:
         self, since: int = 0, kind: str | None = None, limit: int | None = None
     ) -> list[EventRecord]:
         """Events with sequence number > `since`, oldest first."""
-        sql, params = "SELECT * FROM events WHERE seq > ?", [since]
+        sql, params = "SELECT * FROM events WHERE seq > ?", list[Any]([since])
         if kind is not None:
             sql, params = sql + " AND kind = ?", [*params, kind]
         sql += " ORDER BY seq"

@@ -91,6 +91,11 @@ class ZenohBus:
         await self.close()
 
     @property
+    def session(self) -> zenoh.Session:
+        """The raw session (for `bench bus`'s plain zenoh-python baseline only)."""
+        return self._session
+
+    @property
     def closed(self) -> bool:
         """True once close() ran."""
         return self._closed

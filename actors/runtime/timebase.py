@@ -86,7 +86,7 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
         super().__init__(real)
         self._now = 0.0
         self.threads_running = 0  # executor jobs submitted and not yet finished
-        self._selector = _LockstepSelector(self, real)  # type: ignore[assignment]
+        self._selector = _LockstepSelector(self, real)
 
     def time(self) -> float:
         return self._now

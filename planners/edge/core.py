@@ -13,7 +13,7 @@ the dispatcher takes one update at a time (`assignment.DISPATCHER`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -137,7 +137,7 @@ class EdgeCore(EdgeBase):
                      contact_at=round(contact.time, 1), place=contact.place)
         return now <= contact.time + self.settings.contact_grace_s
 
-    def _members_changed(self, changes: list[MemberChange | None]) -> None:
+    def _members_changed(self, changes: Sequence[MemberChange | None]) -> None:
         for change in changes:
             if change is None:
                 continue

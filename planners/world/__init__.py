@@ -45,7 +45,7 @@ def to_observation(detection: Detection) -> Observation:
         observation_id=f"{detection.robot_id}:{detection.feature_id}:{detection.time:.1f}",
         robot_id=detection.robot_id,
         feature_type=detection.type_guess,
-        kind=detection.kind_guess,
+        kind=detection.kind_guess,  # type: ignore[arg-type]  # the domain's kinds
         position=Position(x=float(x), y=float(y)),
         time=detection.time,
         confidence=detection.confidence,

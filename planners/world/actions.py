@@ -104,11 +104,12 @@ class WorldActions:
             return fail(problem)
         if feature.kind == "resource":
             return self._apply_to_resource(skill, feature, robots, now)
-        instance = None
+        instance: Feature | None = None
         if resource:
-            instance = self._resource_instance(resource, feature, resource_id, now)
-            if isinstance(instance, str):
-                return fail(instance)
+            found = self._resource_instance(resource, feature, resource_id, now)
+            if isinstance(found, str):
+                return fail(found)
+            instance = found
         team, waiting = self._join(skill, resource, feature, robots, now)
         if waiting:
             return fail(waiting, pending=True)

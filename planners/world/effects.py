@@ -198,7 +198,7 @@ def _rule(spec: Any, skills: Sequence[str], resources: Sequence[str], where: str
     if extra:
         raise EffectRulesError(f"{where}: unknown fields {sorted(extra)}")
     skill = spec.get("skill")
-    if skill not in skills:
+    if not isinstance(skill, str) or skill not in skills:
         raise EffectRulesError(f"{where}: skill {skill!r} is not a skill of the domain")
     resource = spec.get("resource", "")
     if resource != "" and resource not in resources:

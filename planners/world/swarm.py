@@ -69,7 +69,7 @@ def load_swarm(path: str | Path, domain: Any) -> SwarmConfig:
         if "start" in spec:
             reader.point("start", (0.0, 0.0))
         overrides[spec["id"]] = spec
-    robots = []
+    robots: list[RobotConfig] = []
     for group, spec in root.sub("groups").table.items():
         reader = _Reader(spec, f"{path}: groups.{group}")
         reader.only("base", "robots")

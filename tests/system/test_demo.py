@@ -12,8 +12,8 @@ import json
 
 import pytest
 
-from ltlswarm.actors.deploy.faults import fault_schedule
 from ltlswarm.actors.deploy.builder import MissionSetup
+from ltlswarm.actors.deploy.faults import fault_schedule
 from ltlswarm.tools import demo_cmd
 
 from helpers.edge_rig import edge_rig
@@ -171,4 +171,4 @@ def test_the_printed_summary_counts_what_the_report_counts(tmp_path) -> None:
     assert (summary["completed"], summary["failed"]) == (27, 10)
     assert summary["counted_after_end"] == {"found": 37, "completed": 34}
     assert summary["events"] == {"robot_failure": 1}
-    assert _as_reported(dict(observed), tmp_path / "missing.json") == observed
+    assert as_reported(dict(observed), tmp_path / "missing.json") == observed

@@ -30,7 +30,7 @@ async def test_a_confirmed_completion_withdraws_before_the_replan(tmp_path) -> N
         rig.see("g1_uav1", "f003", "alkane_gas_flame", 300, 300)
         await rig.until(lambda: rig.cloud.states().get("f003") == "completed", within=20.0)
         await asyncio.sleep(1.0)  # a follow-up would be dispatched by now
-        sent = [d.subtask for r in rig.robots.values() for d in r.dispatches]
+        sent = [d.subtask for d in rig.dispatched()]
         skills = [s.skill for s in sent if s.task_id == "f003"]
         assert any(skill in ACTIONS for skill in skills)
         assert "monitoring" not in skills, skills

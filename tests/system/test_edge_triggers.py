@@ -73,26 +73,13 @@ async def test_exploration_timeout_switches_scheme(tmp_path) -> None:
         kinds = [r.kind for r in rig.operator.requests]
         await rig.until(lambda: "exploration_failure" in [r.kind for r in rig.operator.requests])
         assert "scheme_confirmation" in kinds
-        explored = {
-            d.subtask.resource
-            for robot in rig.robots.values()
-            for d in robot.dispatches
-            if d.subtask.skill.endswith("exploration")
-        }
-        await rig.until(
-            lambda: (
-                len(
-                    {
-                        d.subtask.resource
-                        for robot in rig.robots.values()
-                        for d in robot.dispatches
-                        if d.subtask.skill.endswith("exploration")
-                    }
-                )
-                == 2
-            ),
-            within=15.0,
-        )
+
+        def searched() -> set[str | None]:
+            return {d.subtask.resource for d in rig.dispatched()
+                    if d.subtask.skill.endswith("exploration")}
+
+        explored = searched()
+        await rig.until(lambda: len(searched()) == 2, within=15.0)
         assert explored  # the first scheme's search ran before the switch
 
 

@@ -16,8 +16,7 @@ def scenario(tmp_path):
 
 
 def _sent_for(rig, task_id: str) -> list[str]:
-    return [d.dispatch_id for r in rig.robots.values() for d in r.dispatches
-            if d.subtask.task_id == task_id]
+    return [d.dispatch_id for d in rig.dispatched() if d.subtask.task_id == task_id]
 
 
 def false_detection(dispatch):

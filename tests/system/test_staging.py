@@ -30,6 +30,7 @@ def test_the_observing_prefix_runs_and_everything_from_the_first_action_waits() 
 
 
 def test_nothing_observing_means_everything_waits_and_no_skills_hold_all() -> None:
+    """A scheme that starts by acting waits whole; without preparatory skills all waits."""
     scheme = [step("r", "rescue"), step("i", "inspection", "r")]
     assert acting_steps(scheme, OBSERVING) == ("r", "i")
     assert acting_steps([step("i", "inspection")], ()) == ("i",)

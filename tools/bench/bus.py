@@ -28,7 +28,7 @@ import zenoh
 
 from ltlswarm.actors.runtime.actor import Actor, Envelope
 from ltlswarm.actors.runtime.bus import MSGPACK, ZenohBus
-from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
+from ltlswarm.actors.runtime.bus_types import loopback_peer
 from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.actors.runtime.supervisor import Supervisor
 from ltlswarm.protocols import KeySpace, Ping, Pong, Position, RobotState, encode
@@ -117,14 +117,14 @@ class PlainResponder:
             self.count = self.sink.count = 0
 
 
-async def _start_responder(bus: Bus) -> tuple[Supervisor, PlainResponder]:
+async def _start_responder(bus: ZenohBus) -> tuple[Supervisor, PlainResponder]:
     supervisor = Supervisor(bus, KEYS)
     supervisor.start(ECHO_ID, lambda: Sink(ECHO_ID))
     while ECHO_ID not in supervisor.actors or not supervisor.actors[ECHO_ID].subscribed:
         await asyncio.sleep(0.01)
     sink = supervisor.actors[ECHO_ID]
     assert isinstance(sink, Sink)
-    return supervisor, PlainResponder(bus._session, sink)
+    return supervisor, PlainResponder(bus.session, sink)
 
 
 def _percentiles(samples: list[float]) -> tuple[float, float]:
@@ -195,8 +195,9 @@ async def _publish_rate(
     }
 
 
-async def _measure(setup: str, bus: Bus, requester: Actor, args: argparse.Namespace) -> dict:
-    session = bus._session
+async def _measure(setup: str, bus: ZenohBus, requester: Actor, args: argparse.Namespace
+                   ) -> dict:
+    session = bus.session
     plain_p50, plain_p99 = await asyncio.to_thread(_plain_latency, session, args.rounds)
     ours_p50, ours_p99 = await _actor_latency(requester, args.rounds)
     plain_rate = await _publish_rate(session, requester, args.messages, "plain")
