@@ -31,9 +31,10 @@ def _exit_code(argv: list[str]) -> int:
 @pytest.mark.parametrize(("argv", "message"), [
     (["swarm", "--kill", "nobody@1"], "no actor 'nobody'"),
     (["swarm", "--duration", "-1"], "must be 0 or more seconds"),
-    (["swarm", "--swarm", "/nonexistent/swarm.toml"], "no such file"),
+    (["swarm", "--scenario", "/nonexistent/first_run.toml"], "no such file"),
     (["swarm", "--cfg", "nonsense"], "expected KEY:VALUE"),
-    (["actor", "--id", "nobody"], "no actor 'nobody'"),
+    (["actor", "--deploy", "configs/deploy/local.toml", "--id", "nobody"], "'nobody'"),
+    (["actor", "--id", "world"], "--deploy"),
     (["router", "--cfg", ":x"], "expected KEY:VALUE"),
     (["watch", "a/**", "--count", "-1"], "must be at least 0"),
     (["watch", "a/**", "--duration", "nan"], "must be 0 or more seconds"),

@@ -22,12 +22,12 @@ Unknown keys raise `ValueError` naming them, before anything starts.
 from __future__ import annotations
 
 import asyncio
-import time
 from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
 
 import msgpack
 
+from ltlswarm.actors.runtime.timebase import wall_time
 from ltlswarm.protocols.links import Outage
 from ltlswarm.protocols.rendezvous import Contact
 
@@ -73,7 +73,7 @@ def fault_schedule(table: Mapping[str, Any], run: Any) -> list[tuple[float, str,
 async def sleep_until(clock: Any, at: float, stop: asyncio.Event) -> bool:
     """Wait until simulated time `at` on `clock`; True when `stop` was set first."""
     try:
-        await asyncio.wait_for(stop.wait(), max(0.0, clock.wall_at(at) - time.time()))
+        await asyncio.wait_for(stop.wait(), max(0.0, clock.wall_at(at) - wall_time()))
         return True
     except TimeoutError:
         return False
@@ -98,7 +98,7 @@ async def apply_faults(
                 detail = await action()
             except Exception as error:  # a fault that cannot be applied is reported
                 detail = f"could not apply: {error!r}"
-            now = clock.now(time.time())
+            now = clock.now(wall_time())
             if detail != NOBODY_BUSY or now >= at + BUSY_WAIT_S:
                 break
             if await sleep_until(clock, now + BUSY_POLL_S, stop):

@@ -195,6 +195,7 @@ class Actor:
         task = asyncio.get_running_loop().create_task(guarded())
         self._timers.add(task)
         task.add_done_callback(self._timers.discard)
+        task.add_done_callback(lambda _: work.close())  # never started (stopped first): no warning
         return task
 
     def start_heartbeat(self, period: float) -> None:
@@ -333,17 +334,20 @@ class Actor:
         return None
 
     async def _teardown(self) -> None:
+        # Undeclare first: the token vanishes (peers see the actor gone) and nothing new
+        # arrives, whatever the background work still does; then fail our own requests, so
+        # work waiting on a reply ends at once, and only then wait for the background work.
         self._stopping = True
-        timers = list(self._timers)
-        for timer in timers:
-            timer.cancel()
-        await asyncio.gather(*timers, return_exceptions=True)
-        self._timers.clear()
         for declared in self._declared:
             declared.close()
         self._declared.clear()
         for future in list(self._pending):
             future.cancel()
+        timers = list(self._timers)
+        for timer in timers:
+            timer.cancel()
+        await asyncio.gather(*timers, return_exceptions=True)
+        self._timers.clear()
         while not self._inbox.empty():
             item = self._inbox.get_nowait()
             if isinstance(item, Envelope) and item.query is not None:

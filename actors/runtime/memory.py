@@ -16,7 +16,6 @@ in virtual time, deterministic in its order of events.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -190,8 +189,10 @@ class MemoryBus:
 
             query = BusQuery(selector, payload, send, _once(finished))
             target.session._later(target.handler, query)
-        with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for(asyncio.shield(done), timeout)
+        # asyncio.wait, not wait_for: on Python 3.11 wait_for returns the result instead of
+        # raising when the caller is cancelled just as the replies complete, and the
+        # caller's cancellation is lost (an actor's stop then waits for a loop that goes on)
+        await asyncio.wait({done}, timeout=timeout)
         return list(replies)
 
     # liveliness

@@ -73,6 +73,12 @@ def send_dispatch(edge: EdgeBase, decision: Any) -> None:
         "location": spec.location, "after": spec.after,
         "resource": resource_of(edge, spec.id), "layer": layer_of(edge, spec.id),
     })
+    # a subtask has one round at a time: orders of an earlier round (a robot was lost, the
+    # step is planned anew) are over, and their robots' late reports about them (e.g.
+    # "superseded by a new dispatch") must not count against the new one
+    for dispatch_id, (subtask_id, _) in list(edge.sent.items()):
+        if subtask_id == spec.id:
+            del edge.sent[dispatch_id]
     edge.round[spec.id] = set(decision.robots)
     for robot in decision.robots:
         edge.dispatch_seq += 1

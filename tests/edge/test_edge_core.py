@@ -119,6 +119,24 @@ def test_a_lost_member_raises_robot_failure_and_its_step_is_sent_to_others(edge)
     assert lost not in {d.robot_id for d in edge.dispatches()[before:]}
 
 
+def test_a_superseded_dispatchs_report_does_not_fail_the_new_round(edge) -> None:
+    """After a member is lost its partner gets the inspection again; the partner's report
+    that its first order was superseded is about that order only: no subtask_failed, the
+    new round runs on and the task completes."""
+    edge.task("f001", "trapped_person", 150, 150)
+    first = [d for d in edge.dispatches() if d.subtask.skill == "inspection"]
+    lost, partner = first[0].robot_id, first[1]
+    effects = edge.lose(lost)
+    again = [d for d in edge.dispatches(effects)
+             if d.subtask.subtask_id == partner.subtask.subtask_id]
+    assert partner.robot_id in {d.robot_id for d in again}, "the partner keeps the step"
+    edge.report(partner, "cancelled", "superseded by a new dispatch")
+    assert [e.kind for e in edge.events()] == ["robot_failure"]
+    assert partner.subtask.subtask_id in edge.core.dispatcher.running
+    finish_all(edge)
+    assert edge.states("f001")[-1] == "completed"
+
+
 def test_a_staged_task_acts_only_after_its_predecessor_completes(edge) -> None:
     """f002 waits for f001 (another group's): it is inspected at once, its clearing and
     rescue are held, and it reports `running` (naming f001) only once f001 is completed."""

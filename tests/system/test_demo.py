@@ -75,23 +75,17 @@ async def test_demo_over_zenoh_on_the_wall_clock_writes_its_report(tmp_path) -> 
     assert report["messages"]["rejected"], "the malformed observations were counted"
 
 
-@pytest.mark.slow
 async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_path) -> None:
     """The LLM endpoint returns garbage: schemes come from the offline plan reader and the
-    task still gets done."""
+    task still gets done (a real HTTP server: the ordinary loop)."""
     from ltlswarm.drivers.llm.fake_server import FakeLlmServer, FakeReply, scripted
 
     nonsense = scripted([FakeReply(content="the fire is sad {{{ not json")] * 50)
     async with FakeLlmServer(nonsense) as server:
         scenario = small_scenario(tmp_path, FEATURES)
-        async with edge_rig(scenario) as rig:
-            from ltlswarm.actors.deploy.builder import make_generator
-
-            rig.edge.generator = make_generator(
-                rig.setup.domain, server.url + "/v1", "fake", "keyword"
-            )
+        async with edge_rig(scenario, llm_endpoint=server.url + "/v1", llm_model="fake") as rig:
             rig.see("g1_uav1", "f001", "alkane_gas_flame", 150, 150)
-            await rig.until(lambda: rig.cloud.states().get("f001") == "completed", wall=20.0)
+            await rig.until(lambda: rig.cloud.states().get("f001") == "completed", within=20.0)
         assert server.requests, "the LLM was asked"
 
 

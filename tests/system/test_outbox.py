@@ -245,6 +245,69 @@ def test_a_vanished_token_is_a_failure_at_once_even_while_unreachable() -> None:
     assert _events(effects) == [("robot_failure", "r1")] and "r1" not in edge.planned_contacts
 
 
+async def test_link_dropped_during_dispatch_the_subtask_still_runs_once(
+    tmp_path, monkeypatch
+) -> None:
+    """g1's edge <-> robots link goes down as the first dispatch is sent, for 60 simulated s:
+    dispatches wait and go when it returns, each robot works its subtask once, Progress
+    reaches the edge, the task completes, and no robot is taken for failed."""
+    from ltlswarm.actors.deploy.builder import MissionSetup
+    from ltlswarm.planners.edge import assignment
+
+    from helpers.mission_helpers import (
+        AnsweringOperator,
+        ScriptedCloud,
+        feature,
+        run_mission,
+        small_scenario,
+    )
+
+    features = feature("f003", "trapped_person", 120, 180)
+    setup = MissionSetup.load(small_scenario(tmp_path, features), speedup=20.0)
+    cloud = ScriptedCloud(setup)
+    operator = AnsweringOperator(setup)
+    window: dict[str, float] = {}
+    robots: dict[str, Any] = {}
+    links: list[LinkModel] = []
+    members = frozenset(r.robot_id for r in setup.roster.robots)
+    original = assignment.send_dispatch
+
+    def send_under_outage(edge: Any, decision: Any) -> None:
+        if "start" not in window and links:  # the first dispatch goes out into a dead link
+            now = edge.now
+            window.update(start=now, end=now + 60.0)
+            links[0].add(Outage(frozenset({"edge_g1"}), members, now, now + 60.0))
+        original(edge, decision)
+
+    monkeypatch.setattr(assignment, "send_dispatch", send_under_outage)
+
+    def until(run) -> bool:
+        links[:] = [run.links]
+        for spec in setup.roster.robots:
+            if (actor := run.actor(spec.robot_id)) is not None:
+                robots[spec.robot_id] = actor
+        return cloud.states().get("f003") == "completed"
+
+    run = await run_mission(setup, {"cloud": lambda: cloud, "operator": lambda: operator},
+                            until, run_dir=tmp_path / "run", limit_s=60.0)
+    assert "start" in window, "nothing was dispatched"
+    assert cloud.states().get("f003") == "completed", [(s.state, s.detail) for s in cloud.statuses]
+    running = [s.time for s in cloud.statuses if s.task_id == "f003" and s.state == "running"]
+    assert running and running[0] >= window["start"]  # dispatched while the link was down
+    applied = [a for a in setup.world.applications() if a.feature_id == "f003"]
+    done = [(rid, sid) for rid, robot in robots.items() for sid in robot.completed]
+    assert done and len(done) == len(set(done)), done  # no robot ran a subtask twice
+    # one world action per executed subtask, no duplicate (a refused action may be retried)
+    worked = [a for a in applied if a.ok or a.pending or "has no effect on" in a.cause]
+    assert len(worked) == len(done), [(a.skill, a.robots, a.ok, a.cause) for a in applied]
+    assert not run.supervisor.failures
+    assert run.links.dropped > 0
+    failures = [e for e in cloud.events if e.kind == "robot_failure"]
+    assert not failures, failures
+    completed = [s for s in cloud.statuses if s.task_id == "f003" and s.state == "completed"]
+    assert len(completed) == 1 and completed[0].time >= window["end"] - 1.0
+
+
 def test_a_silent_edge_is_unreachable_until_its_planned_contact_is_missed() -> None:
     """The cloud keeps an edge whose heartbeat stopped (token present) alive while a planned
     contact is ahead; past the contact's end plus the grace it is lost (edge_failure)."""
