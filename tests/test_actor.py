@@ -27,7 +27,7 @@ from ltlswarm.protocols.telemetry import Heartbeat
 
 from helpers.zenoh_ports import free_port
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.zenoh, pytest.mark.timeout(60)]
 KEYS = KeySpace("test-actor")
 
 

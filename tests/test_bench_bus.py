@@ -11,6 +11,8 @@ import structlog
 
 from ltlswarm.tools.cli import main
 
+pytestmark = pytest.mark.zenoh  # real sessions, routers or processes
+
 
 @pytest.fixture(autouse=True)
 def keep_logging_config() -> Iterator[None]:

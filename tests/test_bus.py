@@ -14,7 +14,7 @@ from ltlswarm.tools.zenoh_args import add_zenoh_arguments, parse_cfg, settings_f
 
 from helpers.zenoh_ports import free_port
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.zenoh, pytest.mark.timeout(60)]
 
 
 async def _pair() -> tuple[Bus, Bus]:

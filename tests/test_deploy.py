@@ -91,6 +91,7 @@ async def _until(predicate, timeout: float) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.zenoh
 @pytest.mark.timeout(150)
 async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
     """A killed robots or edge process is reported within 2 s, a hung one from its silence;
@@ -165,6 +166,7 @@ async def test_kill_and_restart_processes_are_reported(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.zenoh
 @pytest.mark.timeout(60)
 def test_ctrl_c_stops_every_child(tmp_path: Path) -> None:
     """SIGINT (Ctrl-C) to deploy stops the router and all processes, leaving none."""

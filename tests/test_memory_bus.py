@@ -111,3 +111,15 @@ async def test_actors_request_and_reply_on_the_memory_bus() -> None:
     await supervisor.stop_all()
     await bus.close()
     await other.close()
+
+
+async def test_time_passes_at_the_wall_clocks_pace_while_held() -> None:
+    """Inside holding_time (a job waiting on the network) a timer fires after its real
+    delay, not at once, and virtual time has moved on by about that much."""
+    from ltlswarm.actors.runtime.timebase import holding_time
+
+    started_wall, started = time.monotonic(), monotonic()
+    with holding_time():
+        await asyncio.sleep(0.3)
+    assert time.monotonic() - started_wall >= 0.25
+    assert monotonic() - started == pytest.approx(0.3, abs=0.05)

@@ -22,7 +22,7 @@ from helpers.zenoh_ports import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 ZENOH_CLI = Path(sys.executable).parent / "zenoh"
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.zenoh, pytest.mark.timeout(90)]
 
 
 def test_plugin_is_registered_under_the_cli_group() -> None:

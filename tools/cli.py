@@ -41,6 +41,10 @@ def _usage() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Dispatch `ltlswarm COMMAND ...` to the command's module."""
+    if argv is None:  # a process of its own (a child of deploy, maybe)
+        from ltlswarm.tools.stop_signals import die_with_parent_if_asked
+
+        die_with_parent_if_asked()
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in {"-h", "--help", "help"}:
         print(_usage())

@@ -11,7 +11,9 @@ recorder has written the report into the run directory at the mission's end, dep
 everything and prints the summary; exit 0 when report.json was written.
 
 All children live in one process group of their own, and each asks the kernel to send it
-SIGTERM if deploy dies (PR_SET_PDEATHSIG), so nothing is orphaned even if deploy is killed.
+SIGTERM if deploy dies (PR_SET_PDEATHSIG, set by the child itself as it starts: a
+`preexec_fn` in a process that has threads can deadlock the fork), so nothing is orphaned
+even if deploy is killed.
 On Ctrl-C or SIGTERM, deploy sends SIGTERM to the processes, then to the router, waits up
 to `--grace` seconds, kills what is left, and exits.
 """
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import os
 import signal
 import socket
@@ -31,8 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ltlswarm.tools.arg_types import non_negative_seconds
-
-_PR_SET_PDEATHSIG = 1
+from ltlswarm.tools.stop_signals import PARENT_PID_ENV
 
 
 @dataclass
@@ -84,24 +84,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _load_libc() -> ctypes.CDLL | None:
-    try:
-        return ctypes.CDLL("libc.so.6", use_errno=True)
-    except OSError:
-        return None
-
-
-# loaded once here, in the parent: dlopen in a forked child of a threaded process can
-# deadlock on the loader's lock, so the child only makes the prctl call
-_LIBC = _load_libc()
-
-
-def _die_with_parent() -> None:
-    """In the child, before exec: get SIGTERM when the parent (deploy) dies."""
-    if _LIBC is not None:
-        _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
 def _wait_for_port(endpoint: str, timeout: float, router: Child | None) -> bool:
     """True once a TCP endpoint like tcp/127.0.0.1:7447 accepts connections."""
     host, _, port = endpoint.split("/", 1)[1].rpartition(":")
@@ -136,7 +118,7 @@ class Deployment:
             [sys.executable, "-m", "ltlswarm.tools.cli", *argv, "--log-level", self.log_level],
             stdin=subprocess.DEVNULL,
             stderr=stderr,
-            preexec_fn=_die_with_parent,
+            env={**os.environ, PARENT_PID_ENV: str(os.getpid())},
             process_group=0 if self.group is None else self.group,
         )
         if self.group is None:

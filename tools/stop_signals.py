@@ -1,14 +1,36 @@
 """SIGINT/SIGTERM as an orderly stop for the long-running commands (one implementation).
 
 Asyncio commands use `install_stop_signals` / `until_stop_signal`; the synchronous
-supervisors of child processes (`deploy`) use `record_stop_signals`.
+supervisors of child processes (`deploy`) use `record_stop_signals`; their children call
+`die_with_parent_if_asked` (from `ltlswarm.tools.cli`) as they start.
 """
 
 from __future__ import annotations
 
 import asyncio
+import ctypes
+import os
 import signal
 from collections.abc import Callable
+
+PARENT_PID_ENV = "LTLSWARM_PARENT_PID"  # set by deploy for its children
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent_if_asked() -> None:
+    """A child of `deploy` (PARENT_PID_ENV set) asks the kernel for SIGTERM when deploy
+    dies, and stops at once if deploy is already gone. Done by the child as it starts:
+    deploy has threads (numpy's, zenoh's), and a `preexec_fn` could deadlock its fork."""
+    parent = os.environ.pop(PARENT_PID_ENV, None)
+    if parent is None:
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    except OSError:
+        return
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(parent):  # deploy died before we could ask
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def install_stop_signals(stop: asyncio.Event) -> Callable[[], None]:

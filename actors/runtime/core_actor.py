@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 
 from ltlswarm.actors.runtime.actor import Actor
 from ltlswarm.actors.runtime.envelope import Envelope
+from ltlswarm.actors.runtime.timebase import holding_time
 from ltlswarm.planners.effects import (
     Core,
     Effect,
@@ -117,8 +118,9 @@ class CoreActor(Actor):
         compute = job.compute
         started = time.perf_counter()
         try:
-            if compute.awaitable:
-                result = await compute.work(*compute.args)
+            if compute.awaitable:  # async I/O (an LLM): on a lockstep loop, time passes
+                with holding_time():
+                    result = await compute.work(*compute.args)
             else:
                 result = await asyncio.to_thread(compute.work, *compute.args)
         except Exception as error:  # the process that asked decides what a failure means

@@ -8,7 +8,10 @@ the epoch: a deployment's processes share one `SimClock` through it) and `monoto
 - the loop's clock stands still while anything is ready to run, while a worker thread
   started through the loop (`asyncio.to_thread`, `run_in_executor`: CP-SAT, the tree
   search, SQLite writes) has not finished, and while a socket has data;
-- when every task waits only for a timer, the clock jumps to the earliest timer.
+- inside `holding_time()` (a job that waits on the network: an LLM's HTTP reply) the
+  clock runs at the wall clock's pace, so the reply is waited for and its timeouts are
+  real seconds;
+- otherwise, when every task waits only for a timer, the clock jumps to the earliest one.
 
 So a whole mission on the in-memory bus (`actors.runtime.memory`) is a discrete-event
 simulation: it runs as fast as the CPUs allow, and the same seed gives the same sequence
@@ -23,8 +26,9 @@ from __future__ import annotations
 import asyncio
 import selectors
 import time
-from collections.abc import Callable, Coroutine
+from collections.abc import Callable, Coroutine, Iterator
 from concurrent.futures import Executor
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -71,9 +75,16 @@ class _LockstepSelector:
         ready = self._real.select(0)
         if ready or timeout == 0:
             return ready
-        if self._loop.threads_running or timeout is None:
+        if self._loop.threads_running:
             # a worker thread will wake the loop (its result comes through the self-pipe)
-            return self._real.select(None if self._loop.threads_running else timeout)
+            return self._real.select(None)
+        if self._loop.held:  # waiting on the network: time passes as it does outside
+            started = time.monotonic()
+            ready = self._real.select(timeout)
+            self._loop.advance(time.monotonic() - started)
+            return ready
+        if timeout is None:
+            return self._real.select(None)
         self._loop.advance(timeout)
         return []
 
@@ -86,6 +97,7 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
         super().__init__(real)
         self._now = 0.0
         self.threads_running = 0  # executor jobs submitted and not yet finished
+        self.held = 0  # holding_time() blocks open
         self._selector = _LockstepSelector(self, real)
 
     def time(self) -> float:
@@ -107,6 +119,21 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
 
         future.add_done_callback(finished)
         return future
+
+
+@contextmanager
+def holding_time() -> Iterator[None]:
+    """On a lockstep loop, let time pass at the wall clock's pace meanwhile (see the
+    module docstring); elsewhere nothing."""
+    loop = _virtual_loop()
+    if loop is None:
+        yield
+        return
+    loop.held += 1
+    try:
+        yield
+    finally:
+        loop.held -= 1
 
 
 def run_virtual(main: Coroutine[Any, Any, T]) -> T:

@@ -286,6 +286,7 @@ def _simulated(setup) -> tuple[list[Any], str]:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.slow
+@pytest.mark.zenoh
 @pytest.mark.timeout(260)
 def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
     """A shortened hard mission deployed as the shipped plant.toml runs it: 14 mission
@@ -332,6 +333,7 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
 
 
 @pytest.mark.slow
+@pytest.mark.zenoh
 @pytest.mark.timeout(180)
 def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
     """zenoh-cli decodes the deployment's traffic; SIGINT to deploy stops all 35 processes
@@ -374,6 +376,7 @@ def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, set
 
 
 @pytest.mark.slow
+@pytest.mark.zenoh
 @pytest.mark.timeout(200)
 def test_kinematic_bodies_deploy_the_mission(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
     """vehicles = "kinematic": the 15 processes alone (no simulators) run a short mission to

@@ -15,6 +15,8 @@ from ltlswarm.tools.deploy_mission import selected
 
 from helpers.zenoh_ports import free_port
 
+pytestmark = pytest.mark.zenoh  # real sessions, routers or processes
+
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "configs" / "scenarios" / "plant_hard.toml"
 NAMES = ["world", "cloud", "operator", "edge_g1", "robots-g1", "recorder"]

@@ -19,7 +19,7 @@ from ltlswarm.tools import operator_cmd
 from helpers.cloud_helpers import Probe, Running, fast_clock
 from helpers.zenoh_ports import free_port
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.zenoh, pytest.mark.timeout(60)]
 
 
 def _request(request_id: str, kind: str, subject: str = "f1") -> OperatorRequest:

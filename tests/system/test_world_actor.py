@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import asyncio
-import time
 
 import pytest
 
 from ltlswarm.actors.runtime.actor import Actor, RequestError
-from ltlswarm.actors.runtime.bus import ZenohBus
-from ltlswarm.actors.runtime.bus_types import loopback_peer
+from ltlswarm.actors.runtime.memory import MemoryBus
+from ltlswarm.actors.runtime.timebase import wall_time
 from ltlswarm.actors.world.actor import WorldActor
 from ltlswarm.planners.world import World
 from ltlswarm.protocols.clock import SimClock
@@ -21,6 +20,7 @@ from helpers.mission_helpers import feature, small_scenario
 from helpers.world_helpers import domain
 
 KEYS = KeySpace("worldtest")
+pytestmark = pytest.mark.virtual_time
 
 
 class Asker(Actor):
@@ -31,8 +31,8 @@ class Asker(Actor):
 async def running(tmp_path):
     features = feature("f001", "alkane_gas_flame", 100, 100) + feature("f002", "water", 110, 100)
     world = World.from_config(small_scenario(tmp_path, features), domain())
-    clock = SimClock(wall_start=time.time(), speedup=20.0)
-    bus = await ZenohBus.open(loopback_peer())
+    clock = SimClock(wall_start=wall_time(), speedup=20.0)
+    bus = MemoryBus()
     actor = WorldActor(world, keys=KEYS, clock=clock)
     asker = Asker("asker", keys=KEYS, clock=clock)
     tasks = [asyncio.ensure_future(actor.run(bus)), asyncio.ensure_future(asker.run(bus))]
