@@ -170,7 +170,8 @@ def draw_trajectories(data: Any, path: Path) -> Path:
         group = data.robots.get(robot, {}).get("group", "")
         path_colour: Any = cmap(groups.index(group) % 10) if group in groups else "#555"
         ax.plot(
-            [p[1] for p in points], [p[2] for p in points], linewidth=0.8, color=path_colour, alpha=0.8
+            [p[1] for p in points], [p[2] for p in points], linewidth=0.8, color=path_colour,
+            alpha=0.8,
         )
     for i, group in enumerate(groups):
         ax.plot([], [], color=cmap(i % 10), label=f"group {group}")
