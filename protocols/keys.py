@@ -40,27 +40,31 @@ class KeyDoc:
 
 CATALOGUE: tuple[KeyDoc, ...] = (
     KeyDoc("cloud/missions", "MissionSpec", "operator", "cloud"),
-    KeyDoc("cloud/tasks", "TaskInstance", "edge", "cloud"),
-    KeyDoc("group/<group>/plan", "GroupPlan", "cloud", "edge"),
-    KeyDoc("group/<group>/status", "GroupStatus (1 Hz)", "edge", "cloud, operator"),
-    KeyDoc("group/<group>/schemes", "SubtaskScheme", "edge", "cloud, operator"),
-    KeyDoc("group/<group>/dispatch/<robot>", "Dispatch, DispatchCancel", "edge", "robot"),
-    KeyDoc("group/<group>/task_status", "TaskStatus", "edge", "cloud, other edges, operator"),
+    KeyDoc("cloud/tasks", "TaskInstance", "edge", "cloud, edges, recorder"),
+    KeyDoc("group/<group>/plan", "GroupPlan", "cloud", "edge, recorder"),
+    KeyDoc("group/<group>/status", "GroupStatus (1 Hz)", "edge", "cloud"),
+    KeyDoc("group/<group>/schemes", "SubtaskScheme", "nobody yet (reserved)", "-"),
+    KeyDoc("group/<group>/dispatch/<robot>", "Dispatch, DispatchCancel", "edge",
+           "robot, recorder"),
+    KeyDoc("group/<group>/task_status", "TaskStatus", "edge, cloud",
+           "cloud, edges, recorder"),
     KeyDoc("group/<group>/resources", "ResourceReport", "edge", "cloud, other edges"),
     KeyDoc("cloud/mission_status", "MissionStatus", "cloud", "operator, recorder"),
     KeyDoc("metrics/<actor>", "ModuleTiming", "any actor", "recorder"),
-    KeyDoc("robot/<robot>/state", "RobotState (10 Hz)", "robot", "edge, world"),
+    KeyDoc("robot/<robot>/state", "RobotState (4 Hz)", "robot", "edge, recorder"),
     KeyDoc("robot/<robot>/observation", "Observation", "robot", "edge"),
-    KeyDoc("robot/<robot>/progress", "Progress", "robot", "edge, cloud"),
+    KeyDoc("robot/<robot>/progress", "Progress", "robot", "edge, recorder"),
     KeyDoc(
         "events/<kind>",
         "AdaptationEvent, ActorFailure",
-        "any actor, supervisor",
-        "cloud, edge, operator",
+        "cloud, edge, supervisor",
+        "recorder, watchers",
     ),
     KeyDoc("operator/<group>/requests", "OperatorRequest", "edge, cloud", "operator"),
-    KeyDoc("operator/<group>/responses", "OperatorResponse", "operator", "edge, cloud"),
-    KeyDoc("heartbeat/<role>/<id>", "Heartbeat (1 Hz)", "cloud, edge", "any"),
+    KeyDoc("operator/<group>/responses", "OperatorResponse", "operator",
+           "edge, cloud, recorder"),
+    KeyDoc("heartbeat/<role>/<id>", "Heartbeat (1 Hz)", "cloud, edge",
+           "cloud (edges), robots (their edge)"),
     KeyDoc(
         "alive/<role>/<id>",
         "liveliness token (no payload)",
@@ -155,7 +159,7 @@ class KeySpace:
 
     # robots
     def robot_state(self, robot: str = "*") -> str:
-        """A robot puts RobotState at 10 Hz; `robot_state()` matches every robot."""
+        """A robot puts RobotState at its state rate; `robot_state()` matches every robot."""
         return self._key("robot", _chunk_or_star(robot, "robot"), "state")
 
     def robot_observation(self, robot: str = "*") -> str:

@@ -1,6 +1,6 @@
 """Telemetry and runtime messages: robot state, observations, heartbeats, group status, failures.
 
-Robots publish `RobotState` at 10 Hz and `Observation` when they see a feature; edges
+Robots publish `RobotState` at the roster's state rate (4 Hz in the missions) and `Observation` when they see a feature; edges
 aggregate their group into `GroupStatus`; every actor may send `Heartbeat`; the supervisor
 reports `ActorFailure`; `StatusQuery`/`ActorStatus` and `Ping`/`Pong` are request/reply pairs
 (status look-ups and round-trip probes). Times are simulated-clock seconds.
@@ -33,7 +33,7 @@ FeatureKind = Literal["task", "resource", "obstacle"]
 
 @message("robot_state")
 class RobotState(Message):
-    """A robot's pose and condition, published at 10 Hz."""
+    """A robot's pose and condition, published at the roster's state rate."""
 
     DROPPABLE: ClassVar[bool] = True  # superseded by the next sample
 

@@ -2,7 +2,7 @@
 
 `run_mission(args, deployment_class, wait_for_port)` is called by `ltlswarm.tools.deploy_cmd` for a
 config with a `[mission]` table. It reads the config (command-line overrides win), starts
-the router, then `ltlswarm actor --mission CONFIG --id NAME` for every process name, all
+the router, then `ltlswarm actor --deploy CONFIG --id NAME` for every process name, all
 with one `--clock-start` (launch time + `startup_s`), waits until the recorder process exits
 (it does so once report.json is written at the mission's end), a stop signal, `--duration`
 wall seconds, or the router dying; then stops every child (SIGTERM, then SIGKILL after

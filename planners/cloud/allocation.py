@@ -2,7 +2,7 @@
 
 Tasks, groups and placements are `ltlswarm.planners.allocation`'s own `Task`, `Group` and
 `ScheduledTask` (the cloud builds tasks and groups from its state:
-`MissionCloud.to_allocate`, `MissionCloud.group_views`). `allocate_batch` builds an
+`CloudBase.to_allocate`, `CloudBase.group_views`). `allocate_batch` builds an
 allocation instance from one batch mission, its tasks and the live groups, runs the
 incremental tree search (`Allocator.solve`) with a time budget, and returns each task's
 group and scheduled window. Tasks no live group can do (it lacks a required skill) are
