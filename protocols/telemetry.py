@@ -1,9 +1,10 @@
 """Telemetry and runtime messages: robot state, observations, heartbeats, group status, failures.
 
-Robots publish `RobotState` at the roster's state rate (4 Hz in the missions) and `Observation` when they see a feature; edges
-aggregate their group into `GroupStatus`; every actor may send `Heartbeat`; the supervisor
-reports `ActorFailure`; `StatusQuery`/`ActorStatus` and `Ping`/`Pong` are request/reply pairs
-(status look-ups and round-trip probes). Times are simulated-clock seconds.
+Robots publish `RobotState` at the roster's state rate (4 Hz in the missions) and
+`Observation` when they see a feature; edges aggregate their group into `GroupStatus`; every
+actor may send `Heartbeat`; the supervisor reports `ActorFailure`;
+`StatusQuery`/`ActorStatus` and `Ping`/`Pong` are request/reply pairs (status look-ups and
+round-trip probes). Times are simulated-clock seconds.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The task lifecycle at the cloud: edges' reports, the monitor, withdrawals, escalation.
 
-`TaskStatus` from an edge moves a task along `protocols.lifecycle` (allocated ->
-scheduled -> executing -> completed | failed | cancelled). A completion advances every
+`TaskStatus` from an edge moves a task along the table of `protocols.lifecycle`
+(allocated -> scheduled -> executing -> completed | failed | cancelled). A completion advances every
 mission that reads its proposition (module monitoring) and a violation withdraws the task;
 a task that reports `running` while its completion would violate a mission is withdrawn
 before it completes, unless a predecessor's completion may still be in flight (edges hear
@@ -22,6 +22,7 @@ from ltlswarm.planners.cloud.batches import facts
 from ltlswarm.planners.cloud.missions import batch_formula
 from ltlswarm.planners.cloud.state import OPEN_STATES, CloudTask, MissionRun
 from ltlswarm.planners.ltl import MissionAutomata, MissionState
+from ltlswarm.protocols.lifecycle import Act, act_on
 from ltlswarm.protocols.mission import TaskStatus
 
 Flow = Generator[Any, Any, None]
@@ -50,31 +51,31 @@ class EvacuateIfLost:
 
 
 def on_task_status(cloud: CloudBase, msg: TaskStatus) -> Flow:
-    """An edge's report on one task (see the module docstring)."""
+    """An edge's report on one task: what to do is `protocols.lifecycle`'s table."""
     task = cloud.tasks.get(msg.task_id)
     if task is None:
         cloud.log("info", "cloud.status_of_unknown_task", task=msg.task_id, group=msg.group_id)
         return
-    if task.final and not (msg.state == "completed" and task.state != "completed"):
-        return  # duplicates, and the echo of our own withdrawals
-    if msg.state != "completed" and task.group and msg.group_id != task.group:
-        return  # stale: from a group that no longer holds it
+    from_holder = not task.group or msg.group_id == task.group
+    act = act_on(task.state, msg.state, from_holder)
+    if act is Act.IGNORE:
+        return  # duplicates, stale reports, the echo of our own withdrawals
     task.updated_at = max(0.0, cloud.now)
-    if msg.state == "completed":
+    if act is Act.COMPLETE:
         yield from complete_task(cloud, task)
-    elif msg.state in ("failed", "cancelled"):
+    elif act is Act.DROP:
         yield from drop_task(cloud, task, msg.state, msg.detail or f"{msg.state} by {msg.group_id}")
-    elif msg.state == "escalated":
+    elif act is Act.ESCALATE:
         yield from escalate(cloud, task, msg.group_id, msg.missing_skills, msg.detail,
                             prefer=msg.prefer_group)
-    elif msg.state == "running":
+    elif act is Act.START:
         task.state = "executing"
         task.attested = tuple(a for a in msg.after_done if a in task.after)
         cloud.persist("task_status", [task])
         if (yield from violating_missions(cloud, task)):
             # statuses of different groups may arrive out of order: look again a bit later
             cloud.later(cloud.settings.precedence_grace_s, Recheck(task.task_id))
-    elif task.state != "executing":
+    else:  # Act.SCHEDULE
         task.state = "scheduled"
         cloud.persist("task_status", [task])
 
