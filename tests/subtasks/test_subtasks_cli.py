@@ -8,6 +8,8 @@ import pytest
 
 from ltlswarm.tools.cli import main
 
+from helpers.reference_data import REFERENCE, needs_reference
+
 
 def test_subtasks_text_output(capsys):
     """The command prints schemes, layers and says no LLM was used."""
@@ -116,15 +118,12 @@ def test_bench_llm_ablation_flags(tmp_path, monkeypatch):
     assert "analysis" not in fake["time_s"] and "retrieval" not in fake["time_s"]
 
 
+@needs_reference
 def test_import_dexter_command(tmp_path, capsys):
     """--import-dexter prints the quirks and writes a loadable domain."""
-    from pathlib import Path
-
     from ltlswarm.planners.subtasks import load_domain
 
-    reference = Path("/work/shared/reference/dexter-llm-plus")
-    if not (reference / "config.json").is_file():
-        pytest.skip("authors' reference data not on this machine")
+    reference = REFERENCE
     domain_file = tmp_path / "dexter.json"
     assert main(["subtasks", "--import-dexter", str(reference), "--write-domain",
                  str(domain_file)]) == 0

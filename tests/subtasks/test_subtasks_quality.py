@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import json
-from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
@@ -22,10 +21,9 @@ from ltlswarm.planners.subtasks.similarity import (
     set_quality,
 )
 
-REFERENCE = Path("/work/shared/reference/dexter-llm-plus")
+from helpers.reference_data import REFERENCE, needs_reference
+
 ENGLISH = model_vocabulary()  # the importer's English word list, as the CLI gives it
-needs_reference = pytest.mark.skipif(not (REFERENCE / "config.json").is_file(),
-                                     reason="authors' reference data not on this machine")
 
 MINI_CONFIG = {
     "skills": {"inspect": {}, "operate": {}, "liquid_spray": {}, "monitor": {}, "lay": {}},
@@ -98,10 +96,9 @@ def test_authors_data_imports_and_loads(domain):
     assert "ignition" not in imported.robot_types["tugv"].skills
 
 
+@needs_reference
 def test_shipped_expert_schemes_match_a_fresh_import(domain):
     """configs/.../expert_schemes.json is what the importer produces (when data is here)."""
-    if not (REFERENCE / "config.json").is_file():
-        pytest.skip("authors' reference data not on this machine")
     fresh = import_dexter(REFERENCE / "config.json", domain).expert_schemes
     shipped = {t: [{"name": s.name, "steps": [{"id": x.id, "skill": x.skill,
                                                "resource": x.resource,
