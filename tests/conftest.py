@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 # Never reach a model hub: the embedding model ships inside a PyPI package.
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
@@ -19,3 +21,13 @@ def pytest_asyncio_loop_factories(config, item):  # type: ignore[no-untyped-def]
     from ltlswarm.actors.runtime.timebase import VirtualTimeLoop
 
     return {"virtual": VirtualTimeLoop}
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
+def pytest_collection_modifyitems(config, items):  # type: ignore[no-untyped-def]
+    """With pytest-xdist (`tools/test.sh` runs `-n 2 --dist loadgroup`), the end-to-end tests
+    share one worker and so run one after another: each starts tens of processes on the
+    wall clock, and two at once on two cores would only starve each other."""
+    for item in items:
+        if item.get_closest_marker("slow") is not None:
+            item.add_marker(pytest.mark.xdist_group("end_to_end"))

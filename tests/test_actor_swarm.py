@@ -37,9 +37,11 @@ FIRST_RUN = SCENARIOS / "first_run.toml"
 @pytest.mark.slow
 @pytest.mark.zenoh
 @pytest.mark.timeout(90)
-async def test_swarm_reports_kill_and_rejoin_and_exits_zero() -> None:
+async def test_swarm_reports_kill_and_rejoin_and_exits_zero(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """Robots stream state to their edges; killing and restarting a robot and an edge is
-    reported; every member is back at the end; exit 0."""
+    reported; every member is back at the end; exit 0; nothing is left in the working
+    directory (the cloud's store was a temporary one)."""
+    monkeypatch.chdir(tmp_path)
     setup = MissionSetup.load(FIRST_RUN)
     out = io.StringIO()
     code = await main(loopback_peer(listen_port=free_port()), setup, 9.0,
@@ -50,6 +52,7 @@ async def test_swarm_reports_kill_and_rejoin_and_exits_zero() -> None:
     assert "edge_failure     edge_bravo" in text and "edge_recovered   edge_bravo" in text
     final = next(line for line in text.splitlines() if line.startswith("swarm: final"))
     assert "alpha 4/4 alive" in final and "bravo 4/4 alive" in final
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_kill_option_parsing() -> None:

@@ -7,5 +7,8 @@ cd "$(dirname "$0")/.."
 bash tools/bootstrap.sh
 .venv/bin/python -m ruff check __init__.py actors protocols drivers planners tools tests
 bash tools/typecheck.sh
-# pytest exits 5 when it collects nothing; that is a failure here, never a pass.
-.venv/bin/python -m pytest -q -p no:cacheprovider "$@"
+# Two workers (pytest-xdist; LTLSWARM_TEST_WORKERS to change); the end-to-end tests keep to
+# one of them (tests/conftest.py). pytest exits 5 when it collects nothing; that is a
+# failure here, never a pass.
+.venv/bin/python -m pytest -q -p no:cacheprovider -n "${LTLSWARM_TEST_WORKERS:-2}" \
+  --dist loadgroup "$@"

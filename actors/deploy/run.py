@@ -6,12 +6,16 @@ loopback Zenoh peer session for the demo, or an in-memory bus on the lockstep lo
 (`actors.runtime.memory`, `actors.runtime.timebase`) for load-independent runs and tests.
 The run owns the simulated radio (`links`: where `link_down` faults go) and the planned
 contacts (`plan`), shared by every actor's reliable delivery. `run_faults(stop)` applies
-the scenario's `[faults]` table at its simulated times (`actors.deploy.faults`).
+the scenario's `[faults]` table at its simulated times (`actors.deploy.faults`). Without a
+run directory (`ltlswarm swarm`, most system tests) the cloud's store lies in a temporary
+directory that `stop()` removes: nothing is written to the working directory, and no run
+restores another's state.
 """
 
 from __future__ import annotations
 
 import asyncio
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -39,7 +43,11 @@ class MissionRun:
         self.supervisor = Supervisor(bus, setup.roster.keys, RestartPolicy(max_restarts=3))
         self.links, self.plan = LinkModel(), RendezvousPlan()
         self.delivery = setup.delivery(run_dir, self.plan, self.links, self._position_of)
-        made = factories(setup, run_dir or Path("."), self.delivery)
+        self._scratch: tempfile.TemporaryDirectory[str] | None = None
+        if run_dir is None:
+            self._scratch = tempfile.TemporaryDirectory(prefix="ltlswarm-run-")
+            run_dir = Path(self._scratch.name)
+        made = factories(setup, run_dir, self.delivery)
         for actor_id, factory in (replace or {}).items():  # tests swap in scripted actors
             made[actor_id] = with_delivery(factory, self.delivery)
         self.factories = made
@@ -69,5 +77,8 @@ class MissionRun:
                            record)
 
     async def stop(self) -> None:
-        """Stop every actor."""
+        """Stop every actor (and remove the temporary store, if the run made one)."""
         await self.supervisor.stop_all()
+        if self._scratch is not None:
+            self._scratch.cleanup()
+            self._scratch = None
