@@ -117,20 +117,17 @@ class _Reader:
         return value
 
     def pair(self, key: str, default: tuple[float, float]) -> tuple[float, float]:
-        value = self.table.get(key, list(default))
-        if (
-            not isinstance(value, list)
-            or len(value) != 2
-            or not all(
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in value
-            )
-            or value[0] > value[1]
-        ):
-            raise ScenarioError(f"{self.where}.{key}: must be [low, high], got {value!r}")
-        return float(value[0]), float(value[1])
+        low, high = self._two_numbers(key, default, "[low, high]")
+        if low > high:
+            raise ScenarioError(f"{self.where}.{key}: must be [low, high], got {[low, high]!r}")
+        return low, high
 
     def point(self, key: str, default: tuple[float, float]) -> tuple[float, float]:
+        return self._two_numbers(key, default, "[x, y]")
+
+    def _two_numbers(
+        self, key: str, default: tuple[float, float], shape: str
+    ) -> tuple[float, float]:
         value = self.table.get(key, list(default))
         if (
             not isinstance(value, list)
@@ -140,7 +137,7 @@ class _Reader:
                 for v in value
             )
         ):
-            raise ScenarioError(f"{self.where}.{key}: must be [x, y], got {value!r}")
+            raise ScenarioError(f"{self.where}.{key}: must be {shape}, got {value!r}")
         return float(value[0]), float(value[1])
 
     def sub(self, key: str) -> _Reader:

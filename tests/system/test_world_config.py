@@ -90,6 +90,9 @@ def test_robot_override_changes_one_body(tmp_path) -> None:
         (("[plant]", "[plant]\ncolour = 1"), "unknown fields"),
         (("effects = ", 'effects = "missing.toml"\n#'), "no such file"),
         (("[scenario]", "[scenario"), "cannot parse"),
+        (("size_m = [1000.0, 1000.0]", "size_m = [1000.0]"), r"plant\.size_m: must be \[low"),
+        (("size_m = [1000.0, 1000.0]", "size_m = [1000.0, nan]"), r"plant\.size_m: must be"),
+        (("size_m = [1000.0, 1000.0]", "size_m = [900.0, 800.0]"), r"got \[900\.0, 800\.0\]"),
     ],
 )
 def test_bad_scenarios_name_the_problem(tmp_path, edit, message: str) -> None:
