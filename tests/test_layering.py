@@ -179,3 +179,34 @@ def test_actor_modules_stay_small(path: pathlib.Path) -> None:
     """An actor shell is a few hundred lines: no module of actors/ over 400."""
     lines = len(path.read_text().splitlines())
     assert lines <= MAX_ACTOR_LINES, f"{relative(path)} has {lines} lines"
+
+
+def _swallowed_import_errors(tree: ast.AST) -> list[int]:
+    """Lines of `except ImportError` (or ModuleNotFoundError) handlers that do not raise."""
+    lines = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ExceptHandler) or node.type is None:
+            continue
+        caught = node.type.elts if isinstance(node.type, ast.Tuple) else [node.type]
+        names = {c.id for c in caught if isinstance(c, ast.Name)}
+        if names & {"ImportError", "ModuleNotFoundError"} and not any(
+            isinstance(inner, ast.Raise) for inner in ast.walk(node)
+        ):
+            lines.append(node.lineno)
+    return lines
+
+
+@pytest.mark.parametrize("path", FILES, ids=relative)
+def test_a_missing_module_is_never_swallowed(path: pathlib.Path) -> None:
+    """A product module that catches ImportError raises a clear error of its own: a broken
+    or missing module never quietly gives a run without its part."""
+    lines = _swallowed_import_errors(ast.parse(path.read_text()))
+    assert not lines, f"{relative(path)} swallows ImportError at lines {lines}"
+
+
+def test_the_import_error_check_sees_a_swallow() -> None:
+    """The check above flags a handler that carries on and passes one that raises."""
+    swallow = "try:\n    import x\nexcept (ValueError, ImportError):\n    x = None\n"
+    reraise = "try:\n    import x\nexcept ImportError as e:\n    raise RuntimeError('x') from e\n"
+    assert _swallowed_import_errors(ast.parse(swallow)) == [3]
+    assert _swallowed_import_errors(ast.parse(reraise)) == []

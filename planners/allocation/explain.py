@@ -34,6 +34,7 @@ from ltlswarm.planners.allocation.missions import (
     ltl_mission,
 )
 from ltlswarm.planners.allocation.result import Explanation
+from ltlswarm.planners.ltl.mission import decompose
 
 log = structlog.get_logger(__name__)
 
@@ -103,11 +104,9 @@ def _minimal_conflict(
 def _conjunct_core(formula: str, letters: Sequence[str], factory: MissionFactory) -> list[str]:
     """A minimal set of a formula's conjuncts that no letter sequence satisfies together."""
     try:
-        from ltlswarm.planners.ltl import decompose
-
         conjuncts = [str(c) for c in decompose(formula)]
         members = [(text, factory(text)) for text in conjuncts]
-    except (ImportError, ValueError) as error:
+    except ValueError as error:
         log.warning("allocation.conjunct_core_failed", formula=formula, error=str(error))
         return [formula]
     core = _minimal_conflict(

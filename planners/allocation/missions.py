@@ -20,9 +20,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
-from typing import Any, Protocol, cast, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import structlog
+
+from ltlswarm.planners.ltl.mission import MissionAutomata
+from ltlswarm.planners.ltl.rposet import rposet
 
 log = structlog.get_logger(__name__)
 
@@ -202,17 +205,16 @@ def compile_missions(
 
 
 def poset_constraints(missions: Iterable[MissionAutomatonSet]) -> SyncConstraints:
-    """Union of the missions' R-poset relations (planners.ltl.rposet; empty where absent)."""
-    try:
-        from ltlswarm.planners.ltl.rposet import rposet
-    except ImportError:  # an LTL engine without R-posets: no extra synchronisation
-        log.debug("allocation.poset_unavailable")
-        return SyncConstraints()
+    """Union of the missions' R-poset relations (planners.ltl.rposet). A mission given as
+    some other automaton set than planners.ltl's `MissionAutomata` has no R-poset and adds
+    no constraint."""
     precedence: set[tuple[str, str]] = set()
     exclusion: set[tuple[str, str]] = set()
     for automata in missions:
+        if not isinstance(automata, MissionAutomata):
+            continue
         try:
-            poset = rposet(cast(Any, automata))
+            poset = rposet(automata)
         except Exception as error:  # a poset failure must not stop allocation
             log.warning("allocation.poset_failed", mission=repr(automata)[:80], error=str(error))
             continue
