@@ -24,6 +24,7 @@ one bad input must not take an actor down. Nothing here reads a clock: times com
 from __future__ import annotations
 
 import time
+import traceback
 from collections.abc import Callable, Generator, Hashable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -238,4 +239,6 @@ class Core:
 
     def _failed(self, what: str, error: BaseException) -> None:
         self.failures += 1
-        self.log("error", "core.failed", work=what, error=repr(error)[:500])
+        where = "".join(traceback.format_exception(error))  # the bug's location, not only its name
+        self.log("error", "core.failed", work=what, error=repr(error)[:500],
+                 traceback=where[-4000:])

@@ -21,7 +21,7 @@ import math
 import sqlite3
 import threading
 from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -127,15 +127,24 @@ class Store:
                 yield self
                 return
             self._require_writable()
-            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                self._db.execute("BEGIN IMMEDIATE")
+            except sqlite3.Error as exc:  # locked past the timeout, disk I/O, ...
+                raise StoreError(f"{self.path}: cannot begin a write: {exc}") from exc
             self._in_transaction = True
             try:
                 yield self
             except BaseException:
-                self._db.execute("ROLLBACK")
+                with suppress(sqlite3.Error):  # the error to report is the one raised
+                    self._db.execute("ROLLBACK")
                 raise
             else:
-                self._db.execute("COMMIT")
+                try:
+                    self._db.execute("COMMIT")
+                except sqlite3.Error as exc:  # disk full, ...: nothing of it was kept
+                    with suppress(sqlite3.Error):
+                        self._db.execute("ROLLBACK")
+                    raise StoreError(f"{self.path}: commit failed: {exc}") from exc
             finally:
                 self._in_transaction = False
 

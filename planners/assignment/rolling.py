@@ -180,8 +180,8 @@ class RollingDispatcher:
             Tick: lambda e: None,
         }[type(event)]
         handler(event)
-        self._in_update = True
-        instance = self.instance()
+        instance = self.instance()  # before the update counts as begun: if this raises,
+        self._in_update = True      # the next update is not refused as "in progress"
         if not instance.subtasks:
             return None
         extra = {} if self.options is None else {"options": self.options}

@@ -12,7 +12,7 @@ subtasks out of the dispatcher and its running orders back from the robots.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from typing import Any
 
 from ltlswarm.planners.assignment import rolling
@@ -30,12 +30,19 @@ def _solve(job: rolling.SolveJob) -> Any:
     return job.run()
 
 
-def assign(edge: EdgeBase, event: Any, trigger: str) -> Generator[Any, Any, None]:
-    """One dispatcher update (see the module docstring)."""
+def assign(edge: EdgeBase, event: Any, trigger: str,
+           still_current: Callable[[], bool] | None = None) -> Generator[Any, Any, None]:
+    """One dispatcher update (see the module docstring). `still_current`, when given, is
+    asked once the update's turn has come: a robot's report that waited behind another
+    update (a partner lost, its step planned anew) may be about a round that is over."""
     while edge.dispatcher_busy:
         yield Await(DISPATCHER)
     edge.dispatcher_busy = True
     try:
+        if still_current is not None and not still_current():
+            edge.log("info", "edge.stale_report", trigger=trigger, update=type(event).__name__,
+                     subtask=getattr(event, "subtask", ""))
+            return
         edge.refresh_positions()
         try:
             job = edge.dispatcher.begin(event)
@@ -51,17 +58,18 @@ def assign(edge: EdgeBase, event: Any, trigger: str) -> Generator[Any, Any, None
             except Exception as error:  # the solver failed: the event stands, no new plan
                 edge.log("error", "edge.solve_failed", error=repr(error), trigger=trigger)
                 plan = None
-        decisions = edge.dispatcher.finish(plan)
+        # the update's decisions go out before the next update may begin: its robots'
+        # reports (and `still_current`) must see the rounds this update started
+        for decision in edge.dispatcher.finish(plan):
+            if isinstance(decision, rolling.Recall):
+                recall(edge, decision)
+            else:
+                send_dispatch(edge, decision)
     finally:
         edge.last_replan = max(0.0, edge.now)
         edge.busy_until = edge.dispatcher.committed_until()
         edge.dispatcher_busy = False
         edge.wake(DISPATCHER)
-    for decision in decisions:
-        if isinstance(decision, rolling.Recall):
-            recall(edge, decision)
-        else:
-            send_dispatch(edge, decision)
 
 
 def send_dispatch(edge: EdgeBase, decision: Any) -> None:
@@ -80,6 +88,7 @@ def send_dispatch(edge: EdgeBase, decision: Any) -> None:
         if subtask_id == spec.id:
             del edge.sent[dispatch_id]
     edge.round[spec.id] = set(decision.robots)
+    edge.rounds_started[spec.id] += 1
     for robot in decision.robots:
         edge.dispatch_seq += 1
         dispatch_id = f"{edge.actor_id}.d{edge.dispatch_seq}"

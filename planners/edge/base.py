@@ -98,6 +98,7 @@ class EdgeBase(Core):
         self.task_groups: dict[str, tuple[str, str]] = {}  # task -> (group, state), all groups
         self.sent: dict[str, tuple[str, str]] = {}  # dispatch id -> (subtask, robot)
         self.round: dict[str, set[str]] = {}  # running subtask -> robots not yet done
+        self.rounds_started: Counter[str] = Counter()  # subtask -> rounds dispatched so far
         self.published: set[str] = set()  # task ids sent to the cloud
         self.world_done: set[str] = set()  # tasks a robot's action completed in the world
         self.busy_until: dict[str, float] = {}  # robot -> end of its work (after each update)

@@ -10,7 +10,7 @@ or abandon).
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from typing import Any
 
 from ltlswarm.planners.assignment import rolling
@@ -36,6 +36,7 @@ def on_progress(edge: EdgeBase, progress: Progress) -> Flow:
     if waiting is None or robot not in waiting or subtask_id not in edge.dispatcher.running:
         return  # a stale round (re-planned after a robot failure)
     now = max(0.0, edge.now)
+    current = _same_round(edge, subtask_id)
     if progress.state == "succeeded":
         waiting.discard(robot)
         if progress.detail == "completed":
@@ -45,38 +46,52 @@ def on_progress(edge: EdgeBase, progress: Progress) -> Flow:
             confirmed = edge.dispatcher.subtasks[subtask_id].task in edge.world_done
             if confirmed:  # complete and withdraw first: the re-plan sends no follow-up
                 check_completed(edge, subtask_id)
-            yield from assign(edge, rolling.SubtaskCompleted(now, subtask_id), "progress")
+            yield from assign(edge, rolling.SubtaskCompleted(now, subtask_id), "progress",
+                              current)
             if not confirmed:
                 check_completed(edge, subtask_id)
         return
     del edge.round[subtask_id]
-    yield from subtask_failed(edge, subtask_id, progress.detail or progress.state)
+    yield from subtask_failed(edge, subtask_id, progress.detail or progress.state, current)
 
 
-def subtask_failed(edge: EdgeBase, subtask_id: str, detail: str) -> Flow:
-    """A subtask failed: retry, switch scheme, or ask the operator (explorations)."""
+def _same_round(edge: EdgeBase, subtask_id: str) -> Callable[[], bool]:
+    """Whether the round of `subtask_id` running now is still the one running when the
+    update's turn comes (no partner lost and the step re-planned or sent again since)."""
+    started = edge.rounds_started[subtask_id]
+    return lambda: (subtask_id in edge.dispatcher.running
+                    and edge.rounds_started[subtask_id] == started)
+
+
+def subtask_failed(edge: EdgeBase, subtask_id: str, detail: str,
+                   current: Callable[[], bool] | None = None) -> Flow:
+    """A subtask failed: retry, switch scheme, or ask the operator (explorations).
+    `current`: see `assign`."""
     spec = edge.dispatcher.subtasks[subtask_id]
     task = edge.tasks.get(spec.task or "")
     now = max(0.0, edge.now)
     if task is None or not task.open:  # stopped because its task closed: no failure
-        yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
+        yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=False), "progress",
+                          current)
         return
     edge.raise_event("subtask_failed", subtask_id, detail[:200])
     if detail.startswith("exploration_timeout"):
         yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=False),
-                          "exploration_timeout")
+                          "exploration_timeout", current)
         edge.raise_event("exploration_timeout", task.task_id, detail)
         edge.start(exploration_failed(edge, task, subtask_id), "exploration_failure")
         return
     if "has no use on" in detail:  # the world says the target is a resource
         task.state = "failed"
         edge.status(task, "failed", f"false detection: {detail}")
-        yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=False), "progress")
+        yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=False), "progress",
+                          current)
         withdraw(edge, task, "false detection")
         return
     task.failures[subtask_id] += 1
     retry = task.failures[subtask_id] < MAX_ATTEMPTS
-    yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=retry), "progress")
+    yield from assign(edge, rolling.SubtaskFailed(now, subtask_id, retry=retry), "progress",
+                      current)
     if not retry:
         if resource := resource_of(edge, subtask_id):
             task.unavailable.add(resource)

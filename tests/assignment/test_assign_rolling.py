@@ -237,3 +237,20 @@ def test_bad_settings_are_refused_at_construction(setting: str, value: float) ->
     name = "uncertainty_budget" if setting == "budget" else setting
     with pytest.raises(RollingError, match=name):
         rolling_dispatcher([robot("a", ["x"])], **{setting: value})
+
+
+def test_an_update_whose_instance_cannot_be_built_does_not_block_the_next(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """If building the solver's instance raises, the update never began: the next `begin`
+    is not refused as "already in progress" and dispatches as usual."""
+    dispatcher = rolling_dispatcher([robot("a", ["x"])])
+    built = dispatcher.instance
+
+    def broken() -> Any:
+        raise ValueError("a bad instance")
+
+    monkeypatch.setattr(dispatcher, "instance", broken)
+    with pytest.raises(ValueError, match="bad instance"):
+        dispatcher.begin(TaskAdded(0.0, (subtask("s1", "x", 50.0),)))
+    monkeypatch.setattr(dispatcher, "instance", built)
+    (decision,) = dispatcher.update(Tick(1.0))
+    assert decision.subtask == "s1" and decision.robots == ("a",)

@@ -182,6 +182,38 @@ def test_the_dispatcher_takes_one_update_at_a_time(edge) -> None:
     assert not refused and not edge.core.failures
 
 
+def test_a_report_that_waited_behind_a_replan_of_its_step_is_stale(edge) -> None:
+    """While a solve is out, the inspection fails (its clearing, already sent, is recalled
+    and both are sent again) and then the clearing's robots report the first round done:
+    that report is about a round that is over, so it completes nothing; the step's second
+    round runs and the task still completes."""
+    edge.task("f001", "trapped_person", 150, 150)
+    rounds = by_subtask(edge.dispatches())
+    inspection, clearing = (rounds[f"f001.scheme_1r1.step_{n}"] for n in (1, 2))
+    assert clearing[0].subtask.skill == "cleanup" and inspection[0].subtask.skill == "inspection"
+    edge.hold_jobs = True
+    edge.task("f003", "trapped_person", 300, 100)  # its solve holds the dispatcher
+    edge.run_job(next(j for j in edge.pending if j.compute.module == "subtask_generation"))
+    edge.settle()
+    (solve,) = edge.pending
+    assert solve.compute.module == "subtask_assignment" and edge.core.dispatcher_busy
+    edge.report(inspection[0], "failed", "blocked")  # waits its turn
+    edge.report(clearing[0])
+    edge.report(clearing[1])  # the clearing's round 1 is done: waits behind the failure
+    edge.hold_jobs = False
+    before = len(edge.dispatches())
+    edge.run_job(solve)
+    stale = [e for e in edge.effects if isinstance(e, Log) and e.event == "edge.stale_report"]
+    assert [e.fields["subtask"] for e in stale] == [clearing[0].subtask.subtask_id]
+    assert edge.core.dispatcher.state[clearing[0].subtask.subtask_id] == "dispatched"
+    again = by_subtask(edge.dispatches()[before:])
+    assert clearing[0].subtask.subtask_id in again, "the clearing runs again after the retry"
+    finish_all(edge)
+    assert edge.states("f001")[-1] == "completed" and not edge.core.failures
+    refused = [e for e in edge.effects if isinstance(e, Log) and "refused" in e.event]
+    assert not refused
+
+
 def test_a_task_withdrawn_during_a_solve_is_not_dispatched() -> None:
     """`begin`, then the task is withdrawn while its solve runs: `finish` sends nothing of
     it, only the other task's work."""

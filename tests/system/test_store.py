@@ -113,6 +113,24 @@ def test_transaction_is_all_or_nothing(tmp_path) -> None:
         assert store.counts()["tasks"] == 0 and store.counts()["events"] == 0
 
 
+def test_a_locked_database_is_a_store_error_and_the_store_works_after(tmp_path) -> None:
+    """Another writer holding the database past the timeout gives a StoreError (which the
+    cloud logs and carries on from), never a raw sqlite3 error; once it lets go, the same
+    write goes through."""
+    path = tmp_path / "cloud.db"
+    with Store(path, timeout_s=0.05) as store:
+        other = sqlite3.connect(path, isolation_level=None)
+        try:
+            other.execute("BEGIN IMMEDIATE")
+            with pytest.raises(StoreError, match=r"cannot begin a write.*locked"):
+                store.upsert_task(TaskRecord("t1", "damaged_tank"))
+            other.execute("ROLLBACK")
+        finally:
+            other.close()
+        store.upsert_task(TaskRecord("t1", "damaged_tank"))
+        assert store.counts()["tasks"] == 1
+
+
 @pytest.mark.parametrize(
     ("call", "message"),
     [
