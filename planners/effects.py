@@ -207,11 +207,6 @@ class Core:
         """True while some process waits on `key`."""
         return bool(self._waits.get(key))
 
-    @property
-    def jobs_in_flight(self) -> int:
-        """Jobs handed out and not yet done."""
-        return len(self._jobs)
-
     def guarded(self, what: str, work: Callable[[], None]) -> None:
         """Run `work()`; an exception is logged and counted instead of raised."""
         try:

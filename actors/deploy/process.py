@@ -29,12 +29,11 @@ import contextlib
 import json
 import os
 import sys
-from pathlib import Path
 from typing import Any
 
 import structlog
 
-from ltlswarm.actors.deploy.builder import CLOUD_STORE, MissionSetup
+from ltlswarm.actors.deploy.builder import MissionSetup
 from ltlswarm.actors.deploy.config import ConfigError, DeployConfig
 from ltlswarm.actors.deploy.faults import sleep_until
 from ltlswarm.actors.deploy.parts import factories
@@ -200,9 +199,3 @@ async def _record(run: ProcessRun, stop: asyncio.Event) -> int:
           f"LTL violations {summary.get('violations')}; events {summary.get('events')}",
           file=sys.stderr, flush=True)
     return 0 if (run.run_dir / "report.json").exists() else 1
-
-
-def store_files(run_dir: Path) -> list[Path]:
-    """The cloud store and its WAL files in a run dir."""
-    store = run_dir / CLOUD_STORE
-    return [store, Path(f"{store}-wal"), Path(f"{store}-shm")]

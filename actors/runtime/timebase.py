@@ -56,11 +56,6 @@ def monotonic() -> float:
     return time.monotonic() if loop is None else loop.time()
 
 
-def is_virtual() -> bool:
-    """True inside a `VirtualTimeLoop`."""
-    return _virtual_loop() is not None
-
-
 class _LockstepSelector:
     """Wraps the loop's selector: waits in real time only for threads and sockets, and
     otherwise moves the virtual clock to the next timer."""

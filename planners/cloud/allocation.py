@@ -14,7 +14,6 @@ No asyncio here: the cloud calls it in a worker thread (`asyncio.to_thread`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -112,11 +111,3 @@ def best_group_for(
     return result.placements[0] if result.placements else None
 
 
-def queue_end(
-    windows: Iterable[tuple[float, tuple[float, float]]], now: float, base: tuple[float, float]
-) -> tuple[float, tuple[float, float]]:
-    """When and where a group is free: the end and site of its latest open task, or now/base."""
-    latest = max(windows, key=lambda w: w[0], default=None)
-    if latest is None or latest[0] <= now or not math.isfinite(latest[0]):
-        return now, base
-    return latest[0], latest[1]

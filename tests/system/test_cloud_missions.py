@@ -12,7 +12,6 @@ from ltlswarm.planners.cloud.allocation import (
     allocate_batch,
     best_group_for,
     nearest_placements,
-    queue_end,
 )
 from ltlswarm.planners.cloud.missions import (
     MissionBuildError,
@@ -169,9 +168,6 @@ def test_escalation_and_fallback_helpers():
     # g1 starts at (0, 0) free at 0, g2 at (500, 0) free at 10; speed 2 m/s; 60 s of work
     assert [(p.travel, p.start, p.end) for p in near] == [
         (225.0, 225.0, 285.0), (10.0, 20.0, 80.0)]
-    assert queue_end([], 5.0, (1.0, 2.0)) == (5.0, (1.0, 2.0))
-    assert queue_end([(50.0, (9.0, 9.0)), (20.0, (3.0, 3.0))], 5.0, (1.0, 2.0)) == (
-        50.0, (9.0, 9.0))
 
 
 def test_cloud_state_round_trips_through_the_store(tmp_path):
