@@ -26,8 +26,10 @@ def pytest_asyncio_loop_factories(config, item):  # type: ignore[no-untyped-def]
 @pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
 def pytest_collection_modifyitems(config, items):  # type: ignore[no-untyped-def]
     """With pytest-xdist (`tools/test.sh` runs `-n 2 --dist loadgroup`), the end-to-end tests
-    share one worker and so run one after another: each starts tens of processes on the
-    wall clock, and two at once on two cores would only starve each other."""
+    (`slow`) and the real-time protocol tests (`wall_clock`) share one worker and so run one
+    after another: an end-to-end test starts tens of processes on the wall clock, and a
+    MAVLink test beside it would wait for its acknowledgements on a starved CPU. The other
+    worker takes the rest, whose outcome does not depend on the load."""
     for item in items:
-        if item.get_closest_marker("slow") is not None:
-            item.add_marker(pytest.mark.xdist_group("end_to_end"))
+        if item.get_closest_marker("slow") or item.get_closest_marker("wall_clock"):
+            item.add_marker(pytest.mark.xdist_group("wall_clock"))

@@ -14,6 +14,8 @@ from ltlswarm.tools.cli import main
 
 from helpers.sitl import REPO, free_instances, start_sitl_process
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 
 @pytest.fixture(autouse=True)
 def keep_logging_config() -> Iterator[None]:

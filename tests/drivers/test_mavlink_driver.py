@@ -15,6 +15,8 @@ from ltlswarm.drivers.sitl.server import SitlServer, instance_port
 
 from helpers.sitl import connected, free_instances, start_sitl_process
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 SPEEDUP = 10.0
 
 

@@ -16,6 +16,8 @@ from ltlswarm.drivers.geo import displacement, offset
 from ltlswarm.drivers.mavlink_driver import MavlinkDriver
 from ltlswarm.drivers.sitl.server import DEFAULT_HOME, SitlServer
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 SPEEDUP = 10.0
 
 

@@ -18,6 +18,8 @@ from ltlswarm.drivers.sitl.server import instance_port
 
 from helpers.sitl import free_instances, start_sitl_process
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 MAVPROXY = Path(__file__).resolve().parents[2] / ".venv" / "bin" / "mavproxy.py"
 
 

@@ -20,6 +20,8 @@ from ltlswarm.planners.subtasks.domain import load_domain
 
 from helpers.paper_tables import TABLE_S2
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 ALL_SKILLS = set().union(*TABLE_S2.values())
 
 

@@ -28,6 +28,8 @@ from ltlswarm.drivers.quadruped.driver import QuadrupedDriver
 from ltlswarm.drivers.quadruped.robot import QuadrupedRobot, Refused
 from ltlswarm.drivers.quadruped.server import QuadrupedServer
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 
 class BridgeClient:
     """A raw bridge client: send maps or bytes, read replies."""

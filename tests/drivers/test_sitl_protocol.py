@@ -9,11 +9,14 @@ import time
 from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
+import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from ltlswarm.drivers.geo import offset
 from ltlswarm.drivers.sitl.server import SitlServer
+
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
 
 
 class Client:

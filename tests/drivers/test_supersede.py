@@ -14,6 +14,8 @@ from ltlswarm.drivers.sitl.server import SitlServer
 
 from helpers.sitl import connected
 
+pytestmark = pytest.mark.wall_clock  # real-time timeouts (tests/conftest.py)
+
 
 async def test_wait_for_raises_a_cancel_that_came_with_the_result() -> None:
     """The awaited future completes in the same loop iteration as the caller's cancel():

@@ -373,20 +373,3 @@ def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, set
         if deploy.poll() is None:
             deploy.kill()
             deploy.wait()
-
-
-@pytest.mark.slow
-@pytest.mark.zenoh
-@pytest.mark.timeout(200)
-def test_kinematic_bodies_deploy_the_mission(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
-    """vehicles = "kinematic": the 15 processes alone (no simulators) run a short mission to
-    its report, with no violation, and leave nothing behind."""
-    run_dir = tmp_path / "run"
-    deploy = _start(tmp_path, free_port(), run_dir, 120.0, 'vehicles = "kinematic"\n')
-    pids = _read_pids(deploy, 1 + len(process_names(setup)))
-    assert not any(n.startswith("sim-") for n in pids)
-    out, _ = deploy.communicate(timeout=150)
-    assert deploy.returncode == 0, out
-    _assert_nothing_left(pids)
-    summary = json.loads((run_dir / "run_summary.json").read_text())
-    assert summary["found"] > 0 and summary["violations"] == 0

@@ -1,5 +1,6 @@
 """One mission spread over "machines": two `ltlswarm deploy --only ...` runs sharing a router
-and a `--clock-start` (here both on loopback) run it to its report, as one deploy would."""
+and a `--clock-start` (here both on loopback) run it to its report, as one deploy would.
+(The plant missions' single deploy runs in tests/system/test_deploy_mission.py.)"""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from helpers.zenoh_ports import free_port
 pytestmark = pytest.mark.zenoh  # real sessions, routers or processes
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIO = ROOT / "configs" / "scenarios" / "plant_hard.toml"
+SCENARIO = ROOT / "configs" / "scenarios" / "first_run.toml"
 NAMES = ["world", "cloud", "operator", "edge_g1", "robots-g1", "recorder"]
 
 
@@ -45,19 +46,20 @@ def _deploy(config: Path, run_dir: Path, only: str, clock_start: float) -> subpr
 @pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_two_machines_run_one_mission(tmp_path: Path) -> None:
-    """Machine A: router, world, cloud, operator, recorder; machine B: the 5 edges and the 5
-    robots processes. A writes the report (tasks found, no violation); B stops on its own
-    after the mission's end."""
+    """The first-run mission on kinematic bodies, spread: machine A runs router, world,
+    cloud, operator and recorder; machine B the two edges and the two robots processes (no
+    vehicle simulator). A writes the report (tasks found, no violation); B stops on its own
+    after the mission's end; no child of either is left."""
     port = free_port()
     config = tmp_path / "deploy.toml"
     config.write_text(
         f'router = "tcp/127.0.0.1:{port}"\n[mission]\nscenario = "{SCENARIO}"\n'
-        'speedup = 20.0\nduration_s = 120.0\nvehicles = "kinematic"\n'
+        'speedup = 20.0\nduration_s = 160.0\nvehicles = "kinematic"\n'
     )
-    start = time.time() + 20.0
-    edges = ",".join([f"edge_g{k}" for k in range(1, 6)] + [f"robots-g{k}" for k in range(1, 6)])
+    start = time.time() + 15.0
+    remote = "edge_alpha,edge_bravo,robots-alpha,robots-bravo"
     a = _deploy(config, tmp_path / "a", "router,world,cloud,operator,recorder", start)
-    b = _deploy(config, tmp_path / "b", edges, start)
+    b = _deploy(config, tmp_path / "b", remote, start)
     try:
         out_a, _ = a.communicate(timeout=150)
         out_b, _ = b.communicate(timeout=60)
@@ -68,7 +70,32 @@ def test_two_machines_run_one_mission(tmp_path: Path) -> None:
                 proc.wait()
     assert a.returncode == 0, out_a
     assert b.returncode == 0 and "the mission has ended (its recorder runs elsewhere)" in out_b
-    assert out_a.count("deploy: started") == 5 and out_b.count("deploy: started") == 10
+    started = {out: _started(out) for out in (out_a, out_b)}
+    assert sorted(started[out_a]) == ["cloud", "operator", "recorder", "router", "world"]
+    assert sorted(started[out_b]) == sorted(remote.split(","))
     summary = json.loads((tmp_path / "a" / "run_summary.json").read_text())
     assert summary["found"] > 0 and summary["violations"] == 0, summary
     assert not (tmp_path / "b" / "report.json").exists()
+    children = [pid for pids in started.values() for pid in pids.values()]
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and any(_alive(pid) for pid in children):
+        time.sleep(0.1)
+    assert not [pid for pid in children if _alive(pid)], "a child outlived its deploy"
+
+
+def _started(out: str) -> dict[str, int]:
+    """name -> pid of each `deploy: started NAME pid N` line."""
+    names: dict[str, int] = {}
+    for line in out.splitlines():
+        if line.startswith("deploy: started"):
+            _, _, name, _, pid = line.split()
+            names[name] = int(pid)
+    return names
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, IndexError):
+        return False
+    return state != "Z"
