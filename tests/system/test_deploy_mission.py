@@ -291,8 +291,9 @@ def _simulated(setup) -> tuple[list[Any], str]:  # type: ignore[no-untyped-def]
 def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
     """A shortened hard mission deployed as the shipped plant.toml runs it: 14 mission
     processes plus one MAVLink copter sim per aircraft and one quadruped sim per legged
-    robot. Every driven robot connects, the report has the demo's tasks found, completed
-    share and violations within noise, and every process (simulators too) is gone."""
+    robot. Every driven robot connects, the report has the tasks found, completed share
+    and violations of the demo in lockstep (the load-independent reference) within noise,
+    and every process (simulators too) is gone."""
     plan, extra = _simulated(setup)
     types = {r.robot_id: r.robot_type for r in setup.roster.robots}
     assert {types[v.robot_id] for v in plan} == {"uheli", "uav", "dog"}
@@ -311,7 +312,7 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
     demo = subprocess.run(
         [sys.executable, "-m", "ltlswarm.tools.cli", "demo", "--scenario", str(SCENARIO),
          "--speedup", str(SPEEDUP), "--duration", str(DURATION), "--report", str(demo_dir),
-         "--quiet"],
+         "--quiet", "--lockstep"],  # the reference: the same mission whatever the load
         cwd=ROOT, capture_output=True, text=True, timeout=120,
     )
     assert demo.returncode == 0, demo.stderr
