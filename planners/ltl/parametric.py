@@ -1,0 +1,474 @@
+"""Missions over task TYPES, kept per task INSTANCE: parametric trace slicing (pure).
+
+A declared mission is an LTL formula over typed event propositions `<event>_<type>`:
+`event` is one of `found` (the swarm knows the task: the cloud accepted it), `start` (its
+first acting step was dispatched: the edge reported it running), `done` (completed) and
+`ended` (failed or cancelled: it will not be completed); `type` is a task type's
+proposition abbreviation in the domain (`tp`, `af`, ...). Examples (the plant's S1):
+
+    G(found_tp -> F done_tp)                          every trapped person is rescued
+    G(found_tp -> (!start_af U (start_tp | ended_tp))) no alkane flame work starts while
+                                                      a known rescue has not started
+
+Semantics (docs/ltl.md, "Missions over types"). The mission is split into its conjuncts
+(`decompose`); each conjunct, a RULE, binds one instance per type it names. For every
+binding — every combination of instances of those types, all found — the rule must hold
+on the binding's SLICE of the global trace: the events of the bound instances only, in
+the order they happened (time, then arrival), one event per letter `{<event>_<type>}`.
+A binding is judged with the rule's Büchi automaton (eq. S28 on the slice):
+
+- `violated`: no continuation of the slice can satisfy the rule (LTL3 ⊥), raised the
+  moment the offending event is recorded, with the slice as the offending prefix;
+- `pending`: not violated yet, some instance of it still open;
+- at the end (every instance of the binding ended, or `close` at the end of the run): the
+  slice followed by nothing forever (slice·∅^ω) is accepted — `satisfied` — or not —
+  `unmet` (an obligation such as `F done_tp` was never met; no rule was broken).
+
+A mission's verdict is the worst of its bindings' (violated > unmet > pending >
+satisfied). What planning must do before a task may start (`blockers`): every binding
+in which the letter `start_<type>` now would be violated names the bound instances still
+open as the task's predecessors; a binding that would be violated with no open partner
+left cannot be kept any more (`Blocked.unkeepable`, the reason says which).
+
+Transitions are memoised per rule over interned state sets, so recording an event costs
+one dictionary look-up per binding it touches.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Collection, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+from ltlswarm.planners.ltl.buchi import Buchi, lasso_accepts
+from ltlswarm.planners.ltl.mission import decompose
+from ltlswarm.planners.ltl.parser import parse
+from ltlswarm.planners.ltl.syntax import TRUE, Formula
+from ltlswarm.planners.ltl.translate import translate
+
+EventKind = Literal["found", "start", "done", "ended"]
+EVENT_KINDS: tuple[EventKind, ...] = ("found", "start", "done", "ended")
+FINAL_KINDS = frozenset({"done", "ended"})
+MAX_TYPES_PER_RULE = 3  # bindings are a product of instance counts
+Verdict = Literal["satisfied", "pending", "unmet", "violated"]
+_WORST: dict[str, int] = {"satisfied": 0, "pending": 1, "unmet": 2, "violated": 3}
+
+
+class MissionDeclarationError(ValueError):
+    """A mission that cannot be declared; the message names the proposition or rule."""
+
+
+def typed_proposition(name: str) -> tuple[EventKind, str] | None:
+    """`start_af` -> ("start", "af"); None when `name` is not `<event>_<type>`."""
+    for kind in EVENT_KINDS:
+        prefix = kind + "_"
+        if name.startswith(prefix) and len(name) > len(prefix):
+            return kind, name[len(prefix):]
+    return None
+
+
+def letter_of(kind: str, task_type: str) -> str:
+    """The proposition an event of a task of `task_type` makes true."""
+    return f"{kind}_{task_type}"
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One conjunct of a declared mission and the types it binds (sorted)."""
+
+    mission: str
+    index: int
+    formula: Formula
+    types: tuple[str, ...]
+
+    @property
+    def text(self) -> str:
+        return str(self.formula)
+
+
+@dataclass(frozen=True)
+class DeclaredMission:
+    """A mission over task types: its name, formula text, rules and where it came from."""
+
+    name: str
+    formula: str
+    rules: tuple[Rule, ...]
+    text: str = ""
+    source: str = "domain"  # domain (the domain's missions file) or operator
+
+    @property
+    def types(self) -> frozenset[str]:
+        return frozenset(t for rule in self.rules for t in rule.types)
+
+
+def declare(name: str, formula: str | Formula, known_types: Collection[str] | None = None,
+            *, text: str = "", source: str = "domain") -> DeclaredMission:
+    """Check and split a mission over types. Raises `LtlSyntaxError` (with the column)
+    for a formula that does not parse and `MissionDeclarationError` for a proposition
+    that is not `<event>_<type>`, a type not in `known_types`, a rule naming no type or
+    more than MAX_TYPES_PER_RULE types."""
+    if not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise MissionDeclarationError(f"mission name {name!r}: letters, digits, _ and - only")
+    parsed = parse(formula) if isinstance(formula, str) else formula
+    rules: list[Rule] = []
+    for index, conjunct in enumerate(c for c in decompose(parsed) if c != TRUE):
+        types: set[str] = set()
+        for proposition in sorted(conjunct.propositions()):
+            typed = typed_proposition(proposition)
+            if typed is None:
+                raise MissionDeclarationError(
+                    f"mission {name}: proposition {proposition!r} is not <event>_<type> "
+                    f"(events: {', '.join(EVENT_KINDS)})")
+            if known_types is not None and typed[1] not in known_types:
+                raise MissionDeclarationError(
+                    f"mission {name}: proposition {proposition!r} names the unknown task type "
+                    f"{typed[1]!r} (known: {', '.join(sorted(known_types))})")
+            types.add(typed[1])
+        if not types:
+            raise MissionDeclarationError(f"mission {name}: rule {conjunct} names no task type")
+        if len(types) > MAX_TYPES_PER_RULE:
+            raise MissionDeclarationError(
+                f"mission {name}: rule {conjunct} binds {len(types)} types "
+                f"({', '.join(sorted(types))}); at most {MAX_TYPES_PER_RULE} — split it into "
+                "conjuncts over fewer types")
+        rules.append(Rule(name, index, conjunct, tuple(sorted(types))))
+    if not rules:
+        raise MissionDeclarationError(f"mission {name}: the formula {parsed} demands nothing")
+    return DeclaredMission(name, str(parsed), tuple(rules), text, source)
+
+
+class RuleMachine:
+    """A rule's Büchi automaton as a lazily built deterministic machine over state sets:
+    state ids are interned sets of Büchi states; transitions and verdicts memoised."""
+
+    def __init__(self, rule: Rule) -> None:
+        self.rule = rule
+        self.automaton: Buchi = translate(rule.formula)
+        self._sets: list[frozenset[int]] = []
+        self._ids: dict[frozenset[int], int] = {}
+        self._next: dict[tuple[int, str], int] = {}
+        self._violated: list[bool] = []
+        self._accepts_end: dict[int, bool] = {}
+        self.initial = self._intern(self.automaton.initial)
+
+    def _intern(self, states: frozenset[int]) -> int:
+        known = self._ids.get(states)
+        if known is not None:
+            return known
+        self._ids[states] = len(self._sets)
+        self._sets.append(states)
+        self._violated.append(math.isinf(self.automaton.min_distance(states)))
+        return len(self._sets) - 1
+
+    def step(self, state: int, letter: str) -> int:
+        key = (state, letter)
+        target = self._next.get(key)
+        if target is None:
+            target = self._intern(self.automaton.step(self._sets[state], (letter,)))
+            self._next[key] = target
+        return target
+
+    def violated(self, state: int) -> bool:
+        return self._violated[state]
+
+    def accepts_end(self, state: int) -> bool:
+        """Whether the slice read so far, followed by ∅ forever, is accepted."""
+        cached = self._accepts_end.get(state)
+        if cached is None:
+            automaton = self.automaton
+            cached = lasso_accepts(
+                self._sets[state], lambda s, _i: automaton.successors(s, ()),
+                lambda s: s in automaton.accepting, 0, 1)
+            self._accepts_end[state] = cached
+        return cached
+
+
+@dataclass(frozen=True)
+class TaskEvent:
+    """One event of the global trace: a task instance was found, started, done or ended."""
+
+    task_id: str
+    task_type: str
+    kind: EventKind
+    time: float
+    seq: int = 0  # arrival order (ties of `time`)
+
+    @property
+    def letter(self) -> str:
+        return letter_of(self.kind, self.task_type)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A binding of a rule broken by an event: what, by whom, and the slice that shows it."""
+
+    mission: str
+    rule: str
+    binding: tuple[tuple[str, str], ...]  # (type, task id) per bound type
+    time: float
+    event: TaskEvent
+    prefix: tuple[TaskEvent, ...]
+
+    def describe(self) -> str:
+        bound = ", ".join(f"{t}={task}" for t, task in self.binding)
+        return (f"{self.mission}: {self.event.letter} of {self.event.task_id} at "
+                f"{self.time:.1f} s violates {self.rule} for {bound}")
+
+
+@dataclass(frozen=True)
+class Blocked:
+    """What a task must wait for before it may start, and the bindings that cannot be kept."""
+
+    predecessors: tuple[str, ...]
+    reasons: tuple[str, ...]  # one per rule binding that makes it wait
+    unkeepable: tuple[str, ...] = ()  # bindings broken whatever happens (with the reason)
+
+
+@dataclass
+class _Binding:
+    state: int
+    last: tuple[float, int]
+    violation: Violation | None = None
+
+
+@dataclass
+class _Instance:
+    task_type: str
+    events: list[TaskEvent] = field(default_factory=list)
+
+    @property
+    def final(self) -> bool:
+        return any(e.kind in FINAL_KINDS for e in self.events)
+
+    def has(self, kind: str) -> bool:
+        return any(e.kind == kind for e in self.events)
+
+
+@dataclass(frozen=True)
+class BindingVerdict:
+    """One binding's verdict and the slice it was judged on."""
+
+    rule: str
+    binding: tuple[tuple[str, str], ...]
+    verdict: Verdict
+    slice: tuple[TaskEvent, ...]
+
+
+@dataclass(frozen=True)
+class MissionVerdict:
+    """A declared mission's verdict: the worst of its bindings', with counts and details."""
+
+    name: str
+    formula: str
+    source: str
+    verdict: Verdict
+    counts: dict[str, int]
+    violations: tuple[Violation, ...]
+    unmet: tuple[BindingVerdict, ...]
+
+
+class ParametricMonitor:
+    """The global trace checked live against every declared mission, per binding."""
+
+    def __init__(self, missions: Iterable[DeclaredMission] = ()) -> None:
+        self.missions: dict[str, DeclaredMission] = {}
+        self._machines: dict[tuple[str, int], RuleMachine] = {}
+        self._bindings: dict[tuple[str, int], dict[tuple[str, ...], _Binding]] = {}
+        self._rules_of_type: dict[str, list[Rule]] = {}
+        self._index: dict[str, list[tuple[tuple[str, int], tuple[str, ...]]]] = {}
+        self.instances: dict[str, _Instance] = {}
+        self._of_type: dict[str, list[str]] = {}
+        self.trace: list[TaskEvent] = []
+        self.violations: list[Violation] = []
+        self.closed = False
+        for mission in missions:
+            self.add(mission)
+
+    # ------------------------------------------------------------------ missions
+    def add(self, mission: DeclaredMission) -> list[Violation]:
+        """Start monitoring `mission` over the trace so far (bindings built by replay);
+        returns the violations the past already contains."""
+        if mission.name in self.missions:
+            raise MissionDeclarationError(f"mission {mission.name} is already active")
+        self.missions[mission.name] = mission
+        found: list[Violation] = []
+        for rule in mission.rules:
+            key = (rule.mission, rule.index)
+            self._machines[key] = RuleMachine(rule)
+            self._bindings[key] = {}
+            for task_type in rule.types:
+                self._rules_of_type.setdefault(task_type, []).append(rule)
+            pools = [self._of_type.get(t, []) for t in rule.types]
+            for combination in itertools.product(*pools):
+                found += self._bind(rule, tuple(combination))
+        return found
+
+    def withdraw(self, name: str) -> DeclaredMission:
+        """Stop monitoring mission `name` (KeyError when it is not active)."""
+        mission = self.missions.pop(name)
+        for rule in mission.rules:
+            key = (rule.mission, rule.index)
+            for task_type in rule.types:
+                self._rules_of_type[task_type] = [
+                    r for r in self._rules_of_type[task_type] if r is not rule]
+            for ids in self._bindings.pop(key):
+                for task_id in ids:
+                    self._index[task_id] = [e for e in self._index[task_id] if e[0] != key]
+            del self._machines[key]
+        self.violations = [v for v in self.violations if v.mission != name]
+        return mission
+
+    # ------------------------------------------------------------------ events
+    def record(self, task_id: str, task_type: str, kind: EventKind, time: float
+               ) -> list[Violation]:
+        """One event of the global trace; returns the bindings it broke. Repeats (a second
+        start, anything after the task ended) are ignored; an event of an instance never
+        found implies its `found` at the same time."""
+        if kind not in EVENT_KINDS:
+            raise ValueError(f"unknown event {kind!r}; expected one of {EVENT_KINDS}")
+        if not math.isfinite(time):
+            raise ValueError(f"event time must be finite, got {time!r}")
+        instance = self.instances.get(task_id)
+        broken: list[Violation] = []
+        if instance is None:
+            instance = self.instances[task_id] = _Instance(task_type)
+            broken += self._append(task_id, instance, "found", time)
+            self._of_type.setdefault(task_type, []).append(task_id)
+            for rule in self._rules_of_type.get(task_type, []):
+                others = [self._of_type.get(t, []) if t != task_type else [task_id]
+                          for t in rule.types]
+                for combination in itertools.product(*others):
+                    broken += self._bind(rule, tuple(combination))
+            if kind == "found":
+                return broken
+        elif instance.task_type != task_type:
+            raise ValueError(f"task {task_id} is a {instance.task_type}, not a {task_type}")
+        if kind == "found" or instance.final or instance.has(kind):
+            return broken
+        return broken + self._append(task_id, instance, kind, time)
+
+    def _append(self, task_id: str, instance: _Instance, kind: EventKind, time: float
+                ) -> list[Violation]:
+        event = TaskEvent(task_id, instance.task_type, kind, time, len(self.trace))
+        instance.events.append(event)
+        self.trace.append(event)
+        broken: list[Violation] = []
+        for key, ids in self._index.get(task_id, []):
+            binding = self._bindings[key][ids]
+            machine = self._machines[key]
+            if (time, event.seq) >= binding.last:
+                binding.state = machine.step(binding.state, event.letter)
+                binding.last = (time, event.seq)
+            else:  # happened before events already read: read the slice again in order
+                binding.state, binding.last = self._replay(machine, ids)
+            if binding.violation is None and machine.violated(binding.state):
+                binding.violation = self._violation(machine.rule, ids, event)
+                broken.append(binding.violation)
+        self.violations += broken
+        return broken
+
+    def _slice(self, ids: Sequence[str]) -> list[TaskEvent]:
+        events = [e for task_id in dict.fromkeys(ids) for e in self.instances[task_id].events]
+        return sorted(events, key=lambda e: (e.time, e.seq))
+
+    def _replay(self, machine: RuleMachine, ids: Sequence[str]) -> tuple[int, tuple[float, int]]:
+        state, last = machine.initial, (-math.inf, -1)
+        for event in self._slice(ids):
+            state, last = machine.step(state, event.letter), (event.time, event.seq)
+        return state, last
+
+    def _bind(self, rule: Rule, ids: tuple[str, ...]) -> list[Violation]:
+        key = (rule.mission, rule.index)
+        if ids in self._bindings[key]:
+            return []
+        machine = self._machines[key]
+        state, last = self._replay(machine, ids)
+        binding = self._bindings[key][ids] = _Binding(state, last)
+        for task_id in dict.fromkeys(ids):
+            self._index.setdefault(task_id, []).append((key, ids))
+        if machine.violated(state):
+            events = self._slice(ids)
+            binding.violation = self._violation(rule, ids, events[-1])
+            self.violations.append(binding.violation)
+            return [binding.violation]
+        return []
+
+    def _violation(self, rule: Rule, ids: tuple[str, ...], event: TaskEvent) -> Violation:
+        prefix = tuple(e for e in self._slice(ids) if (e.time, e.seq) <= (event.time, event.seq))
+        return Violation(rule.mission, rule.text, tuple(zip(rule.types, ids, strict=True)),
+                         event.time, event, prefix)
+
+    # ------------------------------------------------------------------ planning
+    def blockers(self, task_id: str) -> Blocked:
+        """What `task_id` must wait for before it may start (see the module docstring)."""
+        instance = self.instances.get(task_id)
+        if instance is None or instance.final or instance.has("start"):
+            return Blocked((), ())
+        letter = letter_of("start", instance.task_type)
+        predecessors: dict[str, None] = {}
+        reasons: list[str] = []
+        unkeepable: list[str] = []
+        for key, ids in self._index.get(task_id, []):
+            binding = self._bindings[key][ids]
+            machine = self._machines[key]
+            if binding.violation is not None or not machine.violated(
+                    machine.step(binding.state, letter)):
+                continue
+            partners = [i for i in dict.fromkeys(ids)
+                        if i != task_id and not self.instances[i].final]
+            bound = ", ".join(f"{t}={i}" for t, i in zip(machine.rule.types, ids, strict=True))
+            if partners:
+                predecessors.update(dict.fromkeys(partners))
+                reasons.append(f"{machine.rule.mission}: {machine.rule.text} for {bound}")
+            else:
+                unkeepable.append(f"{machine.rule.mission}: {machine.rule.text} for {bound} "
+                                  "(its other tasks have ended)")
+        return Blocked(tuple(predecessors), tuple(reasons), tuple(unkeepable))
+
+    # ------------------------------------------------------------------ verdicts
+    def close(self) -> None:
+        """The run is over: judge every binding on its slice as it stands."""
+        self.closed = True
+
+    def _binding_verdict(self, key: tuple[str, int], ids: tuple[str, ...],
+                         binding: _Binding) -> Verdict:
+        if binding.violation is not None:
+            return "violated"
+        ended = self.closed or all(self.instances[i].final for i in ids)
+        if not ended:
+            return "pending"
+        return "satisfied" if self._machines[key].accepts_end(binding.state) else "unmet"
+
+    def bindings(self, name: str) -> Iterator[BindingVerdict]:
+        """Every binding of mission `name` with its verdict and slice."""
+        for rule in self.missions[name].rules:
+            key = (rule.mission, rule.index)
+            for ids, binding in self._bindings[key].items():
+                yield BindingVerdict(rule.text, tuple(zip(rule.types, ids, strict=True)),
+                                     self._binding_verdict(key, ids, binding),
+                                     tuple(self._slice(ids)))
+
+    def verdict(self, name: str) -> MissionVerdict:
+        """Mission `name`'s verdict (KeyError when it is not active)."""
+        mission = self.missions[name]
+        counts = dict.fromkeys(_WORST, 0)
+        unmet: list[BindingVerdict] = []
+        for rule in mission.rules:
+            key = (rule.mission, rule.index)
+            for ids, binding in self._bindings[key].items():
+                verdict = self._binding_verdict(key, ids, binding)
+                counts[verdict] += 1
+                if verdict == "unmet":
+                    unmet.append(BindingVerdict(rule.text,
+                                                tuple(zip(rule.types, ids, strict=True)),
+                                                verdict, tuple(self._slice(ids))))
+        worst = max((v for v, n in counts.items() if n), key=_WORST.__getitem__,
+                    default="pending" if not self.closed else "satisfied")
+        violations = tuple(v for v in self.violations if v.mission == name)
+        return MissionVerdict(name, mission.formula, mission.source, worst,  # type: ignore[arg-type]
+                              counts, violations, tuple(unmet))
+
+    def binding_count(self) -> int:
+        return sum(len(b) for b in self._bindings.values())
