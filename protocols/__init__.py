@@ -38,6 +38,7 @@ from ltlswarm.protocols.mission import (
     SenseReply,
     SenseRequest,
     TaskStatus,
+    TraceEvent,
 )
 from ltlswarm.protocols.schema import MESSAGE_TYPES, Message, MessageError, Record
 from ltlswarm.protocols.telemetry import (
@@ -98,6 +99,7 @@ __all__ = [
     "SubtaskScheme",
     "TaskInstance",
     "TaskStatus",
+    "TraceEvent",
     "catalogue_markdown",
     "decode",
     "decode_plain",

@@ -50,6 +50,7 @@ CATALOGUE: tuple[KeyDoc, ...] = (
            "cloud, edges, recorder"),
     KeyDoc("group/<group>/resources", "ResourceReport", "edge", "cloud, other edges"),
     KeyDoc("cloud/mission_status", "MissionStatus", "cloud", "operator, recorder"),
+    KeyDoc("cloud/trace", "TraceEvent", "cloud", "recorder"),
     KeyDoc("metrics/<actor>", "ModuleTiming", "any actor", "recorder"),
     KeyDoc("robot/<robot>/state", "RobotState (4 Hz)", "robot", "edge, recorder"),
     KeyDoc("robot/<robot>/observation", "Observation", "robot", "edge"),
@@ -152,6 +153,10 @@ class KeySpace:
     def mission_status(self) -> str:
         """The cloud puts MissionStatus after each monitor step."""
         return self._key("cloud", "mission_status")
+
+    def trace(self) -> str:
+        """The cloud puts each event of the global trace the missions are judged on."""
+        return self._key("cloud", "trace")
 
     def metrics(self, actor: str = "*") -> str:
         """An actor puts ModuleTiming per module invocation; `metrics()` matches all."""

@@ -51,6 +51,9 @@ AdaptationKind = Literal[
     "edge_recovered",  # a lost edge is back
     "exploration_timeout",  # exploration did not find the resource in time
     "ltl_violation",  # a mission automaton has no accepting continuation left
+    "ltl_violation_retracted",  # a report heard late but timed earlier cured a violation
+    "ltl_unkeepable",  # a declared ordering can no longer be kept (its partner ended)
+    "plan_order_broken",  # a task's completion breaks its batch's planned order: withdrawn
     "subtask_failed",  # a robot reported a subtask failed
     "operator_edit",  # the operator changed a detection, scheme or assignment
 ]
@@ -117,7 +120,7 @@ class PlannedTask(Record):
     proposition: Id  # its LTL proposition
     earliest_start: Seconds  # not before this time
     expected_end: Seconds  # the cloud's estimate of completion
-    after: tuple[Id, ...] = ()  # task ids that must finish first (R-poset precedence)
+    after: tuple[Id, ...] = ()  # task ids that must have started first (declared missions)
     blocks: int = 0  # open tasks (any group) whose `after` names this one: they wait for it
     tried: tuple[Id, ...] = ()  # groups that gave it up before (escalated or lost)
 

@@ -73,6 +73,26 @@ class MissionStatus(Message):
     distance: float | None = None  # sum of distances to acceptance; None when infinite
     trace: tuple[str, ...] = ()  # propositions of the completed tasks, in order
     detail: str = ""  # e.g. the task whose completion violated it
+    formula: str = ""  # the mission's formula (declared missions)
+    declared: bool = False  # a declared mission over task types (else a batch mission)
+
+
+TraceKind = Literal["found", "start", "done", "ended"]
+
+
+@message("trace_event")
+class TraceEvent(Message):
+    """One event of the global trace the declared missions are judged on (the cloud's)."""
+
+    task_id: Id
+    task_type: Id  # the type's proposition abbreviation
+    kind: TraceKind
+    time: Seconds  # mission time it happened
+    seq: int = 0  # the cloud's arrival order (ties of time)
+
+    def check(self) -> None:
+        if self.seq < 0:
+            raise MessageError("seq", "an arrival order cannot be negative")
 
 
 @message("module_timing")

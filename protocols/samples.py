@@ -30,6 +30,7 @@ from ltlswarm.protocols.mission import (
     SenseReply,
     SenseRequest,
     TaskStatus,
+    TraceEvent,
 )
 from ltlswarm.protocols.rendezvous import DeliveryAck, DeliveryTag
 from ltlswarm.protocols.schema import Message
@@ -264,6 +265,7 @@ def sample_messages() -> dict[str, Message]:
             trace=("tp", "af"),
             detail="3 transitions to acceptance",
         ),
+        TraceEvent(task_id="task-7", task_type="af", kind="start", time=42.5, seq=12),
         ModuleTiming(
             actor_id="edge-alpha",
             module="subtask_assignment",

@@ -12,8 +12,10 @@ demo and the multi-process deployment build the same report the same way:
 - `AdaptationEvent`, `ActorFailure` (events/*): events by kind;
 - `OperatorRequest` + `OperatorResponse`: interactions, by the operator when answered by
   the deadline, else by the default at the deadline;
-- `MissionStatus` (cloud/mission_status): automaton progress; the first `violated` of a
-  mission is an LTL violation;
+- `MissionStatus` (cloud/mission_status): a batch (planning) mission's progress, its
+  first `violated` a planning violation; a declared mission's formula;
+- `TraceEvent` (cloud/trace): the global trace, on which the report judges every declared
+  mission at the end (`report.judge_missions`);
 - `ModuleTiming` (metrics/*): module invocations and durations;
 - `RobotState` (robot/*/state): trajectories, one point per `position_interval_s` simulated.
 
@@ -47,7 +49,7 @@ from ltlswarm.protocols.messages import (
     Progress,
     TaskInstance,
 )
-from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus, TraceEvent
 from ltlswarm.protocols.operator_flow import KIND_SPECS, OperatorFlowError, parse_kind
 from ltlswarm.protocols.schema import Message, MessageError
 from ltlswarm.protocols.telemetry import ActorFailure, ActorStatus, RobotState, StatusQuery
@@ -127,6 +129,7 @@ class RecorderActor(Actor):
         self.listen(keys.operator_requests(), OperatorRequest)
         self.listen(keys.operator_responses(), OperatorResponse)
         self.listen(keys.mission_status(), MissionStatus)
+        self.listen(keys.trace(), TraceEvent)
         self.listen(keys.metrics(), ModuleTiming)
         self._listen_states()
         self.watch_liveliness(keys.alive(), self._on_liveliness)
@@ -234,10 +237,16 @@ class RecorderActor(Actor):
     def _on_operator_response(self, msg: OperatorResponse) -> None:
         self._responses.setdefault(msg.request_id, msg)
 
+    def _on_trace_event(self, msg: TraceEvent) -> None:
+        self.recorder.trace_event(msg.task_id, msg.task_type, msg.kind, msg.time, msg.seq)
+
     def _on_mission_status(self, msg: MissionStatus) -> None:
         if msg.detail.startswith("rejected"):
             self.recorder.event("mission_rejected", msg.time, "cloud", subject=msg.mission_id,
                                 detail=msg.detail)
+            return
+        if msg.declared:  # judged at the end on the recorded trace (report.judge_missions)
+            self.recorder.declared_mission(msg.mission_id, msg.formula)
             return
         distance = math.inf if msg.distance is None else msg.distance
         self.recorder.automaton(msg.mission_id, msg.time, distance, msg.status)

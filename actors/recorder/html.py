@@ -53,6 +53,16 @@ def render_html(summary: dict[str, Any], pictures: Mapping[str, Path]) -> str:
         "</figcaption></figure>"
         for name, path in pictures.items()
     )
+    missions = "".join(
+        f"<tr><th>{html.escape(m['name'])}</th><td>{html.escape(m['verdict'])}</td>"
+        f"<td>{html.escape(_fmt(m['bindings']))}</td><td>{len(m['violations'])}</td>"
+        f"<td><code>{html.escape(m['formula'][:400])}</code></td></tr>"
+        + "".join(f"<tr><td></td><td colspan='4'>{html.escape(v['detail'])}: "
+                  + html.escape(", ".join(f"{e['time']:.1f} {e['event']} {e['task']}"
+                                          for e in v["prefix"])) + "</td></tr>"
+                  for v in m["violations"][:20])
+        for m in summary["ltl"].get("missions", ())
+    )
     title = html.escape(f"ltlswarm report — {summary['meta'].get('scenario', 'run')}")
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>{title}</title>
@@ -62,6 +72,9 @@ text-align:left}}img{{max-width:100%}}figure{{margin:1em 0}}</style></head><body
 <h1>{title}</h1>
 <table>{_rows(summary["meta"])}</table>
 <h2>Outcome</h2><table>{_rows(headline)}</table>
+<h2>Declared missions (judged on the global trace)</h2>
+<table><tr><th>mission</th><th>verdict</th><th>bindings</th><th>violations</th>
+<th>formula</th></tr>{missions}</table>
 <h2>Events by kind</h2><table>{_rows(summary["events"]["by_kind"])}</table>
 <h2>Module invocations</h2><table><tr><th>module</th><th>calls</th><th>mean s</th></tr>
 {modules}</table>

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ltlswarm.actors.recorder.html import render_html
+from ltlswarm.actors.recorder.verdicts import judge_missions
 
 REPORT_SCHEMA = "ltlswarm.report/1"
 PICTURES = ("tasks_gantt.png", "subtasks_gantt.png", "trajectories.png", "automata.png")
@@ -72,6 +73,8 @@ class ReportData:
     trajectories: Mapping[str, tuple[tuple[float, float, float], ...]]
     automata: Mapping[str, tuple[tuple[float, float, str], ...]]
     world: Mapping[str, Any] = field(default_factory=dict)
+    declared: Mapping[str, str] = field(default_factory=dict)  # mission name -> formula
+    trace: tuple[Mapping[str, Any], ...] = ()  # the cloud's global trace, in arrival order
 
 
 class RunRecorder:
@@ -91,6 +94,8 @@ class RunRecorder:
         self._paths: dict[str, list[tuple[float, float, float]]] = {}
         self._automata: dict[str, list[tuple[float, float, str]]] = {}
         self._world: dict[str, Any] = {}
+        self._declared: dict[str, str] = {}
+        self._trace: dict[int, dict[str, Any]] = {}
         self._min_step, self._min_interval = min_step_m, min_interval_s
 
     def set_meta(self, **fields: Any) -> None:
@@ -203,6 +208,15 @@ class RunRecorder:
             {"mission": mission_id, "time": t, "task": task_id, "detail": detail}
         )
 
+    def declared_mission(self, name: str, formula: str) -> None:
+        """A declared mission over task types (its latest formula wins)."""
+        self._declared[name] = formula
+
+    def trace_event(self, task_id: str, task_type: str, kind: str, t: float, seq: int) -> None:
+        """One event of the cloud's global trace (repeats of a `seq` are dropped)."""
+        self._trace.setdefault(seq, {"task": task_id, "type": task_type, "kind": kind,
+                                     "time": float(t), "seq": seq})
+
     def message_sent(self, kind: str, n: int = 1) -> None:
         """Messages published, by message kind."""
         self._sent[kind] += n
@@ -251,6 +265,8 @@ class RunRecorder:
             {k: tuple(v) for k, v in self._paths.items()},
             {k: tuple(v) for k, v in self._automata.items()},
             dict(self._world),
+            dict(self._declared),
+            tuple(dict(self._trace[k]) for k in sorted(self._trace)),
         )
 
 
@@ -303,7 +319,7 @@ def summarize(data: ReportData) -> dict[str, Any]:
             "mean_latency_s": sum(latencies) / len(latencies) if latencies else None,
             "list": list(data.operator),
         },
-        "ltl": {"violations": len(data.violations), "list": list(data.violations)},
+        "ltl": judge_missions(data.declared, data.trace, data.violations),
         "messages": {
             "sent": sum(data.messages_sent.values()),
             "sent_by_kind": dict(data.messages_sent),

@@ -375,6 +375,15 @@ class RollingDispatcher:
                 changed.append(spec.id)
         return tuple(changed)
 
+    def hold(self, task_id: str, subtask_ids: Iterable[str]) -> tuple[str, ...]:
+        """Keep these pending subtasks of `task_id` out of E(t) again (the task must wait
+        after all); dispatched, done or foreign ones are left alone. Returns those held."""
+        mine = sorted(sid for sid in subtask_ids if sid in self.subtasks
+                      and self.subtasks[sid].task == task_id
+                      and self.state.get(sid) == "pending")
+        self.held.update(mine)
+        return tuple(mine)
+
     def release_held(self, task_id: str) -> tuple[str, ...]:
         """The held subtasks of `task_id` join the eligibility set from the next re-plan on
         (the caller re-plans, e.g. with a `Tick`). Returns them, sorted; none: ()."""

@@ -1,11 +1,12 @@
 """The cloud core's state and the small acts every part of it shares (no I/O).
 
-`CloudBase` holds what the cloud knows — tasks, missions, the approved task types and
-their type-level precedence, plan revisions, the operator flow of its own requests, edge
-membership — and the acts the flows (`intake`, `batches`, `lifecycle`, `restore`) build on:
-publishing a task's status, a mission's verdict, a group's plan, an adaptation event, and
-asking the operator. Writes to the repository are `Persist` effects, carried out by the
-shell in order. `planners.cloud.core.CloudCore` adds the event routing.
+`CloudBase` holds what the cloud knows — tasks, batch missions, the declared missions'
+monitor over the global trace, the approved task types, plan revisions, the operator
+flow of its own requests, edge membership — and the acts the flows (`intake`, `batches`,
+`lifecycle`, `restore`, `declared`) build on: publishing a task's status, a mission's
+verdict, a group's plan, an adaptation event, and asking the operator. Writes to the
+repository are `Persist` effects, carried out by the shell in order.
+`planners.cloud.core.CloudCore` adds the event routing.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from ltlswarm.planners.allocation.instance import MIN_SPEED, Group, Task
 from ltlswarm.planners.cloud.missions import PropositionNamer, abbreviation_of
 from ltlswarm.planners.cloud.state import CloudTask, MissionRun, plan_tasks
 from ltlswarm.planners.effects import Compute, Core
+from ltlswarm.planners.ltl.parametric import ParametricMonitor
 from ltlswarm.protocols.membership import Membership
 from ltlswarm.protocols.messages import AdaptationEvent, GroupPlan, OperatorRequest, TaskInstance
 from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
@@ -45,7 +47,6 @@ class CloudSettings:
     group_bases: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     operator_timeouts: Mapping[str, float] = field(default_factory=dict)  # OperatorFlow
     ask_operator_new_types: bool = True  # False: new types are approved at once
-    precedence_grace_s: float = 5.0  # before an early start is withdrawn
     edge_grace_s: float = 10.0  # a lost edge may take this long to come back
     group_parallelism: int = 0  # tasks a group works on at once; 0: a third of its members
     seed: int = 0  # seed of the allocation search
@@ -80,7 +81,10 @@ class CloudBase(Core):
         self.tasks: dict[str, CloudTask] = {}
         self.missions: dict[str, MissionRun] = {}
         self.known_types: dict[str, str] = {}  # approved abbreviation -> category
-        self.precedence: frozenset[tuple[str, str]] = frozenset()  # type level
+        # the declared missions over the global trace (module declared)
+        self.monitor = ParametricMonitor(getattr(settings.domain, "missions", ()))
+        self.unkeepable: set[tuple[str, str]] = set()  # (task, reason) reported
+        self.precedence: frozenset[tuple[str, str]] = frozenset()  # type order (Fig. S2)
         self.revisions: dict[str, int] = {}  # group -> plan revision
         self.flow = OperatorFlow(settings.operator_timeouts or None)
         self.requests: dict[str, str] = {}  # operator request id -> abbreviation asked about

@@ -1,9 +1,10 @@
 """Batch missions: waiting tasks become a mission, allocated to groups by the tree search.
 
 Pending tasks form a mission every `batch_window_s` of mission time after the first one
-waits, or as soon as `batch_size` wait, one batch per detecting group (S1's rules are
-local priorities). The batch formula is `F p` per task plus the S1 priority rules; each
-task's `after` list comes from the template's precedence. The tree search
+waits, or as soon as `batch_size` wait, one batch per detecting group. Each task's
+`after` list is what the declared missions make it wait for (`declared.waits_of`, over
+every open task, whatever its batch or group); the batch's planning formula is `F p` per
+task. The tree search
 (`planners.allocation`) places the batch on the live groups after their current queues, in
 a worker thread (module task_reasoning) over immutable inputs; each changed group gets a
 `GroupPlan` with all its open tasks in scheduled order.
@@ -23,7 +24,8 @@ from ltlswarm.planners.cloud.allocation import (
     nearest_placements,
 )
 from ltlswarm.planners.cloud.base import CloudBase
-from ltlswarm.planners.cloud.missions import TaskFacts, batch_formula, instance_after
+from ltlswarm.planners.cloud.declared import waits_of
+from ltlswarm.planners.cloud.missions import TaskFacts, batch_formula
 from ltlswarm.planners.cloud.state import CloudTask, MissionRun
 from ltlswarm.planners.ltl import MissionAutomata
 
@@ -61,23 +63,21 @@ def form_batches(cloud: CloudBase, now: float) -> Flow:
     cloud.fresh_types.clear()
 
 
-Reasoned = tuple[dict[str, tuple[str, ...]], str, dict[str, tuple[str, ...]],
-                 tuple[ScheduledTask, ...], BatchAllocation, MissionAutomata]
+Reasoned = tuple[dict[str, tuple[str, ...]], str, tuple[ScheduledTask, ...],
+                 BatchAllocation, MissionAutomata]
 
 
 def reason_batch(mission_id: str, batch: Sequence[tuple[Task, TaskFacts]],
-                 views: Sequence[Group], precedence: frozenset[tuple[str, str]],
-                 budget_s: float, seed: int) -> Reasoned:
-    """Pure (runs in a worker thread): the batch's skill gaps, formula, `after` lists,
+                 views: Sequence[Group], budget_s: float, seed: int) -> Reasoned:
+    """Pure (runs in a worker thread): the batch's skill gaps, planning formula,
     placements (the search's, else the nearest capable groups), result and automata."""
     gaps = {task.id: missing_skills(task, views) for task, _ in batch}
     placeable = [(task, fact) for task, fact in batch if not gaps[task.id]]
     formula = batch_formula([fact for _, fact in placeable])
-    after = instance_after([fact for _, fact in placeable], precedence)
     allocs = [task for task, _ in placeable]
     result = allocate_batch(mission_id, formula, allocs, views, budget_s=budget_s, seed=seed)
     placements = result.placements or nearest_placements(allocs, views)
-    return gaps, formula, after, placements, result, MissionAutomata.from_formula(formula)
+    return gaps, formula, placements, result, MissionAutomata.from_formula(formula)
 
 
 def allocate_tasks(cloud: CloudBase, batch: list[CloudTask], now: float, trigger: str) -> Flow:
@@ -85,9 +85,9 @@ def allocate_tasks(cloud: CloudBase, batch: list[CloudTask], now: float, trigger
     views = cloud.group_views(now)
     mission_id = cloud.next_mission_id()
     inputs = tuple((cloud.to_allocate(t), facts(t)) for t in batch)
-    gaps, formula, after, placements, result, automata = yield from cloud.compute(
+    gaps, formula, placements, result, automata = yield from cloud.compute(
         "task_reasoning", trigger, reason_batch, mission_id, inputs, tuple(views),
-        cloud.precedence, cloud.settings.allocation_budget_s, cloud.settings.seed)
+        cloud.settings.allocation_budget_s, cloud.settings.seed)
     changed: set[str] = set()
     for task in batch:
         if gaps[task.task_id]:
@@ -97,7 +97,9 @@ def allocate_tasks(cloud: CloudBase, batch: list[CloudTask], now: float, trigger
     for placement in placements:
         task = cloud.tasks[placement.task_id]
         task.state, task.group, task.mission = "allocated", placement.group_id, mission_id
-        task.start, task.end, task.after = placement.start, placement.end, after[task.task_id]
+        # what the declared missions make it wait for now, in any batch or group
+        task.start, task.end = placement.start, placement.end
+        task.after = tuple(dict.fromkeys((*task.after, *waits_of(cloud, task))))
         task.updated_at = now
         changed.add(placement.group_id)
     run = MissionRun(mission_id, formula, automata, automata.initial(),

@@ -3,7 +3,7 @@
 Inputs (events): `Received(key, message)` for every message the cloud listens to
 (TaskInstance, TaskStatus, ResourceReport, MissionSpec, OperatorResponse, GroupStatus,
 edge Heartbeats), `Liveliness(key, alive)`, `Tick()` (the shell's period: operator
-deadlines, batches, stale edges), the timers the core set (`lifecycle.Recheck`, ...), and
+deadlines, batches, stale edges), the timers the core set (`lifecycle.EvacuateIfLost`), and
 `Restored` once at start. Outputs: the effects of `planners.effects` plus `base.Persist`
 (repository writes). The flows live in `intake` (new input), `batches` (allocation),
 `lifecycle` (task statuses, monitor, escalation) and `restore`; membership of the edges
@@ -41,10 +41,6 @@ class CloudCore(CloudBase):
         self.now = max(self.now, now)
         route: dict[type, Callable[[Any], None]] = {
             Received: self._received, Liveliness: self._liveliness, Tick: self._tick,
-            lifecycle.Recheck: lambda e: self.start(lifecycle.recheck(self, e.task_id),
-                                                    "recheck"),
-            lifecycle.CompleteIfOpen: lambda e: self.start(
-                lifecycle.complete_if_open(self, e.task_id), "complete_if_open"),
             lifecycle.EvacuateIfLost: self._evacuate_if_lost,
             Restored: lambda e: self.start(restore(self, e), "restore"),
         }

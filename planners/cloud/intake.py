@@ -2,8 +2,10 @@
 
 A new task is named (`<abbreviation>_<n>`) and either waits for the next batch or, for a
 type new to the run, is held while the operator is asked (`new_task_type`; at the deadline
-the safe default, approve, applies). An approved type re-derives the template's R-poset
-(module task_comprehension). Resource reports are stored; an operator's `MissionSpec` is
+the safe default, approve, applies). An approved type re-derives the type order
+(module task_comprehension: the type-level order of the declared missions). Every new
+task joins the global trace (`found`, module declared) and may make queued tasks of any
+group wait. Resource reports are stored; an operator's `MissionSpec` is
 checked (every proposition must name a known task) and monitored, and its R-poset adds
 `after` edges between open tasks. Functions that compute are processes (generators).
 """
@@ -13,8 +15,9 @@ from __future__ import annotations
 from collections.abc import Generator
 from typing import Any
 
+from ltlswarm.planners.cloud import declared
 from ltlswarm.planners.cloud.base import CloudBase, Persist
-from ltlswarm.planners.cloud.missions import type_precedence
+from ltlswarm.planners.cloud.missions import type_order
 from ltlswarm.planners.cloud.state import CloudTask, MissionRun
 from ltlswarm.planners.ltl import MissionAutomata, rposet
 from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, TaskInstance
@@ -47,6 +50,8 @@ def on_task_instance(cloud: CloudBase, msg: TaskInstance) -> Flow:
         feature_id=msg.attributes.get("feature_id"), updated_at=now,
     )
     cloud.tasks[task.task_id] = task
+    declared.record(cloud, task, "found", now)
+    declared.hold_back(cloud, task)
     if abbreviation in cloud.known_types:
         cloud.raise_event("new_task_instance", task.task_id,
                           f"{task_type} as {task.proposition}", group)
@@ -68,10 +73,11 @@ def on_task_instance(cloud: CloudBase, msg: TaskInstance) -> Flow:
 
 
 def approve_type(cloud: CloudBase, abbreviation: str, category: str) -> Flow:
-    """A type joins the mission template: re-derive the type-level R-poset."""
+    """A type joins the run: re-derive the type-level order of the declared missions."""
     types = {**cloud.known_types, abbreviation: category}
-    cloud.precedence = yield from cloud.compute("task_comprehension", "new_task_type",
-                                                type_precedence, types)
+    cloud.precedence = yield from cloud.compute(
+        "task_comprehension", "new_task_type", type_order,
+        tuple(cloud.monitor.missions.values()), tuple(types))
     cloud.known_types = types
     cloud.fresh_types.add(abbreviation)
     cloud.remember("known_types", types)
@@ -97,6 +103,7 @@ def apply_resolution(cloud: CloudBase, resolution: Resolution) -> Flow:
         task.held, task.state = False, "cancelled"
         task.cause = f"operator rejected the new task type {task.task_type}"
         cloud.publish_status(task, "cancelled", task.cause)
+        declared.record(cloud, task, "ended", cloud.now)
     cloud.persist("operator_reject", held)
 
 

@@ -1,13 +1,15 @@
-"""The task lifecycle at the cloud: edges' reports, the monitor, withdrawals, escalation.
+"""The task lifecycle at the cloud: edges' reports, the monitors, withdrawals, escalation.
 
 `TaskStatus` from an edge moves a task along the table of `protocols.lifecycle`
-(allocated -> scheduled -> executing -> completed | failed | cancelled). A completion advances every
-mission that reads its proposition (module monitoring) and a violation withdraws the task;
-a task that reports `running` while its completion would violate a mission is withdrawn
-before it completes, unless a predecessor's completion may still be in flight (edges hear
-each other while a link to the cloud is down). `escalated` (or a lost edge) re-allocates
-a task to another capable group, else it fails with the cause; a failed or cancelled task
-leaves its batch mission, whose formula is rebuilt over the rest.
+(allocated -> scheduled -> executing -> completed | failed | cancelled). Each start,
+completion and end joins the global trace the declared missions are judged on (module
+declared: a broken rule is an `ltl_violation` the moment its report arrives, timed by
+when it happened). A completion also advances the batch missions (`F p` per task: the
+allocation's progress) and the operator missions over task instances that read it
+(module monitoring; a violation of one of those is an `ltl_violation` too). `escalated`
+(or a lost edge) re-allocates a task to another capable group, else it fails with the
+cause; a failed or cancelled task leaves its batch mission, whose formula is rebuilt over
+the rest, and the `after` lists of the tasks that waited for it.
 """
 
 from __future__ import annotations
@@ -16,30 +18,17 @@ from collections.abc import Generator, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+from ltlswarm.planners.cloud import declared
 from ltlswarm.planners.cloud.allocation import best_group_for
 from ltlswarm.planners.cloud.base import CloudBase, Persist
 from ltlswarm.planners.cloud.batches import facts
 from ltlswarm.planners.cloud.missions import batch_formula
-from ltlswarm.planners.cloud.state import OPEN_STATES, CloudTask, MissionRun
+from ltlswarm.planners.cloud.state import CloudTask, MissionRun
 from ltlswarm.planners.ltl import MissionAutomata, MissionState
 from ltlswarm.protocols.lifecycle import Act, act_on
 from ltlswarm.protocols.mission import TaskStatus
 
 Flow = Generator[Any, Any, None]
-
-
-@dataclass(frozen=True)
-class Recheck:
-    """Timer: look again whether an early start still violates a mission."""
-
-    task_id: str
-
-
-@dataclass(frozen=True)
-class CompleteIfOpen:
-    """Timer: try a completion letter that waited for a predecessor's in flight."""
-
-    task_id: str
 
 
 @dataclass(frozen=True)
@@ -62,19 +51,17 @@ def on_task_status(cloud: CloudBase, msg: TaskStatus) -> Flow:
         return  # duplicates, stale reports, the echo of our own withdrawals
     task.updated_at = max(0.0, cloud.now)
     if act is Act.COMPLETE:
-        yield from complete_task(cloud, task)
+        yield from complete_task(cloud, task, msg.time)
     elif act is Act.DROP:
-        yield from drop_task(cloud, task, msg.state, msg.detail or f"{msg.state} by {msg.group_id}")
+        yield from drop_task(cloud, task, msg.state, msg.detail or f"{msg.state} by {msg.group_id}",
+                             msg.time)
     elif act is Act.ESCALATE:
         yield from escalate(cloud, task, msg.group_id, msg.missing_skills, msg.detail,
                             prefer=msg.prefer_group)
     elif act is Act.START:
         task.state = "executing"
-        task.attested = tuple(a for a in msg.after_done if a in task.after)
+        declared.record(cloud, task, "start", msg.time)
         cloud.persist("task_status", [task])
-        if (yield from violating_missions(cloud, task)):
-            # statuses of different groups may arrive out of order: look again a bit later
-            cloud.later(cloud.settings.precedence_grace_s, Recheck(task.task_id))
     else:  # Act.SCHEDULE
         task.state = "scheduled"
         cloud.persist("task_status", [task])
@@ -88,49 +75,6 @@ def runs_of(cloud: CloudBase, task: CloudTask) -> list[MissionRun]:
     return runs
 
 
-def _violated_after(checks: Sequence[tuple[str, MissionAutomata, MissionState]],
-                    letter: str) -> list[str]:
-    return [mission_id for mission_id, automata, state in checks
-            if automata.is_violated(automata.advance(state, letter))]
-
-
-def violating_missions(cloud: CloudBase, task: CloudTask) -> Generator[Any, Any, list[str]]:
-    """Missions that completing `task` now would violate (module monitoring)."""
-    checks = tuple((r.mission_id, r.automata, r.state) for r in runs_of(cloud, task))
-    return (yield from cloud.compute("monitoring", "task_running", _violated_after, checks,
-                                     task.proposition))
-
-
-def recheck(cloud: CloudBase, task_id: str) -> Flow:
-    """A task started too early, still so after the grace: withdraw it before it completes.
-    Unless a predecessor's completion may be in flight (`in_flight`): look again later."""
-    task = cloud.tasks.get(task_id)
-    if task is None or task.state != "executing":
-        return  # completed (the monitor judged it), withdrawn or moved meanwhile
-    bad = yield from violating_missions(cloud, task)
-    if not bad:
-        return
-    if in_flight(cloud, task):
-        cloud.later(cloud.settings.precedence_grace_s, Recheck(task.task_id))
-        return
-    detail = (f"{task.proposition} started before its predecessors; completing it would "
-              f"violate {', '.join(bad)}: withdrawn")
-    cloud.raise_event("ltl_violation", task.task_id, detail, task.group or "")
-    withdraw(cloud, task, f"ltl_violation prevented: {detail}")
-
-
-def in_flight(cloud: CloudBase, task: CloudTask) -> list[str]:
-    """Open predecessors of `task` whose completion may not have reached the cloud yet:
-    the task's edge saw them completed before it started (`TaskStatus.after_done`), or they
-    are held by another group whose edge is silent. (One edge's messages arrive in order:
-    a same-group predecessor is in flight only if attested.)"""
-    edges = {e.group: e.edge_id for e in cloud.roster.edges}
-    waiting = [cloud.tasks[a] for a in task.after if a in cloud.tasks]
-    return [t.task_id for t in waiting if t.open and (
-        t.task_id in task.attested
-        or (t.group in edges and t.group != task.group and cloud.edge_silent(edges[t.group])))]
-
-
 def dependent_groups(cloud: CloudBase, task_id: str) -> set[str]:
     """Groups holding an open task that waits for `task_id`."""
     return {t.group for t in cloud.tasks.values() if t.open and t.group and task_id in t.after}
@@ -140,6 +84,7 @@ def withdraw(cloud: CloudBase, task: CloudTask, cause: str) -> None:
     """Cancel a task: TaskStatus cancelled, plan revisions without it (and for its waiters)."""
     group = task.group
     task.state, task.cause = "cancelled", cause
+    declared.record(cloud, task, "ended", cloud.now)
     cloud.publish_status(task, "cancelled", cause)
     cloud.persist("withdraw", [task])
     cloud.publish_plans(({group} if group else set()) | dependent_groups(cloud, task.task_id))
@@ -155,16 +100,11 @@ def _advance_all(steps: Sequence[tuple[MissionAutomata, MissionState]], letter: 
     return out
 
 
-def complete_task(cloud: CloudBase, task: CloudTask) -> Flow:
-    """A completion letter: advance every mission that reads it, report, handle violation.
-    A letter that would violate a mission while a predecessor's completion may be in
-    flight (`in_flight`) waits, a grace at a time, for it (in memory only)."""
-    if task.state in OPEN_STATES and (held := in_flight(cloud, task)) \
-            and (yield from violating_missions(cloud, task)):
-        cloud.log("info", "cloud.completion_waits", task=task.task_id, predecessors=held)
-        cloud.later(cloud.settings.precedence_grace_s, CompleteIfOpen(task.task_id))
-        return
+def complete_task(cloud: CloudBase, task: CloudTask, time: float | None = None) -> Flow:
+    """A completion: the declared missions' `done` (timed by `time`, when the edge saw it),
+    then the batch and instance missions' letter, their verdicts and violations."""
     task.state, task.cause = "completed", ""
+    declared.record(cloud, task, "done", cloud.now if time is None else time)
     runs = runs_of(cloud, task)
     now = max(0.0, cloud.now)
     stepped = yield from cloud.compute("monitoring", "task_completed", _advance_all,
@@ -180,16 +120,8 @@ def complete_task(cloud: CloudBase, task: CloudTask) -> Flow:
             detail = f"completion of {task.task_id} ({task.proposition}) violates {run.formula}"
             cloud.publish_mission(run, detail)
             cloud.raise_event("ltl_violation", run.mission_id, detail, task.group or "")
-            withdraw(cloud, task, f"ltl_violation: {detail}")
         else:
             cloud.publish_mission(run, f"{task.proposition} completed")
-
-
-def complete_if_open(cloud: CloudBase, task_id: str) -> Flow:
-    """A waiting completion letter, tried again (unless withdrawn or moved meanwhile)."""
-    task = cloud.tasks.get(task_id)
-    if task is not None and task.state in OPEN_STATES:
-        yield from complete_task(cloud, task)
 
 
 def _revised(remaining: Sequence[Any]) -> tuple[str, MissionAutomata]:
@@ -197,9 +129,11 @@ def _revised(remaining: Sequence[Any]) -> tuple[str, MissionAutomata]:
     return formula, MissionAutomata.from_formula(formula)
 
 
-def drop_task(cloud: CloudBase, task: CloudTask, state: str, cause: str) -> Flow:
+def drop_task(cloud: CloudBase, task: CloudTask, state: str, cause: str,
+              time: float | None = None) -> Flow:
     """A task that will not complete: revise its batch mission and free its dependents."""
     task.state, task.cause = state, cause
+    declared.record(cloud, task, "ended", cloud.now if time is None else time)
     changed = {task.group} if task.group else set()
     for other in cloud.tasks.values():
         if task.task_id in other.after:

@@ -5,28 +5,23 @@ Mission semantics of the running system (docs/system.md, "Cloud, operator and re
 - every task INSTANCE has its own proposition `<type abbreviation>_<n>` (`af_3`, `tp_12`);
   abbreviations come from the domain (tp, poi, af, htlf, hvf, h2s, tank), exploration tasks
   are `exp_<n>`; `PropositionNamer` hands out the numbers (unique over the run);
-- a batch of newly confirmed tasks becomes one mission whose formula is the conjunction of
-  `F p` for every task p and the S1 priority rules over the batch: `!h U r` for each rescue
-  r (casualty_rescue) and each hazard h (fire_suppression, leak_containment,
-  equipment_protection), and `!l U a` for each alkane gas flame a and high-temperature
-  liquid flame l (`batch_formula`);
-- the same rules over task TYPES form the mission template (`template_formula`); its
-  R-poset (planners.ltl.rposet, computed once per new task type) gives the type-level
-  precedence, instantiated per batch into each task's `after` list (`instance_after`):
-  the task ids that must be COMPLETED before the task may start.
+- the RULES are the domain's declared missions over task types (planners.ltl.parametric,
+  planners.cloud.declared): what a task waits for comes from them, across batches and
+  groups, into its `after` list (the task ids that must have STARTED, or ended, before
+  it may start — the rules' own reading);
+- a batch of newly allocated tasks becomes one planning mission for the tree search:
+  `F p` for every task p (`batch_formula`);
+- `type_order` reads the type-level precedence (Fig. S2) off the declared missions.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from ltlswarm.planners.ltl import MissionAutomata, rposet
+from ltlswarm.planners.ltl.parametric import DeclaredMission, ParametricMonitor
 
-RESCUE_CATEGORIES = frozenset({"casualty_rescue"})
-HAZARD_CATEGORIES = frozenset({"fire_suppression", "leak_containment", "equipment_protection"})
-FLAME_BEFORE = (("af", "htlf"),)  # (a, l): liquid flame l waits for gas flame a (S1)
 EXPLORATION_ABBREVIATION = "exp"
 _NUMBERED = re.compile(r"^([a-z][a-z0-9]*)_([1-9][0-9]*)$")
 
@@ -91,74 +86,25 @@ class PropositionNamer:
         return chosen
 
 
-def _is_rescue(category: str) -> bool:
-    return category in RESCUE_CATEGORIES
-
-
-def _is_hazard(category: str) -> bool:
-    return category in HAZARD_CATEGORIES
-
-
-def priority_pairs(items: Sequence[tuple[str, str, str]]) -> list[tuple[str, str]]:
-    """(before, after) pairs of the S1 rules over `(name, abbreviation, category)` items."""
-    pairs: list[tuple[str, str]] = []
-    for rescue, _, rescue_category in items:
-        if not _is_rescue(rescue_category):
-            continue
-        pairs += [(rescue, hazard) for hazard, _, cat in items if _is_hazard(cat)]
-    for first, second in FLAME_BEFORE:
-        pairs += [
-            (a, b)
-            for a, a_abbr, _ in items
-            if a_abbr == first
-            for b, b_abbr, _ in items
-            if b_abbr == second
-        ]
-    return pairs
-
-
-def _formula(eventually: Sequence[str], pairs: Sequence[tuple[str, str]]) -> str:
-    parts = [f"F {p}" for p in eventually]
-    parts += [f"(!{after} U {before})" for before, after in pairs]
-    return " & ".join(parts) if parts else "true"
-
-
 def batch_formula(tasks: Sequence[TaskFacts]) -> str:
-    """The mission formula of one batch (see the module docstring)."""
+    """The batch (planning) mission: `F p` for every task of the batch — the allocation's
+    objective and progress. The order between tasks is the declared missions' business
+    (`after` lists from `planners.cloud.declared.waits_of`), not this formula's."""
     seen: set[str] = set()
     for task in tasks:
         if task.proposition in seen:
             raise MissionBuildError(f"task {task.task_id}: proposition {task.proposition} twice")
         seen.add(task.proposition)
-    items = [(t.proposition, t.abbreviation, t.category) for t in tasks]
-    return _formula([t.proposition for t in tasks], priority_pairs(items))
+    return " & ".join(f"F {t.proposition}" for t in tasks) if tasks else "true"
 
 
-def template_formula(types: Mapping[str, str]) -> str:
-    """The type-level template: `F a` per abbreviation and the S1 rules over the types.
-
-    `types` maps abbreviation -> category.
-    """
-    items = [(abbr, abbr, category) for abbr, category in sorted(types.items())]
-    return _formula([abbr for abbr, _, _ in items], priority_pairs(items))
-
-
-def type_precedence(types: Mapping[str, str]) -> frozenset[tuple[str, str]]:
-    """Type-level precedence pairs (a before b), read off the template's R-poset."""
-    mission = MissionAutomata.from_formula(template_formula(types))
-    return rposet(mission, tasks=list(types)).precedence
-
-
-def instance_after(
-    tasks: Sequence[TaskFacts], precedence: Iterable[tuple[str, str]]
-) -> dict[str, tuple[str, ...]]:
-    """Per task id, the task ids of the same batch that must complete before it starts."""
-    pairs = set(precedence)
-    return {
-        task.task_id: tuple(
-            other.task_id
-            for other in tasks
-            if other.task_id != task.task_id and (other.abbreviation, task.abbreviation) in pairs
-        )
-        for task in tasks
-    }
+def type_order(missions: Sequence[DeclaredMission], types: Iterable[str]
+               ) -> frozenset[tuple[str, str]]:
+    """Type-level precedence (a, b): an instance of b found with one of a must wait for
+    it under `missions` (Fig. S2's ⪯, read off the declared missions' monitor)."""
+    names = sorted(set(types))
+    monitor = ParametricMonitor(missions)
+    for name in names:
+        monitor.record(f"{name}#", name, "found", 0.0)
+    return frozenset((waited.removesuffix("#"), name) for name in names
+                     for waited in monitor.blockers(f"{name}#").predecessors)

@@ -1,9 +1,10 @@
 """A (re)starting cloud takes back what its repository holds: tasks, missions, types, plans.
 
 The shell reads the store (`Restored`: the records as they are) and the core rebuilds:
-tasks come back with their groups, windows, missions and `after` lists; missions with
-their formulas, automaton states and traces; the approved task types (the template's
-R-poset is re-derived, module task_comprehension, trigger `restart`); the plan revision
+tasks come back with their groups, windows, missions and `after` lists; batch missions
+with their formulas, automaton states and traces; the global trace (each task keeps its
+events) is fed again to the declared missions' monitor; the approved task types (their
+order is re-derived, module task_comprehension, trigger `restart`); the plan revision
 of each group and the mission counter. A task held for an operator verdict gets a fresh
 request; every group with open tasks gets its plan again (revision + 1, same content), so
 an edge that missed a plan while the cloud was down has it.
@@ -15,14 +16,16 @@ from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ltlswarm.planners.cloud import declared
 from ltlswarm.planners.cloud.base import CloudBase
-from ltlswarm.planners.cloud.missions import PropositionNamer, type_precedence
+from ltlswarm.planners.cloud.missions import PropositionNamer, type_order
 from ltlswarm.planners.cloud.state import (
     CloudTask,
     MissionRun,
     mission_from_record,
     task_from_record,
 )
+from ltlswarm.planners.ltl.parametric import ParametricMonitor
 from ltlswarm.protocols.records import MissionRecord, TaskRecord
 
 
@@ -43,6 +46,16 @@ def _rebuild(restored: Restored) -> tuple[list[CloudTask], list[MissionRun]]:
     return tasks, missions
 
 
+def replay_trace(monitor: ParametricMonitor, tasks: Sequence[CloudTask]) -> ParametricMonitor:
+    """A fresh monitor of the same missions, fed the restored tasks' events in time order."""
+    fresh = ParametricMonitor(monitor.missions.values())
+    events = sorted((time, order, task, kind) for order, task in enumerate(tasks)
+                    for kind, time in task.events)
+    for time, _, task, kind in events:
+        fresh.record(task.task_id, task.abbreviation, kind, time)  # type: ignore[arg-type]
+    return fresh
+
+
 def restore(cloud: CloudBase, restored: Restored) -> Generator[Any, Any, None]:
     """Take back everything `restored` holds (see the module docstring)."""
     tasks: Sequence[CloudTask]
@@ -53,10 +66,14 @@ def restore(cloud: CloudBase, restored: Restored) -> Generator[Any, Any, None]:
     cloud.mission_seq = restored.mission_seq
     cloud.revisions = {g: r for g, r in restored.revisions.items() if r}
     known = dict(restored.known_types)
+    cloud.monitor = replay_trace(cloud.monitor, tasks)
     if known:
-        cloud.precedence = yield from cloud.compute("task_comprehension", "restart",
-                                                    type_precedence, known)
+        cloud.precedence = yield from cloud.compute(
+            "task_comprehension", "restart", type_order,
+            tuple(cloud.monitor.missions.values()), tuple(known))
     cloud.known_types = known
+    for name in sorted(cloud.monitor.missions):
+        declared.publish_verdict(cloud, name, "declared" if not tasks else "resumed")
     if not tasks and not missions:
         return
     cloud.log("info", "cloud.resumed", tasks=len(tasks), missions=len(missions),

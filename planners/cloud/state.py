@@ -61,6 +61,7 @@ class CloudTask:
     attested: tuple[str, ...] = ()  # predecessors its group saw completed before it started
     cause: str = ""
     updated_at: float = 0.0
+    events: tuple[tuple[str, float], ...] = ()  # its events of the global trace (kind, time)
 
     @property
     def open(self) -> bool:
@@ -98,6 +99,7 @@ class CloudTask:
                 "end": self.end,
                 "tried": list(self.tried),
                 "attested": list(self.attested),
+                "events": [list(e) for e in self.events],
             },
         )
 
@@ -126,6 +128,7 @@ def task_from_record(record: TaskRecord) -> CloudTask:
         end=float(data.get("end", 0.0)),
         tried=tuple(data.get("tried", ())),
         attested=tuple(data.get("attested", ())),
+        events=tuple((str(k), float(t)) for k, t in data.get("events", ())),
         cause=record.cause,
         updated_at=record.updated_at,
     )

@@ -1,10 +1,13 @@
 """The group's plan at the edge: the cloud's `GroupPlan`s and every group's task statuses.
 
 A new revision brings tasks (`assigned`; a task's `blocks`, the tasks waiting for it, is
-its subtasks' priority) and withdraws those it no longer lists. A task whose `after` are
-all completed (any group's task_status) is released: generated, or, when it was staged,
-its held acting steps planned. A task still waiting is staged: generated at once, only its
-observing prefix (the domain's preparatory skills) may run until its predecessors are done.
+its subtasks' priority) and withdraws those it no longer lists. A task whose `after` have
+all started (any group's task_status running or completed: the declared missions' start
+order; the cloud drops ended ones from `after`) is released: generated, or, when it was
+staged, its held acting steps planned. A task still waiting is staged: generated at once,
+only its observing prefix (the domain's preparatory skills) may run until its
+predecessors have started.
+A released task not started yet whose new revision adds predecessors is held again.
 """
 
 from __future__ import annotations
@@ -13,9 +16,13 @@ from ltlswarm.planners.assignment import rolling
 from ltlswarm.planners.edge.assignment import assign, withdraw
 from ltlswarm.planners.edge.base import EdgeBase
 from ltlswarm.planners.edge.generation import generate
+from ltlswarm.planners.edge.schemes import acting_steps
 from ltlswarm.planners.edge.tasks import EdgeTask
 from ltlswarm.protocols.messages import GroupPlan
 from ltlswarm.protocols.mission import TaskStatus
+
+NOT_STARTED = ("assigned", "generating", "scheduled")  # no step dispatched since released
+STARTED = ("running", "completed")  # a predecessor in `after` lets its waiters start
 
 
 def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
@@ -31,6 +38,8 @@ def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
             edge.status(task, "assigned", f"plan {plan.plan_id} rev {plan.revision}")
         if not task.released:
             task.after = tuple(planned.after)
+        elif task.state in NOT_STARTED and set(planned.after) - set(task.after):
+            hold_again(edge, task, tuple(planned.after))
         task.tried = tuple(planned.tried)
         if task.blocks != planned.blocks:
             task.blocks = planned.blocks
@@ -41,6 +50,22 @@ def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
             task.state = "cancelled"  # withdrawn by the cloud (re-allocated, violation)
             withdraw(edge, task)
     release_ready(edge)
+
+
+def hold_again(edge: EdgeBase, task: EdgeTask, after: tuple[str, ...]) -> None:
+    """A released task not started yet must wait after all (the cloud found a task it
+    must follow, e.g. a rescue): its acting steps are held again until `after` is done."""
+    task.after = after
+    if all(edge.task_states.get(dep) in STARTED for dep in after):
+        return
+    task.released, task.staged = False, True  # its generation has begun: no second one
+    mine = [sid for sid in task.steps if sid in edge.dispatcher.subtasks]
+    specs = [{"id": sid, "skill": edge.dispatcher.subtasks[sid].skill,
+              "after": list(edge.dispatcher.subtasks[sid].after)} for sid in mine]
+    # generated: hold its acting steps now (else its generation holds them when it ends)
+    held = edge.dispatcher.hold(task.task_id, acting_steps(specs, edge.domain.preparatory_skills))
+    edge.log("info", "edge.task_held_again", task=task.task_id, held=len(held),
+             waits_for=list(after))
 
 
 def new_task(edge: EdgeBase, task_id: str, proposition: str) -> EdgeTask | None:
@@ -67,16 +92,16 @@ def on_task_status(edge: EdgeBase, status: TaskStatus) -> None:
     if status.state == "cancelled" and task is not None and task.open:
         task.state = "cancelled"
         withdraw(edge, task)
-    if status.state == "completed":
+    if status.state in STARTED:
         release_ready(edge)
 
 
 def release_ready(edge: EdgeBase) -> None:
-    """Release the tasks whose `after` are all completed; stage the others (see above)."""
+    """Release the tasks whose `after` have all started; stage the others (see above)."""
     for task in edge.tasks.values():
         if not task.open or task.released:
             continue
-        if all(edge.task_states.get(dep) == "completed" for dep in task.after):
+        if all(edge.task_states.get(dep) in STARTED for dep in task.after):
             task.released = True
             if not task.staged:
                 edge.start(generate(edge, task, "group_plan"), f"generate {task.task_id}")

@@ -18,7 +18,9 @@ the order they happened (time, then arrival), one event per letter `{<event>_<ty
 A binding is judged with the rule's Büchi automaton (eq. S28 on the slice):
 
 - `violated`: no continuation of the slice can satisfy the rule (LTL3 ⊥), raised the
-  moment the offending event is recorded, with the slice as the offending prefix;
+  moment the offending event is recorded, with the slice as the offending prefix; a
+  report heard later but timed earlier that cures the slice retracts it
+  (`take_retracted`);
 - `pending`: not violated yet, some instance of it still open;
 - at the end (every instance of the binding ended, or `close` at the end of the run): the
   slice followed by nothing forever (slice·∅^ω) is accepted — `satisfied` — or not —
@@ -282,6 +284,7 @@ class ParametricMonitor:
         self._of_type: dict[str, list[str]] = {}
         self.trace: list[TaskEvent] = []
         self.violations: list[Violation] = []
+        self.retracted: list[Violation] = []  # cured by a late report (`take_retracted`)
         self.closed = False
         for mission in missions:
             self.add(mission)
@@ -325,7 +328,8 @@ class ParametricMonitor:
                ) -> list[Violation]:
         """One event of the global trace; returns the bindings it broke. Repeats (a second
         start, anything after the task ended) are ignored; an event of an instance never
-        found implies its `found` at the same time."""
+        found implies its `found`, and `done` without a start its `start`, at the same
+        time."""
         if kind not in EVENT_KINDS:
             raise ValueError(f"unknown event {kind!r}; expected one of {EVENT_KINDS}")
         if not math.isfinite(time):
@@ -347,6 +351,8 @@ class ParametricMonitor:
             raise ValueError(f"task {task_id} is a {instance.task_type}, not a {task_type}")
         if kind == "found" or instance.final or instance.has(kind):
             return broken
+        if kind == "done" and not instance.has("start"):  # its start was never heard
+            broken += self._append(task_id, instance, "start", time)
         return broken + self._append(task_id, instance, kind, time)
 
     def _append(self, task_id: str, instance: _Instance, kind: EventKind, time: float
@@ -363,6 +369,10 @@ class ParametricMonitor:
                 binding.last = (time, event.seq)
             else:  # happened before events already read: read the slice again in order
                 binding.state, binding.last = self._replay(machine, ids)
+                if binding.violation is not None and not machine.violated(binding.state):
+                    self.violations.remove(binding.violation)  # the late report cures it
+                    self.retracted.append(binding.violation)
+                    binding.violation = None
             if binding.violation is None and machine.violated(binding.state):
                 binding.violation = self._violation(machine.rule, ids, event)
                 broken.append(binding.violation)
@@ -399,6 +409,12 @@ class ParametricMonitor:
         prefix = tuple(e for e in self._slice(ids) if (e.time, e.seq) <= (event.time, event.seq))
         return Violation(rule.mission, rule.text, tuple(zip(rule.types, ids, strict=True)),
                          event.time, event, prefix)
+
+    def take_retracted(self) -> list[Violation]:
+        """Violations that a report heard late but timed earlier has cured, since the last
+        call (the trace is judged in the order things happened, not heard)."""
+        retracted, self.retracted = self.retracted, []
+        return retracted
 
     # ------------------------------------------------------------------ planning
     def blockers(self, task_id: str) -> Blocked:

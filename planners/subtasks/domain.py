@@ -6,7 +6,9 @@ A domain is a folder of data files a user can edit or copy for another domain, n
   `[resources.*]`;
 - `plans.toml` (optional): `[[plans]]` entries, the plan library;
 - `groups.toml` (optional): example robot groups;
-- `expert_schemes.json` (optional): hand-written schemes, ground truth for plan quality.
+- `expert_schemes.json` (optional): hand-written schemes, ground truth for plan quality;
+- `missions.toml` (optional): `[[missions]]` (name, formula, text), the domain's declared
+  missions over its task types (planners.ltl.parametric), checked at load.
 
 A single file holding all sections works too. Every cross-reference is checked (a robot
 type's skills, a task's required skills, a resource's users, a plan's task type) and a bad
@@ -22,6 +24,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from ltlswarm.planners.ltl import LtlSyntaxError
+from ltlswarm.planners.ltl.parametric import DeclaredMission, MissionDeclarationError, declare
 from ltlswarm.planners.subtasks.domain_model import (
     Domain,
     ExpertScheme,
@@ -37,7 +41,7 @@ from ltlswarm.planners.subtasks.domain_model import (
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_DOMAIN_DIR = REPO_ROOT / "configs" / "domain" / "chemical_plant"
-_PARTS = ("domain", "plans", "groups", "expert_schemes")
+_PARTS = ("domain", "plans", "groups", "expert_schemes", "missions")
 
 
 class DomainError(ValueError):
@@ -139,8 +143,30 @@ def build_domain(data: dict[str, Any], source: str = "<data>") -> Domain:
     groups = {name: parse_group(name, spec, domain, f"{where}: groups.{name}")
               for name, spec in _table(data, "groups", where, required=False).items()}
     experts = _expert_schemes(data.get("expert_schemes", {}), domain, where)
+    missions = _missions(data.get("missions", []), domain, where)
     return Domain(**{**domain.__dict__, "plans": plans, "groups": groups,
-                     "expert_schemes": experts})
+                     "expert_schemes": experts, "missions": missions})
+
+
+def _missions(data: Any, domain: Domain, where: str) -> tuple[DeclaredMission, ...]:
+    """The domain's declared missions, each checked against its task types."""
+    if not isinstance(data, list):
+        raise DomainError(f"{where}: missions must be a list of tables ([[missions]])")
+    types = domain.task_propositions()
+    missions: list[DeclaredMission] = []
+    for index, spec in enumerate(data):
+        at = f"{where}: missions[{index}]"
+        if not isinstance(spec, dict) or not isinstance(spec.get("formula"), str):
+            raise DomainError(f"{at}: needs name and formula (text)")
+        name = str(spec.get("name", ""))
+        if any(m.name == name for m in missions):
+            raise DomainError(f"{at}: mission name {name!r} twice")
+        try:
+            missions.append(declare(name, spec["formula"], types,
+                                    text=" ".join(str(spec.get("text", "")).split())))
+        except (LtlSyntaxError, MissionDeclarationError) as error:
+            raise DomainError(f"{at} ({name}): {error}") from error
+    return tuple(missions)
 
 
 def _table(data: dict, key: str, where: str, required: bool = True) -> dict[str, Any]:

@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ltlswarm.planners.ltl.parametric import DeclaredMission
+
 
 @dataclass(frozen=True)
 class Skill:
@@ -133,6 +135,12 @@ class Domain:
     exploration_duration_s: float = 60.0
     exploration_success: float = 0.7
     source: str = ""  # where it was loaded from
+    missions: tuple[DeclaredMission, ...] = ()  # declared missions over task types
+
+    def task_propositions(self) -> frozenset[str]:
+        """The proposition abbreviations of the domain's task types."""
+        return frozenset(f.proposition for f in self.feature_types.values()
+                         if f.kind == "task" and f.proposition)
 
     # -- lookups that resolve aliases ------------------------------------------------
     def canonical_skill(self, name: str) -> str | None:

@@ -11,10 +11,10 @@ import pytest
 
 from ltlswarm.planners.cloud.base import Persist
 from ltlswarm.planners.cloud.core import CloudCore, Tick
-from ltlswarm.planners.cloud.lifecycle import EvacuateIfLost, Recheck
+from ltlswarm.planners.cloud.lifecycle import EvacuateIfLost
 from ltlswarm.planners.cloud.restore import Restored
 from ltlswarm.planners.cloud.state import plan_tasks
-from ltlswarm.planners.effects import Later, Liveliness, Received, Send
+from ltlswarm.planners.effects import Liveliness, Received, Send
 from ltlswarm.protocols.messages import (
     AdaptationEvent,
     GroupPlan,
@@ -60,9 +60,10 @@ def status(driver: CoreDriver, task_id: str, state: str, group: str | None = Non
            **fields: Any) -> list:
     """The task's edge (by default the group holding it) reports a state."""
     group = group or driver.core.tasks[task_id].group
+    fields.setdefault("time", driver.now)
     return driver.feed(Received(KEYS.task_status(group), TaskStatus(
         task_id=task_id, group_id=group, state=state,  # type: ignore[arg-type]
-        time=driver.now, **fields)))
+        **fields)))
 
 
 def edge_alive(driver: CoreDriver, group: str, alive: bool = True) -> list:
@@ -103,6 +104,11 @@ def planned(driver: CoreDriver) -> dict[str, tuple[str, Any]]:
     return {t.task_id: (g, t) for g, p in latest_plans(driver).items() for t in p.tasks}
 
 
+def batch_verdicts(driver: CoreDriver, effects: list | None = None) -> list[MissionStatus]:
+    """The MissionStatus of batch missions (the declared missions' are not these)."""
+    return driver.sent(MissionStatus, effects, lambda m: not m.declared)
+
+
 def events(driver: CoreDriver, kind: str, effects: list | None = None) -> list[AdaptationEvent]:
     return driver.sent(AdaptationEvent, effects, lambda e: e.kind == kind)
 
@@ -126,7 +132,7 @@ def test_a_batch_of_three_tasks_becomes_one_mission_with_plans_for_the_edges():
         "T-tp": set(), "T-af": {"T-tp"}, "T-lf": {"T-tp", "T-af"}}
     assert {t: p.proposition for t, (_, p) in tasks.items()} == {
         "T-tp": "tp_1", "T-af": "af_1", "T-lf": "htlf_1"}
-    (verdict,) = driver.sent(MissionStatus, effects)
+    (verdict,) = batch_verdicts(driver, effects)
     assert (verdict.mission_id, verdict.status) == ("m1", "pending") and verdict.distance > 0
     assert len(events(driver, "new_task_type")) == 3
     written = [p for p in driver.of(Persist, effects) if p.trigger == "new_task_type"]
@@ -142,7 +148,7 @@ def test_completions_in_order_drive_the_mission_to_satisfied():
     verdicts = []
     for task_id in ("T-tp", "T-af", "T-lf"):
         effects = status(driver, task_id, "completed")
-        (verdict,) = driver.sent(MissionStatus, effects)
+        (verdict,) = batch_verdicts(driver, effects)
         verdicts.append(verdict)
         assert not driver.sent(GroupPlan, effects)
         (record,) = [m for p in driver.of(Persist, effects) for m, _ in p.missions]
@@ -152,52 +158,40 @@ def test_completions_in_order_drive_the_mission_to_satisfied():
     distances = [v.distance for v in verdicts]
     assert distances == sorted(distances, reverse=True) and distances[-1] == 0.0
     assert verdicts[-1].status == "satisfied"
-    assert not events(driver, "ltl_violation")
+    assert not events(driver, "plan_order_broken")
     assert driver.core.tasks["T-lf"].state == "completed"
 
 
-def test_a_completion_that_violates_its_mission_is_withdrawn():
-    """A flame completed before its rescue violates m1: ltl_violation, cancelled, off the plan."""
+def test_a_flame_completed_before_its_rescue_started_is_a_violation_of_s1():
+    """A completion heard with no start implies the start then: the rescue-first rule is
+    broken at once, the violation names the offending slice; the task stays completed."""
     driver = cloud()
     three_tasks(driver)
-    group = driver.core.tasks["T-af"].group
     effects = status(driver, "T-af", "completed")
-    (verdict,) = driver.sent(MissionStatus, effects)
-    assert verdict.status == "violated" and "T-af" in verdict.detail
-    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["m1"]
-    (cancel,) = driver.sent(TaskStatus, effects)
-    assert (cancel.task_id, cancel.state, cancel.group_id) == ("T-af", "cancelled", group)
-    assert "ltl_violation" in cancel.detail
-    assert "T-af" not in planned(driver)
+    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["s1_rescue_first"]
+    (declared,) = driver.sent(MissionStatus, effects, lambda m: m.declared)
+    assert declared.status == "violated" and declared.trace[-1].endswith("start_af T-af")
+    assert driver.core.tasks["T-af"].state == "completed"
+    assert not driver.sent(TaskStatus, effects)
 
 
-@pytest.mark.parametrize("overtaken", [False, True], ids=["withdrawn", "overtaken"])
-def test_an_early_start_is_withdrawn_after_the_grace_unless_its_predecessor_completes(
-    overtaken,
-):
-    """An early start is withdrawn when the grace ends, unless its rescue completes meanwhile."""
+@pytest.mark.parametrize("late", [False, True], ids=["kept", "cured_by_a_late_report"])
+def test_an_early_start_is_a_violation_unless_a_late_report_shows_it_was_not(late):
+    """A flame that reports `running` while its rescue has not started breaks S1 at once;
+    the rescue's start, heard later but timed before the flame's, retracts it."""
     driver = cloud()
     three_tasks(driver)
-    group = driver.core.tasks["T-af"].group
+    started = driver.now
     effects = status(driver, "T-af", "running")
-    grace = driver.core.settings.precedence_grace_s
-    assert driver.of(Later, effects) == [Later(grace, Recheck("T-af"))]
-    assert not driver.sent(TaskStatus, effects) and not events(driver, "ltl_violation")
-    if overtaken:
-        status(driver, "T-tp", "completed")
-    effects = driver.advance(grace)
-    if overtaken:
-        assert driver.core.tasks["T-af"].state == "executing"
-        assert not events(driver, "ltl_violation") and not driver.sent(TaskStatus, effects)
-        verdict = driver.sent(MissionStatus, status(driver, "T-af", "completed"))[0]
-        assert verdict.trace == ("tp_1", "af_1") and verdict.status == "pending"
-        return
-    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["T-af"]
-    (cancel,) = driver.sent(TaskStatus, effects)
-    assert (cancel.task_id, cancel.state, cancel.group_id) == ("T-af", "cancelled", group)
-    assert "T-af" not in planned(driver)
-    assert driver.sent(GroupPlan, effects)  # its group's (and its waiters') new revisions
-    assert not driver.sent(MissionStatus, where=lambda m: m.status == "violated")
+    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["s1_rescue_first"]
+    assert not driver.sent(TaskStatus, effects)  # nothing is withdrawn: it has started
+    driver.advance(2.0)
+    effects = status(driver, "T-tp", "running", time=started - 1.0 if late else driver.now)
+    retracted = events(driver, "ltl_violation_retracted", effects)
+    assert [e.subject for e in retracted] == (["s1_rescue_first"] if late else [])
+    assert (driver.core.monitor.violations == []) is late
+    verdict = driver.core.monitor.verdict("s1_rescue_first")
+    assert verdict.verdict == ("pending" if late else "violated")
 
 
 def test_escalation_moves_the_task_to_the_other_group_then_fails_it():
@@ -220,7 +214,7 @@ def test_escalation_moves_the_task_to_the_other_group_then_fails_it():
     assert "T-tp" not in planned(driver)
     assert planned(driver)["T-af"][1].after == () and planned(driver)["T-lf"][1].after == (
         "T-af",)
-    (revised,) = driver.sent(MissionStatus, effects)
+    (revised,) = batch_verdicts(driver, effects)
     assert revised.status == "pending" and "mission revised" in revised.detail
 
 
@@ -298,7 +292,7 @@ def test_a_restarted_cloud_takes_back_its_tasks_and_missions_and_plans_again():
     assert core.missions["m1"].trace == ["tp_1"]
     assert set(core.known_types) == {"tp", "af", "htlf"}
     resent = latest_plans(again)
-    assert set(resent) == set(before)
+    assert set(resent) == {t.group for t in first.core.tasks.values() if t.open}
     for group, plan in resent.items():
         assert plan.revision == before[group].revision + 1
         assert plan.tasks == plan_tasks(first.core.tasks.values(), group)  # as it stood

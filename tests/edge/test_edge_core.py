@@ -156,6 +156,37 @@ def test_a_staged_task_acts_only_after_its_predecessor_completes(edge) -> None:
     assert edge.states("f002")[-1] == "completed"
 
 
+@pytest.mark.parametrize("when", ["generating", "scheduled"])
+def test_a_released_task_not_started_is_held_again_when_it_must_wait(edge, when) -> None:
+    """f002 is released (nothing before it) but has not started when a new revision says it
+    waits for f001 (e.g. a rescue found meanwhile): only its observing prefix runs, and it
+    acts once f001 is completed."""
+    from dataclasses import replace
+
+    edge.hold_jobs = True
+    edge.task("f002", "trapped_person", 150, 150)
+    (generation,) = edge.pending
+    if when == "scheduled":
+        edge.run_job(generation)
+        edge.settle()
+        (solve,) = edge.pending  # its steps are in the dispatcher, the solve is out
+        assert edge.core.tasks["f002"].state == "scheduled"
+    (planned,) = edge._planned
+    edge.plan([replace(planned, after=("f001",))])
+    edge.hold_jobs = False
+    edge.run_job(generation if when == "generating" else solve)
+    edge.settle()
+    preparatory = set(domain().preparatory_skills)
+    finish_all(edge)
+    assert {d.subtask.skill for d in edge.dispatches()} <= preparatory
+    assert "running" not in edge.states("f002") and edge.core.dispatcher.held
+    effects = edge.status_of("f001", "completed", group="g2")
+    assert [d for d in edge.dispatches(effects) if d.subtask.skill not in preparatory]
+    finish_all(edge)
+    assert edge.states("f002")[-1] == "completed"
+    assert edge.core.module_counts["subtask_generation"] == 1  # not generated twice
+
+
 def test_the_dispatcher_takes_one_update_at_a_time(edge) -> None:
     """While one re-plan's solve is out, a second task's update waits for it (no second
     solve, no refused update); it starts when the first is done, with the second task."""

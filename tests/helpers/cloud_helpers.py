@@ -127,11 +127,12 @@ class Probe(Actor):
         )
 
     def status(self, task_id: str, group: str, state: str, **fields: Any) -> None:
-        """Report a task's state as its edge would."""
+        """Report a task's state as its edge would (at mission time now, or `time`)."""
+        fields.setdefault("time", max(0.0, self.now()))
         self.publish(
             self.keys.task_status(group),
             TaskStatus(task_id=task_id, group_id=group, state=state,  # type: ignore[arg-type]
-                       time=max(0.0, self.now()), **fields),
+                       **fields),
         )
 
 

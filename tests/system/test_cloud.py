@@ -17,7 +17,6 @@ from ltlswarm.protocols.messages import (
     OperatorResponse,
 )
 from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TaskStatus
-from ltlswarm.protocols.telemetry import Heartbeat
 
 from helpers.cloud_helpers import (
     Probe,
@@ -109,8 +108,11 @@ async def test_batch_becomes_one_mission_with_precedence(rig):
     assert after == {"T-tp": set(), "T-af": {"T-tp"}, "T-lf": {"T-tp", "T-af"}}
     props = {task_id: p.proposition for task_id, (_, p) in planned.items()}
     assert props == {"T-tp": "tp_1", "T-af": "af_1", "T-lf": "htlf_1"}
-    statuses = await rig.probe.until(lambda: rig.probe.of(MissionStatus))
+    statuses = await rig.probe.until(
+        lambda: rig.probe.of(MissionStatus, lambda m: not m.declared))
     assert statuses[0].mission_id == "m1" and statuses[0].status == "pending"
+    declared = {m.mission_id for m in rig.probe.of(MissionStatus, lambda m: m.declared)}
+    assert declared == {"s1_response", "s1_rescue_first", "s1_alkane_first"}
     assert len({p.mission_id for p in rig.plans()}) == 1
     assert all(p.revision == 1 for p in rig.plans())
     assert len(rig.events("new_task_type")) == 3 and not rig.events("new_task_instance")
@@ -145,40 +147,25 @@ async def test_completions_advance_the_monitor_to_satisfied(rig):
     final = await rig.probe.until(
         lambda: rig.probe.of(MissionStatus, lambda m: m.status == "satisfied"))
     assert final[0].trace == ("tp_1", "af_1", "htlf_1")
-    distances = [m.distance for m in rig.probe.of(MissionStatus)]
+    distances = [m.distance for m in rig.probe.of(MissionStatus, lambda m: not m.declared)]
     assert distances == sorted(distances, reverse=True) and distances[-1] == 0.0
     assert len(rig.timings("monitoring")) == 3
-    assert not rig.events("ltl_violation")
+    assert not rig.events("plan_order_broken")
 
 
-async def test_hazard_completed_before_rescue_is_a_violation_and_withdrawn(rig):
-    """A hazard completing before its rescue: ltl_violation, task cancelled, plan revised."""
+async def test_hazard_completed_before_rescue_is_a_violation_reported_with_its_slice(rig):
+    """A hazard completing before its rescue started breaks S1: an ltl_violation with the
+    offending slice, the moment the report arrives; the completion stands."""
     cloud = await rig.start()
     planned = await _three_tasks(rig)
-    group = planned["T-af"][0]
-    rig.probe.status("T-af", group, "completed")
-    violated = await rig.probe.until(
-        lambda: rig.probe.of(MissionStatus, lambda m: m.status == "violated"))
-    assert "T-af" in violated[0].detail
+    rig.probe.status("T-af", planned["T-af"][0], "completed")
     events = await rig.probe.until(lambda: rig.events("ltl_violation"))
-    assert events[0].subject == "m1"
-    cancelled = await rig.probe.until(
-        lambda: rig.probe.of(TaskStatus, lambda s: s.task_id == "T-af" and s.state == "cancelled"))
-    assert "ltl_violation" in cancelled[0].detail
-    await rig.probe.until(lambda: "T-af" not in rig.planned())
-    assert cloud.tasks["T-af"].state == "cancelled"
-
-
-async def test_task_started_too_early_is_withdrawn_before_it_completes(rig):
-    """`running` for a hazard whose rescue is not done: withdrawn, no mission violated."""
-    cloud = await rig.start()
-    planned = await _three_tasks(rig)
-    rig.probe.status("T-lf", planned["T-lf"][0], "running")
-    await rig.probe.until(
-        lambda: rig.probe.of(TaskStatus, lambda s: s.task_id == "T-lf" and s.state == "cancelled"))
-    assert [e.subject for e in rig.events("ltl_violation")] == ["T-lf"]
-    assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
-    assert cloud.tasks["T-lf"].state == "cancelled"
+    assert [e.subject for e in events] == ["s1_rescue_first"] and "T-af" in events[0].detail
+    violated = await rig.probe.until(lambda: rig.probe.of(
+        MissionStatus, lambda m: m.status == "violated" and m.declared))
+    assert [line.split()[1] for line in violated[0].trace] == [
+        "found_tp", "found_af", "start_af"]
+    assert cloud.tasks["T-af"].state == "completed"
 
 
 async def test_escalation_moves_the_task_then_fails_when_no_group_is_left(rig):
@@ -221,8 +208,9 @@ async def test_restart_resumes_tasks_missions_and_automaton_states(rig):
     assert {t: (c.state, c.group, c.after) for t, c in again.tasks.items()} == before_tasks
     assert set(again.known_types) == {"tp", "af", "htlf"}
     # plans come again with a higher revision; completions continue the same trace
+    busy = {c.group for c in again.tasks.values() if c.open}
     await rig.probe.until(lambda: all(
-        p.revision > revisions[g] for g, p in rig.latest_plans().items() if g in revisions))
+        p.revision > revisions[g] for g, p in rig.latest_plans().items() if g in busy))
     rig.probe.status("T-af", planned["T-af"][0], "completed")
     await rig.probe.until(
         lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
@@ -355,13 +343,15 @@ async def test_each_trigger_wakes_only_its_modules(rig):
 
 
 async def test_tasks_found_by_different_groups_form_different_batches(rig):
-    """A rescue found by g1 and a hazard found by g2 at once: two missions, no precedence."""
+    """A rescue found by g1 and a hazard found by g2 at once: two batch missions, and the
+    declared rescue-first rule across them."""
     await rig.start()
     rig.probe.task("T-tp", "trapped_person", 10.0, 5.0, "g1_uav0")
     rig.probe.task("T-af", "alkane_gas_flame", 110.0, 5.0, "g2_uav0")
     planned = await rig.probe.until(lambda: len(rig.planned()) == 2 and rig.planned())
-    assert planned["T-af"][1].after == () and planned["T-tp"][1].after == ()
-    missions = {s.mission_id for s in rig.probe.of(MissionStatus)}
+    # different batches, and still the rescue-first rule: the flame waits for the rescue
+    assert planned["T-af"][1].after == ("T-tp",) and planned["T-tp"][1].after == ()
+    missions = {s.mission_id for s in rig.probe.of(MissionStatus, lambda m: not m.declared)}
     assert missions == {"m1", "m2"}
 
 
@@ -386,65 +376,21 @@ async def test_restart_asks_again_about_a_held_type(rig):
 
 
 async def test_an_early_start_overtaken_by_its_predecessor_is_kept(rig):
-    """`running` of a hazard arriving just before its rescue's completion is no violation."""
+    """`running` of a hazard arriving just before its rescue's completion, which happened
+    earlier, is no violation: the trace is judged in the order things happened."""
     cloud = await rig.start()
     planned = await _three_tasks(rig)
+    started = rig.probe.now()
     rig.probe.status("T-af", planned["T-af"][0], "running")  # out of order on the wire
-    rig.probe.status("T-tp", planned["T-tp"][0], "completed")
-    await asyncio.sleep(1.0)  # past the 5 s (0.5 s wall) grace
+    rig.probe.status("T-tp", planned["T-tp"][0], "completed", time=started - 0.5)
+    await rig.probe.until(lambda: rig.events("ltl_violation_retracted"))
     assert cloud.tasks["T-af"].state == "executing"
-    assert not rig.events("ltl_violation")
     rig.probe.status("T-af", planned["T-af"][0], "completed")
     await rig.probe.until(
         lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
-    assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
-
-
-def _beat(rig: Rig, group: str) -> None:
-    """One heartbeat of `group`'s edge, as the edge would send it."""
-    edge = f"edge-{group}"
-    rig.probe.publish(rig.roster.keys.heartbeat("edge", edge),
-                      Heartbeat(actor_id=edge, role="edge", time=max(0.0, rig.probe.now())))
-
-
-@pytest.mark.parametrize(("silent", "attested"), [(False, False), (True, False), (False, True)],
-                         ids=["edge-heard", "edge-silent", "attested"])
-async def test_an_early_start_waits_while_the_predecessors_completion_is_in_flight(
-    rig, silent, attested
-):
-    """A hazard (g1) reports `running` while its rescue's edge (g2) has gone quiet (a link
-    to the cloud is down; the edges still hear each other), or with `after_done` naming
-    the rescue (its edge saw it completed): no withdrawal, and its completion letter waits
-    for the rescue's, so the trace is tp, af and nothing is violated. With the rescue's
-    edge heard all along and nothing attested, the early start is withdrawn."""
-    cloud = await rig.start()
-    rig.probe.task("T-tp", "trapped_person", 110.0, 5.0, "g1_uav0")  # by g2's base
-    rig.probe.task("T-af", "alkane_gas_flame", 10.0, 5.0, "g1_uav0")  # by g1's
-    planned = await rig.probe.until(lambda: len(rig.planned()) == 2 and rig.planned())
-    rescuer, hazard = planned["T-tp"][0], planned["T-af"][0]
-    assert (rescuer, hazard) == ("g2", "g1") and planned["T-af"][1].after == ("T-tp",)
-    _beat(rig, rescuer)
-    await asyncio.sleep(0.1)
-    if not silent:
-        rig.probe.every(0.3, lambda: _beat(rig, rescuer))
-    await asyncio.sleep(1.7)  # silent past 1.5 heartbeat periods (1 Hz)
-    assert cloud.edge_silent(f"edge-{rescuer}") is silent
-    rig.probe.status("T-af", hazard, "running", after_done=("T-tp",) if attested else ())
-    await asyncio.sleep(1.0)  # past the 5 s (0.5 s wall) grace, twice
-    if not silent and not attested:
-        assert cloud.tasks["T-af"].state == "cancelled"
-        assert [e.subject for e in rig.events("ltl_violation")] == ["T-af"]
-        return
-    assert cloud.tasks["T-af"].state == "executing" and not rig.events("ltl_violation")
-    rig.probe.status("T-af", hazard, "completed")  # before the rescue's letter arrives
-    await asyncio.sleep(1.0)
-    assert cloud.tasks["T-af"].state == "executing"  # its letter waits
-    rig.probe.status("T-tp", rescuer, "completed")  # the link is back
-    await rig.probe.until(
-        lambda: rig.probe.of(MissionStatus, lambda m: m.trace == ("tp_1", "af_1")))
-    assert cloud.tasks["T-af"].state == "completed"
-    assert not rig.probe.of(MissionStatus, lambda m: m.status == "violated")
-    assert not rig.events("ltl_violation")
+    assert [e.subject for e in rig.events("ltl_violation_retracted")] == [
+        e.subject for e in rig.events("ltl_violation")]
+    assert cloud.monitor.violations == []
 
 
 async def test_escalation_follows_the_edges_preferred_group(rig):

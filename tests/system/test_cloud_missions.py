@@ -19,11 +19,10 @@ from ltlswarm.planners.cloud.missions import (
     TaskFacts,
     abbreviation_of,
     batch_formula,
-    instance_after,
-    template_formula,
-    type_precedence,
+    type_order,
 )
-from ltlswarm.planners.ltl import MissionAutomata, Monitor, rposet
+from ltlswarm.planners.ltl import MissionAutomata
+from ltlswarm.planners.ltl.parametric import ParametricMonitor
 from ltlswarm.planners.subtasks.domain import load_domain
 
 DOMAIN = load_domain()
@@ -57,51 +56,57 @@ def _oracle_pairs(facts: list[TaskFacts]) -> set[tuple[str, str]]:
     return pairs
 
 
-def test_domain_abbreviations_and_template_precedence():
-    """The template's R-poset is exactly rescue < hazard and af < htlf over the seven types."""
+def _waits(facts: list[TaskFacts]) -> dict[str, tuple[str, ...]]:
+    """What each task of a batch, all found, waits for under the plant's declared missions."""
+    monitor = ParametricMonitor(DOMAIN.missions)
+    for fact in facts:
+        monitor.record(fact.task_id, fact.abbreviation, "found", 0.0)
+    return {f.task_id: monitor.blockers(f.task_id).predecessors for f in facts}
+
+
+def test_domain_abbreviations_and_the_declared_type_order():
+    """The declared missions' type order is exactly S1's: rescue < hazard, af < htlf."""
     assert set(CATEGORIES) == {"tp", "poi", "af", "htlf", "hvf", "h2s", "tank"}
     assert abbreviation_of("trapped_person", "casualty_rescue", DOMAIN) == "tp"
     assert abbreviation_of("search_area", "exploration", DOMAIN) == "exp"
     assert abbreviation_of("Odd Thing-42", "other", DOMAIN) == "oddthing42"
     expected = {(r, h) for r in RESCUES for h in HAZARDS} | {("af", "htlf")}
-    assert type_precedence(CATEGORIES) == expected
-    assert template_formula({}) == "true"
+    assert type_order(DOMAIN.missions, CATEGORIES) == expected
+    assert type_order(DOMAIN.missions, ()) == frozenset()
+    assert batch_formula([]) == "true"
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_instance_after_equals_the_rposet_of_the_batch_mission(seed):
-    """`after` from the template equals the R-poset of the instance formula and the S1 rules."""
+def test_waits_equal_the_s1_rules_written_out(seed):
+    """What the declared missions make each task of a batch wait for equals S1's rules
+    written out directly (rescue before hazard, af before htlf)."""
     rng = random.Random(seed)
     facts = _batch(rng, rng.randint(1, 7))
-    after = instance_after(facts, type_precedence(CATEGORIES))
-    pairs = {(a, b) for b, befores in after.items() for a in befores}
-    assert pairs == _oracle_pairs(facts)
-    by_prop = {f.proposition: f.task_id for f in facts}
-    mission = MissionAutomata.from_formula(batch_formula(facts))
-    poset = rposet(mission, tasks=list(by_prop))
-    assert {(by_prop[a], by_prop[b]) for a, b in poset.precedence} == pairs
+    after = _waits(facts)
+    assert {(a, b) for b, befores in after.items() for a in befores} == _oracle_pairs(facts)
+    assert MissionAutomata.from_formula(batch_formula(facts)).propositions == {
+        f.proposition for f in facts}
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_monitor_accepts_exactly_the_orders_that_respect_precedence(seed):
-    """Every completion order of a small batch: satisfied iff no precedence pair is inverted."""
+def test_the_declared_monitor_flags_exactly_the_start_orders_that_break_s1(seed):
+    """Every start order of a small batch (all found first): a violation exactly when some
+    task starts before a task it must follow has started, raised at that start."""
     rng = random.Random(100 + seed)
     facts = _batch(rng, rng.randint(2, 5))
     pairs = _oracle_pairs(facts)
-    mission = MissionAutomata.from_formula(batch_formula(facts))
-    prop = {f.task_id: f.proposition for f in facts}
     for order in itertools.permutations([f.task_id for f in facts]):
-        monitor = Monitor(mission)
-        statuses = [monitor.record(prop[t]).status for t in order]
+        monitor = ParametricMonitor(DOMAIN.missions)
+        for fact in facts:
+            monitor.record(fact.task_id, fact.abbreviation, "found", 0.0)
+        kind = {f.task_id: f.abbreviation for f in facts}
+        broken_at = [bool(monitor.record(t, kind[t], "start", 1.0 + i))
+                     for i, t in enumerate(order)]
         position = {t: i for i, t in enumerate(order)}
-        respects = all(position[a] < position[b] for a, b in pairs)
-        assert (statuses[-1] == "satisfied") == respects, order
-        if respects:
-            assert "violated" not in statuses
-        else:
-            first_bad = min(position[b] for a, b in pairs if position[a] > position[b])
-            assert statuses[first_bad] == "violated"
-            assert "violated" not in statuses[:first_bad]
+        bad = [position[b] for a, b in pairs if position[a] > position[b]]
+        assert any(broken_at) == bool(bad), order
+        if bad:
+            assert broken_at.index(True) == min(bad)
 
 
 def test_batch_formula_refuses_a_repeated_proposition():
@@ -137,8 +142,8 @@ def _task(task_id: str, prop: str, x: float, skills: set[str]) -> Task:
     return Task(task_id, prop, (x, 0.0), 60.0, frozenset(skills))
 
 
-def test_allocation_respects_skills_and_completion_precedence():
-    """Each task goes to a capable group; predecessors end no later than their successors."""
+def test_allocation_respects_skills():
+    """Each task goes to a capable group, starting no earlier than its group is free."""
     facts = [TaskFacts("r", "tp_1", "tp", "casualty_rescue"),
              TaskFacts("h", "af_1", "af", "fire_suppression"),
              TaskFacts("l", "htlf_1", "htlf", "fire_suppression")]
@@ -149,10 +154,7 @@ def test_allocation_respects_skills_and_completion_precedence():
     assert result.unassignable == {"x": ("teleportation",)}
     placed = {p.task_id: p for p in result.placements}
     assert set(placed) == {"r", "h", "l"} and placed["r"].group_id == "g1"
-    after = instance_after(facts, type_precedence(CATEGORIES))
-    for task_id, befores in after.items():
-        for before in befores:
-            assert placed[before].end <= placed[task_id].end + 1e-6
+    assert _waits(facts) == {"r": (), "h": ("r",), "l": ("r", "h")}
     for p in placed.values():
         assert p.end - p.start == pytest.approx(60.0)
         assert p.start >= (10.0 if p.group_id == "g2" else 0.0) - 1e-6

@@ -23,7 +23,7 @@ from ltlswarm.protocols.messages import (
     Progress,
     Subtask,
 )
-from ltlswarm.protocols.mission import MissionStatus, ModuleTiming
+from ltlswarm.protocols.mission import MissionStatus, ModuleTiming, TraceEvent
 from ltlswarm.protocols.operator_script import ScriptedOperator
 from ltlswarm.protocols.telemetry import RobotState
 
@@ -105,6 +105,15 @@ async def test_report_from_scripted_traffic(tmp_path):
         for status, distance in (("pending", 4.0), ("violated", None), ("violated", None)):
             send(keys.mission_status(), MissionStatus(mission_id="m1", status=status, time=5.0,
                                                       distance=distance, detail="by T2 early"))
+        # a declared mission and the cloud's trace: the hazard starts before the rescue
+        send(keys.mission_status(), MissionStatus(
+            mission_id="rescue_first", status="pending", time=0.0, declared=True,
+            formula="G(found_tp -> (!start_af W (start_tp | ended_tp)))"))
+        for seq, (task, kind_of, kind, at) in enumerate((
+                ("T1", "tp", "found", 1.0), ("T2", "af", "found", 2.0),
+                ("T2", "af", "start", 3.0), ("T2", "af", "start", 3.0))):  # a repeat
+            send(keys.trace(), TraceEvent(task_id=task, task_type=kind_of, kind=kind,
+                                          time=at, seq=min(seq, 2)))
         for module, seconds in (("task_reasoning", 0.2), ("task_reasoning", 0.4),
                                 ("monitoring", 0.01)):
             send(keys.metrics("cloud"), ModuleTiming(actor_id="cloud", module=module,
@@ -131,7 +140,13 @@ async def test_report_from_scripted_traffic(tmp_path):
     assert report["subtasks"]["completed"] == 1
     assert report["events"]["by_kind"] == {"robot_failure": 1}
     assert report["operator"]["by"] == {"operator": 1, "default": 2}
-    assert report["ltl"]["violations"] == 1
+    assert report["ltl"]["planning_violations"]["count"] == 1  # m1, once
+    assert report["ltl"]["violations"] == 1  # the declared mission, judged on the trace
+    (mission,) = report["ltl"]["missions"]
+    assert mission["name"] == "rescue_first" and mission["verdict"] == "violated"
+    assert [e["event"] for e in mission["violations"][0]["prefix"]] == [
+        "found_tp", "found_af", "start_af"]
+    assert len(report["ltl"]["trace"]) == 3
     assert report["modules"]["task_reasoning"]["invocations"] == 2
     assert report["modules"]["task_reasoning"]["mean_s"] == pytest.approx(0.3)
     assert [len(data.trajectories["r1"])] == [3]

@@ -87,7 +87,8 @@ def test_report_files_are_written_and_valid(tmp_path) -> None:
     sub = report["modules"]["subtask_generation"]
     assert sub["invocations"] == 2 and sub["mean_s"] == pytest.approx(0.3)
     assert report["operator"]["by"] == {"operator": 1, "default": 1}
-    assert report["ltl"]["violations"] == 1
+    assert report["ltl"]["planning_violations"]["count"] == 1
+    assert report["ltl"]["violations"] == 0 and report["ltl"]["missions"] == []
     assert report["messages"] == {
         "sent": 72,
         "sent_by_kind": {"observation": 72},

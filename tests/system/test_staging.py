@@ -46,8 +46,8 @@ def test_predecessors_outside_the_list_do_not_hold_a_step() -> None:
 @pytest.mark.virtual_time
 async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(tmp_path):
     """f003 waits for f001 (S1: rescue first). Seen first, f003 is generated and inspected
-    at once, reports no `running` and finishes no acting step until f001 is completed;
-    its `running` then names f001 as seen completed."""
+    at once, reports no `running` and finishes no acting step until f001 has started;
+    its `running` then names f001 as seen started."""
     features = (feature("f001", "trapped_person", 150, 150)
                 + feature("f002", "water", 160, 150)
                 + feature("f003", "alkane_gas_flame", 300, 300))
@@ -67,7 +67,7 @@ async def test_a_waiting_task_prepares_but_does_not_act_before_its_predecessor(t
         rig.see("g1_uav1", "f001", "trapped_person", 150, 150)
         await rig.until(lambda: rig.cloud.states().get("f003") == "completed", within=30.0)
         order = [(s.task_id, s.state) for s in rig.cloud.statuses]
-        assert order.index(("f001", "completed")) < order.index(("f003", "running"))
+        assert order.index(("f001", "running")) < order.index(("f003", "running"))
         (running,) = [s for s in rig.cloud.statuses if (s.task_id, s.state) == ("f003", "running")]
         assert running.after_done == ("f001",)  # what the cloud may wait for (links down)
         assert rig.counts("subtask_generation", "group_plan") == 2  # once per task
