@@ -113,8 +113,17 @@ ACCEPTS = {  # key expression -> the tag its actors accept there
 }
 
 
+@pytest.fixture
+def logs_shared():
+    """The actors' loggers are bound while a capture is set up, so they share its
+    processors list whatever an earlier test in this worker configured (a logger bound to
+    a list a later `structlog.configure` replaced would escape the capture)."""
+    with capture_logs():
+        yield
+
+
 @pytest.mark.timeout(120)
-async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once() -> None:
+async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once(logs_shared) -> None:
     """Thousands of bad payloads: all actors survive, metrics and logs match one-to-one."""
     network = MemoryNetwork()
     actors_bus, attacker = network.session(), network.session()
