@@ -86,14 +86,16 @@ class Position(Record):
 
 @message("mission_spec")
 class MissionSpec(Message):
-    """An operator's mission or rule: an LTL formula over task propositions."""
+    """An operator's mission or rule: an LTL formula over task types' events (`start_af`,
+    a declared mission) or over task propositions (`af_3`); or the withdrawal of one."""
 
-    mission_id: Id  # unique id of this mission
-    formula: str  # LTL text, e.g. "F fire_1 & G(obs -> F rep)"
+    mission_id: Id  # unique id (the name) of this mission
+    formula: str  # LTL text, e.g. "G(found_tp -> (!start_af W start_tp))"
     description: str = ""  # the operator's words, for display
     operator_id: Id = "operator"  # who issued it
     priority: int = 0  # larger first when missions compete
     issued_at: Seconds = 0.0  # simulated time of issue
+    withdraw: bool = False  # True: stop the active mission `mission_id` (formula unused)
 
 
 @message("task_instance")

@@ -22,13 +22,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "actor": ("actor_cmd", "run one actor process (used by deploy)"),
     "watch": ("watch_cmd", "print decoded messages on a key expression, one JSON line each"),
     "operator": ("operator_cmd", "answer operator requests of a group from the terminal"),
+    "mission": ("mission_cmd", "submit, withdraw or list the declared missions of a running swarm"),
     "ltl": ("ltl_cmd", "parse, translate, decompose and query LTL formulas"),
     "allocate": ("allocate_cmd", "allocate tasks to robot groups (automaton-guided search)"),
     "subtasks": ("subtasks_cmd", "generate candidate subtask schemes for a task"),
     "assign": ("assign_cmd", "assign subtasks to robots (CP-SAT scheduling model)"),
     "sitl": ("sitl_cmd", "run a simulated MAVLink vehicle (ArduPilot-SITL-like)"),
     "quadruped-sim": ("quadruped_sim_cmd", "run a simulated quadruped behind the TCP bridge"),
-    "bench": ("bench.cli", "benchmarks: bus, ltl, allocate, llm, assign, mission"),
+    "bench": ("bench.cli", "benchmarks: bus, ltl, monitor, allocate, llm, assign, mission"),
 }
 
 

@@ -53,6 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run on virtual time over an in-memory bus: as fast as the CPUs allow, the "
         "same events whatever the machine's load (nothing to watch with zenoh tools)",
     )
+    parser.add_argument(
+        "--listen-port", type=int, default=7447,
+        help="loopback TCP port the demo's Zenoh peer listens on, for `ltlswarm mission`, "
+        "`watch` and `operator` (default 7447; 0: any free port; not with --lockstep)")
     parser.add_argument("--log-level", default="error", help="JSON log level on stderr")
 
 
@@ -80,7 +84,11 @@ def run(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.report)
     out.mkdir(parents=True, exist_ok=True)
-    work = main(setup, out, faults=args.faults == "on", quiet=args.quiet, lockstep=args.lockstep)
+    if not 0 <= args.listen_port <= 65535:
+        print("demo: --listen-port must be 0..65535", file=sys.stderr)
+        return 2
+    work = main(setup, out, faults=args.faults == "on", quiet=args.quiet, lockstep=args.lockstep,
+                listen_port=args.listen_port)
     if args.lockstep:
         from ltlswarm.actors.runtime.timebase import run_virtual
 
@@ -90,11 +98,12 @@ def run(args: argparse.Namespace) -> int:
 
 async def main(
     setup: MissionSetup, out: Path, *, faults: bool = True, quiet: bool = False, stream: Any = None,
-    lockstep: bool = False,
+    lockstep: bool = False, listen_port: int | None = None,
 ) -> int:
     """Run the mission; write the report into `out`; return the exit status.
 
-    `lockstep`: on the in-memory bus (call it on a `VirtualTimeLoop`: `run_virtual`)."""
+    `lockstep`: on the in-memory bus (call it on a `VirtualTimeLoop`: `run_virtual`).
+    `listen_port`: the Zenoh peer also listens on tcp/127.0.0.1:<port> (tools attach)."""
     from ltlswarm.actors.deploy.builder import clear_run
     from ltlswarm.actors.deploy.run import MissionRun
     from ltlswarm.actors.recorder.observer import MissionObserver, finish_report
@@ -104,7 +113,7 @@ async def main(
     from ltlswarm.actors.runtime.timebase import monotonic, wall_time
 
     stream = stream or sys.stderr
-    bus: Bus = MemoryBus() if lockstep else await ZenohBus.open(loopback_peer())
+    bus: Bus = MemoryBus() if lockstep else await ZenohBus.open(loopback_peer(listen_port))
     wall_started = time.monotonic()
     clear_run(out)
     observer = MissionObserver(bus, setup)

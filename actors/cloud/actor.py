@@ -96,6 +96,8 @@ def read_repository(store: Store, roster: Roster) -> Restored:
         tasks=tuple(store.tasks()),
         missions=missions,
         known_types=dict(store.meta("known_types", {}) or {}),
+        declared=tuple(dict(m) for m in store.meta("declared_missions", []) or []
+                       if isinstance(m, dict)),
         mission_seq=int(store.meta("mission_seq", 0) or 0),
         revisions={e.group: int(store.meta(f"plan_revision:{e.group}", 0) or 0)
                    for e in roster.edges},

@@ -246,7 +246,8 @@ class RecorderActor(Actor):
                                 detail=msg.detail)
             return
         if msg.declared:  # judged at the end on the recorded trace (report.judge_missions)
-            self.recorder.declared_mission(msg.mission_id, msg.formula)
+            self.recorder.declared_mission(msg.mission_id, msg.formula,
+                                           withdrawn=msg.detail.startswith("withdrawn"))
             return
         distance = math.inf if msg.distance is None else msg.distance
         self.recorder.automaton(msg.mission_id, msg.time, distance, msg.status)

@@ -74,6 +74,7 @@ class ReportData:
     automata: Mapping[str, tuple[tuple[float, float, str], ...]]
     world: Mapping[str, Any] = field(default_factory=dict)
     declared: Mapping[str, str] = field(default_factory=dict)  # mission name -> formula
+    withdrawn: Mapping[str, int] = field(default_factory=dict)  # name -> trace seq then
     trace: tuple[Mapping[str, Any], ...] = ()  # the cloud's global trace, in arrival order
 
 
@@ -95,6 +96,7 @@ class RunRecorder:
         self._automata: dict[str, list[tuple[float, float, str]]] = {}
         self._world: dict[str, Any] = {}
         self._declared: dict[str, str] = {}
+        self._withdrawn: dict[str, int] = {}
         self._trace: dict[int, dict[str, Any]] = {}
         self._min_step, self._min_interval = min_step_m, min_interval_s
 
@@ -208,9 +210,14 @@ class RunRecorder:
             {"mission": mission_id, "time": t, "task": task_id, "detail": detail}
         )
 
-    def declared_mission(self, name: str, formula: str) -> None:
-        """A declared mission over task types (its latest formula wins)."""
-        self._declared[name] = formula
+    def declared_mission(self, name: str, formula: str, withdrawn: bool = False) -> None:
+        """A declared mission over task types (its latest formula wins); `withdrawn`: it is
+        judged on the trace up to now only."""
+        if withdrawn:
+            self._withdrawn[name] = 1 + max(self._trace, default=-1)
+        else:
+            self._withdrawn.pop(name, None)
+        self._declared[name] = formula or self._declared.get(name, "")
 
     def trace_event(self, task_id: str, task_type: str, kind: str, t: float, seq: int) -> None:
         """One event of the cloud's global trace (repeats of a `seq` are dropped)."""
@@ -266,6 +273,7 @@ class RunRecorder:
             {k: tuple(v) for k, v in self._automata.items()},
             dict(self._world),
             dict(self._declared),
+            dict(self._withdrawn),
             tuple(dict(self._trace[k]) for k in sorted(self._trace)),
         )
 
@@ -319,7 +327,7 @@ def summarize(data: ReportData) -> dict[str, Any]:
             "mean_latency_s": sum(latencies) / len(latencies) if latencies else None,
             "list": list(data.operator),
         },
-        "ltl": judge_missions(data.declared, data.trace, data.violations),
+        "ltl": judge_missions(data.declared, data.trace, data.violations, data.withdrawn),
         "messages": {
             "sent": sum(data.messages_sent.values()),
             "sent_by_kind": dict(data.messages_sent),

@@ -15,29 +15,35 @@ from ltlswarm.planners.ltl.parametric import ParametricMonitor, declare
 
 
 def judge_missions(declared: Mapping[str, str], trace: Sequence[Mapping[str, Any]],
-                   planning: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
+                   planning: Sequence[Mapping[str, Any]] = (),
+                   withdrawn: Mapping[str, int] | None = None) -> dict[str, Any]:
     """Every declared mission judged on the recorded global trace (planners.ltl.parametric):
     verdict, counts per verdict, each violation with its offending prefix, unmet bindings;
     and the batch (planning) missions' violations the cloud reported."""
-    monitor = ParametricMonitor()
     problems: dict[str, str] = {}
+    monitors: dict[str, ParametricMonitor] = {}
     for name, formula in sorted(declared.items()):
         try:
-            monitor.add(declare(name, formula, source="run"))
+            monitors[name] = ParametricMonitor([declare(name, formula, source="run")])
         except (ValueError, RecursionError) as error:
             problems[name] = f"{type(error).__name__}: {error}"
-    for event in trace:
-        monitor.record(event["task"], event["type"], event["kind"], event["time"])
-    monitor.close()
+            continue
+        until = (withdrawn or {}).get(name)  # a withdrawn mission: the trace until then
+        for event in trace:
+            if until is None or event["seq"] < until:
+                monitors[name].record(event["task"], event["type"], event["kind"],
+                                      event["time"])
+        monitors[name].close()
 
     def slice_of(events: Any) -> list[dict[str, Any]]:
         return [{"time": e.time, "event": e.letter, "task": e.task_id} for e in events]
 
-    missions = []
-    for name in sorted(monitor.missions):
+    missions: list[dict[str, Any]] = []
+    for name, monitor in monitors.items():
         verdict = monitor.verdict(name)
         missions.append({
             "name": name, "formula": verdict.formula, "verdict": verdict.verdict,
+            "withdrawn_at_seq": (withdrawn or {}).get(name),
             "bindings": verdict.counts,
             "violations": [{"rule": v.rule, "binding": dict(v.binding), "time": v.time,
                             "task": v.event.task_id, "detail": v.describe(),
@@ -45,7 +51,7 @@ def judge_missions(declared: Mapping[str, str], trace: Sequence[Mapping[str, Any
             "unmet": [{"rule": u.rule, "binding": dict(u.binding), "slice": slice_of(u.slice)}
                       for u in verdict.unmet],
         })
-    violations = [v for m in missions for v in m["violations"]]
+    violations: list[dict[str, Any]] = [v for m in missions for v in m["violations"]]
     return {
         "violations": len(violations),
         "list": violations,

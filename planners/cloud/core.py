@@ -142,6 +142,12 @@ class CloudCore(CloudBase):
             states[task.state] = states.get(task.state, 0) + 1
         detail.update({f"tasks.{k}": str(v) for k, v in sorted(states.items())})
         detail["missions"] = str(len(self.missions))
+        for name, mission in self.monitor.missions.items():
+            verdict = self.monitor.verdict(name)
+            detail[f"mission.{name}"] = (
+                f"{verdict.verdict} ({verdict.counts['violated']} violated, "
+                f"{verdict.counts['pending']} pending of {sum(verdict.counts.values())} "
+                f"bindings; {mission.source}): {mission.formula[:300]}")
         detail["handler_failures"] = str(self.failures)
         return detail
 

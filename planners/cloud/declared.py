@@ -17,11 +17,21 @@ group and batch wait (`hold_back`); a rule that can no longer be kept is reporte
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Generator, Iterable
+from typing import Any
 
 from ltlswarm.planners.cloud.base import CloudBase
 from ltlswarm.planners.cloud.state import CloudTask
-from ltlswarm.planners.ltl.parametric import DeclaredMission, EventKind, Violation
+from ltlswarm.planners.ltl import LtlSyntaxError
+from ltlswarm.planners.ltl.parametric import (
+    DeclaredMission,
+    EventKind,
+    MissionDeclarationError,
+    Violation,
+    conflicting,
+    declare,
+)
+from ltlswarm.protocols.messages import MissionSpec
 from ltlswarm.protocols.mission import MissionStatus, MissionVerdict, TraceEvent
 
 NOT_STARTED = frozenset({"found", "allocated", "scheduled"})
@@ -96,9 +106,9 @@ def waits_of(cloud: CloudBase, task: CloudTask) -> tuple[str, ...]:
     return tuple(p for p in blocked.predecessors if p in cloud.tasks)
 
 
-def hold_back(cloud: CloudBase, found: CloudTask) -> None:
-    """After `found` joined the trace: every allocated task not started yet that must now
-    wait for it (or for anything else) gets the wait in its `after`, its group a plan."""
+def hold_back(cloud: CloudBase, found: CloudTask | None = None) -> None:
+    """After `found` joined the trace (or a mission was declared): every allocated task not
+    started yet that must now wait gets the wait in its `after`, its group a plan."""
     changed: set[str] = set()
     touched: list[CloudTask] = []
     for task in cloud.tasks.values():
@@ -111,8 +121,102 @@ def hold_back(cloud: CloudBase, found: CloudTask) -> None:
             if task.group:
                 changed.add(task.group)
             cloud.log("info", "cloud.task_waits", task=task.task_id, waits_for=list(extra),
-                      because=found.task_id)
+                      because=found.task_id if found else "a new mission")
     if touched:
         cloud.persist("mission_wait", touched)
         cloud.publish_plans(changed)
 
+
+
+Flow = Generator[Any, Any, None]
+
+
+def is_declared(formula_propositions: frozenset[str]) -> bool | None:
+    """True: all typed events (a declared mission); False: none (instance propositions);
+    None: a mix (refused)."""
+    from ltlswarm.planners.ltl.parametric import typed_proposition
+
+    typed = {p for p in formula_propositions if typed_proposition(p)}
+    if typed and typed == formula_propositions:
+        return True
+    return None if typed else False
+
+
+def submit(cloud: CloudBase, msg: MissionSpec) -> Flow:
+    """An operator's declared mission: checked (syntax, vocabulary, a group able to do
+    each type, no conflict with the active missions), then monitored from the trace so
+    far and planned with; or refused with the reason, the active missions untouched."""
+    name = msg.mission_id
+    if name in cloud.monitor.missions:
+        refuse(cloud, msg, f"rejected: a mission {name} is already active (withdraw it first)")
+        return
+    try:
+        mission = declare(name, msg.formula, cloud.domain.task_propositions(),
+                          text=msg.description, source=f"operator {msg.operator_id}")
+    except (LtlSyntaxError, MissionDeclarationError, RecursionError) as error:
+        refuse(cloud, msg, f"rejected: {error}")
+        return
+    undoable = [t for t in sorted(mission.types) if not _some_group_can(cloud, t)]
+    if undoable:
+        refuse(cloud, msg, "rejected: no live group can do " + "; ".join(
+            f"{t} (needs {', '.join(sorted(_skills_of(cloud, t)))})" for t in undoable))
+        return
+    reasons = yield from cloud.compute("task_comprehension", "mission_spec", conflicting,
+                                       mission, tuple(cloud.monitor.missions.values()))
+    if reasons:
+        refuse(cloud, msg, "rejected: it cannot be kept together with " + "; ".join(reasons))
+        return
+    if name in cloud.monitor.missions:  # the same name was accepted while we checked
+        refuse(cloud, msg, f"rejected: a mission {name} is already active")
+        return
+    declare_all(cloud, [mission])
+    remember_missions(cloud)
+    cloud.log("info", "cloud.mission_declared", mission=name, source=mission.source,
+              rules=len(mission.rules))
+    publish_verdict(cloud, name, f"accepted from {msg.operator_id}: {len(mission.rules)} rules")
+    hold_back(cloud)
+
+
+def withdraw_mission(cloud: CloudBase, msg: MissionSpec) -> None:
+    """Stop monitoring and planning with mission `msg.mission_id` (waits already placed
+    stay until their tasks start)."""
+    name = msg.mission_id
+    if name not in cloud.monitor.missions:
+        refuse(cloud, msg, f"rejected: no active mission {name}")
+        return
+    mission = cloud.monitor.withdraw(name)
+    remember_missions(cloud)
+    cloud.log("info", "cloud.mission_withdrawn", mission=name, by=msg.operator_id)
+    cloud.publish(cloud.keys.mission_status(), MissionStatus(
+        mission_id=name, status="pending", time=max(0.0, cloud.now),
+        detail=f"withdrawn by {msg.operator_id}", formula=mission.formula[:8000],
+        declared=True))
+
+
+def remember_missions(cloud: CloudBase) -> None:
+    """The operators' declared missions, for a restarted cloud (the domain's come back
+    with the domain)."""
+    cloud.remember("declared_missions", [
+        {"name": m.name, "formula": m.formula, "text": m.text, "source": m.source}
+        for m in cloud.monitor.missions.values() if m.source != "domain"])
+
+
+def refuse(cloud: CloudBase, msg: MissionSpec, detail: str) -> None:
+    """A MissionSpec refused: the reason as a MissionStatus whose detail starts with
+    `rejected:` (the active missions are untouched)."""
+    cloud.log("warning", "cloud.mission_rejected", mission=msg.mission_id, detail=detail)
+    cloud.publish(cloud.keys.mission_status(), MissionStatus(
+        mission_id=msg.mission_id, status="pending", time=max(0.0, cloud.now),
+        distance=None, detail=detail[:2000]))
+
+
+def _skills_of(cloud: CloudBase, task_type: str) -> frozenset[str]:
+    for feature in cloud.domain.feature_types.values():
+        if feature.kind == "task" and feature.proposition == task_type:
+            return frozenset(skill for skill, _ in feature.required_skills)
+    return frozenset()
+
+
+def _some_group_can(cloud: CloudBase, task_type: str) -> bool:
+    needed = _skills_of(cloud, task_type)
+    return any(needed <= view.skills for view in cloud.group_views(max(0.0, cloud.now)))

@@ -19,7 +19,8 @@ from ltlswarm.planners.cloud import declared
 from ltlswarm.planners.cloud.base import CloudBase, Persist
 from ltlswarm.planners.cloud.missions import type_order
 from ltlswarm.planners.cloud.state import CloudTask, MissionRun
-from ltlswarm.planners.ltl import MissionAutomata, rposet
+from ltlswarm.planners.ltl import LtlSyntaxError, MissionAutomata, parse, rposet
+from ltlswarm.planners.ltl.parametric import typed_proposition
 from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, TaskInstance
 from ltlswarm.protocols.mission import MissionStatus, ResourceReport
 from ltlswarm.protocols.operator_flow import (
@@ -144,7 +145,29 @@ def _comprehend(formula: str) -> tuple[MissionAutomata, Any]:
 
 
 def on_mission_spec(cloud: CloudBase, msg: MissionSpec) -> Flow:
-    """An operator's mission over known tasks: monitor it and add its precedence."""
+    """An operator's mission: over task types' events, a declared mission
+    (`declared.submit`); over known tasks, monitored with its precedence added; or the
+    withdrawal of a declared one."""
+    if msg.withdraw:
+        declared.withdraw_mission(cloud, msg)
+        return
+    try:
+        names = parse(msg.formula).propositions()
+    except (LtlSyntaxError, RecursionError) as error:
+        declared.refuse(cloud, msg, f"rejected: {error}")
+        return
+    kind = declared.is_declared(names)
+    if kind is None:
+        typed = sorted(n for n in names if typed_proposition(n))
+        other = sorted(n for n in names if not typed_proposition(n))
+        declared.refuse(cloud, msg, f"rejected: it mixes typed events ({', '.join(typed)}) "
+                                    f"and other propositions ({', '.join(other)}): a declared "
+                                    "mission's propositions are <event>_<type> (events found, "
+                                    "start, done, ended)")
+        return
+    if kind:
+        yield from declared.submit(cloud, msg)
+        return
     if msg.mission_id in cloud.missions:
         return
     try:

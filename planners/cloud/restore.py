@@ -25,7 +25,7 @@ from ltlswarm.planners.cloud.state import (
     mission_from_record,
     task_from_record,
 )
-from ltlswarm.planners.ltl.parametric import ParametricMonitor
+from ltlswarm.planners.ltl.parametric import ParametricMonitor, declare
 from ltlswarm.protocols.records import MissionRecord, TaskRecord
 
 
@@ -36,6 +36,7 @@ class Restored:
     tasks: tuple[TaskRecord, ...] = ()
     missions: tuple[tuple[MissionRecord, Mapping[str, Any]], ...] = ()
     known_types: Mapping[str, str] = field(default_factory=dict)
+    declared: tuple[Mapping[str, str], ...] = ()  # operators' declared missions
     mission_seq: int = 0
     revisions: Mapping[str, int] = field(default_factory=dict)
 
@@ -66,6 +67,16 @@ def restore(cloud: CloudBase, restored: Restored) -> Generator[Any, Any, None]:
     cloud.mission_seq = restored.mission_seq
     cloud.revisions = {g: r for g, r in restored.revisions.items() if r}
     known = dict(restored.known_types)
+    for spec in restored.declared:  # operators' missions, as accepted before
+        try:
+            mission = declare(str(spec["name"]), str(spec["formula"]),
+                              text=str(spec.get("text", "")),
+                              source=str(spec.get("source", "operator")))
+        except (ValueError, KeyError) as error:
+            cloud.log("warning", "cloud.declared_mission_lost", spec=dict(spec), error=str(error))
+            continue
+        if mission.name not in cloud.monitor.missions:
+            cloud.monitor.add(mission)
     cloud.monitor = replay_trace(cloud.monitor, tasks)
     if known:
         cloud.precedence = yield from cloud.compute(

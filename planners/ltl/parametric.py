@@ -150,7 +150,7 @@ class RuleMachine:
         self.automaton: Buchi = translate(rule.formula)
         self._sets: list[frozenset[int]] = []
         self._ids: dict[frozenset[int], int] = {}
-        self._next: dict[tuple[int, str], int] = {}
+        self.next: dict[tuple[int, str], int] = {}  # (state, letter) -> state, memoised
         self._violated: list[bool] = []
         self._accepts_end: dict[int, bool] = {}
         self.initial = self._intern(self.automaton.initial)
@@ -166,10 +166,10 @@ class RuleMachine:
 
     def step(self, state: int, letter: str) -> int:
         key = (state, letter)
-        target = self._next.get(key)
+        target = self.next.get(key)
         if target is None:
             target = self._intern(self.automaton.step(self._sets[state], (letter,)))
-            self._next[key] = target
+            self.next[key] = target
         return target
 
     def violated(self, state: int) -> bool:
@@ -228,8 +228,11 @@ class Blocked:
     unkeepable: tuple[str, ...] = ()  # bindings broken whatever happens (with the reason)
 
 
-@dataclass
+@dataclass(slots=True)
 class _Binding:
+    key: tuple[str, int]  # (mission, rule index)
+    ids: tuple[str, ...]
+    machine: RuleMachine
     state: int
     last: tuple[float, int]
     violation: Violation | None = None
@@ -279,7 +282,7 @@ class ParametricMonitor:
         self._machines: dict[tuple[str, int], RuleMachine] = {}
         self._bindings: dict[tuple[str, int], dict[tuple[str, ...], _Binding]] = {}
         self._rules_of_type: dict[str, list[Rule]] = {}
-        self._index: dict[str, list[tuple[tuple[str, int], tuple[str, ...]]]] = {}
+        self._index: dict[str, list[_Binding]] = {}  # task id -> the bindings it is in
         self.instances: dict[str, _Instance] = {}
         self._of_type: dict[str, list[str]] = {}
         self.trace: list[TaskEvent] = []
@@ -318,7 +321,7 @@ class ParametricMonitor:
                     r for r in self._rules_of_type[task_type] if r is not rule]
             for ids in self._bindings.pop(key):
                 for task_id in ids:
-                    self._index[task_id] = [e for e in self._index[task_id] if e[0] != key]
+                    self._index[task_id] = [b for b in self._index[task_id] if b.key != key]
             del self._machines[key]
         self.violations = [v for v in self.violations if v.mission != name]
         return mission
@@ -361,20 +364,21 @@ class ParametricMonitor:
         instance.events.append(event)
         self.trace.append(event)
         broken: list[Violation] = []
-        for key, ids in self._index.get(task_id, []):
-            binding = self._bindings[key][ids]
-            machine = self._machines[key]
-            if (time, event.seq) >= binding.last:
-                binding.state = machine.step(binding.state, event.letter)
-                binding.last = (time, event.seq)
+        letter, stamp = event.letter, (time, event.seq)
+        for binding in self._index.get(task_id, ()):
+            machine = binding.machine
+            if stamp >= binding.last:
+                target = machine.next.get((binding.state, letter))
+                binding.state = machine.step(binding.state, letter) if target is None else target
+                binding.last = stamp
             else:  # happened before events already read: read the slice again in order
-                binding.state, binding.last = self._replay(machine, ids)
+                binding.state, binding.last = self._replay(machine, binding.ids)
                 if binding.violation is not None and not machine.violated(binding.state):
                     self.violations.remove(binding.violation)  # the late report cures it
                     self.retracted.append(binding.violation)
                     binding.violation = None
             if binding.violation is None and machine.violated(binding.state):
-                binding.violation = self._violation(machine.rule, ids, event)
+                binding.violation = self._violation(machine.rule, binding.ids, event)
                 broken.append(binding.violation)
         self.violations += broken
         return broken
@@ -395,9 +399,9 @@ class ParametricMonitor:
             return []
         machine = self._machines[key]
         state, last = self._replay(machine, ids)
-        binding = self._bindings[key][ids] = _Binding(state, last)
+        binding = self._bindings[key][ids] = _Binding(key, ids, machine, state, last)
         for task_id in dict.fromkeys(ids):
-            self._index.setdefault(task_id, []).append((key, ids))
+            self._index.setdefault(task_id, []).append(binding)
         if machine.violated(state):
             events = self._slice(ids)
             binding.violation = self._violation(rule, ids, events[-1])
@@ -426,9 +430,8 @@ class ParametricMonitor:
         predecessors: dict[str, None] = {}
         reasons: list[str] = []
         unkeepable: list[str] = []
-        for key, ids in self._index.get(task_id, []):
-            binding = self._bindings[key][ids]
-            machine = self._machines[key]
+        for binding in self._index.get(task_id, ()):
+            machine, ids = binding.machine, binding.ids
             if binding.violation is not None or not machine.violated(
                     machine.step(binding.state, letter)):
                 continue
@@ -488,3 +491,55 @@ class ParametricMonitor:
 
     def binding_count(self) -> int:
         return sum(len(b) for b in self._bindings.values())
+
+
+def conflicts(rules: Sequence[Rule]) -> bool:
+    """Whether the rules cannot all be kept for tasks known together: no run of one
+    instance per type they name — every instance found first, then each started at most
+    once and done or ended at most once, one event at a time — satisfies every rule
+    (slice·∅^ω accepted by each). (Found at different times, event-response rules may
+    still be kept; known together is when planning must order them.) A search over event
+    orders with the rules' machines, memoised on (machine states, progress per type)."""
+    types = sorted({t for rule in rules for t in rule.types})
+    machines = [RuleMachine(rule) for rule in rules]
+    reads = [frozenset(rule.types) for rule in rules]
+    seen: set[tuple[tuple[int, ...], tuple[int, ...]]] = set()
+    # progress per type: 0 nothing, 1 found, 2 started, 3 over (done or ended)
+    moves = {0: (("found", 1),), 1: (("start", 2), ("ended", 3)), 2: (("done", 3), ("ended", 3))}
+    stack = [(tuple(m.initial for m in machines), (0,) * len(types))]
+    while stack:
+        states, progress = stack.pop()
+        if (states, progress) in seen:
+            continue
+        seen.add((states, progress))
+        if all(p > 0 for p in progress) and all(
+                m.accepts_end(s) for m, s in zip(machines, states, strict=True)):
+            return False
+        everyone_found = all(p > 0 for p in progress)
+        for index, task_type in enumerate(types):
+            if progress[index] > 0 and not everyone_found:
+                continue
+            for kind, after in moves.get(progress[index], ()):
+                letter = letter_of(kind, task_type)
+                nxt = tuple(m.step(s, letter) if task_type in r else s
+                            for m, s, r in zip(machines, states, reads, strict=True))
+                if any(m.violated(s) for m, s in zip(machines, nxt, strict=True)):
+                    continue
+                stack.append((nxt, (*progress[:index], after, *progress[index + 1:])))
+    return True
+
+
+def conflicting(new: DeclaredMission, active: Iterable[DeclaredMission]) -> list[str]:
+    """Why `new` cannot join `active` (empty: it can): the new mission alone cannot be
+    kept, or the fewest active rules it cannot be kept with (a minimal set, found by
+    dropping one active rule at a time while the conflict stays)."""
+    if conflicts(new.rules):
+        return [f"{new.name} cannot be kept on its own"]
+    kept = [r for mission in active for r in mission.rules]
+    if not kept or not conflicts([*new.rules, *kept]):
+        return []
+    for rule in list(kept):
+        trial = [r for r in kept if r is not rule]
+        if conflicts([*new.rules, *trial]):
+            kept = trial
+    return [f"{rule.text} (of {rule.mission})" for rule in kept]

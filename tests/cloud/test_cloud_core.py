@@ -18,6 +18,7 @@ from ltlswarm.planners.effects import Liveliness, Received, Send
 from ltlswarm.protocols.messages import (
     AdaptationEvent,
     GroupPlan,
+    MissionSpec,
     OperatorRequest,
     OperatorResponse,
     Position,
@@ -267,6 +268,7 @@ class Repository:
         return Restored(
             tasks=tuple(self.tasks.values()), missions=tuple(self.missions.values()),
             known_types=self.meta.get("known_types", {}),
+            declared=tuple(self.meta.get("declared_missions", ())),
             mission_seq=self.meta.get("mission_seq", 0),
             revisions={g: self.meta.get(f"plan_revision:{g}", 0) for g in roster.groups})
 
@@ -323,3 +325,111 @@ def test_a_type_waiting_for_the_operator_is_asked_again_after_a_restart():
     batch(again)
     assert "T-tank" in planned(again) and again.core.known_types == {
         "tank": "equipment_protection"}
+
+
+# ---------------------------------------------------------------- operators' declared missions
+HVF_FIRST = "G(found_hvf -> (!start_tank W (start_hvf | ended_hvf)))"
+DOMAIN_MISSIONS = {"s1_response", "s1_rescue_first", "s1_alkane_first"}
+
+
+def submit(driver, name: str, formula: str = "", withdraw: bool = False) -> list:
+    return driver.feed(Received(KEYS.missions(), MissionSpec(
+        mission_id=name, formula=formula, operator_id="op1", withdraw=withdraw,
+        issued_at=driver.now)))
+
+
+def answer(driver, effects: list, name: str) -> MissionStatus:
+    (reply,) = [m for m in driver.sent(MissionStatus, effects)
+                if m.mission_id == name and m.detail.startswith(("accepted", "rejected",
+                                                                   "withdrawn"))]
+    return reply
+
+
+def two_hazards(driver) -> None:
+    found(driver, "T-hvf", "high-voltage_electrical_flame", 10.0)
+    found(driver, "T-tank", "damaged_tank", 20.0)
+    batch(driver)
+    assert planned(driver)["T-tank"][1].after == ()  # S1 leaves them concurrent
+
+
+def test_a_mission_submitted_mid_run_is_obeyed_from_then_on() -> None:
+    """A new ordering rule: the queued tank task now waits for the electrical flame (its
+    group gets a plan saying so), and a tank started before it breaks the new mission."""
+    driver = cloud()
+    two_hazards(driver)
+    effects = submit(driver, "hvf_first", HVF_FIRST)
+    assert answer(driver, effects, "hvf_first").detail.startswith("accepted from op1")
+    assert set(driver.core.monitor.missions) == DOMAIN_MISSIONS | {"hvf_first"}
+    assert planned(driver)["T-tank"][1].after == ("T-hvf",)
+    assert driver.sent(GroupPlan, effects), "the waiting task's group is told"
+    effects = status(driver, "T-tank", "running")
+    violations = driver.sent(AdaptationEvent, effects, lambda e: e.kind == "ltl_violation")
+    assert [e.subject for e in violations] == ["hvf_first"]
+
+
+def test_a_withdrawn_mission_is_no_longer_kept() -> None:
+    driver = cloud()
+    two_hazards(driver)
+    submit(driver, "hvf_first", HVF_FIRST)
+    effects = submit(driver, "hvf_first", withdraw=True)
+    assert answer(driver, effects, "hvf_first").detail == "withdrawn by op1"
+    assert set(driver.core.monitor.missions) == DOMAIN_MISSIONS
+    effects = status(driver, "T-tank", "running")
+    assert not driver.sent(AdaptationEvent, effects, lambda e: e.kind == "ltl_violation")
+
+
+@pytest.mark.parametrize(("name", "formula", "reason"), [
+    ("syntax", "G(found_tp -> ", "column 15"),
+    ("vocabulary", "G(found_tp -> F rescued)", "other propositions (rescued)"),
+    ("no_event", "G(finished_tp -> F done_tp)", "other propositions (finished_tp)"),
+    ("unknown_type", "G(found_dragon -> F done_dragon)", "unknown task type 'dragon'"),
+    ("mixed", "G(found_tp -> F tp_1)", "mixes typed events"),
+    ("flames_first", "G(found_af -> (!start_tp W (start_af | ended_af)))",
+     "cannot be kept together with G (found_tp -> F done_tp) (of s1_response)"),
+    ("never", "G !start_tp & G(found_tp -> F done_tp)", "cannot be kept on its own"),
+    ("s1_response", "G(found_tp -> F done_tp)", "already active"),
+])
+def test_a_bad_mission_is_refused_with_the_reason(name: str, formula: str, reason: str) -> None:
+    driver = cloud()
+    two_hazards(driver)
+    before = {n: m.formula for n, m in driver.core.monitor.missions.items()}
+    effects = submit(driver, name, formula)
+    reply = answer(driver, effects, name)
+    assert reply.detail.startswith("rejected:") and reason in reply.detail, reply.detail
+    assert {n: m.formula for n, m in driver.core.monitor.missions.items()} == before
+    assert not driver.sent(GroupPlan, effects)
+
+
+def test_a_mission_over_a_type_no_group_can_do_is_refused() -> None:
+    """With the only groups' rescuers gone, a rule about trapped persons cannot be kept."""
+    driver = cloud()
+    two_hazards(driver)
+    driver.core.domain = _without_skill(driver.core.domain, "rescue")
+    effects = submit(driver, "rescue_dogs",
+                     "G(found_tp -> F done_tp) & G(found_poi -> F start_poi)")
+    reply = answer(driver, effects, "rescue_dogs")
+    assert reply.detail.startswith("rejected: no live group can do poi (needs")
+
+
+def test_withdrawing_a_mission_that_is_not_active_is_refused() -> None:
+    driver = cloud()
+    effects = submit(driver, "ghost", withdraw=True)
+    assert answer(driver, effects, "ghost").detail == "rejected: no active mission ghost"
+
+
+def test_an_accepted_mission_survives_a_cloud_restart() -> None:
+    driver = cloud()
+    two_hazards(driver)
+    submit(driver, "hvf_first", HVF_FIRST)
+    again = restarted(driver)
+    assert set(again.core.monitor.missions) == DOMAIN_MISSIONS | {"hvf_first"}
+    assert again.core.monitor.missions["hvf_first"].source == "operator op1"
+
+
+def _without_skill(domain, skill: str):
+    """The domain with `skill` removed from every robot type."""
+    from dataclasses import replace
+
+    robot_types = {name: replace(kind, skills=frozenset(s for s in kind.skills if s != skill))
+                   for name, kind in domain.robot_types.items()}
+    return replace(domain, robot_types=robot_types)

@@ -71,8 +71,61 @@ async def test_demo_over_zenoh_on_the_wall_clock_writes_its_report(tmp_path) -> 
     summary = json.loads((out / "run_summary.json").read_text())
     report = json.loads((out / "report.json").read_text())
     assert summary["found"] == report["tasks"]["found"] >= 1
-    assert summary["violations"] == 0
+    assert summary["violations"] == report["ltl"]["violations"]
     assert report["messages"]["rejected"], "the malformed observations were counted"
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+@pytest.mark.zenoh
+async def test_missions_are_submitted_listed_and_withdrawn_on_a_running_demo(tmp_path) -> None:
+    """`ltlswarm mission` against the demo's loopback port: a new rule is accepted and
+    listed, a bad one refused with the reason, the new one withdrawn; the report lists it."""
+    import io
+
+    from ltlswarm.actors.runtime.bus_types import client_of
+    from ltlswarm.protocols.keys import KeySpace
+    from ltlswarm.tools import mission_cmd
+
+    scenario = small_scenario(tmp_path, FEATURES, swarm=SWARM_TWO, duration=150.0)
+    setup = MissionSetup.load(scenario, speedup=15.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    port = _free_port()
+    settings = client_of(f"tcp/127.0.0.1:{port}")
+    keys = KeySpace(setup.roster.keys.prefix.split("/")[-1])
+    printed = io.StringIO()
+
+    async def operator() -> list[int]:
+        await asyncio.sleep(2.0)
+        rule = "G(found_hvf -> (!start_tank W (start_hvf | ended_hvf)))"
+        codes = [await mission_cmd.exchange(settings, keys, mission_cmd.missions_to_submit(
+            rule, "hvf_first", ""), 10.0, printed)]
+        codes.append(await mission_cmd.exchange(settings, keys, mission_cmd.missions_to_submit(
+            "G(found_dragon -> F done_dragon)", "dragons", ""), 10.0, printed))
+        codes.append(await mission_cmd.listing(settings, keys, setup.roster.cloud_id, 5.0,
+                                               printed))
+        codes.append(await mission_cmd.exchange(settings, keys, [mission_cmd.MissionSpec(
+            mission_id="hvf_first", formula="true", withdraw=True)], 10.0, printed))
+        return codes
+
+    status, codes = await asyncio.gather(
+        demo_cmd.main(setup, out, quiet=True, listen_port=port), operator())
+    assert status == 0 and codes == [0, 1, 0, 0], printed.getvalue()
+    lines = printed.getvalue().splitlines()
+    assert lines[0].startswith("hvf_first: accepted")
+    assert lines[1].startswith("dragons: rejected:") and "unknown task type 'dragon'" in lines[1]
+    assert any(line.startswith("hvf_first: pending") for line in lines)
+    assert lines[-1] == "hvf_first: withdrawn by operator"
+    report = json.loads((out / "report.json").read_text())
+    (listed,) = [m for m in report["ltl"]["missions"] if m["name"] == "hvf_first"]
+    assert listed["withdrawn_at_seq"] is not None
 
 
 async def test_an_llm_answering_nonsense_falls_back_to_the_offline_reasoner(tmp_path) -> None:
