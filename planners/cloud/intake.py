@@ -17,10 +17,9 @@ from typing import Any
 
 from ltlswarm.planners.cloud import declared
 from ltlswarm.planners.cloud.base import CloudBase, Persist
-from ltlswarm.planners.cloud.missions import type_order
 from ltlswarm.planners.cloud.state import CloudTask, MissionRun
 from ltlswarm.planners.ltl import LtlSyntaxError, MissionAutomata, parse, rposet
-from ltlswarm.planners.ltl.parametric import typed_proposition
+from ltlswarm.planners.ltl.parametric import type_order, typed_proposition
 from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, TaskInstance
 from ltlswarm.protocols.mission import MissionStatus, ResourceReport
 from ltlswarm.protocols.operator_flow import (

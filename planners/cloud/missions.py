@@ -20,8 +20,6 @@ import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from ltlswarm.planners.ltl.parametric import DeclaredMission, ParametricMonitor
-
 EXPLORATION_ABBREVIATION = "exp"
 _NUMBERED = re.compile(r"^([a-z][a-z0-9]*)_([1-9][0-9]*)$")
 
@@ -96,15 +94,3 @@ def batch_formula(tasks: Sequence[TaskFacts]) -> str:
             raise MissionBuildError(f"task {task.task_id}: proposition {task.proposition} twice")
         seen.add(task.proposition)
     return " & ".join(f"F {t.proposition}" for t in tasks) if tasks else "true"
-
-
-def type_order(missions: Sequence[DeclaredMission], types: Iterable[str]
-               ) -> frozenset[tuple[str, str]]:
-    """Type-level precedence (a, b): an instance of b found with one of a must wait for
-    it under `missions` (Fig. S2's ⪯, read off the declared missions' monitor)."""
-    names = sorted(set(types))
-    monitor = ParametricMonitor(missions)
-    for name in names:
-        monitor.record(f"{name}#", name, "found", 0.0)
-    return frozenset((waited.removesuffix("#"), name) for name in names
-                     for waited in monitor.blockers(f"{name}#").predecessors)

@@ -18,14 +18,14 @@ from typing import Any
 
 from ltlswarm.planners.cloud import declared
 from ltlswarm.planners.cloud.base import CloudBase
-from ltlswarm.planners.cloud.missions import PropositionNamer, type_order
+from ltlswarm.planners.cloud.missions import PropositionNamer
 from ltlswarm.planners.cloud.state import (
     CloudTask,
     MissionRun,
     mission_from_record,
     task_from_record,
 )
-from ltlswarm.planners.ltl.parametric import ParametricMonitor, declare
+from ltlswarm.planners.ltl.parametric import ParametricMonitor, declare, type_order
 from ltlswarm.protocols.records import MissionRecord, TaskRecord
 
 

@@ -23,6 +23,7 @@ from ltlswarm.planners.edge.desk import OperatorDesk
 from ltlswarm.planners.edge.schemes import offered_skills
 from ltlswarm.planners.edge.tasks import EdgeTask
 from ltlswarm.planners.effects import Await, Core
+from ltlswarm.planners.ltl.parametric import type_order
 from ltlswarm.planners.subtasks.models import GroupProfile, RobotProfile
 from ltlswarm.protocols.membership import Membership
 from ltlswarm.protocols.messages import AdaptationEvent, OperatorRequest, TaskInstance
@@ -94,6 +95,10 @@ class EdgeBase(Core):
         self.contacts_made = 0  # unreachable members heard again
         self.tasks: dict[str, EdgeTask] = {}
         self.instances: dict[str, TaskInstance] = {}  # every task instance heard
+        # (a, b): a task of type b waits for a newly found one of type a (the domain's
+        # declared missions; the cloud's next plan says what it must really wait for)
+        self.type_order = type_order(getattr(self.domain, "missions", ()),
+                                     getattr(self.domain, "task_propositions", frozenset)())
         self.task_states: dict[str, str] = {}  # task id -> latest state from any group
         self.task_groups: dict[str, tuple[str, str]] = {}  # task -> (group, state), all groups
         self.sent: dict[str, tuple[str, str]] = {}  # dispatch id -> (subtask, robot)

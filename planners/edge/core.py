@@ -88,7 +88,7 @@ class EdgeCore(EdgeBase):
             if msg.group_id == self.group:
                 plans.on_plan(self, msg)
         elif isinstance(msg, TaskInstance):
-            self.instances.setdefault(msg.task_id, msg)
+            plans.on_instance(self, msg)
         elif isinstance(msg, TaskStatus):
             plans.on_task_status(self, msg)
         elif isinstance(msg, ResourceReport):

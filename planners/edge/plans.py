@@ -7,7 +7,9 @@ order; the cloud drops ended ones from `after`) is released: generated, or, when
 staged, its held acting steps planned. A task still waiting is staged: generated at once,
 only its observing prefix (the domain's preparatory skills) may run until its
 predecessors have started.
-A released task not started yet whose new revision adds predecessors is held again.
+A released task not started yet whose new revision adds predecessors is held again; so is
+one whose type the domain's declared missions order after a task just found anywhere
+(`on_instance`: held at once, the cloud's next revision says for how long).
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ from ltlswarm.planners.edge.base import EdgeBase
 from ltlswarm.planners.edge.generation import generate
 from ltlswarm.planners.edge.schemes import acting_steps
 from ltlswarm.planners.edge.tasks import EdgeTask
-from ltlswarm.protocols.messages import GroupPlan
+from ltlswarm.protocols.messages import GroupPlan, TaskInstance
 from ltlswarm.protocols.mission import TaskStatus
 
 NOT_STARTED = ("assigned", "generating", "scheduled")  # no step dispatched since released
 STARTED = ("running", "completed")  # a predecessor in `after` lets its waiters start
+# ... and so does one that will never start (the cloud also drops those from `after`)
+RELEASING = (*STARTED, "failed", "cancelled")
 
 
 def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
@@ -56,7 +60,7 @@ def hold_again(edge: EdgeBase, task: EdgeTask, after: tuple[str, ...]) -> None:
     """A released task not started yet must wait after all (the cloud found a task it
     must follow, e.g. a rescue): its acting steps are held again until `after` is done."""
     task.after = after
-    if all(edge.task_states.get(dep) in STARTED for dep in after):
+    if all(edge.task_states.get(dep) in RELEASING for dep in after):
         return
     task.released, task.staged = False, True  # its generation has begun: no second one
     mine = [sid for sid in task.steps if sid in edge.dispatcher.subtasks]
@@ -66,6 +70,36 @@ def hold_again(edge: EdgeBase, task: EdgeTask, after: tuple[str, ...]) -> None:
     held = edge.dispatcher.hold(task.task_id, acting_steps(specs, edge.domain.preparatory_skills))
     edge.log("info", "edge.task_held_again", task=task.task_id, held=len(held),
              waits_for=list(after))
+
+
+def on_instance(edge: EdgeBase, msg: TaskInstance) -> None:
+    """A task found by any group: if the domain's declared missions make one of our tasks
+    that has not started wait for its type, hold that task at once — without waiting the
+    round trip to the cloud, whose next plan says what it must really wait for."""
+    if msg.task_id in edge.instances:
+        return
+    edge.instances[msg.task_id] = msg
+    found = proposition_of(edge, msg.task_type)
+    if found is None:
+        return
+    for task in edge.tasks.values():
+        if (not task.open or task.state not in NOT_STARTED or task.task_id == msg.task_id
+                or msg.task_id in task.after
+                or (found, proposition_of(edge, task.task_type)) not in edge.type_order):
+            continue
+        after = (*task.after, msg.task_id)
+        edge.log("info", "edge.task_waits_for_new", task=task.task_id, new=msg.task_id)
+        if task.released:
+            hold_again(edge, task, after)
+        else:
+            task.after = after
+
+
+def proposition_of(edge: EdgeBase, task_type: str) -> str | None:
+    """The domain's proposition abbreviation of a task type (None: not a known task)."""
+    name = edge.domain.canonical_feature(task_type) or task_type
+    feature = edge.domain.feature_types.get(name)
+    return feature.proposition if feature is not None and feature.kind == "task" else None
 
 
 def new_task(edge: EdgeBase, task_id: str, proposition: str) -> EdgeTask | None:
@@ -92,7 +126,7 @@ def on_task_status(edge: EdgeBase, status: TaskStatus) -> None:
     if status.state == "cancelled" and task is not None and task.open:
         task.state = "cancelled"
         withdraw(edge, task)
-    if status.state in STARTED:
+    if status.state in RELEASING:
         release_ready(edge)
 
 
@@ -101,7 +135,7 @@ def release_ready(edge: EdgeBase) -> None:
     for task in edge.tasks.values():
         if not task.open or task.released:
             continue
-        if all(edge.task_states.get(dep) in STARTED for dep in task.after):
+        if all(edge.task_states.get(dep) in RELEASING for dep in task.after):
             task.released = True
             if not task.staged:
                 edge.start(generate(edge, task, "group_plan"), f"generate {task.task_id}")

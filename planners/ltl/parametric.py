@@ -543,3 +543,15 @@ def conflicting(new: DeclaredMission, active: Iterable[DeclaredMission]) -> list
         if conflicts([*new.rules, *trial]):
             kept = trial
     return [f"{rule.text} (of {rule.mission})" for rule in kept]
+
+
+def type_order(missions: Sequence[DeclaredMission], types: Iterable[str]
+               ) -> frozenset[tuple[str, str]]:
+    """Type-level precedence (a, b): an instance of b found with one of a must wait for
+    it under `missions` (Fig. S2's ⪯, read off the declared missions' monitor)."""
+    names = sorted(set(types))
+    monitor = ParametricMonitor(missions)
+    for name in names:
+        monitor.record(f"{name}#", name, "found", 0.0)
+    return frozenset((waited.removesuffix("#"), name) for name in names
+                     for waited in monitor.blockers(f"{name}#").predecessors)

@@ -187,6 +187,33 @@ def test_a_released_task_not_started_is_held_again_when_it_must_wait(edge, when)
     assert edge.core.module_counts["subtask_generation"] == 1  # not generated twice
 
 
+def test_a_rescue_found_anywhere_holds_a_queued_flame_at_once(edge) -> None:
+    """f002 (an alkane flame) is released but not started when another group's robot finds
+    a trapped person: the edge holds f002's acting steps at once (the plant's declared
+    rescue-first rule), before any new plan, and lets them go when the rescue starts."""
+    from ltlswarm.planners.effects import Received
+    from ltlswarm.protocols.messages import Position, TaskInstance
+
+    edge.hold_jobs = True
+    edge.task("f002", "alkane_gas_flame", 150, 150)
+    (generation,) = edge.pending
+    edge.feed(Received(edge.keys.tasks(), TaskInstance(
+        task_id="f009", task_type="trapped_person", category="casualty_rescue", site="plant",
+        position=Position(x=400.0, y=400.0), proposition="tp_9", detected_by="g2_uav1",
+        detected_at=edge.now)))
+    assert edge.core.tasks["f002"].after == ("f009",) and not edge.core.tasks["f002"].released
+    edge.hold_jobs = False
+    edge.run_job(generation)
+    edge.settle()
+    preparatory = set(domain().preparatory_skills)
+    finish_all(edge)
+    assert {d.subtask.skill for d in edge.dispatches()} <= preparatory
+    effects = edge.status_of("f009", "running", group="g2")
+    assert [d for d in edge.dispatches(effects) if d.subtask.skill not in preparatory]
+    finish_all(edge)
+    assert edge.states("f002")[-1] == "completed"
+
+
 def test_the_dispatcher_takes_one_update_at_a_time(edge) -> None:
     """While one re-plan's solve is out, a second task's update waits for it (no second
     solve, no refused update); it starts when the first is done, with the second task."""

@@ -19,10 +19,9 @@ from ltlswarm.planners.cloud.missions import (
     TaskFacts,
     abbreviation_of,
     batch_formula,
-    type_order,
 )
 from ltlswarm.planners.ltl import MissionAutomata
-from ltlswarm.planners.ltl.parametric import ParametricMonitor
+from ltlswarm.planners.ltl.parametric import ParametricMonitor, type_order
 from ltlswarm.planners.subtasks.domain import load_domain
 
 DOMAIN = load_domain()

@@ -18,32 +18,9 @@ import pytest
 from ltlswarm.actors.deploy.builder import MissionSetup
 from ltlswarm.tools import demo_cmd
 
-RESCUES = ("tp", "poi")
-HAZARDS = ("af", "htlf", "hvf", "h2s", "tank")
-S1_PAIRS = {(r, h) for r in RESCUES for h in HAZARDS} | {("af", "htlf")}
+from helpers.s1_check import reported_s1_violations, s1_violations
+
 SCENARIO = Path(demo_cmd.__file__).resolve().parents[1] / "configs" / "scenarios"
-
-
-def s1_violations(trace: list[dict]) -> set[tuple[str, str]]:
-    """(first, then) task pairs where `then` started while `first`, found before, had
-    neither started nor ended — S1's orders read directly off the trace."""
-    when: dict[str, dict[str, tuple[float, int]]] = {}
-    kind_of: dict[str, str] = {}
-    for event in trace:
-        kind_of[event["task"]] = event["type"]
-        when.setdefault(event["task"], {}).setdefault(
-            event["kind"], (event["time"], event["seq"]))
-    broken = set()
-    for first, first_type in kind_of.items():
-        for then, then_type in kind_of.items():
-            if (first_type, then_type) not in S1_PAIRS or "start" not in when[then]:
-                continue
-            started = when[then]["start"]
-            released = min((when[first][k] for k in ("start", "ended") if k in when[first]),
-                           default=(float("inf"), 0))
-            if when[first]["found"] < started < released:
-                broken.add((first, then))
-    return broken
 
 
 @pytest.mark.slow
@@ -60,15 +37,7 @@ async def test_the_hard_demo_reports_every_s1_violation_an_independent_check_fin
     found = {e["task"] for e in ltl["trace"] if e["kind"] == "found"}
     assert len(found) == report["tasks"]["found"] - sum(
         1 for t in report["tasks"]["list"] if t["type"] in ("exploration", "search_area"))
-    reported = set()
-    for mission in ltl["missions"]:
-        if mission["name"] == "s1_response":
-            continue
-        for violation in mission["violations"]:
-            binding = violation["binding"]
-            first = next(t for k, t in binding.items() if k in RESCUES or (
-                mission["name"] == "s1_alkane_first" and k == "af"))
-            reported.add((first, violation["task"]))
+    reported = reported_s1_violations(ltl)
     assert reported == s1_violations(ltl["trace"])
     assert ltl["violations"] == len(ltl["list"]) >= len(reported)
     # the work gets done as well
