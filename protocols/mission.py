@@ -45,7 +45,7 @@ class TaskStatus(Message):
     detail: str = ""  # cause of failure or escalation, or other explanation
     missing_skills: tuple[str, ...] = ()  # for escalation: skills the group lacks
     prefer_group: str = ""  # for escalation: the group the reporter expects to start it soonest
-    after_done: tuple[Id, ...] = ()  # for running: predecessors the reporter saw completed
+    after_done: tuple[Id, ...] = ()  # for running: predecessors the reporter saw started
 
 
 @message("resource_report")

@@ -4,7 +4,9 @@
 (allocated -> scheduled -> executing -> completed | failed | cancelled). Each start,
 completion and end joins the global trace the declared missions are judged on (module
 declared: a broken rule is an `ltl_violation` the moment its report arrives, timed by
-when it happened). A completion also advances the batch missions (`F p` per task: the
+when it happened; a start whose report names predecessors its edge saw start,
+`after_done`, counts them as started by then, even when their own reports are still on
+their way). A completion also advances the batch missions (`F p` per task: the
 allocation's progress) and the operator missions over task instances that read it
 (module monitoring; a violation of one of those is an `ltl_violation` too). `escalated`
 (or a lost edge) re-allocates a task to another capable group, else it fails with the
@@ -60,6 +62,9 @@ def on_task_status(cloud: CloudBase, msg: TaskStatus) -> Flow:
                             prefer=msg.prefer_group)
     elif act is Act.START:
         task.state = "executing"
+        for seen in msg.after_done:  # its edge saw them start first: they did, by then
+            if seen in cloud.tasks and seen in task.after:
+                declared.record(cloud, cloud.tasks[seen], "start", msg.time)
         declared.record(cloud, task, "start", msg.time)
         cloud.persist("task_status", [task])
     else:  # Act.SCHEDULE

@@ -38,6 +38,7 @@ from ltlswarm.protocols.telemetry import GroupStatus, MemberStatus, RobotState
 # step before a rescue at the same casualty. Without cleanup, a trapped person whose two
 # clearing robots (tracked UGVs) were busy elsewhere waited for them beside an idle dog.
 RESERVED = {"dog": ("rescue", "fixing", "operation", "cleanup")}
+STARTED = ("running", "completed")  # a predecessor seen in one of these lets its waiters start
 MAX_DETAIL = 2000
 
 
@@ -140,7 +141,8 @@ class EdgeBase(Core):
             task_id=task.task_id, group_id=self.group, state=state,  # type: ignore[arg-type]
             time=max(0.0, self.now), proposition=task.proposition, scheme_id=scheme_id,
             detail=detail[:500], missing_skills=missing_skills, prefer_group=prefer_group,
-            after_done=task.after if state == "running" and task.released else ()),
+            after_done=tuple(d for d in task.after if self.task_states.get(d) in STARTED)
+            if state == "running" and task.released else ()),
             to=self.roster.cloud_id)
 
     def ask(self, kind: str, subject: str, prompt: str, payload: dict[str, Any]

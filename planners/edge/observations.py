@@ -19,6 +19,7 @@ from ltlswarm.planners.edge.assignment import assign
 from ltlswarm.planners.edge.base import EdgeBase
 from ltlswarm.planners.edge.context import Finding, proposition_for
 from ltlswarm.planners.edge.generation import generate
+from ltlswarm.planners.edge.plans import on_instance
 from ltlswarm.planners.edge.policy import resource_of, waiting_on
 from ltlswarm.protocols.messages import Position, TaskInstance
 from ltlswarm.protocols.mission import ResourceReport
@@ -82,7 +83,7 @@ def publish_task(edge: EdgeBase, finding: Finding) -> None:
         confidence=finding.confidence,
         attributes={"feature_id": finding.feature_id, "group": edge.group},
     )
-    edge.instances.setdefault(instance.task_id, instance)
+    on_instance(edge, instance)  # known here at once: our queued tasks may have to wait
     edge.published.add(instance.task_id)
     edge.send(edge.keys.tasks(), instance, to=edge.roster.cloud_id)
     edge.timing("detection", "observation", edge.stopwatch() - started)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from ltlswarm.planners.assignment import rolling
 from ltlswarm.planners.edge.assignment import assign, withdraw
-from ltlswarm.planners.edge.base import EdgeBase
+from ltlswarm.planners.edge.base import STARTED, EdgeBase
 from ltlswarm.planners.edge.generation import generate
 from ltlswarm.planners.edge.schemes import acting_steps
 from ltlswarm.planners.edge.tasks import EdgeTask
@@ -24,7 +24,6 @@ from ltlswarm.protocols.messages import GroupPlan, TaskInstance
 from ltlswarm.protocols.mission import TaskStatus
 
 NOT_STARTED = ("assigned", "generating", "scheduled")  # no step dispatched since released
-STARTED = ("running", "completed")  # a predecessor in `after` lets its waiters start
 # ... and so does one that will never start (the cloud also drops those from `after`)
 RELEASING = (*STARTED, "failed", "cancelled")
 
@@ -40,10 +39,12 @@ def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
                 continue
             edge.tasks[task.task_id] = task
             edge.status(task, "assigned", f"plan {plan.plan_id} rev {plan.revision}")
+        # what the edge saw found meanwhile stays, whatever an older revision says
+        after = tuple(dict.fromkeys((*planned.after, *task.pre_held)))
         if not task.released:
-            task.after = tuple(planned.after)
-        elif task.state in NOT_STARTED and set(planned.after) - set(task.after):
-            hold_again(edge, task, tuple(planned.after))
+            task.after = after
+        elif task.state in NOT_STARTED and set(after) - set(task.after):
+            hold_again(edge, task, after)
         task.tried = tuple(planned.tried)
         if task.blocks != planned.blocks:
             task.blocks = planned.blocks
@@ -88,6 +89,7 @@ def on_instance(edge: EdgeBase, msg: TaskInstance) -> None:
                 or (found, proposition_of(edge, task.task_type)) not in edge.type_order):
             continue
         after = (*task.after, msg.task_id)
+        task.pre_held = (*task.pre_held, msg.task_id)
         edge.log("info", "edge.task_waits_for_new", task=task.task_id, new=msg.task_id)
         if task.released:
             hold_again(edge, task, after)
