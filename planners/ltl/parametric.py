@@ -42,6 +42,7 @@ import itertools
 import math
 from collections.abc import Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Literal
 
 from ltlswarm.planners.ltl.buchi import Buchi, lasso_accepts
@@ -51,6 +52,7 @@ from ltlswarm.planners.ltl.syntax import TRUE, Formula
 from ltlswarm.planners.ltl.translate import translate
 
 EventKind = Literal["found", "start", "done", "ended"]
+_ORDER = attrgetter("time", "seq")  # how a slice is ordered: when, then arrival
 EVENT_KINDS: tuple[EventKind, ...] = ("found", "start", "done", "ended")
 FINAL_KINDS = frozenset({"done", "ended"})
 MAX_TYPES_PER_RULE = 3  # bindings are a product of instance counts
@@ -384,8 +386,12 @@ class ParametricMonitor:
         return broken
 
     def _slice(self, ids: Sequence[str]) -> list[TaskEvent]:
-        events = [e for task_id in dict.fromkeys(ids) for e in self.instances[task_id].events]
-        return sorted(events, key=lambda e: (e.time, e.seq))
+        instances = self.instances
+        if len(ids) == 1:
+            return list(instances[ids[0]].events)  # one instance's events are in order
+        events = [e for task_id in set(ids) for e in instances[task_id].events]
+        events.sort(key=_ORDER)
+        return events
 
     def _replay(self, machine: RuleMachine, ids: Sequence[str]) -> tuple[int, tuple[float, int]]:
         state, last = machine.initial, (-math.inf, -1)
@@ -410,7 +416,11 @@ class ParametricMonitor:
         return []
 
     def _violation(self, rule: Rule, ids: tuple[str, ...], event: TaskEvent) -> Violation:
-        prefix = tuple(e for e in self._slice(ids) if (e.time, e.seq) <= (event.time, event.seq))
+        events = self._slice(ids)
+        if events[-1] is event:  # read in order: the whole slice is the prefix
+            prefix = tuple(events)
+        else:
+            prefix = tuple(e for e in events if (e.time, e.seq) <= (event.time, event.seq))
         return Violation(rule.mission, rule.text, tuple(zip(rule.types, ids, strict=True)),
                          event.time, event, prefix)
 

@@ -1,14 +1,16 @@
 """`ltlswarm bench monitor`: the declared missions' live monitor per task event.
 
 The plant's declared missions (S1, configs/domain/chemical_plant/missions.toml) watch
-`--instances` live task instances of its seven types (found first, types drawn evenly,
-seeded); then `--events` task events (start, done or ended of a random open instance) are
+`--instances` live task instances of its seven types (found first, types drawn evenly);
+then `--events` task events (start, done or ended of an open instance, seeded) are
 recorded one by one, each timed: the live monitor (planners.ltl.parametric, one memoised
 look-up per binding the event touches) against re-running the monitor from scratch on the
 trace so far (a fresh monitor fed every event again), the baseline, measured in the same
-run on `--baseline-events` of them (it is slow). Also: the bindings kept, the time to
-find one more instance (new bindings), `blockers` of a waiting task, and peak memory of
-the live monitor (tracemalloc).
+run on `--baseline-events` of them (it is slow). Two orders of events: `kept`, the orders
+S1 asks for (rescues' events first, then alkane flames', then the rest: what the running
+system produces), and `random` (many events break hundreds of bindings at once, each
+violation storing its slice: the worst case). Also: the bindings kept, the time to find
+one more instance (new bindings), `blockers` of a waiting task, and peak memory.
 """
 
 from __future__ import annotations
@@ -26,12 +28,14 @@ from typing import Any
 from ltlswarm.planners.ltl.parametric import EventKind, ParametricMonitor
 from ltlswarm.planners.subtasks.domain import load_domain
 
+RANKS = {"tp": 0, "poi": 0, "af": 1}  # S1: rescues, then alkane flames, then the rest
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--instances", type=int, default=1000,
                         help="live task instances (default 1000)")
     parser.add_argument("--events", type=int, default=1000,
-                        help="task events timed (default 1000; at most 2 per instance)")
+                        help="task events timed per order (default 1000; at most 2 per instance)")
     parser.add_argument("--baseline-events", type=int, default=3,
                         help="events also timed by re-running from scratch (default 3)")
     parser.add_argument("--seed", type=int, default=2026)
@@ -43,11 +47,7 @@ def _percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
-def run(args: argparse.Namespace) -> int:
-    if args.instances < 2 or args.events < 1 or args.baseline_events < 1:
-        print("ltlswarm bench monitor: need --instances >= 2, --events >= 1 and "
-              "--baseline-events >= 1", file=sys.stderr)
-        return 2
+def _measure(args: argparse.Namespace, order: str) -> dict[str, Any]:
     domain = load_domain()
     missions = domain.missions
     types = sorted(domain.task_propositions())
@@ -61,19 +61,23 @@ def run(args: argparse.Namespace) -> int:
         trace.append((f"{task_type}_{n}", task_type, "found", now))
         monitor.record(*trace[-1])
         now += 0.01
-    found_bytes = tracemalloc.get_traced_memory()[1]
+    peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     open_tasks = [task for task, _, _, _ in trace]
     started: set[str] = set()
     live: list[float] = []
+    quiet: list[float] = []  # events that broke nothing
     baseline: list[float] = []
     baseline_at = set(rng.sample(range(args.events), min(args.baseline_events, args.events)))
     violations = 0
-    quiet: list[float] = []  # events that broke nothing
     for index in range(args.events):
         if not open_tasks:
             break
-        task = rng.choice(open_tasks)
+        pool = open_tasks
+        if order == "kept":
+            first = min(RANKS.get(t.rsplit("_", 1)[0], 2) for t in open_tasks)
+            pool = [t for t in open_tasks if RANKS.get(t.rsplit("_", 1)[0], 2) == first]
+        task = rng.choice(pool)
         task_type = task.rsplit("_", 1)[0]
         kind: EventKind = "start" if task not in started else rng.choice(("done", "ended"))
         if kind == "start":
@@ -99,41 +103,47 @@ def run(args: argparse.Namespace) -> int:
     began = time.perf_counter()
     blocked = monitor.blockers(waiting)
     blockers_s = time.perf_counter() - began
-    newcomer = f"tp_{args.instances}"
     began = time.perf_counter()
-    monitor.record(newcomer, "tp", "found", now + 1.0)
+    monitor.record(f"tp_{args.instances}", "tp", "found", now + 1.0)
     found_s = time.perf_counter() - began
-    result: dict[str, Any] = {
-        "instances": args.instances, "events": len(live), "bindings": monitor.binding_count(),
-        "violations_raised": violations,
+    return {
+        "order": order, "instances": args.instances, "events": len(live),
+        "bindings": monitor.binding_count(), "violations_raised": violations,
         "live_ms": {"p50": statistics.median(live) * 1e3, "p99": _percentile(live, 0.99) * 1e3,
                     "mean": statistics.fmean(live) * 1e3},
-        "live_ms_breaking_nothing": {"p50": statistics.median(quiet) * 1e3 if quiet else None,
-                                     "mean": statistics.fmean(quiet) * 1e3 if quiet else None,
-                                     "events": len(quiet)},
+        "live_ms_breaking_nothing": {
+            "events": len(quiet), "mean": statistics.fmean(quiet) * 1e3 if quiet else None},
         "from_scratch_ms": {"mean": statistics.fmean(baseline) * 1e3, "runs": len(baseline)},
         "speedup_vs_scratch": statistics.fmean(baseline) / statistics.fmean(live),
         "blockers_ms": blockers_s * 1e3, "blockers_of": waiting,
-        "waits_for": len(blocked.predecessors),
-        "new_instance_ms": found_s * 1e3,
-        "peak_mb_after_found": found_bytes / 1e6,
+        "waits_for": len(blocked.predecessors), "new_instance_ms": found_s * 1e3,
+        "peak_mb_after_found": peak / 1e6,
     }
-    live_ms, scratch = result["live_ms"], result["from_scratch_ms"]
-    print(f"{args.instances} live instances, {result['bindings']} bindings of "
-          f"{sum(len(m.rules) for m in missions)} rules; {len(live)} task events")
-    print(f"live monitor per event: p50 {live_ms['p50']:.3f} ms, p99 {live_ms['p99']:.3f} ms, "
-          f"mean {live_ms['mean']:.3f} ms")
-    if quiet:
-        print(f"  of which {len(quiet)} broke nothing: p50 "
-              f"{statistics.median(quiet) * 1e3:.3f} ms, "
-              f"mean {statistics.fmean(quiet) * 1e3:.3f} ms (a violation stores its slice)")
-    print(f"re-run from scratch per event (baseline, {scratch['runs']} events): "
-          f"mean {scratch['mean']:.1f} ms -> live is {result['speedup_vs_scratch']:.0f}x faster")
-    print(f"blockers of {waiting}: {result['blockers_ms']:.3f} ms ({result['waits_for']} "
-          f"tasks); one more instance found: {result['new_instance_ms']:.2f} ms; peak memory "
-          f"after {args.instances} found {result['peak_mb_after_found']:.0f} MB")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.instances < 2 or args.events < 1 or args.baseline_events < 1:
+        print("ltlswarm bench monitor: need --instances >= 2, --events >= 1 and "
+              "--baseline-events >= 1", file=sys.stderr)
+        return 2
+    results = [_measure(args, order) for order in ("kept", "random")]
+    first = results[0]
+    print(f"{first['instances']} live instances of the plant's 7 types, {first['bindings']} "
+          f"bindings of S1's 18 rules; peak memory {first['peak_mb_after_found']:.0f} MB")
+    print(f"{'order':<7} {'events':>6} {'broke':>6} {'p50 ms':>7} {'p99 ms':>7} {'mean ms':>8} "
+          f"{'scratch ms':>11} {'x faster':>9}")
+    for r in results:
+        print(f"{r['order']:<7} {r['events']:>6} {r['violations_raised']:>6} "
+              f"{r['live_ms']['p50']:>7.3f} {r['live_ms']['p99']:>7.3f} "
+              f"{r['live_ms']['mean']:>8.3f} {r['from_scratch_ms']['mean']:>11.1f} "
+              f"{r['speedup_vs_scratch']:>9.0f}")
+    print(f"(scratch: a fresh monitor fed the trace so far, on {first['from_scratch_ms']['runs']} "
+          f"events of each order; 'broke': bindings broken in all)")
+    print(f"blockers of {first['blockers_of']}: {first['blockers_ms']:.3f} ms "
+          f"({first['waits_for']} tasks); one more instance found: "
+          f"{first['new_instance_ms']:.2f} ms")
     if args.json:
-        args.json.write_text(json.dumps(result, indent=2))
+        args.json.write_text(json.dumps(results, indent=2))
     return 0
 
 
