@@ -31,14 +31,6 @@ from ltlswarm.protocols.schema import (
 
 RobotCount = Annotated[int, Range(1, 64)]
 
-TaskCategory = Literal[
-    "fire_suppression",
-    "casualty_rescue",
-    "equipment_protection",
-    "leak_containment",
-    "exploration",
-    "other",
-]
 ProgressState = Literal["pending", "running", "succeeded", "failed", "cancelled"]
 AdaptationKind = Literal[
     "new_task_type",  # a task type never seen: cloud re-reasons and re-assigns
@@ -104,7 +96,8 @@ class TaskInstance(Message):
 
     task_id: Id  # unique id of this instance
     task_type: str  # feature type, e.g. "gas_fire_high_temperature"
-    category: TaskCategory  # one of the four categories of the paper, or exploration/other
+    category: Id  # the domain's category of its type (the plant's: fire_suppression, ...;
+    # exploration, other), any identifier: categories are the domain's data
     site: str  # name of the site/area, e.g. "tank_farm_b"
     position: Position  # where it is
     proposition: Id  # the LTL proposition that becomes true when it is done

@@ -275,3 +275,19 @@ def test_random_field_values_never_raise_anything_but_message_error(tag: str, da
     except MessageError:
         return
     assert decode(encode(decoded)) == decoded
+
+
+def test_a_task_category_is_the_domains_word_not_a_fixed_list() -> None:
+    """Another domain's category travels (an edge once crashed on one); a category that
+    is not an identifier is refused like any bad id."""
+    from ltlswarm.protocols import MessageError, decode, encode
+    from ltlswarm.protocols.messages import Position, TaskInstance
+
+    flood = TaskInstance(task_id="w1", task_type="stranded_car", category="flood_rescue",
+                         site="town", position=Position(x=1.0, y=2.0), proposition="car_1",
+                         detected_by="boat1", detected_at=3.0)
+    assert decode(encode(flood), TaskInstance).category == "flood_rescue"
+    with pytest.raises(MessageError, match="category"):
+        TaskInstance(task_id="w2", task_type="x", category="two words", site="town",
+                     position=Position(x=1.0, y=2.0), proposition="x_1", detected_by="b",
+                     detected_at=3.0)

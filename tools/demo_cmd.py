@@ -29,6 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--difficulty", choices=DIFFICULTIES, default="hard")
     parser.add_argument("--scenario", help="scenario TOML (default: plant_<difficulty>.toml)")
     parser.add_argument("--swarm", help="swarm TOML (default: the scenario's)")
+    parser.add_argument("--domain", help="domain folder: skills, robot types, task types, "
+                        "plans, missions (default: the scenario's, else the chemical plant)")
     parser.add_argument("--report", default="out", help="directory for report.json, PNGs, HTML")
     parser.add_argument(
         "--speedup", type=float, help="simulated s per wall s (default: the scenario's, 12)"
@@ -78,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
             llm_model=args.llm_model,
             duration_s=args.duration,
             operator_policy=args.operator,
+            domain_path=args.domain,
         )
     except (ValueError, OSError) as error:
         print(f"demo: {error}", file=sys.stderr)

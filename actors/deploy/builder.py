@@ -84,11 +84,14 @@ class MissionSetup:
              speedup: float | None = None, seed: int | None = None,
              deployment: str = "demo", generator: Any = None, llm_endpoint: str | None = None,
              llm_model: str | None = None, retriever: str = "keyword", state_hz: float = 4.0,
-             wall_start: float | None = None, **options: Any) -> MissionSetup:
-        """Read scenario, swarm and domain; build the world, the roster and the clock."""
+             wall_start: float | None = None, domain_path: str | Path | None = None,
+             **options: Any) -> MissionSetup:
+        """Read scenario, swarm and domain (`domain_path`, else the scenario's `[scenario]
+        domain`, else the shipped plant); build the world, the roster and the clock."""
         from ltlswarm.planners.subtasks import load_domain
+        from ltlswarm.planners.world.config import scenario_domain_path
 
-        domain = load_domain()
+        domain = load_domain(domain_path or scenario_domain_path(scenario_path))
         scenario = load_scenario(scenario_path, domain)
         swarm_file = swarm_path or scenario.swarm_path
         if swarm_file is None:

@@ -194,6 +194,20 @@ def _centres(plant: _Reader, size: tuple[float, float]) -> tuple[tuple[float, fl
     return tuple((float(c[0]), float(c[1])) for c in value)
 
 
+def scenario_domain_path(path: str | Path) -> Path | None:
+    """The domain folder a scenario names (`[scenario] domain`, relative to the file), or
+    None for the default domain. Read before the scenario itself, which is checked
+    against that domain."""
+    path = Path(path)
+    head = read_toml(path).get("scenario", {})
+    named = head.get("domain") if isinstance(head, dict) else None
+    if named is None:
+        return None
+    if not isinstance(named, str) or not named:
+        raise ScenarioError(f"{path}: scenario.domain must be a folder path (text)")
+    return path.parent / named
+
+
 def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     """Parse and check a scenario file against `domain`."""
     path = Path(path)
@@ -201,7 +215,8 @@ def load_scenario(path: str | Path, domain: Any) -> ScenarioConfig:
     where = str(path)
     root = _Reader(data, where)
     head = root.sub("scenario")
-    head.only("name", "difficulty", "seed", "duration_s", "speedup", "swarm", "effects")
+    head.only("name", "difficulty", "seed", "duration_s", "speedup", "swarm", "effects",
+              "domain")
     difficulty = head.table.get("difficulty")
     if difficulty not in DIFFICULTIES:
         raise ScenarioError(f"{where}: scenario.difficulty must be one of {DIFFICULTIES}")

@@ -58,6 +58,45 @@ async def test_demo_runs_a_small_mission_and_writes_the_report(tmp_path, operato
         assert all(i["by"] == "default" for i in report["operator"]["list"])
 
 
+@pytest.mark.virtual_time
+async def test_the_demo_takes_the_missions_of_the_domain_it_is_given(tmp_path) -> None:
+    """A copy of the plant's domain folder with missions of its own: the demo runs with it
+    (`--domain`), and what the report judges are those missions, not the plant's."""
+    import shutil
+
+    from ltlswarm.planners.subtasks.domain import DEFAULT_DOMAIN_DIR
+
+    domain = tmp_path / "my_domain"
+    shutil.copytree(DEFAULT_DOMAIN_DIR, domain)
+    (domain / "missions.toml").write_text(
+        '[[missions]]\nname = "tank_after_flames"\n'
+        'formula = "G(found_af -> (!start_tank W (start_af | ended_af)))"\n')
+    scenario = small_scenario(tmp_path, FEATURES, swarm=SWARM_TWO, duration=200.0)
+    setup = MissionSetup.load(scenario, domain_path=domain)
+    assert [m.name for m in setup.domain.missions] == ["tank_after_flames"]
+    out = tmp_path / "out"
+    out.mkdir()
+    assert await demo_cmd.main(setup, out, quiet=True, lockstep=True) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert [m["name"] for m in report["ltl"]["missions"]] == ["tank_after_flames"]
+
+
+def test_a_domain_with_a_bad_mission_stops_the_demo_with_the_reason(tmp_path, capsys) -> None:
+    import shutil
+
+    from ltlswarm.planners.subtasks.domain import DEFAULT_DOMAIN_DIR
+
+    domain = tmp_path / "bad_domain"
+    shutil.copytree(DEFAULT_DOMAIN_DIR, domain)
+    (domain / "missions.toml").write_text(
+        '[[missions]]\nname = "oops"\nformula = "G(found_tp -> F(done_tp"\n')
+    from ltlswarm.tools.cli import main
+
+    assert main(["demo", "--domain", str(domain), "--quiet", "--report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "missions[0] (oops)" in err and "column" in err
+
+
 @pytest.mark.slow
 @pytest.mark.zenoh
 async def test_demo_over_zenoh_on_the_wall_clock_writes_its_report(tmp_path) -> None:
