@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import io
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -66,13 +65,13 @@ def test_kill_option_parsing() -> None:
 
 @pytest.mark.virtual_time
 @pytest.mark.timeout(60)
-async def test_edge_state_lookup_cloud_view_and_robot_execution() -> None:
+async def test_edge_state_lookup_cloud_view_and_robot_execution(tmp_path) -> None:
     """The edge answers state look-ups, the cloud lists who is alive, a robot executes orders
     to the world's verdict."""
     setup = MissionSetup.load(FIRST_RUN, deployment="lookup")
     keys = setup.roster.keys
     wanted = ("world", "cloud", "edge_alpha", "alpha_ugv1")
-    made = factories(setup, Path("unused"), setup.delivery(None))
+    made = factories(setup, tmp_path, setup.delivery(None))
     async with MemoryBus() as bus:
         supervisor = Supervisor(bus, keys)
         for actor_id in wanted:

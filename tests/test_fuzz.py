@@ -8,7 +8,6 @@ from __future__ import annotations
 import asyncio
 import random
 from collections import Counter
-from pathlib import Path
 from typing import Any
 
 import msgpack
@@ -123,7 +122,9 @@ def logs_shared():
 
 
 @pytest.mark.timeout(120)
-async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once(logs_shared) -> None:
+async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once(
+    logs_shared, tmp_path
+) -> None:
     """Thousands of bad payloads: all actors survive, metrics and logs match one-to-one."""
     network = MemoryNetwork()
     actors_bus, attacker = network.session(), network.session()
@@ -133,7 +134,7 @@ async def test_no_actor_dies_and_every_rejection_is_counted_and_logged_once(logs
     attacker.subscribe(
         KEYS.robot_progress("alpha_uav1"), lambda s: progress.append(decode(s.payload, Progress))
     )
-    made = factories(SETUP, Path("unused"), SETUP.delivery(None))
+    made = factories(SETUP, tmp_path, SETUP.delivery(None))
     try:
         for actor_id in ACTORS:
             supervisor.start(actor_id, made[actor_id])
