@@ -226,7 +226,6 @@ class Blocked:
     """What a task must wait for before it may start, and the bindings that cannot be kept."""
 
     predecessors: tuple[str, ...]
-    reasons: tuple[str, ...]  # one per rule binding that makes it wait
     unkeepable: tuple[str, ...] = ()  # bindings broken whatever happens (with the reason)
 
 
@@ -435,10 +434,9 @@ class ParametricMonitor:
         """What `task_id` must wait for before it may start (see the module docstring)."""
         instance = self.instances.get(task_id)
         if instance is None or instance.final or instance.has("start"):
-            return Blocked((), ())
+            return Blocked(())
         letter = letter_of("start", instance.task_type)
         predecessors: dict[str, None] = {}
-        reasons: list[str] = []
         unkeepable: list[str] = []
         for binding in self._index.get(task_id, ()):
             machine, ids = binding.machine, binding.ids
@@ -447,52 +445,50 @@ class ParametricMonitor:
                 continue
             partners = [i for i in dict.fromkeys(ids)
                         if i != task_id and not self.instances[i].final]
-            bound = ", ".join(f"{t}={i}" for t, i in zip(machine.rule.types, ids, strict=True))
             if partners:
                 predecessors.update(dict.fromkeys(partners))
-                reasons.append(f"{machine.rule.mission}: {machine.rule.text} for {bound}")
-            else:
-                unkeepable.append(f"{machine.rule.mission}: {machine.rule.text} for {bound} "
-                                  "(its other tasks have ended)")
-        return Blocked(tuple(predecessors), tuple(reasons), tuple(unkeepable))
+                continue
+            bound = ", ".join(f"{t}={i}" for t, i in zip(machine.rule.types, ids, strict=True))
+            unkeepable.append(f"{machine.rule.mission}: {machine.rule.text} for {bound} "
+                              "(its other tasks have ended)")
+        return Blocked(tuple(predecessors), tuple(unkeepable))
 
     # ------------------------------------------------------------------ verdicts
     def close(self) -> None:
         """The run is over: judge every binding on its slice as it stands."""
         self.closed = True
 
-    def _binding_verdict(self, key: tuple[str, int], ids: tuple[str, ...],
-                         binding: _Binding) -> Verdict:
+    def _binding_verdict(self, binding: _Binding) -> Verdict:
         if binding.violation is not None:
             return "violated"
-        ended = self.closed or all(self.instances[i].final for i in ids)
-        if not ended:
+        if not self.closed and not all(self.instances[i].final for i in binding.ids):
             return "pending"
-        return "satisfied" if self._machines[key].accepts_end(binding.state) else "unmet"
+        return "satisfied" if binding.machine.accepts_end(binding.state) else "unmet"
+
+    def _judged(self, name: str) -> Iterator[tuple[_Binding, Verdict]]:
+        for rule in self.missions[name].rules:
+            for binding in self._bindings[(rule.mission, rule.index)].values():
+                yield binding, self._binding_verdict(binding)
+
+    def _as_verdict(self, binding: _Binding, verdict: Verdict) -> BindingVerdict:
+        rule = binding.machine.rule
+        return BindingVerdict(rule.text, tuple(zip(rule.types, binding.ids, strict=True)),
+                              verdict, tuple(self._slice(binding.ids)))
 
     def bindings(self, name: str) -> Iterator[BindingVerdict]:
         """Every binding of mission `name` with its verdict and slice."""
-        for rule in self.missions[name].rules:
-            key = (rule.mission, rule.index)
-            for ids, binding in self._bindings[key].items():
-                yield BindingVerdict(rule.text, tuple(zip(rule.types, ids, strict=True)),
-                                     self._binding_verdict(key, ids, binding),
-                                     tuple(self._slice(ids)))
+        for binding, verdict in self._judged(name):
+            yield self._as_verdict(binding, verdict)
 
     def verdict(self, name: str) -> MissionVerdict:
         """Mission `name`'s verdict (KeyError when it is not active)."""
         mission = self.missions[name]
         counts = dict.fromkeys(_WORST, 0)
         unmet: list[BindingVerdict] = []
-        for rule in mission.rules:
-            key = (rule.mission, rule.index)
-            for ids, binding in self._bindings[key].items():
-                verdict = self._binding_verdict(key, ids, binding)
-                counts[verdict] += 1
-                if verdict == "unmet":
-                    unmet.append(BindingVerdict(rule.text,
-                                                tuple(zip(rule.types, ids, strict=True)),
-                                                verdict, tuple(self._slice(ids))))
+        for binding, verdict in self._judged(name):
+            counts[verdict] += 1
+            if verdict == "unmet":
+                unmet.append(self._as_verdict(binding, verdict))
         worst = max((v for v, n in counts.items() if n), key=_WORST.__getitem__,
                     default="pending" if not self.closed else "satisfied")
         violations = tuple(v for v in self.violations if v.mission == name)
