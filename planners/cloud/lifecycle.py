@@ -1,4 +1,4 @@
-"""The task lifecycle at the cloud: edges' reports, the monitors, withdrawals, escalation.
+"""The task lifecycle at the cloud: edges' reports, the monitors, escalation.
 
 `TaskStatus` from an edge moves a task along the table of `protocols.lifecycle`
 (allocated -> scheduled -> executing -> completed | failed | cancelled). Each start,
@@ -78,21 +78,6 @@ def runs_of(cloud: CloudBase, task: CloudTask) -> list[MissionRun]:
     runs += [r for r in cloud.missions.values()
              if r.kind == "operator" and task.proposition in r.propositions]
     return runs
-
-
-def dependent_groups(cloud: CloudBase, task_id: str) -> set[str]:
-    """Groups holding an open task that waits for `task_id`."""
-    return {t.group for t in cloud.tasks.values() if t.open and t.group and task_id in t.after}
-
-
-def withdraw(cloud: CloudBase, task: CloudTask, cause: str) -> None:
-    """Cancel a task: TaskStatus cancelled, plan revisions without it (and for its waiters)."""
-    group = task.group
-    task.state, task.cause = "cancelled", cause
-    declared.record(cloud, task, "ended", cloud.now)
-    cloud.publish_status(task, "cancelled", cause)
-    cloud.persist("withdraw", [task])
-    cloud.publish_plans(({group} if group else set()) | dependent_groups(cloud, task.task_id))
 
 
 def _advance_all(steps: Sequence[tuple[MissionAutomata, MissionState]], letter: str

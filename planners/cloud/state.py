@@ -58,7 +58,6 @@ class CloudTask:
     start: float = 0.0
     end: float = 0.0
     tried: tuple[str, ...] = ()  # groups that escalated it
-    attested: tuple[str, ...] = ()  # predecessors its group saw completed before it started
     cause: str = ""
     updated_at: float = 0.0
     events: tuple[tuple[str, float], ...] = ()  # its events of the global trace (kind, time)
@@ -98,7 +97,6 @@ class CloudTask:
                 "start": self.start,
                 "end": self.end,
                 "tried": list(self.tried),
-                "attested": list(self.attested),
                 "events": [list(e) for e in self.events],
             },
         )
@@ -127,7 +125,6 @@ def task_from_record(record: TaskRecord) -> CloudTask:
         start=float(data.get("start", 0.0)),
         end=float(data.get("end", 0.0)),
         tried=tuple(data.get("tried", ())),
-        attested=tuple(data.get("attested", ())),
         events=tuple((str(k), float(t)) for k, t in data.get("events", ())),
         cause=record.cause,
         updated_at=record.updated_at,
