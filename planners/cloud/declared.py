@@ -9,8 +9,8 @@ event and a `MissionStatus` with the offending slice, the moment it is recorded.
 
 What planning must do follows from the same monitor: a task may not start while
 starting it would break a binding (`waits_of`); the tasks that binding still waits for
-join its `after` list (the edges release it when they are completed, which is at least
-as strict as the rules' start order). A newly found task can make queued tasks of any
+join its `after` list (the edges release it once they have started or ended: the rules'
+own start order). A newly found task can make queued tasks of any
 group and batch wait (`hold_back`); a rule that can no longer be kept is reported as
 `ltl_unkeepable` with the reason, and does not block.
 """
@@ -30,11 +30,13 @@ from ltlswarm.planners.ltl.parametric import (
     Violation,
     conflicting,
     declare,
+    typed_proposition,
 )
 from ltlswarm.protocols.messages import MissionSpec
 from ltlswarm.protocols.mission import MissionStatus, MissionVerdict, TraceEvent
 
-NOT_STARTED = frozenset({"found", "allocated", "scheduled"})
+Flow = Generator[Any, Any, None]
+QUEUED = frozenset({"allocated", "scheduled"})  # with a group, not started
 
 
 def declare_all(cloud: CloudBase, missions: Iterable[DeclaredMission]) -> None:
@@ -112,7 +114,7 @@ def hold_back(cloud: CloudBase, found: CloudTask | None = None) -> None:
     changed: set[str] = set()
     touched: list[CloudTask] = []
     for task in cloud.tasks.values():
-        if task is found or task.state not in NOT_STARTED or task.state == "found":
+        if task is found or task.state not in QUEUED:
             continue
         extra = tuple(w for w in waits_of(cloud, task) if w not in task.after)
         if extra:
@@ -127,15 +129,9 @@ def hold_back(cloud: CloudBase, found: CloudTask | None = None) -> None:
         cloud.publish_plans(changed)
 
 
-
-Flow = Generator[Any, Any, None]
-
-
 def is_declared(formula_propositions: frozenset[str]) -> bool | None:
     """True: all typed events (a declared mission); False: none (instance propositions);
     None: a mix (refused)."""
-    from ltlswarm.planners.ltl.parametric import typed_proposition
-
     typed = {p for p in formula_propositions if typed_proposition(p)}
     if typed and typed == formula_propositions:
         return True
@@ -211,10 +207,8 @@ def refuse(cloud: CloudBase, msg: MissionSpec, detail: str) -> None:
 
 
 def _skills_of(cloud: CloudBase, task_type: str) -> frozenset[str]:
-    for feature in cloud.domain.feature_types.values():
-        if feature.kind == "task" and feature.proposition == task_type:
-            return frozenset(skill for skill, _ in feature.required_skills)
-    return frozenset()
+    feature = cloud.domain.task_with_proposition(task_type)
+    return frozenset(skill for skill, _ in feature.required_skills) if feature else frozenset()
 
 
 def _some_group_can(cloud: CloudBase, task_type: str) -> bool:

@@ -21,7 +21,7 @@ from ltlswarm.planners.cloud.state import CloudTask, MissionRun
 from ltlswarm.planners.ltl import LtlSyntaxError, MissionAutomata, parse, rposet
 from ltlswarm.planners.ltl.parametric import type_order, typed_proposition
 from ltlswarm.protocols.messages import MissionSpec, OperatorResponse, TaskInstance
-from ltlswarm.protocols.mission import MissionStatus, ResourceReport
+from ltlswarm.protocols.mission import ResourceReport
 from ltlswarm.protocols.operator_flow import (
     KIND_SPECS,
     OperatorFlowError,
@@ -173,12 +173,13 @@ def on_mission_spec(cloud: CloudBase, msg: MissionSpec) -> Flow:
         automata, poset = yield from cloud.compute("task_comprehension", "mission_spec",
                                                    _comprehend, msg.formula)
     except (ValueError, RecursionError) as error:
-        _reject(cloud, msg, f"rejected: {type(error).__name__}: {error}")
+        declared.refuse(cloud, msg, f"rejected: {type(error).__name__}: {error}")
         return
     by_proposition = {t.proposition: t for t in cloud.tasks.values()}
     undefined = automata.undefined_propositions(by_proposition)
     if undefined:
-        _reject(cloud, msg, f"rejected: undefined propositions {', '.join(sorted(undefined))}")
+        declared.refuse(cloud, msg,
+                        f"rejected: undefined propositions {', '.join(sorted(undefined))}")
         return
     done = sorted((t for t in by_proposition.values() if t.state == "completed"),
                   key=lambda t: t.updated_at)
@@ -198,9 +199,3 @@ def on_mission_spec(cloud: CloudBase, msg: MissionSpec) -> Flow:
     cloud.publish_plans({g for g in changed if g})
     cloud.publish_mission(run, f"accepted from {msg.operator_id}")
 
-
-def _reject(cloud: CloudBase, msg: MissionSpec, detail: str) -> None:
-    cloud.log("warning", "cloud.mission_rejected", mission=msg.mission_id, detail=detail)
-    cloud.publish(cloud.keys.mission_status(), MissionStatus(
-        mission_id=msg.mission_id, status="pending", time=max(0.0, cloud.now),
-        distance=None, detail=detail[:2000]))

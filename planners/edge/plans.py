@@ -59,7 +59,8 @@ def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
 
 def hold_again(edge: EdgeBase, task: EdgeTask, after: tuple[str, ...]) -> None:
     """A released task not started yet must wait after all (the cloud found a task it
-    must follow, e.g. a rescue): its acting steps are held again until `after` is done."""
+    must follow, e.g. a rescue): its acting steps are held again until `after` have
+    started (or ended)."""
     task.after = after
     if all(edge.task_states.get(dep) in RELEASING for dep in after):
         return
@@ -99,9 +100,10 @@ def on_instance(edge: EdgeBase, msg: TaskInstance) -> None:
 
 def proposition_of(edge: EdgeBase, task_type: str) -> str | None:
     """The domain's proposition abbreviation of a task type (None: not a known task)."""
-    name = edge.domain.canonical_feature(task_type) or task_type
-    feature = edge.domain.feature_types.get(name)
-    return feature.proposition if feature is not None and feature.kind == "task" else None
+    try:
+        return edge.domain.task(task_type).proposition
+    except KeyError:
+        return None
 
 
 def new_task(edge: EdgeBase, task_id: str, proposition: str) -> EdgeTask | None:

@@ -142,6 +142,11 @@ class Domain:
         return frozenset(f.proposition for f in self.feature_types.values()
                          if f.kind == "task" and f.proposition)
 
+    def task_with_proposition(self, proposition: str) -> FeatureType | None:
+        """The task type whose proposition abbreviation is `proposition` (None: none)."""
+        return next((f for f in self.feature_types.values()
+                     if f.kind == "task" and f.proposition == proposition), None)
+
     # -- lookups that resolve aliases ------------------------------------------------
     def canonical_skill(self, name: str) -> str | None:
         """The table S2 name of a skill given its name or an alias; None if unknown."""
