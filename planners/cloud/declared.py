@@ -82,17 +82,17 @@ def _report_violation(cloud: CloudBase, violation: Violation) -> None:
 
 
 def publish_verdict(cloud: CloudBase, name: str, detail: str = "") -> None:
-    """The MissionStatus of declared mission `name` (verdict over the trace so far)."""
-    verdict = cloud.monitor.verdict(name)
-    status: MissionVerdict = "violated" if verdict.verdict == "violated" else "pending"
-    trace: tuple[str, ...] = ()
-    if verdict.violations:
-        trace = tuple(f"{e.time:.1f} {e.letter} {e.task_id}"
-                      for e in verdict.violations[-1].prefix)
+    """The MissionStatus of declared mission `name`: violated (the latest violation's
+    slice as its trace) or pending, from the monitor's standing violations — not a walk
+    over every binding, which this runs after each event that broke one."""
+    broken = [v for v in cloud.monitor.violations if v.mission == name]
+    status: MissionVerdict = "violated" if broken else "pending"
+    trace = tuple(f"{e.time:.1f} {e.letter} {e.task_id}" for e in broken[-1].prefix) \
+        if broken else ()
     cloud.publish(cloud.keys.mission_status(), MissionStatus(
         mission_id=name, status=status, time=max(0.0, cloud.now), distance=None,
-        trace=trace, detail=detail[:2000], formula=verdict.formula[:8000],
-        declared=True))
+        trace=trace, detail=detail[:2000],
+        formula=cloud.monitor.missions[name].formula[:8000], declared=True))
 
 
 def waits_of(cloud: CloudBase, task: CloudTask) -> tuple[str, ...]:
