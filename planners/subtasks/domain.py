@@ -27,6 +27,8 @@ from typing import Any
 from ltlswarm.planners.ltl import LtlSyntaxError
 from ltlswarm.planners.ltl.parametric import DeclaredMission, MissionDeclarationError, declare
 from ltlswarm.planners.subtasks.domain_model import (
+    PLATFORMS,
+    PRIMITIVES,
     Domain,
     ExpertScheme,
     ExpertStep,
@@ -121,6 +123,10 @@ def build_domain(data: dict[str, Any], source: str = "<data>") -> Domain:
         for skill in listed:
             if skill not in skills:
                 raise DomainError(f"{where}: domain.{key} names unknown skill {skill!r}")
+    for skill in exploration:
+        if skills[skill].primitive != "search":
+            raise DomainError(f"{where}: exploration skill {skill!r} needs primitive = "
+                              f"\"search\"")
     domain = Domain(
         name=str(head.get("name", Path(source).stem)),
         description=str(head.get("description", "")),
@@ -204,7 +210,18 @@ def _skill(name: str, spec: Any, where: str) -> Skill:
         phrases=_strings(spec, "phrases", where),
         duration_s=_number(spec, "duration_s", 30.0, where, 0.001, 1e6),
         success=_number(spec, "success", 0.9, where, 0.001, 1.0),
+        primitive=_choice(spec, "primitive", PRIMITIVES, where),
+        payload=str(spec.get("payload", name)),
+        search_radius_m=_number(spec, "search_radius_m", 15.0, where, 0.1, 1e5),
+        search_spacing_m=_number(spec, "search_spacing_m", 5.0, where, 0.1, 1e4),
     )
+
+
+def _choice(spec: dict, key: str, allowed: tuple[str, ...], where: str) -> str:
+    value = spec.get(key, allowed[0])
+    if value not in allowed:
+        raise DomainError(f"{where}: {key} must be one of {', '.join(allowed)}, got {value!r}")
+    return str(value)
 
 
 def _known_skills(names: tuple[str, ...], skills: dict, where: str, key: str) -> frozenset[str]:
@@ -217,12 +234,29 @@ def _known_skills(names: tuple[str, ...], skills: dict, where: str, key: str) ->
 def _robot_type(name: str, spec: Any, skills: dict, where: str) -> RobotType:
     if not isinstance(spec, dict):
         raise DomainError(f"{where}: must be a table")
+    own = _known_skills(_strings(spec, "skills", where), skills, where, "skills")
+    reserved = _strings(spec, "reserved_skills", where)
+    if not set(reserved) <= own:
+        raise DomainError(f"{where}: reserved_skills {sorted(set(reserved) - own)} are not "
+                          f"among the type's skills")
+    rings = spec.get("patrol_rings_m", [])
+    if not isinstance(rings, list) or not all(
+            isinstance(r, (int, float)) and not isinstance(r, bool) and r > 0 for r in rings):
+        raise DomainError(f"{where}: patrol_rings_m must be a list of positive numbers (m)")
+    platform = str(spec.get("platform", "kinematic"))
+    if platform not in PLATFORMS:
+        raise DomainError(f"{where}: platform must be one of {', '.join(sorted(PLATFORMS))}, "
+                          f"got {platform!r}")
     return RobotType(
         abbreviation=name,
         name=str(spec.get("name", name)),
-        platform=str(spec.get("platform", "kinematic")),
+        platform=platform,
         max_speed_mps=_number(spec, "max_speed_mps", 1.0, where, 0.001, 1e4),
-        skills=_known_skills(_strings(spec, "skills", where), skills, where, "skills"),
+        skills=own,
+        cruise_speed_mps=(_number(spec, "cruise_speed_mps", 1.0, where, 0.001, 1e4)
+                          if "cruise_speed_mps" in spec else None),
+        patrol_rings_m=tuple(float(r) for r in rings),
+        reserved_skills=reserved,
     )
 
 

@@ -12,6 +12,12 @@ from dataclasses import dataclass, field
 
 from ltlswarm.planners.ltl.parametric import DeclaredMission
 
+# the platform kinds the drivers know (drivers.fleet, drivers.primitives)
+AERIAL_PLATFORMS = frozenset({"helicopter", "multirotor"})
+LEGGED_PLATFORMS = frozenset({"quadruped"})
+PLATFORMS = AERIAL_PLATFORMS | LEGGED_PLATFORMS | frozenset({"wheeled", "tracked", "kinematic"})
+PRIMITIVES = ("work", "operate", "search", "carry")
+
 
 @dataclass(frozen=True)
 class Skill:
@@ -23,17 +29,39 @@ class Skill:
     phrases: tuple[str, ...] = ()  # words in plan text that name this skill (offline reasoner)
     duration_s: float = 30.0  # default duration estimate of one step with this skill
     success: float = 0.9  # default success-probability estimate
+    # how a robot carries it out (drivers.primitives): "work" (go to the site and run the
+    # payload), "operate" (go to a fixed resource and operate it), "search" (sweep a square
+    # around the site) or "carry" (pick up, drop off)
+    primitive: str = "work"
+    payload: str = ""  # the payload actuated while working (default: the skill's name)
+    search_radius_m: float = 15.0  # half-width of a search's square
+    search_spacing_m: float = 5.0  # distance between a search's sweep lines
 
 
 @dataclass(frozen=True)
 class RobotType:
     """A robot platform type (table S2 row)."""
 
-    abbreviation: str  # uheli, uav, ugv, tugv, dog
+    abbreviation: str  # the type's key in the domain
     name: str
-    platform: str  # helicopter, multirotor, wheeled, tracked, quadruped
+    platform: str  # helicopter, multirotor, wheeled, tracked, quadruped (PLATFORMS)
     max_speed_mps: float
     skills: frozenset[str]
+    cruise_speed_mps: float | None = None  # simulated bodies' speed (default max_speed_mps)
+    patrol_rings_m: tuple[float, ...] = ()  # idle patrol loops' half-sizes; () waits at base
+    reserved_skills: tuple[str, ...] = ()  # offered only these while others cover the rest
+
+    @property
+    def aerial(self) -> bool:
+        return self.platform in AERIAL_PLATFORMS
+
+    @property
+    def legged(self) -> bool:
+        return self.platform in LEGGED_PLATFORMS
+
+    @property
+    def cruise_speed(self) -> float:
+        return self.cruise_speed_mps if self.cruise_speed_mps is not None else self.max_speed_mps
 
 
 @dataclass(frozen=True)
@@ -45,7 +73,7 @@ class FeatureType:
     description: str
     required_skills: tuple[tuple[str, int], ...] = ()  # (skill, robot count), table S3 order
     proposition: str | None = None  # LTL proposition of table S1 (tasks only)
-    category: str | None = None  # fire_suppression, casualty_rescue, ...
+    category: str | None = None  # the domain's category of the type (any name)
     aliases: tuple[str, ...] = ()
 
     def robot_count(self, skill: str, default: int = 1) -> int:
@@ -136,6 +164,15 @@ class Domain:
     exploration_success: float = 0.7
     source: str = ""  # where it was loaded from
     missions: tuple[DeclaredMission, ...] = ()  # declared missions over task types
+
+    def category_names(self) -> tuple[str, ...]:
+        """The task types' categories, in file order, each once."""
+        return tuple(dict.fromkeys(f.category for f in self.feature_types.values()
+                                   if f.kind == "task" and f.category))
+
+    def skills_with_primitive(self, primitive: str) -> frozenset[str]:
+        """The skills carried out by `primitive` ("carry", "search", ...)."""
+        return frozenset(n for n, s in self.skills.items() if s.primitive == primitive)
 
     def task_propositions(self) -> frozenset[str]:
         """The proposition abbreviations of the domain's task types."""
