@@ -90,7 +90,7 @@ CATALOGUE: tuple[KeyDoc, ...] = (
 
 @dataclass(frozen=True)
 class KeySpace:
-    """Keys of one deployment: `KeySpace("demo").robot_state("uav-1")`."""
+    """Keys of one deployment: `KeySpace("demo").robot_state("robot-1")`."""
 
     deployment: str = "default"
 

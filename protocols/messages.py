@@ -31,6 +31,7 @@ from ltlswarm.protocols.schema import (
 
 RobotCount = Annotated[int, Range(1, 64)]
 
+SubtaskKind = Literal["action", "exploration"]  # exploration: search for `resource` near by
 ProgressState = Literal["pending", "running", "succeeded", "failed", "cancelled"]
 AdaptationKind = Literal[
     "new_task_type",  # a task type never seen: cloud re-reasons and re-assigns
@@ -96,8 +97,7 @@ class TaskInstance(Message):
 
     task_id: Id  # unique id of this instance
     task_type: str  # feature type, e.g. "gas_fire_high_temperature"
-    category: Id  # the domain's category of its type (the plant's: fire_suppression, ...;
-    # exploration, other), any identifier: categories are the domain's data
+    category: Id  # the domain's category of its type (or exploration, other): any identifier
     site: str  # name of the site/area, e.g. "tank_farm_b"
     position: Position  # where it is
     proposition: Id  # the LTL proposition that becomes true when it is done
@@ -141,14 +141,15 @@ class Subtask(Message):
 
     subtask_id: Id  # unique id (within the scheme)
     task_id: Id  # the task it belongs to
-    skill: Id  # skill name of table S2, e.g. "spray_water"
-    resource: str | None = None  # resource it needs, e.g. "water"; None if none
+    skill: Id  # the domain's skill name
+    resource: str | None = None  # resource it needs (the domain's name); None if none
     robot_count: RobotCount = 1  # how many robots must perform it together
     duration: Seconds = 0.0  # expected duration d_sigma
     success_probability: Probability = 1.0  # p_hat_sigma (exploration < 1)
     depends_on: tuple[Id, ...] = ()  # subtask ids that must finish first
     layer: int = 0  # layer index in the layered DAG
     location: Position | None = None  # where it happens, if known
+    kind: SubtaskKind = "action"  # exploration: the robot searches for `resource`
 
     def check(self) -> None:
         if self.subtask_id in self.depends_on:

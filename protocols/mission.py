@@ -53,7 +53,7 @@ class ResourceReport(Message):
     """A resource a group found (or found used up), shared with the cloud and other groups."""
 
     resource_id: Id  # unique id (the world feature id in simulation)
-    resource_type: str  # e.g. "water", "metal_net"
+    resource_type: str  # the domain's resource type
     position: Position  # where it is
     group_id: Id  # the group that found it
     reported_by: Id  # robot or operator

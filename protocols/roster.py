@@ -22,7 +22,7 @@ class RobotSpec:
     """One robot of the swarm."""
 
     robot_id: str  # unique id
-    robot_type: str  # the domain's robot type (uheli, uav, ugv, tugv, dog, ...)
+    robot_type: str  # the domain's robot type
     group: str  # the group (edge) it belongs to
     position: tuple[float, float, float]  # start position, m (its group's base area)
     speed: float  # cruise speed, m/s

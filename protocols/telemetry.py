@@ -40,7 +40,7 @@ class RobotState(Message):
 
     robot_id: Id  # the robot
     group_id: Id  # its group (edge)
-    robot_type: Id  # platform type abbreviation, e.g. "uav", "ugv", "dog"
+    robot_type: Id  # the domain's robot type
     position: Position  # where it is
     time: Seconds  # simulated time of the sample
     heading: float = 0.0  # yaw, radians, east = 0, counter-clockwise
@@ -53,7 +53,7 @@ class RobotState(Message):
 
 @message("observation")
 class Observation(Message):
-    """A feature a robot perceived: a task (fire, casualty, ...) or a resource (water, ...)."""
+    """A feature a robot perceived: a task (fire, casualty, ...) or a resource."""
 
     observation_id: Id  # unique id
     robot_id: Id  # observer

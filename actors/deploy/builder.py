@@ -2,7 +2,7 @@
 
 `MissionSetup.load(scenario_path, ...)` reads the scenario, its swarm and the domain and
 makes what every actor shares: the `World`, the `Roster` (robot speeds from the scenario's
-`[run] speeds_mps` or the domain's table S2), the simulated clock and the scheme generator.
+`[run] speeds_mps` or the domain's cruise speeds), the simulated clock and the scheme generator.
 `actors.deploy.parts.factories(setup, run_dir, delivery)` then gives a factory for every
 actor id — world, cloud, operator, recorder, one edge per group, every robot — built exactly
 one way, whether the demo starts them all in one process (`actors.deploy.run`) or a
@@ -33,21 +33,17 @@ from ltlswarm.protocols.roster import EdgeSpec, RobotSpec, Roster
 ROOT = Path(__file__).resolve().parent.parent.parent
 SCENARIOS = ROOT / "configs" / "scenarios"
 CLOUD_STORE = "cloud.sqlite"
-# cruise speeds of the simulated bodies (m/s; not from the paper, whose table S2 gives
-# none): aircraft fly, ground robots drive; override with [run] speeds_mps in a scenario
-DEFAULT_SPEEDS = {"uheli": 15.0, "uav": 10.0, "ugv": 6.0, "tugv": 5.0, "dog": 4.5}
-PATROL_RINGS = {"uheli": (230.0,), "uav": (110.0, 330.0)}  # half-sizes of square loops, m
 
 
 def roster_of(swarm: WorldSwarm, domain: Any, deployment: str, speedup: float,
               state_hz: float = 4.0, speeds: Mapping[str, float] | None = None) -> Roster:
     """The roster of a world swarm: edge `edge_<g>` per group; robot speeds from `speeds`
-    (per type), else the domain's table S2 figure."""
+    (per type), else the domain's cruise speed of the type."""
     speeds = speeds or {}
     robots = tuple(
         RobotSpec(robot_id=r.id, robot_type=r.type, group=r.group,
                   position=(r.start[0], r.start[1], 0.0),
-                  speed=float(speeds.get(r.type, domain.robot_types[r.type].max_speed_mps)))
+                  speed=float(speeds.get(r.type, domain.robot_types[r.type].cruise_speed)))
         for r in swarm.robots)
     return Roster(deployment=deployment, cloud_id="cloud",
                   edges=tuple(EdgeSpec(edge_id=f"edge_{g}", group=g) for g in swarm.groups),
@@ -100,7 +96,7 @@ class MissionSetup:
         world = World.from_config(scenario, domain, seed=seed, swarm=swarm)
         speed = speedup or scenario.speedup
         run_table = scenario.extra.get("run", {})
-        speeds = {**DEFAULT_SPEEDS, **dict(run_table.get("speeds_mps", {}))}
+        speeds = dict(run_table.get("speeds_mps", {}))
         roster = roster_of(swarm, domain, deployment, speed, state_hz, speeds)
         clock = SimClock(wall_start=wall_start or wall_time(), speedup=speed)
         if generator is None:
@@ -144,15 +140,19 @@ class MissionSetup:
         """The in-process body of a robot (see `actors.deploy.vehicles`)."""
         from ltlswarm.actors.deploy.vehicles import kinematic_body
 
-        platform = self.domain.robot_types[robot.robot_type].platform
+        kind = self.domain.robot_types[robot.robot_type]
         return kinematic_body(robot, self.clock.speedup, self.roster.state_hz,
-                              aerial=platform in ("helicopter", "multirotor"),
-                              legged=platform == "quadruped")
+                              aerial=kind.aerial, legged=kind.legged)
+
+    def platforms(self) -> dict[str, str]:
+        """The domain's platform of every robot type."""
+        return {name: kind.platform for name, kind in self.domain.robot_types.items()}
 
     def patrol_route(self, spec: RobotSpec) -> tuple[tuple[float, float], ...]:
-        """Aircraft patrol a square loop around their group's base while idle (the k-th
-        robot of a type takes the k-th ring); ground robots wait at the base."""
-        rings = PATROL_RINGS.get(spec.robot_type, ())
+        """Robots of a type with patrol rings (the domain's `patrol_rings_m`) loop a square
+        around their group's base while idle (the k-th robot of a type takes the k-th
+        ring); the others wait at the base."""
+        rings = self.domain.robot_types[spec.robot_type].patrol_rings_m
         if not rings:
             return ()
         mates = [r.robot_id for r in self.roster.members(spec.group)

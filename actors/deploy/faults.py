@@ -2,11 +2,11 @@
 
 `fault_schedule(table, run)` -> [(sim time, name, async action)], sorted by time. Kinds:
 
-- `kill_busy_robot_at_s = T` (+ optional `kill_busy_robot_types = ["uav"]`): at T, stop
+- `kill_busy_robot_at_s = T` (+ optional `kill_busy_robot_types = ["<robot type>"]`): at T, stop
   the first robot (by id, of those types) that is executing a subtask (moving to it or
   working); its liveliness token vanishes mid-subtask. If none is busy at T, it looks again
   every `BUSY_POLL_S` simulated seconds for up to `BUSY_WAIT_S`;
-- `kill_robot = [{ id = "g2_uav1", at_s = T }]`: stop that robot at T;
+- `kill_robot = [{ id = "<robot id>", at_s = T }]`: stop that robot at T;
 - `malformed_observation_at_s = T`: put undecodable bytes and a schema-invalid
   observation on a robot's observation key (the edges must reject both and carry on);
 - `link_down = [{ group = "g3", from_s = T1, to_s = T2, base_range_m = 60 }]`: the radio

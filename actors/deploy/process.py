@@ -67,7 +67,8 @@ def simulated_vehicles(setup: MissionSetup, deploy: DeployConfig) -> list[Any]:
     """The simulated vehicles of a deployment (a copter flies to the mission's end)."""
     speedup = setup.clock.speedup
     flight_s = setup.duration_s + start_lead_s("robots-", "simulated") * speedup
-    return vehicle_plan(setup.roster.robots, speedup, flight_s, deploy.sim_base_port)
+    return vehicle_plan(setup.roster.robots, setup.platforms(), speedup, flight_s,
+                        deploy.sim_base_port)
 
 
 def process_names(setup: MissionSetup) -> list[str]:

@@ -6,7 +6,8 @@ MAVLink copter simulator (`ltlswarm sitl --type copter`) and every legged robot 
 quadruped simulator (`ltlswarm quadruped-sim`), each its own OS process started by deploy;
 wheeled and tracked ground robots keep the kinematic body.
 
-`vehicle_plan(robots, speedup, flight_s, base_port)` -> one `Vehicle` per simulated robot:
+`vehicle_plan(robots, platforms, speedup, flight_s, base_port)` -> one `Vehicle` per simulated
+robot (`platforms`: the domain's platform of each robot type):
 its simulator's command line (port `base_port + k` for the k-th such robot in swarm order,
 home at the robot's start, the robot type's cruise speed as the vehicle's speed limit, the
 mission's speed-up; a copter's battery sized by `drivers.sitl.vehicle.battery_for` to fly
@@ -17,13 +18,12 @@ processes compute the same plan from the same setup.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from ltlswarm.protocols.roster import RobotSpec
 
-SIMULATORS = {"uheli": "copter", "uav": "copter", "dog": "quadruped"}
 DEFAULT_BASE_PORT = 15760
 BATTERY_MARGIN = 1.5
 
@@ -47,8 +47,18 @@ def kinematic_body(robot: RobotSpec, speedup: float, state_hz: float,
             "legged": legged, "period": 1.0 / state_hz, "endurance_s": 1e9}
 
 
-def vehicle_plan(robots: Sequence[RobotSpec], speedup: float, flight_s: float,
-                 base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle]:
+def simulator_of(platform: str) -> str | None:
+    """The simulator process a platform flies or walks in: copter, quadruped, or None (the
+    kinematic body)."""
+    from ltlswarm.planners.subtasks.domain_model import AERIAL_PLATFORMS, LEGGED_PLATFORMS
+
+    if platform in AERIAL_PLATFORMS:
+        return "copter"
+    return "quadruped" if platform in LEGGED_PLATFORMS else None
+
+
+def vehicle_plan(robots: Sequence[RobotSpec], platforms: Mapping[str, str], speedup: float,
+                 flight_s: float, base_port: int = DEFAULT_BASE_PORT) -> list[Vehicle]:
     """The simulated vehicles of a swarm (see the module docstring)."""
     from ltlswarm.drivers.geo import offset
     from ltlswarm.drivers.sitl.server import DEFAULT_HOME
@@ -57,7 +67,7 @@ def vehicle_plan(robots: Sequence[RobotSpec], speedup: float, flight_s: float,
     origin = {"lat": DEFAULT_HOME.lat, "lon": DEFAULT_HOME.lon, "alt": DEFAULT_HOME.alt}
     plan: list[Vehicle] = []
     for robot in robots:
-        simulator = SIMULATORS.get(robot.robot_type)
+        simulator = simulator_of(platforms[robot.robot_type])
         if simulator is None:
             continue
         port = base_port + len(plan)

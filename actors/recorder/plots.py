@@ -20,12 +20,9 @@ STATUS_COLOURS = {
     "executing": "#e6a23c",
     "found": "#9aa5b1",
 }
-CATEGORY_MARKERS = {
-    "fire_suppression": ("^", "#d35400"),
-    "casualty_rescue": ("P", "#8e44ad"),
-    "leak_containment": ("D", "#16a085"),
-    "equipment_protection": ("s", "#2c3e50"),
-}
+# task categories are the domain's: the k-th category met takes the k-th style
+CATEGORY_STYLES = (("^", "#d35400"), ("P", "#8e44ad"), ("D", "#16a085"), ("s", "#2c3e50"),
+                   ("v", "#2471a3"), ("X", "#7d6608"), ("h", "#a93226"), ("p", "#117864"))
 
 
 def _save(figure: Figure, path: Path) -> Path:
@@ -135,7 +132,9 @@ def draw_trajectories(data: Any, path: Path) -> Path:
             label="resource",
         )
     categories = data.world.get("categories", {})
-    for category, (marker, colour) in CATEGORY_MARKERS.items():
+    names = sorted(set(categories.values()))
+    for index, category in enumerate(names):
+        marker, colour = CATEGORY_STYLES[index % len(CATEGORY_STYLES)]
         chosen = [
             f
             for f in features

@@ -84,7 +84,7 @@ class Execution:
             return
         robot.mode, robot.speed = "idle", 0.0
         await asyncio.sleep(robot.clock.wall_delay(dispatch.start_at - robot.now()))
-        if subtask.skill.endswith("exploration") and subtask.resource:
+        if subtask.kind == "exploration" and subtask.resource:
             await self._explore(dispatch)
             return
         robot.mode, robot.speed = "working", 0.0

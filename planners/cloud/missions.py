@@ -3,7 +3,7 @@
 Mission semantics of the running system (docs/system.md, "Cloud, operator and recorder"):
 
 - every task INSTANCE has its own proposition `<type abbreviation>_<n>` (`af_3`, `tp_12`);
-  abbreviations come from the domain (tp, poi, af, htlf, hvf, h2s, tank), exploration tasks
+  abbreviations are the domain's task types' `proposition`s, exploration tasks
   are `exp_<n>`; `PropositionNamer` hands out the numbers (unique over the run);
 - the RULES are the domain's declared missions over task types (planners.ltl.parametric,
   planners.cloud.declared): what a task waits for comes from them, across batches and
@@ -34,7 +34,7 @@ class TaskFacts:
 
     task_id: str
     proposition: str  # `<abbreviation>_<n>`
-    abbreviation: str  # the type's proposition abbreviation (af, tp, ...)
+    abbreviation: str  # the type's proposition abbreviation (the domain's)
     category: str  # the paper's task category
 
 

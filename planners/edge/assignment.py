@@ -80,6 +80,7 @@ def send_dispatch(edge: EdgeBase, decision: Any) -> None:
         "robots": len(decision.robots), "duration": spec.duration, "success": spec.success,
         "location": spec.location, "after": spec.after,
         "resource": resource_of(edge, spec.id), "layer": layer_of(edge, spec.id),
+        "kind": "exploration" if spec.skill in edge.domain.exploration_skills else "action",
     })
     # a subtask has one round at a time: orders of an earlier round (a robot was lost, the
     # step is planned anew) are over, and their robots' late reports about them (e.g.

@@ -33,13 +33,15 @@ from ltlswarm.protocols.rendezvous import Contact, RendezvousPlan
 from ltlswarm.protocols.roster import Roster
 from ltlswarm.protocols.telemetry import GroupStatus, MemberStatus, RobotState
 
-# dispatch policy: robot types offered only these skills while others cover the rest (see
-# offered_skills): the dogs' own (rescue, fixing, valve operation) and debris clearing, the
-# step before a rescue at the same casualty. Without cleanup, a trapped person whose two
-# clearing robots (tracked UGVs) were busy elsewhere waited for them beside an idle dog.
-RESERVED = {"dog": ("rescue", "fixing", "operation", "cleanup")}
 STARTED = ("running", "completed")  # a predecessor seen in one of these lets its waiters start
 MAX_DETAIL = 2000
+
+
+def reserved_skills(domain: Any) -> dict[str, tuple[str, ...]]:
+    """Dispatch policy (see offered_skills): robot types offered only their reserved skills
+    (the domain's `reserved_skills`) while other robots cover the rest."""
+    return {name: kind.reserved_skills for name, kind in domain.robot_types.items()
+            if kind.reserved_skills}
 
 
 @dataclass(frozen=True)
@@ -51,14 +53,13 @@ class EdgeSettings:
     robot_types: Mapping[str, str]  # robot id -> type, for the whole swarm
     operator_timeouts: Mapping[str, float] = field(default_factory=dict)
     confidence_threshold: float = 0.7  # below: the operator confirms the detection
-    control_radius_m: float = 150.0  # a valve or switch acts on tasks this close
+    control_radius_m: float = 150.0  # a fixed resource acts on tasks this close
     uncertainty_budget: float = 1000.0  # eq. S23's budget in the assignment
     solver_seconds: float = 0.2  # wall seconds per CP-SAT solve
     horizon: int = 16  # eligible subtasks per solve
     dispatch_objective: str = "makespan"  # or weighted_ends (levels 2 and 3 swapped)
     dispatch_aging_s: float | None = None
     resource_reach_m: float = math.inf  # portable resources farther are not at hand
-    reserved_skills: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: RESERVED)
     tick_s: float = 1.0  # between the edge's own ticks (deadlines, idle re-plans)
     stale_after_s: float = 24.0  # a member without a state sample this long is stale
     contact_grace_s: float = 60.0  # past a planned contact before a silent member is lost
@@ -80,7 +81,7 @@ class EdgeBase(Core):
         self.member_ids = tuple(r.robot_id for r in roster.members(group))
         self.robot_types = {r: settings.robot_types[r] for r in self.member_ids
                             if r in settings.robot_types}
-        self.reserved_skills = dict(settings.reserved_skills)
+        self.reserved_skills = reserved_skills(self.domain)
         self.analyzer = ContextAnalyzer(self.domain, threshold=settings.confidence_threshold)
         self.desk = OperatorDesk(settings.operator_timeouts or None, group, edge_id)
         self.dispatcher = rolling.RollingDispatcher(

@@ -94,8 +94,9 @@ def holder_count(edge: EdgeBase, group: str, skill: str) -> int:
 
 
 def load(edge: EdgeBase, group: str, skill: str, exclude: str = "") -> int:
-    """Open tasks of `group` that need `skill` — or, for a reserved skill (a dog's),
-    any skill of the same reserved family: one dog does them all, one at a time."""
+    """Open tasks of `group` that need `skill` — or, for a reserved skill (the
+    domain's reserved_skills of a robot type), any skill of the same reserved family: one
+    robot of that type does them all, one at a time."""
     family = next((set(v) for v in edge.reserved_skills.values() if skill in v), {skill})
     count = 0
     for task_id, (holder, state) in edge.task_groups.items():

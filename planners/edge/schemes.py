@@ -102,9 +102,9 @@ def offered_skills(
     covered: Iterable[str] | None = None,
 ) -> list[str]:
     """The skills a robot is offered for in the dispatcher: a type with `reserved` skills
-    (e.g. dogs: rescue, fixing, valve operation — the skills only they have — and debris
-    clearing, the step before their rescue) is offered only those, so the group's few dogs
-    do not inspect or monitor while a rescue waits — unless nobody else can: with
+    (the domain's `reserved_skills`: say the skills only that type has, and the step just
+    before them) is offered only those, so the group's few robots of that type do not
+    inspect or monitor while their own work waits — unless nobody else can: with
     `covered` (the skills the group's alive robots of unreserved types have), it is also
     offered every skill of its own that no such robot has (the group lost the others).
     `covered=None` means every other skill is covered. Other types are offered all their
@@ -214,4 +214,5 @@ def subtask_message(spec: Mapping[str, Any]) -> Subtask:
         depends_on=tuple(spec.get("after", ())),
         layer=int(spec.get("layer", 0)),
         location=Position(x=float(x), y=float(y)),
+        kind="exploration" if spec.get("kind") == "exploration" else "action",
     )

@@ -2,7 +2,7 @@
 
 It maps their names onto the domain's canonical ones and REPORTS every quirk instead of
 hiding it: skill names that differ from table S2 (`inspect` vs `inspection`), skills
-agents use but the skill list lacks (`global_explore`), robot skill sets that differ from
+agents use but the skill list lacks, robot skill sets that differ from
 table S2, feature names that differ from table S3 or from their own text, misspelt
 resources (`mental_net`) and misspelt words in the plan texts (`rescure`), resources given
 as a step's `target`. Each quirk says what was found and what the import did with it.

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -123,10 +124,12 @@ def build_domain(data: dict[str, Any], source: str = "<data>") -> Domain:
         for skill in listed:
             if skill not in skills:
                 raise DomainError(f"{where}: domain.{key} names unknown skill {skill!r}")
-    for skill in exploration:
-        if skills[skill].primitive != "search":
+    for skill in exploration:  # an exploration skill searches unless it says otherwise
+        declared = _table(data, "skills", where)[skill].get("primitive", "search")
+        if declared != "search":
             raise DomainError(f"{where}: exploration skill {skill!r} needs primitive = "
-                              f"\"search\"")
+                              f"\"search\", got {declared!r}")
+        skills[skill] = replace(skills[skill], primitive="search")
     domain = Domain(
         name=str(head.get("name", Path(source).stem)),
         description=str(head.get("description", "")),

@@ -83,7 +83,7 @@ class FeatureType:
 
 @dataclass(frozen=True)
 class Resource:
-    """A resource: carried to the task (water, foam) or operated in place (valve, switch)."""
+    """A resource: carried to the task (portable) or operated in place (fixed)."""
 
     name: str
     description: str

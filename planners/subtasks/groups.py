@@ -5,7 +5,7 @@ Accepted forms, tried in order:
 - a group name declared in the domain's groups.toml (`alpha`);
 - a path to a TOML or JSON file: either `robots = [{id, type, skills?}, ...]` at top level
   or a `[groups.NAME]` table (the first group, or `path#NAME`);
-- inline robot-type counts: `uav:2,ugv:1,dog:1`.
+- inline robot-type counts: `<type>:2,<type>:1`.
 """
 
 from __future__ import annotations

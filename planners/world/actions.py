@@ -53,7 +53,7 @@ class WorldActions:
         """Apply `skill` (with `resource`, a type name or "") to feature `feature_id`.
 
         The target is the task; `resource_id` picks the resource instance (else the nearest
-        present one is used). Operating a valve or switch may also target the resource
+        present one is used). Operating a fixed resource may also target the resource
         feature itself: it then acts on the tasks within `control_radius_m` that it feeds.
         `positions` (robot id -> (x, y)), when given, must lie within `action_range_m`.
         A failed action is a result with a `cause`; malformed arguments (a non-finite time,
@@ -197,7 +197,8 @@ class WorldActions:
     ) -> EffectResult:
         spec = self.domain.resources[feature.type]
         fid, rtype, team = feature.feature_id, feature.type, tuple(robots)
-        if skill not in spec.used_by and skill != "transportation":
+        carried = skill in self.domain.skills_with_primitive("carry") and spec.portable
+        if skill not in spec.used_by and not carried:
             cause = f"{skill} has no use on {rtype}"
             return EffectResult(False, fid, skill, rtype, now, cause=cause, robots=team)
         if spec.portable:

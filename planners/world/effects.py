@@ -7,7 +7,7 @@ Rules are data (`configs/scenarios/effects_plant.toml`), evaluated here with no 
 - a rule matches a skill and a resource (`resource = ""`: any or none); rules naming the
   resource are tried before resource-free ones;
 - a rule with `forbidden` refuses the action (unless every effect in `unless` already
-  holds), e.g. water on a live electrical fire;
+  holds), e.g. a liquid on a live electrical fire;
 - a rule with `needs` works only once those effects hold (rescue a trapped person only
   after the debris is cleared).
 """

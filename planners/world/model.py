@@ -126,7 +126,7 @@ class World(WorldActions):
         self, robot_id: str, position: Sequence[float], platform: str, now: float
     ) -> list[Detection]:
         """Detections of present features within the range of `platform` (robot type or
-        platform kind, e.g. "uav" or "multirotor"), nearest first."""
+        platform kind, e.g. "multirotor"), nearest first."""
         now = check_time(now)
         x, y = check_position(position)
         robot_type = self._robot_type(platform)

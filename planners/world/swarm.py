@@ -1,7 +1,7 @@
 """Swarm configs (TOML): robots, their groups and bodies, and what each group can staff.
 
 `configs/scenarios/swarm_paper.toml` is the paper's swarm. Groups give robot counts per
-type (`robots = { uav = 2, dog = 1 }`) and a base; robot ids are `<group>_<type><n>`;
+type (`robots = { <type> = 2, <type> = 1 }`) and a base; robot ids are `<group>_<type><n>`;
 `[bodies]` picks a body per type and `[[robot]]` overrides one robot.
 """
 

@@ -12,7 +12,7 @@ import pytest
 
 from ltlswarm.actors.deploy.builder import SCENARIOS, MissionSetup
 from ltlswarm.actors.deploy.parts import edge_actor
-from ltlswarm.planners.edge.base import RESERVED
+from ltlswarm.planners.edge.base import reserved_skills
 from ltlswarm.planners.edge.policy import (
     HANDOFF_MARGIN_S,
     HOLDER_TASK_S,
@@ -65,18 +65,18 @@ def test_dogs_keep_their_scarce_skills_while_others_can_inspect() -> None:
     debris clearing (the step before its rescue, at the same casualty)."""
     dog = sorted(domain().robot_types["dog"].skills)
     others = set().union(*(domain().robot_types[t].skills for t in ("uheli", "uav", "ugv", "tugv")))
-    offered = offered_skills("dog", dog, RESERVED, others)
+    offered = offered_skills("dog", dog, reserved_skills(domain()), others)
     assert offered == ["cleanup", "fixing", "operation", "rescue"]
 
 
 def test_a_dog_takes_a_skill_nobody_else_left_has() -> None:
     """If no alive unreserved member has a dog skill (they died), the dog is offered it."""
     dog = sorted(domain().robot_types["dog"].skills)
-    offered = offered_skills("dog", dog, RESERVED, covered=set())
+    offered = offered_skills("dog", dog, reserved_skills(domain()), covered=set())
     assert offered == dog
     some = {"inspection"}
-    assert "inspection" not in offered_skills("dog", dog, RESERVED, some)
-    assert set(offered_skills("dog", dog, RESERVED, some)) == set(dog) - some
+    assert "inspection" not in offered_skills("dog", dog, reserved_skills(domain()), some)
+    assert set(offered_skills("dog", dog, reserved_skills(domain()), some)) == set(dog) - some
 
 
 def test_losing_one_multirotor_keeps_the_dogs_reserved(setup: MissionSetup) -> None:
@@ -85,7 +85,7 @@ def test_losing_one_multirotor_keeps_the_dogs_reserved(setup: MissionSetup) -> N
     g1 = edge(setup, "g1")
     g1.lose("g1_uav1")
     dog = sorted(domain().robot_types["dog"].skills)
-    offered = offered_skills("dog", dog, RESERVED, g1.core.covered_skills())
+    offered = offered_skills("dog", dog, reserved_skills(domain()), g1.core.covered_skills())
     assert offered == ["cleanup", "fixing", "operation", "rescue"]
     dogs = tuple(r for r, kind in g1.core.robot_types.items() if kind == "dog")
     assert edge(setup, "g1", dogs).core.covered_skills() == set()  # only dogs: all theirs
@@ -98,7 +98,7 @@ def test_a_lone_inspector_does_not_cover_a_two_robot_inspection(setup) -> None: 
     assert "inspection" not in covered and "monitoring" not in covered
     assert "liquid_spray" in covered  # one robot sprays
     dog = sorted(domain().robot_types["dog"].skills)
-    assert "inspection" in offered_skills("dog", dog, RESERVED, covered)
+    assert "inspection" in offered_skills("dog", dog, reserved_skills(domain()), covered)
     assert edge(setup, "g1", ("g1_uheli1", "g1_dog1")).core.covered_skills() == {
         "global_exploration"}
 

@@ -148,8 +148,8 @@ async def test_exploration_finds_a_present_resource(tmp_path) -> None:
     """Searching for water around the flame finds f002 and names it."""
     async with robot_rig(tmp_path) as rig:
         search = Subtask(subtask_id="f001.s.explore_water", task_id="f001",
-                         skill="local_exploration", resource="water", duration=60.0,
-                         location=Position(x=120, y=100))
+                         skill="local_exploration", kind="exploration", resource="water",
+                         duration=60.0, location=Position(x=120, y=100))
         rig.robot.accept(rig.dispatch(search, "d4"))
         final = await rig.final("d4")
         assert final.state == "succeeded" and final.detail == "f002"
@@ -159,8 +159,8 @@ async def test_exploration_for_an_absent_resource_times_out(tmp_path) -> None:
     """No valve in the plant: the search ends with exploration_timeout."""
     async with robot_rig(tmp_path) as rig:
         search = Subtask(subtask_id="f001.s.explore_valve", task_id="f001",
-                         skill="local_exploration", resource="valve", duration=60.0,
-                         location=Position(x=120, y=100))
+                         skill="local_exploration", kind="exploration", resource="valve",
+                         duration=60.0, location=Position(x=120, y=100))
         rig.robot.accept(rig.dispatch(search, "d5"))
         final = await rig.final("d5", within=20.0)
         assert final.state == "failed" and final.detail.startswith("exploration_timeout")
