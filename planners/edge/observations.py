@@ -105,7 +105,8 @@ def on_resource(edge: EdgeBase, finding: Finding) -> Flow:
                 edge.start(generate(edge, task, "new_resource_type"), "regenerate")
         return
     waiting = [sid for sid, spec in edge.dispatcher.subtasks.items()
-               if edge.dispatcher.state[sid] == "pending" and spec.skill in edge.domain.exploration_skills
+               if edge.dispatcher.state[sid] == "pending"
+               and spec.skill in edge.domain.exploration_skills
                and resource_of(edge, sid) == finding.feature_type]
     if waiting:
         event = rolling.ResourceMoved(max(0.0, edge.now), tuple(waiting), finding.position)

@@ -4,8 +4,8 @@ The reader knows only the domain's vocabulary: each skill's `phrases` and each r
 name and aliases. It splits the plan into sentences and clauses and recognises:
 
 - actions: a skill phrase ("inspect", "spray water"), or a resource alone, whose skill is
-  then the one that uses it ("administer <resource>" -> the skill its `used_by` names); a resource attaches to the
-  nearest action in its clause whose skill uses it;
+  then the one that uses it ("administer <resource>" -> the skill in its `used_by`); a
+  resource attaches to the nearest action in its clause whose skill uses it;
 - alternatives: "two approaches: A or B", "either A or B", "one is A, the other is B";
   a sentence opening with "Alternatively", "If unavailable", "Another way", "Otherwise"
   is an alternative to the previous action sentence;

@@ -40,7 +40,8 @@ def test_plan_sizes_batteries_and_speed_limits_for_the_mission(setup) -> None:  
     driver, is the robot's cruise speed (not the table S2 default of 2 m/s)."""
     speeds = {r.robot_id: r.speed for r in setup.roster.robots}
     flight_s = setup.duration_s + start_lead_s("robots-g1", "simulated") * setup.clock.speedup
-    plan = vehicle_plan(setup.roster.robots, setup.platforms(), setup.clock.speedup, flight_s, 20000)
+    plan = vehicle_plan(setup.roster.robots, setup.platforms(), setup.clock.speedup, flight_s,
+                        20000)
     assert [v.port for v in plan] == list(range(20000, 20000 + len(plan)))
     for vehicle in plan:
         speed = speeds[vehicle.robot_id]
