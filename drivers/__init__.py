@@ -10,7 +10,8 @@
   (`await server.start()`).
 - `ltlswarm.drivers.fleet.start_fleet(robots, origin=, speedup=)`: one simulator per robot in
   process, with `make_driver` configs.
-- `ltlswarm.drivers.primitives`: table-S2 skills as per-platform action sequences with durations.
+- `ltlswarm.drivers.primitives`: the domain's skills as per-platform action sequences with
+  durations.
 - `ltlswarm.drivers.llm`: the I/O of subtask generation: HTTP clients for Ollama and
   OpenAI-compatible LLM servers, the sentence-transformers retriever, asyncio-wired scheme
   generators, a scripted fake LLM server (docs/subtasks.md).

@@ -2,10 +2,10 @@
 
 `make_driver(config)` — the one entry point robot actors use:
 
-    {"id": "uav1", "driver": "mavlink", "connection": "tcp:127.0.0.1:5770",
+    {"id": "copter1", "driver": "mavlink", "connection": "tcp:127.0.0.1:5770",
      "vehicle_type": "copter", "origin": "-35.363261,149.165230,584", "time_scale": 10}
-    {"id": "dog1", "driver": "quadruped", "host": "127.0.0.1", "port": 9100, "max_speed": 2.0}
-    {"id": "ugv9", "driver": "kinematic", "start": [0, 0, 0], "max_speed": 2.0}
+    {"id": "legged1", "driver": "quadruped", "host": "127.0.0.1", "port": 9100, "max_speed": 2.0}
+    {"id": "rover9", "driver": "kinematic", "start": [0, 0, 0], "max_speed": 2.0}
 
 Unknown keys are an error naming them. `spawn_sitl` / `spawn_quadruped_sim` start
 `ltlswarm sitl` / `ltlswarm quadruped-sim` as child processes (for in-process use,

@@ -1,7 +1,7 @@
 """A simulated fleet in one process: one simulator per robot, and the driver configs.
 
 `start_fleet(robots, origin=..., speedup=...)` starts, for each robot `{"id", "type",
-"x", "y"}` (type = a domain robot type: uheli, uav, ugv, tugv, dog), the simulator its
+"x", "y"}` (type = a robot type of the domain, `domain_path=`), the simulator its
 platform talks to — a `SitlServer` copter for helicopters and multirotors, a rover for
 wheeled and tracked vehicles, a `QuadrupedServer` for quadrupeds — on an OS-chosen
 loopback port, with its home at the robot's start position, and returns a
@@ -65,7 +65,7 @@ async def start_fleet(robots: list[dict[str, Any]], *, origin: GeoPoint = DEFAUL
                 fleet.configs[robot_id] = {
                     "id": robot_id, "driver": "kinematic", "start": [x, y, 0.0],
                     "max_speed": speed, "time_scale": speedup,
-                    "aerial": simulator == "copter", "legged": simulator == "quadruped"}
+                    "aerial": robot_type.aerial, "legged": robot_type.legged}
             elif simulator == "quadruped":
                 bridge = QuadrupedServer(port=0, speedup=speedup, x=x, y=y)
                 await bridge.start()

@@ -5,8 +5,8 @@ stepping every `period` wall seconds by the time that passed (`time_scale` simul
 seconds per wall second); battery drains with time. This is the one kinematic body of
 ltlswarm: the robot actor drives it like any vehicle (headings are compass degrees, as
 every driver reports them). It understands the same actions as the
-other drivers (wait, actuate, route; takeoff/land when aerial; operate/rescue/fix and
-postures when legged), so skill primitives run on it unchanged. `inject_failure()`
+other drivers (wait, actuate, route; takeoff/land when aerial; the bridge's postures and
+operate when legged), so skill primitives run on it unchanged. `inject_failure()`
 simulates a vehicle failure for tests of the robot actor.
 """
 
@@ -19,9 +19,9 @@ from dataclasses import replace
 from typing import Any
 
 from ltlswarm.drivers.base import Driver, Health, Outcome, OutcomeStatus, Site
+from ltlswarm.drivers.quadruped.codec import POSTURES, Command
 
-LEGGED_ACTIONS = frozenset({"stand_up", "stand_down", "balance_stand", "operate", "rescue",
-                            "fix"})
+LEGGED_ACTIONS = POSTURES | {Command.OPERATE}
 
 
 class KinematicDriver(Driver):
@@ -149,8 +149,9 @@ class KinematicDriver(Driver):
             altitude = float(args.get("altitude", 10.0)) if action == "takeoff" else 0.0
             here = self.state
             return self._route([Site(here.x, here.y, altitude)])
-        if action == "operate" and args.get("target") not in ("valve", "switch"):
-            raise ValueError(f"operate target must be valve or switch, got {args.get('target')!r}")
+        target = args.get("target")
+        if action == Command.OPERATE and not (isinstance(target, str) and target):
+            raise ValueError(f"{action} needs a target name, got {target!r}")
         return self._timed(action, seconds)
 
     async def _route(self, waypoints: list[Site]) -> Outcome:

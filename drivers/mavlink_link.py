@@ -5,8 +5,8 @@ pymavlink is blocking. `MavlinkLink` opens the connection (`tcp:HOST:PORT`,
 `mavutil.mavlink_connection` takes) in a worker thread, then runs a reader thread that
 hands every decoded message to the loop with `loop.call_soon_threadsafe`. Sends happen
 on the loop thread: the sockets pymavlink opens are non-blocking, and a lock keeps the
-reader's protocol switch and our writes apart. A closed TCP stream is reported through
-`on_closed` at once (pymavlink's own handlers would print and spin).
+reader's change of MAVLink version and our writes apart. A closed TCP stream is reported
+through `on_closed` at once (pymavlink's own handlers would print and spin).
 """
 
 from __future__ import annotations

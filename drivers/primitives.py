@@ -1,20 +1,30 @@
-"""Skill primitives: each table-S2 skill, per platform, as driver actions with durations.
+"""Skill primitives: each skill of the domain, per platform, as driver actions with durations.
 
 `plan_skill(skill, robot_type, site, start=..., **args)` returns a `SkillPlan`: the
 steps a robot of that type takes to carry the skill out at `site`, each with an
 estimated duration (simulated seconds), or raises `SkillRefused` with the reason (an
-unknown skill, or one the robot type lacks in table S2). `execute_plan(driver, plan)`
-runs the steps on any `Driver`; `perform_skill` does both.
+unknown skill, or one the robot type lacks). `execute_plan(driver, plan)` runs the
+steps on any `Driver`; `perform_skill` does both.
 
-Skill names, robot types and their skill sets come from the domain (`configs/domain/`
-through `ltlswarm.planners.subtasks.domain.load_domain`, the paper's table S2); aliases such as
-`inspect` or `fix` resolve to the canonical names. Work durations default to the
-domain's per-skill estimate and can be given as `seconds=`.
+Skill names, robot types and their skill sets come from the domain (`domain=`, or the
+one `ltlswarm.planners.subtasks.domain.load_domain` reads from `domain_path=`, default
+the shipped `configs/domain/`); aliases resolve to the canonical names. Work durations
+default to the domain's per-skill estimate and can be given as `seconds=`.
+
+A skill's `primitive` (domain data) says how it is carried out:
+- work: go to the site, actuate the skill's `payload` for the work seconds;
+- operate: go to the site, operate the fixed resource `target=` — a resource of the
+  domain that the skill uses and that is not portable (default: the first such);
+- search: a lawnmower route over the square of half-width `radius=` around the site,
+  lines `spacing=` apart (defaults: the skill's search_radius_m, search_spacing_m);
+- carry: go to `pickup=`, actuate the payload, go to `dropoff=`, actuate it again, each
+  for half the work seconds.
 
 Platform classes: aerial (helicopter, multirotor) work from `altitude` (default 10 m)
-above the site; ground (wheeled, tracked) and legged (quadruped) work at the site. A
-payload is an `actuate` action (a relay on a MAVLink vehicle, a `tool` command on the
-bridge); the quadruped's own skills are bridge commands (operate, rescue, fix).
+above the site, holding there; ground (wheeled, tracked) and legged (quadruped) work at
+the site. A payload is an `actuate` action (a relay on a MAVLink vehicle, the bridge's
+`tool` command on a quadruped); a legged robot operates a resource with its own
+`operate` action, any other platform by actuating the skill's payload.
 """
 
 from __future__ import annotations
@@ -22,21 +32,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ltlswarm.drivers.base import Driver, Outcome, OutcomeStatus, Site
+from ltlswarm.drivers.quadruped.codec import Command
 
-AERIAL = frozenset({"helicopter", "multirotor"})
-LEGGED = frozenset({"quadruped"})
+if TYPE_CHECKING:
+    from ltlswarm.planners.subtasks.domain_model import Domain
+
 CLIMB_SPEED = 1.5
 DEFAULT_ALTITUDE = 10.0
-PAYLOADS = {  # skill -> payload actuated while working
-    "inspection": "camera", "monitoring": "camera", "detection": "gas_sensor",
-    "throwing": "thrower", "liquid_spray": "liquid_sprayer", "gas_spray": "gas_sprayer",
-    "solid_spray": "solid_sprayer", "ignition": "igniter", "building": "builder",
-    "laying": "layer", "cleanup": "cleaner",
-}
-LEGGED_COMMANDS = {"operation": "operate", "rescue": "rescue", "fixing": "fix"}
+OPERATE = str(Command.OPERATE)  # the operate primitive, named after the legged action
 
 
 class SkillRefused(ValueError):
@@ -80,7 +86,7 @@ class SkillPlan:
 
 
 @lru_cache(maxsize=4)
-def _domain(path: str | None) -> Any:
+def _domain(path: str | None) -> Domain:
     from ltlswarm.planners.subtasks.domain import load_domain
 
     return load_domain(path)
@@ -101,10 +107,10 @@ def _work_seconds(args: dict[str, Any], default: float) -> float:
 def _lawnmower(center: Site, half_width: float, spacing: float, altitude: float) -> list[Site]:
     """Back-and-forth sweep of the square of `half_width` around `center`."""
     if not half_width > 0 or not spacing > 0:
-        raise SkillRefused("exploration needs a positive radius and spacing")
+        raise SkillRefused("a search needs a positive radius and spacing")
     rows = max(1, math.ceil(2 * half_width / spacing))
     if rows > 200:
-        raise SkillRefused(f"exploration area too large for spacing {spacing} m ({rows} rows)")
+        raise SkillRefused(f"search area too large for spacing {spacing} m ({rows} rows)")
     points = []
     for row in range(rows + 1):
         y = center.y - half_width + row * (2 * half_width / rows)
@@ -114,10 +120,25 @@ def _lawnmower(center: Site, half_width: float, spacing: float, altitude: float)
     return points
 
 
+def _operate_target(domain: Domain, skill: str, args: dict[str, Any]) -> str:
+    """The fixed resource `skill` operates: `target=` (a name or alias), default the first."""
+    allowed = [name for name, resource in domain.resources.items()
+               if skill in resource.used_by and not resource.portable]
+    if not allowed:
+        raise SkillRefused(f"{skill} operates a fixed resource, but the domain has none it uses")
+    target = args.get("target", allowed[0])
+    canonical = domain.canonical_resource(target) if isinstance(target, str) else None
+    if canonical is None or canonical not in allowed:
+        raise SkillRefused(f"{skill} target must be one of {', '.join(allowed)}, got {target!r}")
+    return canonical
+
+
 def plan_skill(skill: str, robot_type: str, site: Site, *, start: Site | None = None,
-               domain_path: str | None = None, **args: Any) -> SkillPlan:
+               domain: Domain | None = None, domain_path: str | None = None,
+               **args: Any) -> SkillPlan:
     """The steps for `skill` by a `robot_type` robot at `site` (see module docstring)."""
-    domain = _domain(domain_path)
+    if domain is None:
+        domain = _domain(domain_path)
     canonical = domain.canonical_skill(skill)
     if canonical is None:
         raise SkillRefused(f"unknown skill {skill!r}; known: {', '.join(sorted(domain.skills))}")
@@ -128,52 +149,46 @@ def plan_skill(skill: str, robot_type: str, site: Site, *, start: Site | None = 
     if canonical not in kind.skills:
         raise SkillRefused(f"{robot_type} ({kind.name}) lacks skill {canonical}; it has: "
                            f"{', '.join(sorted(kind.skills))}")
+    spec = domain.skills[canonical]
     speed = kind.max_speed_mps
     here = start or Site(0.0, 0.0, 0.0)
-    aerial = kind.platform in AERIAL
     altitude = float(args.get("altitude", site.z if site.z > 0 else DEFAULT_ALTITUDE))
-    work_site = Site(site.x, site.y, altitude if aerial else 0.0, site.name)
+    work_site = Site(site.x, site.y, altitude if kind.aerial else 0.0, site.name)
     steps: list[Step] = []
-    if aerial and here.z < 0.5:
+    if kind.aerial and here.z < 0.5:
         steps.append(Step("perform", "takeoff", {"altitude": altitude},
                           duration_s=altitude / CLIMB_SPEED))
         here = Site(here.x, here.y, altitude)
-    work = _work_seconds(args, domain.skills[canonical].duration_s)
+    work = _work_seconds(args, spec.duration_s)
+    actuation = {"payload": spec.payload, "seconds": work}
 
-    if canonical in ("global_exploration", "local_exploration"):
-        radius = float(args.get("radius", 100.0 if canonical == "global_exploration" else 15.0))
-        spacing = float(args.get("spacing", 20.0 if canonical == "global_exploration" else 5.0))
+    if spec.primitive == "search":
+        radius = float(args.get("radius", spec.search_radius_m))
+        spacing = float(args.get("spacing", spec.search_spacing_m))
         route = _lawnmower(work_site, radius, spacing, work_site.z)
         length, last = 0.0, here
         for point in route:
             length += _travel(last, point, speed)
             last = point
         steps.append(Step("perform", "route", {"waypoints": route}, duration_s=length))
-    elif canonical == "transportation":
+    elif spec.primitive == "carry":
         pickup = Site.from_value(args.get("pickup", site))
         dropoff = Site.from_value(args.get("dropoff", site))
-        payload = {"payload": "loader", "seconds": work / 2}
+        half = {**actuation, "seconds": work / 2}
         steps += [Step("goto", site=pickup, duration_s=_travel(here, pickup, speed)),
-                  Step("perform", "actuate", payload, duration_s=work / 2),
+                  Step("perform", "actuate", half, duration_s=work / 2),
                   Step("goto", site=dropoff, duration_s=_travel(pickup, dropoff, speed)),
-                  Step("perform", "actuate", payload, duration_s=work / 2)]
+                  Step("perform", "actuate", half, duration_s=work / 2)]
     else:
+        target = _operate_target(domain, canonical, args) if spec.primitive == OPERATE else None
         steps.append(Step("goto", site=work_site, duration_s=_travel(here, work_site, speed)))
-        if aerial:
+        if kind.aerial:
             steps.append(Step("hold", "hold"))
-        if kind.platform in LEGGED and canonical in LEGGED_COMMANDS:
-            command_args: dict[str, Any] = {"seconds": work}
-            if canonical == "operation":
-                target = args.get("target", "valve")
-                if target not in ("valve", "switch"):
-                    raise SkillRefused(f"operation target must be valve or switch, got {target!r}")
-                command_args["target"] = target
-            steps.append(Step("perform", LEGGED_COMMANDS[canonical], command_args,
+        if target is not None and kind.legged:
+            steps.append(Step("perform", OPERATE, {"target": target, "seconds": work},
                               duration_s=work))
         else:
-            payload_name = PAYLOADS.get(canonical, canonical)
-            steps.append(Step("perform", "actuate", {"payload": payload_name, "seconds": work},
-                              duration_s=work))
+            steps.append(Step("perform", "actuate", actuation, duration_s=work))
     return SkillPlan(canonical, robot_type, kind.platform, tuple(steps))
 
 

@@ -141,6 +141,7 @@ class ApplyRequest(Message):
     time: Seconds  # simulated time
     resource: str | None = None  # resource type used, if any
     resource_id: str | None = None  # the resource instance it came from, if known
+    rejoin: bool = False  # asking again about a pending joint action (no new attempt)
 
 
 @message("apply_reply")
@@ -150,7 +151,7 @@ class ApplyReply(Message):
     request_id: Id  # the request answered
     ok: bool  # the skill had its effect
     time: Seconds  # simulated time
-    completed: bool = False  # the feature's task is now fully done
+    completed: bool = False  # the world's state shows the feature's task done
     pending: bool = False  # waiting for partner robots (table S3 counts)
     cause: str = ""  # why not, when not ok
     effects: tuple[str, ...] = ()  # effects that happened

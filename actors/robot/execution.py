@@ -9,8 +9,11 @@
   fails with `exploration_timeout: ...` when the pattern is exhausted or the budget spent;
 - any other subtask works for its duration, then sends an `ApplyRequest` (feature = the
   subtask's task id, the world feature id) and reports `succeeded` when the world applied
-  it, waits for partner robots (table S3 counts, `joined`), or the skill changes nothing
-  on this task type (inspection, monitoring); else `failed` with the world's cause;
+  it (detail `completed` when the world's state shows the task done) or the skill changes
+  nothing on this task type (inspection, monitoring); when the world waits for partner
+  robots (the domain's robot counts) it asks again every REJOIN_PERIOD_S until the team
+  acted (`succeeded`) or the world's join window passed (`failed`, "no partners: ...");
+  else `failed` with the world's cause;
 - a travel the vehicle refused or did not finish fails the subtask (`travel failed: ...`);
   the robot never claims to be where it is not.
 """
@@ -31,6 +34,8 @@ from ltlswarm.protocols.roster import RobotSpec
 from ltlswarm.protocols.telemetry import Observation, RobotMode
 
 HARMLESS_CAUSES = ("has no effect on",)  # a preparatory skill: the step is still done
+REJOIN_PERIOD_S = 2.0  # simulated seconds between questions about a pending joint action
+MAX_JOIN_WAIT_S = 600.0  # a bound of our own; the world's join window ends it first
 
 
 class TravelFailed(Exception):
@@ -110,28 +115,45 @@ class Execution:
         return reply.observations
 
     async def _apply(self, dispatch: Dispatch) -> tuple[str, str]:
-        robot, subtask = self.robot, dispatch.subtask
-        self._request_seq += 1
-        try:
-            reply = await robot.request(
-                robot.world_key,
-                ApplyRequest(request_id=f"{robot.actor_id}.{self._request_seq}",
-                             robot_id=robot.actor_id, skill=subtask.skill,
-                             feature_id=subtask.task_id, position=robot.position,
-                             time=max(0.0, robot.now()), resource=subtask.resource),
-                timeout=robot.request_timeout_s, expect=ApplyReply)
-        except RequestError as error:
-            return "failed", f"world unreachable: {error}"
+        robot = self.robot
+        reply = await self._ask_world(dispatch, rejoin=False)
+        waited = 0.0
+        while isinstance(reply, ApplyReply) and reply.pending and waited < MAX_JOIN_WAIT_S:
+            if waited == 0.0:
+                robot.progress(dispatch, "running", 0.5, f"waiting for partners: {reply.cause}")
+            await asyncio.sleep(robot.clock.wall_delay(REJOIN_PERIOD_S))
+            waited += REJOIN_PERIOD_S
+            reply = await self._ask_world(dispatch, rejoin=True)
+        if isinstance(reply, str):
+            return "failed", f"world unreachable: {reply}"
+        if reply.completed:  # the world's state: the task is done
+            return "succeeded", "completed"
         if reply.ok:
-            return "succeeded", "completed" if reply.completed else ",".join(reply.effects)
+            return "succeeded", ",".join(reply.effects) or "applied"
         if reply.pending:
-            return "succeeded", f"joined: {reply.cause}"
+            return "failed", f"no partners: {reply.cause}"
         if any(marker in reply.cause for marker in HARMLESS_CAUSES):
             return "succeeded", f"no effect: {reply.cause}"
         if " m from " in reply.cause:  # where were we, by whose account?
             robot.log.warning("robot.apply_out_of_range", detail=reply.cause,
                               position=(round(robot.position.x), round(robot.position.y)))
         return "failed", reply.cause or "the world refused the action"
+
+    async def _ask_world(self, dispatch: Dispatch, *, rejoin: bool) -> ApplyReply | str:
+        """The world's answer to the dispatch's action (or why it could not be asked)."""
+        robot, subtask = self.robot, dispatch.subtask
+        self._request_seq += 1
+        try:
+            return await robot.request(
+                robot.world_key,
+                ApplyRequest(request_id=f"{robot.actor_id}.{self._request_seq}",
+                             robot_id=robot.actor_id, skill=subtask.skill,
+                             feature_id=subtask.task_id, position=robot.position,
+                             time=max(0.0, robot.now()), resource=subtask.resource,
+                             rejoin=rejoin),
+                timeout=robot.request_timeout_s, expect=ApplyReply)
+        except RequestError as error:
+            return str(error)
 
     async def _explore(self, dispatch: Dispatch) -> None:
         robot, subtask = self.robot, dispatch.subtask

@@ -92,12 +92,13 @@ class WorldActor(Actor):
             now,
             resource_id=request.resource_id,
             positions={request.robot_id: position},
+            rejoin=request.rejoin,
         )
         return ApplyReply(
             request_id=request.request_id,
             ok=result.ok,
             time=now,
-            completed=request.feature_id in result.completed,
+            completed=self.world.is_completed(request.feature_id),
             pending=result.pending,
             cause=result.cause,
             effects=tuple(result.effects),

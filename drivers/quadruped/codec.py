@@ -7,15 +7,18 @@ state, sent with every reply). Frames above `MAX_FRAME` bytes cannot be resynchr
 after, so the server answers with an error and closes that connection; anything else
 malformed is refused with a reason and the connection stays usable.
 
-Commands (`COMMANDS`) and their argument limits:
+Commands (`Command`, parsed by `COMMANDS`) and their argument limits:
 - stand_up, stand_down, balance_stand, stop, get_state — no arguments;
 - move(vx, vy, vyaw) — body-frame m/s, m/s, rad/s, each within the robot's limits;
-- operate(target: "valve"|"switch", seconds), rescue(seconds), fix(seconds),
-  tool(name, seconds) — timed skill primitives (simulated seconds, 0 < s ≤ 3600).
+- operate(target, seconds) — operate the fixed resource `target` in place; tool(name,
+  seconds) — run the onboard tool `name`: timed skill primitives (simulated seconds,
+  0 ≤ s ≤ 3600). Target and name are any strings of 1..64 characters (which of them a
+  skill may use is the domain's business: `ltlswarm.drivers.primitives`).
 """
 
 from __future__ import annotations
 
+import enum
 import math
 import struct
 from dataclasses import dataclass, field
@@ -25,8 +28,8 @@ import msgpack
 
 MAX_FRAME = 64 * 1024
 HEADER = struct.Struct(">I")
-OPERATE_TARGETS = frozenset({"valve", "switch"})
 MAX_SKILL_SECONDS = 3600.0
+MAX_NAME = 64
 
 
 class ProtocolError(ValueError):
@@ -49,12 +52,28 @@ class Limits:
 DEFAULT_LIMITS = Limits()
 
 
+class Command(enum.StrEnum):
+    """The bridge's commands; each value is the command's name on the wire."""
+
+    STAND_UP = enum.auto()
+    STAND_DOWN = enum.auto()
+    BALANCE_STAND = enum.auto()
+    STOP = enum.auto()
+    GET_STATE = enum.auto()
+    MOVE = enum.auto()
+    OPERATE = enum.auto()
+    TOOL = enum.auto()
+
+
+POSTURES = frozenset({Command.STAND_UP, Command.STAND_DOWN, Command.BALANCE_STAND})
+
+
 @dataclass(frozen=True)
 class Request:
     """A validated request."""
 
     id: int
-    cmd: str
+    cmd: Command
     args: dict[str, Any] = field(default_factory=dict)
 
 
@@ -124,34 +143,32 @@ def _timed(args: dict[str, Any], limits: Limits) -> dict[str, Any]:
     return {"seconds": _number(args, "seconds", 0.0, MAX_SKILL_SECONDS, 5.0)}
 
 
+def _name(args: dict[str, Any], key: str) -> str:
+    value = args.get(key)
+    if not isinstance(value, str) or not 0 < len(value) <= MAX_NAME:
+        raise ProtocolError(f"argument {key!r} needs a name (string of 1..{MAX_NAME} characters)")
+    return value
+
+
 def _operate(args: dict[str, Any], limits: Limits) -> dict[str, Any]:
-    target = args.get("target")
-    if target not in OPERATE_TARGETS:
-        raise ProtocolError(f"operate target must be one of {sorted(OPERATE_TARGETS)}, "
-                            f"got {target!r}")
-    return {"target": target, **_timed(args, limits)}
+    return {"target": _name(args, "target"), **_timed(args, limits)}
 
 
 def _tool(args: dict[str, Any], limits: Limits) -> dict[str, Any]:
-    name = args.get("name")
-    if not isinstance(name, str) or not 0 < len(name) <= 64:
-        raise ProtocolError("tool needs a name (string of 1..64 characters)")
-    return {"name": name, **_timed(args, limits)}
+    return {"name": _name(args, "name"), **_timed(args, limits)}
 
 
 COMMANDS = {
-    "stand_up": _no_args, "stand_down": _no_args, "balance_stand": _no_args,
-    "stop": _no_args, "get_state": _no_args, "move": _move, "operate": _operate,
-    "rescue": _timed, "fix": _timed, "tool": _tool,
+    Command.STAND_UP: _no_args, Command.STAND_DOWN: _no_args, Command.BALANCE_STAND: _no_args,
+    Command.STOP: _no_args, Command.GET_STATE: _no_args, Command.MOVE: _move,
+    Command.OPERATE: _operate, Command.TOOL: _tool,
 }
 
 
-ARGUMENTS: dict[str, frozenset[str]] = {
-    "move": frozenset({"vx", "vy", "vyaw"}),
-    "operate": frozenset({"target", "seconds"}),
-    "rescue": frozenset({"seconds"}),
-    "fix": frozenset({"seconds"}),
-    "tool": frozenset({"name", "seconds"}),
+ARGUMENTS: dict[Command, frozenset[str]] = {
+    Command.MOVE: frozenset({"vx", "vy", "vyaw"}),
+    Command.OPERATE: frozenset({"target", "seconds"}),
+    Command.TOOL: frozenset({"name", "seconds"}),
 }
 
 
@@ -167,13 +184,14 @@ def parse_request(obj: Any, limits: Limits = DEFAULT_LIMITS) -> Request:
         raise ProtocolError("request needs a 'cmd' string")
     if cmd not in COMMANDS:
         raise ProtocolError(f"unknown command {cmd!r}; known: {', '.join(sorted(COMMANDS))}")
+    command = Command(cmd)
     args = obj.get("args", {})
     if not isinstance(args, dict):
         raise ProtocolError("'args' must be a map")
-    unknown = set(args) - ARGUMENTS.get(cmd, frozenset())
+    unknown = set(args) - ARGUMENTS.get(command, frozenset())
     if unknown:
-        raise ProtocolError(f"unknown arguments {sorted(map(str, unknown))} for {cmd}")
-    return Request(request_id, cmd, COMMANDS[cmd](args, limits))
+        raise ProtocolError(f"unknown arguments {sorted(map(str, unknown))} for {command}")
+    return Request(request_id, command, COMMANDS[command](args, limits))
 
 
 def request_id_of(obj: Any) -> int:

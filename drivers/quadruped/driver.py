@@ -8,6 +8,9 @@ requests in a row, or a closed stream, raise the link-lost signal.
 reply and sends a fresh move(vx, 0, vyaw) toward the site — turn toward it, slow down
 near it — so the robot's 0.5 s move watchdog never fires while it is being driven, and
 stops it at once when the driver goes quiet.
+
+`perform` takes the postures, operate(target, seconds), actuate(payload, seconds) (the
+bridge's tool command), wait and route.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from ltlswarm.drivers.base import (
 )
 from ltlswarm.drivers.quadruped.codec import (
     DEFAULT_LIMITS,
+    POSTURES,
+    Command,
     FrameDecoder,
     Limits,
     decode_body,
@@ -38,9 +43,6 @@ from ltlswarm.drivers.quadruped.codec import (
 )
 
 log = structlog.get_logger(__name__)
-
-SKILL_COMMANDS = {"operate", "rescue", "fix"}
-POSTURES = {"stand_up", "stand_down", "balance_stand"}
 
 
 class BridgeRefused(Exception):
@@ -73,7 +75,7 @@ class QuadrupedDriver(Driver):
 
     @property
     def actions(self) -> frozenset[str]:
-        return frozenset(POSTURES | SKILL_COMMANDS | {"actuate", "wait", "route"})
+        return POSTURES | {Command.OPERATE, "actuate", "wait", "route"}
 
     # -- link ----------------------------------------------------------------------
     async def connect(self) -> Outcome:

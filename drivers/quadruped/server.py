@@ -19,6 +19,7 @@ import structlog
 
 from ltlswarm.drivers.quadruped.codec import (
     DEFAULT_LIMITS,
+    Command,
     FrameDecoder,
     FrameTooLarge,
     Limits,
@@ -133,15 +134,13 @@ class QuadrupedServer:
 
     def _execute(self, request: Request) -> None:
         robot, args = self.robot, request.args
-        if request.cmd == "move":
+        if request.cmd is Command.MOVE:
             robot.command_move(args["vx"], args["vy"], args["vyaw"], time.monotonic())
-        elif request.cmd == "operate":
-            robot.start_skill("operate", args["seconds"], args["target"])
-        elif request.cmd in ("rescue", "fix"):
-            robot.start_skill(request.cmd, args["seconds"])
-        elif request.cmd == "tool":
+        elif request.cmd is Command.OPERATE:
+            robot.start_skill(str(request.cmd), args["seconds"], args["target"])
+        elif request.cmd is Command.TOOL:
             robot.start_skill(f"tool:{args['name']}", args["seconds"])
-        elif request.cmd != "get_state":
+        elif request.cmd is not Command.GET_STATE:
             getattr(robot, request.cmd)()  # stand_up, stand_down, balance_stand, stop
 
     def _reply(self, writer: asyncio.StreamWriter, request_id: int, ok: bool, reason: str) -> None:

@@ -223,7 +223,7 @@ class SimVehicle:
 
     def set_global_target(self, lat: float, lon: float, rel_alt: float | None) -> None:
         if not self.has_gps:
-            raise Refusal("global position target ignored: no GPS fix")
+            raise Refusal("global position target ignored: no GPS")
         north, east, _ = displacement(self.home, GeoPoint(lat, lon, self.home.alt))
         self.set_position_target(north, east, None if rel_alt is None else -rel_alt)
 

@@ -1,7 +1,8 @@
 """Progress at the edge: robots' reports become dispatcher events and task completions.
 
-A subtask is done when all its robots succeeded (the world's `completed` completes the
-task at once, the rest of its scheme being follow-up); a failure is retried, abandons its
+A subtask is done when all its robots succeeded; a task is completed only when the world
+says so (a robot's `completed`, read off the world's state; the rest of its scheme is
+follow-up) and failed when its scheme ran to its end without that; a failure is retried, abandons its
 scheme (another scheme or a regeneration follows), is recognised as a false detection (the
 world says the target is a resource) or, for a search that found nothing, raises
 `exploration_timeout` and asks the operator (`exploration_failure`: backup scheme, extend
@@ -123,7 +124,8 @@ def exploration_failed(edge: EdgeBase, task: EdgeTask, subtask_id: str) -> Flow:
 
 
 def check_completed(edge: EdgeBase, subtask_id: str) -> None:
-    """Report the task completed when the world confirms it or its scheme is all done."""
+    """Report the task completed when the world confirms it (a robot's `completed`: the
+    world's state shows it done); failed when its scheme ran out without that."""
     spec = edge.dispatcher.subtasks[subtask_id]
     task = edge.tasks.get(spec.task or "")
     if task is None or not task.open:
@@ -136,6 +138,7 @@ def check_completed(edge: EdgeBase, subtask_id: str) -> None:
                     scheme_id=spec.scheme or "")
         withdraw(edge, task, "completed (the world confirms it)")
         return
-    if all(edge.dispatcher.state[s.id] == "done" for s in mates):
-        task.state = "completed"
-        edge.status(task, "completed", f"scheme {spec.scheme} done", scheme_id=spec.scheme or "")
+    if all(edge.dispatcher.state[s.id] == "done" for s in mates):  # and the world says no
+        task.state = "failed"
+        edge.status(task, "failed", f"scheme {spec.scheme} ran to its end but the world does "
+                    f"not show the task completed", scheme_id=spec.scheme or "")

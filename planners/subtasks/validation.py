@@ -10,14 +10,16 @@ in words:
 - every skill exists in the domain (aliases resolve) and some robot of the group has it;
 - every resource exists in the domain, the step's skill uses it, and it is not one the
   group searched for in vain (`PerceptionContext.unavailable`);
-- robot counts are integers within the number of capable robots of the group;
+- robot counts are integers, at least the domain's count for the task type and skill (the
+  world needs that many), within the number of capable robots of the group;
 - durations > 0, success estimates in (0, 1];
 - dependencies point at existing steps and are acyclic.
 
 Repairs (recorded in `Scheme.notes`, never silent): a resource the group has not seen
 gets an exploration step before the step that needs it, labelled with candidate
-locations (G ∪ {(σ_r^exp, ℓ_r)}); a missing robot count takes table S3's count, capped
-by the capable robots.
+locations (G ∪ {(σ_r^exp, ℓ_r)}); a missing or smaller robot count takes the domain's
+(table S3's) count. A group that cannot field it has no valid scheme: the task goes back
+to the cloud (edge `infeasible`), never with a count the world would not accept.
 """
 
 from __future__ import annotations
@@ -199,24 +201,27 @@ def _resource(raw: Any, skill: str | None, domain: Domain, where: str,
 def _robot_count(raw: Any, skill: str | None, task: TaskRequest, group: GroupProfile,
                  domain: Domain, where: str, errors: list[str], notes: list[str]) -> int:
     capable = group.capable(skill) if skill else 0
+    wanted = 1
+    canonical = domain.canonical_feature(task.task_type) if task.task_type else None
+    if canonical is not None and skill:
+        wanted = domain.feature_types[canonical].robot_count(skill)
     if raw is None:
-        wanted = 1
-        canonical = domain.canonical_feature(task.task_type) if task.task_type else None
-        if canonical is not None and skill:
-            wanted = domain.feature_types[canonical].robot_count(skill)
-        if 0 < capable < wanted:
-            notes.append(f"{where}: table S3 asks {wanted} robots with {skill!r}; "
-                         f"group has {capable}, using {capable}")
-        return max(1, min(wanted, capable))
-    if isinstance(raw, bool) or not isinstance(raw, int) or raw < 1:
+        count = wanted
+    elif isinstance(raw, bool) or not isinstance(raw, int) or raw < 1:
         errors.append(f"{where}: robots must be an integer >= 1, got {raw!r}")
         return 1
-    if skill is not None and 0 < capable < raw:
-        errors.append(f"{where}: needs {raw} robots with {skill!r}; group "
+    else:
+        count = raw
+    if count < wanted:  # the world needs the domain's count: fewer never get the work done
+        notes.append(f"{where}: the domain asks {wanted} robots with {skill!r}; "
+                     f"raised from {count}")
+        count = wanted
+    if skill is not None and 0 < capable < count:
+        errors.append(f"{where}: needs {count} robots with {skill!r}; group "
                       f"{group.group_id!r} has {capable}")
-    if raw > len(group.robots):
-        errors.append(f"{where}: needs {raw} robots; group has {len(group.robots)}")
-    return raw
+    if count > len(group.robots):
+        errors.append(f"{where}: needs {count} robots; group has {len(group.robots)}")
+    return count
 
 
 def _bounded(raw: Any, default: float, where: str, key: str, errors: list[str], *,

@@ -2,15 +2,18 @@
 
 `WorldActions` is mixed into `World` and works on its state (`features`, `_live`,
 `scenario`, `domain`, `robots`). Failures are `EffectResult`s with a `cause`, never
-exceptions. Robot counts of table S3 may be reached jointly: robots applying the same skill
-(and resource) to the same feature within `join_window_s` add up; until enough have, the
-result is `pending`.
+exceptions. The domain's robot counts may be reached jointly: robots applying the same skill
+(and resource) to the same feature within `join_window_s` of the first of them add up;
+until enough have, the result is `pending`. A robot asks again (`rejoin=True`) until its
+team is complete — then it gets the team's result, marked `joined` — or until the window
+since its first question has passed: then its action failed for want of partners.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ltlswarm.planners.world.generate import Feature
@@ -22,6 +25,14 @@ def distance(a: Feature, b: Feature) -> float:
     return math.hypot(a.position[0] - b.position[0], a.position[1] - b.position[1])
 
 
+@dataclass(frozen=True)
+class NoTeam:
+    """Too few robots for a joint action: why, and whether the world still waits."""
+
+    cause: str
+    pending: bool
+
+
 class WorldActions:
     """apply() and its helpers (see module docstring)."""
 
@@ -31,7 +42,8 @@ class WorldActions:
     robots: dict[str, str]
     _live: dict[str, Any]
     _history: list[EffectResult]
-    _joint: dict[tuple[str, str, str], dict[str, float]]
+    _joint: dict[tuple[str, str, str], dict[str, float]]  # waiting robots, first asked at
+    _joined: dict[tuple[str, str, str], EffectResult]  # the last joint action per key
 
     def _present(self, feature: Feature, now: float) -> bool:
         raise NotImplementedError
@@ -49,6 +61,7 @@ class WorldActions:
         *,
         resource_id: str | None = None,
         positions: Mapping[str, Sequence[float]] | None = None,
+        rejoin: bool = False,
     ) -> EffectResult:
         """Apply `skill` (with `resource`, a type name or "") to feature `feature_id`.
 
@@ -56,6 +69,7 @@ class WorldActions:
         present one is used). Operating a fixed resource may also target the resource
         feature itself: it then acts on the tasks within `control_radius_m` that it feeds.
         `positions` (robot id -> (x, y)), when given, must lie within `action_range_m`.
+        `rejoin`: the robots ask again about their pending joint action (module docstring).
         A failed action is a result with a `cause`; malformed arguments (a non-finite time,
         a position that is not two finite numbers) raise `WorldError`.
         """
@@ -64,7 +78,8 @@ class WorldActions:
         skill_name = self.domain.canonical_skill(skill) or skill
         res_name = "" if not resource else (self.domain.canonical_resource(resource) or resource)
         checked = {robot: check_position(xy) for robot, xy in (positions or {}).items()}
-        result = self._apply(skill_name, res_name, feature_id, robots, now, resource_id, checked)
+        result = self._apply(skill_name, res_name, feature_id, robots, now, resource_id, checked,
+                             rejoin)
         self._history.append(result)
         return result
 
@@ -77,6 +92,7 @@ class WorldActions:
         now: float,
         resource_id: str | None,
         positions: Mapping[str, Sequence[float]],
+        rejoin: bool = False,
     ) -> EffectResult:
         def fail(cause: str, pending: bool = False) -> EffectResult:
             return EffectResult(
@@ -110,32 +126,47 @@ class WorldActions:
             if isinstance(found, str):
                 return fail(found)
             instance = found
-        team, waiting = self._join(skill, resource, feature, robots, now)
-        if waiting:
-            return fail(waiting, pending=True)
-        return self._affect(skill, resource, feature, now, instance, robots=team)
+        team = self._join(skill, resource, feature, robots, now, rejoin)
+        if isinstance(team, NoTeam):
+            return fail(team.cause, pending=team.pending)
+        if isinstance(team, EffectResult):
+            return team
+        result = self._affect(skill, resource, feature, now, instance, robots=team)
+        if len(team) > len(robots):  # a joint action: the partners' questions get it too
+            self._joined[(feature.feature_id, skill, resource)] = result
+        return result
 
     def _join(
-        self, skill: str, resource: str, feature: Feature, robots: list[str], now: float
-    ) -> tuple[tuple[str, ...], str]:
-        """The team acting now and, if too small, why the world waits."""
-        if not self.scenario.enforce_robot_counts:
-            return tuple(robots), ""
+        self, skill: str, resource: str, feature: Feature, robots: list[str], now: float,
+        rejoin: bool,
+    ) -> tuple[str, ...] | EffectResult | NoTeam:
+        """The team acting now; or the result its team got (the robots already acted
+        jointly); or why not: waiting for more (pending), or no partner came in time."""
         needed = self.domain.feature_types[feature.type].robot_count(skill, 1)
-        if len(robots) >= needed:
-            return tuple(robots), ""
+        if not self.scenario.enforce_robot_counts or len(robots) >= needed:
+            return tuple(robots)
         key = (feature.feature_id, skill, resource)
         window = self.scenario.join_window_s
-        joined = {r: t for r, t in self._joint.get(key, {}).items() if now - t <= window}
-        joined.update({r: now for r in robots})
-        if len(joined) >= needed:
+        done = self._joined.get(key)
+        if rejoin and done is not None and set(robots) <= set(done.robots) \
+                and now - done.time <= window:
+            return replace(done, time=now, effects=(), completed=(), joined=True)
+        waiting = {r: t for r, t in self._joint.get(key, {}).items() if now - t <= window}
+        if rejoin and not set(robots) <= set(waiting):
+            for robot in robots:
+                self._joint.get(key, {}).pop(robot, None)
+            return NoTeam(f"{skill} on {feature.type} needs {needed} robots; no partner "
+                          f"joined {', '.join(robots)} within {window:g} s", pending=False)
+        for robot in robots:
+            if not rejoin:
+                waiting[robot] = now  # a new attempt starts the robot's window again
+        if len(waiting) >= needed:
             self._joint.pop(key, None)
-            return tuple(sorted(joined)), ""
-        self._joint[key] = joined
-        return (), (
-            f"{skill} on {feature.type} needs {needed} robots; {len(joined)} so far "
-            f"({', '.join(sorted(joined))}), waiting {window:g} s for more"
-        )
+            return tuple(sorted(waiting))
+        self._joint[key] = waiting
+        return NoTeam(f"{skill} on {feature.type} needs {needed} robots; {len(waiting)} so far "
+                      f"({', '.join(sorted(waiting))}), waiting {window:g} s for more",
+                      pending=True)
 
     def _affect(
         self,

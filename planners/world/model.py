@@ -68,6 +68,7 @@ class World(WorldActions):
         self._last_step = -math.inf
         self._history: list[EffectResult] = []
         self._joint: dict[tuple[str, str, str], dict[str, float]] = {}
+        self._joined: dict[tuple[str, str, str], EffectResult] = {}
         self._draws: dict[tuple[str, str], tuple[str, float, tuple[float, float]]] = {}
         self._all_types = sorted(domain.feature_types)
         self._ids = list(self.features)
@@ -193,6 +194,11 @@ class World(WorldActions):
         feature = self.features.get(feature_id)
         return feature.type if feature else None
 
+    def is_completed(self, feature_id: str) -> bool:
+        """Whether the world's state shows task `feature_id` completed (its effects hold)."""
+        live = self._live.get(feature_id)
+        return live is not None and live.completed_at is not None
+
     def feature_status(self, now: float | None = None) -> dict[str, FeatureStatus]:
         """Ground truth of every feature (state at `now`, default: the last step)."""
         at = self._last_step if now is None else check_time(now)
@@ -281,6 +287,7 @@ def _result_json(r: EffectResult) -> dict[str, Any]:
         "completed": list(r.completed),
         "robots": list(r.robots),
         "pending": r.pending,
+        "joined": r.joined,
         "cause": r.cause,
     }
 

@@ -55,6 +55,9 @@ class EffectResult:
     the join window, for more robots applying the same skill to the same feature."""
     robots: tuple[str, ...] = ()
     """The robots whose joint action produced the result."""
+    joined: bool = False
+    """True when the asking robots' team already acted (a partner's later question about
+    the same joint action): the effects and completions were reported then, not again."""
 
 
 @dataclass(frozen=True)

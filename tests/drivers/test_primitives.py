@@ -12,11 +12,19 @@ from ltlswarm.drivers.base import Health, OutcomeStatus, Site
 from ltlswarm.drivers.config import make_driver
 from ltlswarm.drivers.kinematic import KinematicDriver
 from ltlswarm.drivers.mavlink_driver import MavlinkDriver
-from ltlswarm.drivers.primitives import SkillRefused, execute_plan, perform_skill, plan_skill
+from ltlswarm.drivers.primitives import (
+    OPERATE,
+    SkillRefused,
+    Step,
+    execute_plan,
+    perform_skill,
+    plan_skill,
+)
 from ltlswarm.drivers.quadruped.driver import QuadrupedDriver
 from ltlswarm.drivers.quadruped.server import QuadrupedServer
 from ltlswarm.drivers.sitl.server import SitlServer
-from ltlswarm.planners.subtasks.domain import load_domain
+from ltlswarm.planners.subtasks.domain import build_domain, load_domain
+from ltlswarm.planners.subtasks.domain_model import PRIMITIVES
 
 from helpers.paper_tables import TABLE_S2
 
@@ -53,7 +61,8 @@ def test_aliases_and_unknown_names() -> None:
         plan_skill("inspection", "submarine", Site(1, 1))
     with pytest.raises(SkillRefused, match="seconds"):
         plan_skill("inspection", "ugv", Site(1, 1), seconds=-3)
-    with pytest.raises(SkillRefused, match="valve or switch"):
+    with pytest.raises(SkillRefused,
+                       match="operation target must be one of valve, switch, got 'door'"):
         plan_skill("operation", "dog", Site(1, 1), target="door")
 
 
@@ -70,16 +79,94 @@ def test_liquid_spray_on_multirotor_is_takeoff_goto_hold_spray() -> None:
 
 
 def test_ground_and_legged_plans() -> None:
-    """Ground robots drive to the site at z=0; the dog's rescue is a bridge rescue command."""
+    """Ground robots drive to the site at z=0; the dog's rescue actuates its payload (the
+    bridge's tool), its operation operates the domain's first fixed resource by default."""
     plan = plan_skill("solid_spray", "tugv", Site(6, 8, 5), start=Site(0, 0), seconds=4)
     assert plan.steps[0].site == Site(6, 8, 0) and math.isclose(plan.duration_s, 5 + 4)
-    rescue = plan_skill("rescue", "dog", Site(3, 4))
-    assert rescue.steps[-1].action == "rescue"
-    assert rescue.steps[-1].args["seconds"] == load_domain().skills["rescue"].duration_s
+    walk = Step("goto", site=Site(3, 4, 0), duration_s=2.5)
+    assert plan_skill("rescue", "dog", Site(3, 4)).steps == (
+        walk, Step("perform", "actuate", {"payload": "rescue", "seconds": 40.0}, duration_s=40.0))
+    assert plan_skill("operation", "dog", Site(3, 4)).steps == (
+        walk, Step("perform", "operate", {"target": "valve", "seconds": 15.0}, duration_s=15.0))
     carry = plan_skill("transportation", "ugv", Site(0, 0), pickup=(10, 0), dropoff=(10, 10),
                        seconds=6)
     assert [s.site for s in carry.steps if s.kind == "goto"] == [Site(10, 0), Site(10, 10)]
+    assert [s.args for s in carry.steps if s.kind == "perform"] == \
+        [{"payload": "loader", "seconds": 3.0}] * 2
     assert math.isclose(carry.duration_s, 5 + 3 + 5 + 3)
+
+
+# a made-up domain: a pumping skill (work, payload pump) and a closing skill that operates a
+# fixed gate (the sandbag it also uses is portable, the hose is another skill's)
+FLOOD = build_domain({
+    "skills": {"pumping": {"payload": "pump", "duration_s": 12.0},
+               "closing": {"primitive": "operate", "duration_s": 6.0}},
+    "robot_types": {
+        "walker": {"platform": "quadruped", "max_speed_mps": 1.0,
+                   "skills": ["pumping", "closing"]},
+        "drone": {"platform": "multirotor", "max_speed_mps": 2.0, "skills": ["closing"]}},
+    "resources": {"hose": {"used_by": ["pumping"]},
+                  "gate": {"used_by": ["closing"], "portable": False, "aliases": ["sluice"]},
+                  "sandbag": {"used_by": ["closing"], "portable": True}},
+    "tasks": {},
+})
+
+
+def test_primitives_of_a_domain_given_as_data() -> None:
+    """A domain's own skills plan by their primitive: work actuates the skill's payload,
+    operate operates its fixed resource (default, or named by an alias) on a legged robot
+    and actuates the skill's payload elsewhere."""
+    site = Site(3, 4)
+    walk = Step("goto", site=Site(3, 4, 0), duration_s=5.0)
+    assert plan_skill("pumping", "walker", site, domain=FLOOD).steps == (
+        walk, Step("perform", "actuate", {"payload": "pump", "seconds": 12.0}, duration_s=12.0))
+    operate = (walk, Step("perform", "operate", {"target": "gate", "seconds": 6.0},
+                          duration_s=6.0))
+    assert plan_skill("closing", "walker", site, domain=FLOOD).steps == operate
+    assert plan_skill("closing", "walker", site, domain=FLOOD, target="sluice").steps == operate
+    assert plan_skill("closing", "drone", site, domain=FLOOD, seconds=2).steps == (
+        Step("perform", "takeoff", {"altitude": 10.0}, duration_s=10.0 / 1.5),
+        Step("goto", site=Site(3, 4, 10), duration_s=2.5),
+        Step("hold", "hold"),
+        Step("perform", "actuate", {"payload": "closing", "seconds": 2}, duration_s=2.0))
+
+
+@pytest.mark.parametrize("target", ["sandbag", "hose", "door", 7])
+def test_operate_target_must_be_a_fixed_resource_of_the_skill(target: object) -> None:
+    """A portable resource, another skill's resource, an unknown name: refused, naming the
+    allowed targets."""
+    with pytest.raises(SkillRefused) as refused:
+        plan_skill("closing", "walker", Site(3, 4), domain=FLOOD, target=target)
+    assert str(refused.value) == f"closing target must be one of gate, got {target!r}"
+
+
+def test_operate_skill_without_a_fixed_resource_is_refused() -> None:
+    """An operate skill no fixed resource of the domain is used by cannot be planned."""
+    bare = build_domain({"skills": {"closing": {"primitive": "operate"}},
+                         "robot_types": {"walker": {"platform": "quadruped",
+                                                    "skills": ["closing"]}},
+                         "tasks": {}})
+    with pytest.raises(SkillRefused, match="closing operates a fixed resource, but the domain "
+                                           "has none it uses"):
+        plan_skill("closing", "walker", Site(3, 4), domain=bare)
+
+
+def test_plan_skill_knows_every_primitive_of_the_domain_model() -> None:
+    """The primitive names plan_skill dispatches on are the domain model's."""
+    assert set(PRIMITIVES) == {"work", OPERATE, "search", "carry"}
+
+
+async def test_made_up_domain_runs_on_a_legged_body() -> None:
+    """Both skills of the made-up domain run on a legged kinematic body."""
+    body = KinematicDriver("legged1", time_scale=2000.0, period=0.005, legged=True)
+    await body.connect()
+    for skill in ("pumping", "closing"):
+        outcome = await perform_skill(body, "walker", skill, Site(3, 4), domain=FLOOD, seconds=1)
+        assert outcome.ok, (skill, outcome)
+    assert body.state.distance_to(Site(3, 4)) < 1e-6
+    refused = await body.perform("operate", seconds=1)
+    assert refused.status is OutcomeStatus.REFUSED
+    assert refused.reason == "bad arguments: operate needs a target name, got None"
 
 
 def test_exploration_is_a_lawnmower_route() -> None:
@@ -90,6 +177,9 @@ def test_exploration_is_a_lawnmower_route() -> None:
     assert route[0].x == -20 and route[1].x == 20 and route[2].x == 20 and route[3].x == -20
     with pytest.raises(SkillRefused, match="too large"):
         plan_skill("global_exploration", "uheli", Site(0, 0), radius=5000, spacing=1)
+    # the square's defaults are the skill's: 100 m half-width, lines 20 m apart, 11 lines
+    route = plan_skill("global_exploration", "uheli", Site(0, 0)).steps[-1].args["waypoints"]
+    assert (len(route), route[0].x, route[0].y, route[-1].y) == (22, -100, -100, 100)
 
 
 async def test_kinematic_driver_runs_skills_and_refuses_missing_actions() -> None:

@@ -88,9 +88,13 @@ def test_oversized_frame_length_is_fatal() -> None:
     ({"id": 1, "cmd": "move", "args": {"speed": 1}}, "unknown arguments"),
     ({"id": 1, "cmd": "move", "args": [1]}, "'args' must be a map"),
     ({"id": 1, "cmd": "stop", "args": {"vx": 1}}, "unknown arguments"),
-    ({"id": 1, "cmd": "operate", "args": {"target": "door"}}, "valve"),
-    ({"id": 1, "cmd": "fix", "args": {"seconds": -1}}, "out of range"),
-    ({"id": 1, "cmd": "tool", "args": {"seconds": 1}}, "needs a name"),
+    ({"id": 1, "cmd": "operate", "args": {"seconds": 1}}, "'target' needs a name"),
+    ({"id": 1, "cmd": "operate", "args": {"target": ""}}, "'target' needs a name"),
+    ({"id": 1, "cmd": "operate", "args": {"target": "g" * 65}}, "'target' needs a name"),
+    ({"id": 1, "cmd": "tool", "args": {"name": "pump", "seconds": -1}}, "out of range"),
+    ({"id": 1, "cmd": "tool", "args": {"seconds": 1}}, "'name' needs a name"),
+    ({"id": 1, "cmd": "rescue", "args": {"seconds": 1}}, "unknown command 'rescue'"),
+    ({"id": 1, "cmd": "fix", "args": {"seconds": 1}}, "unknown command 'fix'"),
 ])
 def test_malformed_requests_refused_with_reason(request_obj: object, message: str) -> None:
     """Each malformed or out-of-range request names its problem."""
@@ -132,7 +136,7 @@ def test_robot_refuses_moves_lying_down_and_skills_while_moving() -> None:
     robot.step(1.5, 0.0)
     robot.command_move(0.5, 0, 0, now=0.0)
     with pytest.raises(Refused, match="moving"):
-        robot.start_skill("rescue", 5)
+        robot.start_skill("tool:pump", 5)
     with pytest.raises(Refused, match="moving"):
         robot.stand_down()
 
@@ -167,6 +171,25 @@ async def test_server_refuses_bad_requests_and_stays_up(quadruped: QuadrupedServ
     assert (await client.call("stand_up", request_id=6))["ok"] is True
     state = (await client.call("get_state", request_id=7))["state"]
     assert state["posture"] == "standing"
+    client.close()
+
+
+async def test_bridge_refuses_removed_commands_and_runs_tool(quadruped: QuadrupedServer) -> None:
+    """The bridge has no rescue or fix command any more: unknown; tool(name) runs instead."""
+    client = await BridgeClient.open(quadruped.port)
+    reply = await client.call("rescue", seconds=1)
+    assert reply["ok"] is False and reply["reason"] == (
+        "unknown command 'rescue'; known: balance_stand, get_state, move, operate, "
+        "stand_down, stand_up, stop, tool")
+    assert (await client.call("balance_stand", request_id=2))["ok"] is True
+    while not (await client.call("get_state", request_id=3))["state"]["ready"]:
+        await asyncio.sleep(0.01)
+    reply = await client.call("tool", request_id=4, name="pump", seconds=0.5)
+    assert reply["ok"] is True and reply["state"]["activity"] == {
+        "name": "tool:pump", "remaining": 0.5, "target": ""}
+    while (await client.call("get_state", request_id=5))["state"]["completed"] < 1:
+        await asyncio.sleep(0.01)
+    assert quadruped.robot.completed == ["tool:pump"]
     client.close()
 
 
@@ -263,17 +286,18 @@ def test_driver_config_refuses_a_bad_speed_limit() -> None:
 
 
 async def test_driver_skills_and_refusals(quadruped: QuadrupedServer) -> None:
-    """operate/rescue/fix run to completion; a bad target or missing skill is refused."""
-    driver = QuadrupedDriver("dog", port=quadruped.port, time_scale=quadruped.speedup)
+    """operate(any target) and actuate (the bridge's tool) run to completion; an empty target
+    or an action the driver lacks is refused."""
+    driver = QuadrupedDriver("legged", port=quadruped.port, time_scale=quadruped.speedup)
     assert (await driver.connect()).ok
-    assert (await driver.perform("operate", target="switch", seconds=3)).ok
-    assert (await driver.perform("rescue", seconds=2)).ok
-    assert (await driver.perform("actuate", payload="cleaner", seconds=1)).ok
-    assert quadruped.robot.completed == ["operate", "rescue", "tool:cleaner"]
-    refused = await driver.perform("operate", target="door")
-    assert refused.status is OutcomeStatus.REFUSED and "valve" in refused.reason
-    refused = await driver.perform("liquid_spray")
-    assert refused.status is OutcomeStatus.REFUSED
+    assert (await driver.perform("operate", target="gate", seconds=3)).ok
+    assert (await driver.perform("actuate", payload="pump", seconds=1)).ok
+    assert quadruped.robot.completed == ["operate", "tool:pump"]
+    refused = await driver.perform("operate", target="")
+    assert refused.status is OutcomeStatus.REFUSED and "'target' needs a name" in refused.reason
+    for action in ("rescue", "fix", "spray"):
+        refused = await driver.perform(action, seconds=1)
+        assert refused.status is OutcomeStatus.REFUSED and "cannot perform" in refused.reason
     assert (await driver.perform("route", waypoints=[(4, 0), (4, 4)])).ok
     assert math.hypot(quadruped.robot.x - 4, quadruped.robot.y - 4) <= 1.0
     refused = await driver.perform("route", waypoints=[])

@@ -306,7 +306,7 @@ async def test_vehicle_without_gps_streams_local_position_only() -> None:
             0, *client.target, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b0000_1111_1111_1000,
             round(target.lat * 1e7), round(target.lon * 1e7), 5.0, 0, 0, 0, 0, 0, 0, 0, 0)
         text = await run(client.expect, "STATUSTEXT", 3.0, lambda m: "GPS" in m.text)
-        assert text is not None and "no GPS fix" in text.text
+        assert text is not None and "no GPS" in text.text
         assert server.vehicle.target is not None and server.vehicle.target[0] == 0.0
     finally:
         client.close()

@@ -47,14 +47,16 @@ def edge() -> EdgeDriver:
 
 
 def finish_all(edge: EdgeDriver, state: str = "succeeded") -> None:
-    """Every robot reports its open dispatches done, 20 s apart, until none is left."""
+    """Every robot reports its open dispatches done, 20 s apart, until none is left. The
+    test plays the world: the last step of a scheme completes its task (`completed`)."""
     for _ in range(20):
         open_now = edge.open_dispatches()
         if not open_now:
             return
         edge.now += 20.0
         for dispatch in open_now:
-            edge.report(dispatch, state)
+            edge.report(dispatch, state, edge.world.says(dispatch) if state == "succeeded"
+                        else "")
     raise AssertionError("dispatches kept coming")
 
 

@@ -45,6 +45,7 @@ class EdgeDriver:
         self.effects: list[Effect] = []  # everything the core asked for, in order
         self.pending: list[Job] = []  # jobs not run yet
         self.jobs_run: list[Job] = []
+        self.world = StandInWorld(core)  # what a successful report says (tests' choice)
         self._answered: set[str] = set()
         self._planned: list[PlannedTask] = []  # the latest plan revision's tasks
         self._revision = 0
@@ -193,3 +194,24 @@ class EdgeDriver:
         """Dispatches the core still waits to hear about."""
         sent = self.core.sent
         return [d for d in self.dispatches() if d.dispatch_id in sent]
+
+
+
+class StandInWorld:
+    """A stand-in world for edge tests: a scheme's task is completed once every step of
+    the scheme has been reported done by some robot (in whatever order the fakes answer);
+    `says(dispatch)` is the detail of a successful report: `completed` or ''."""
+
+    def __init__(self, core: EdgeCore) -> None:
+        self.core = core
+        self.done: set[str] = set()
+
+    def says(self, dispatch: Dispatch) -> str:
+        dispatcher = self.core.dispatcher
+        spec = dispatcher.subtasks.get(dispatch.subtask.subtask_id)
+        if spec is None:
+            return ""
+        self.done.add(spec.id)
+        mates = [s.id for s in dispatcher.subtasks.values()
+                 if s.task == spec.task and s.scheme == spec.scheme]
+        return "completed" if all(m in self.done for m in mates) else ""

@@ -26,6 +26,7 @@ from ltlswarm.protocols.rendezvous import RendezvousPlan
 from ltlswarm.protocols.roster import RobotSpec
 from ltlswarm.protocols.telemetry import Observation, RobotState
 
+from helpers.edge_driver import StandInWorld
 from helpers.mission_helpers import AnsweringOperator, ScriptedCloud
 from helpers.world_helpers import domain
 
@@ -50,6 +51,7 @@ class FakeRobot(Actor):
         self.edge_id = setup.roster.edge_of(spec.group) or ""
         self.dispatches: list[Dispatch] = []
         self.cancels: list[DispatchCancel] = []
+        self.world_says: Callable[[Dispatch], str] = lambda dispatch: ""
 
     async def on_start(self) -> None:
         self.listen(self.keys.dispatch_to(self.actor_id), Dispatch, DispatchCancel)
@@ -71,6 +73,8 @@ class FakeRobot(Actor):
     async def _answer(self, dispatch: Dispatch) -> None:
         await asyncio.sleep(self.delay(dispatch) if callable(self.delay) else self.delay)
         state, detail = self.policy(dispatch)
+        if state == "succeeded" and not detail:  # the policy leaves it to the world
+            detail = self.world_says(dispatch)
         self.send(self.keys.robot_progress(self.actor_id), Progress(
             robot_id=self.actor_id, subtask_id=dispatch.subtask.subtask_id,
             task_id=dispatch.subtask.task_id, state=state,  # type: ignore[arg-type]
@@ -146,6 +150,9 @@ async def edge_rig(
     cloud = ScriptedCloud(setup, assign_to=edge.group)
     members = robots if robots is not None else edge.core.member_ids
     fakes = {r: FakeRobot(setup.roster.robot(r), setup, policy, delay) for r in members}
+    world = StandInWorld(edge.core)  # a scheme's last step done completes its task
+    for fake in fakes.values():
+        fake.world_says = world.says
     answering = AnsweringOperator(setup) if operator else None
     actors: list[Actor] = [cloud, edge, *fakes.values()] + ([answering] if answering else [])
     sessions = [network.session() for _ in actors]

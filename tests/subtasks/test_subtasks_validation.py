@@ -82,6 +82,24 @@ def test_robot_count_beyond_group_rejected(domain, alpha):
     assert "robots must be an integer >= 1" in _check(answer, domain, alpha).errors[0]
 
 
+def test_robot_counts_are_the_domains_never_fewer(domain, alpha, seen_water):
+    """An answer asking one inspector where the domain asks two is raised to two, with a
+    note; a group that cannot field the domain's count has no valid scheme (the task goes
+    back to the cloud) instead of a capped count the world would never accept."""
+    answer = {"schemes": [{"steps": [_step(1, "inspection", robots=1),
+                                     _step(2, "liquid_spray", "water", ["step_1"]),
+                                     _step(3, "monitoring", "", ["step_1"])]}]}
+    check = _check(answer, domain, alpha, seen_water)
+    assert check.ok and check.schemes[0].steps[0].robots == 2
+    assert any("the domain asks 2 robots with 'inspection'; raised from 1" in n
+               for n in check.schemes[0].notes)
+    one_uav = GroupProfile("solo", tuple(r for r in alpha.robots if r.robot_type == "uav")[:1])
+    answer = {"schemes": [{"steps": [_step(1, "inspection")]}]}
+    check = _check(answer, domain, one_uav, seen_water)
+    assert not check.ok and not check.schemes
+    assert "needs 2 robots with 'inspection'; group 'solo' has 1" in check.errors[0]
+
+
 def test_schema_errors_rejected(domain, alpha):
     """Wrong shapes get schema reasons, not exceptions."""
     cases = {

@@ -130,13 +130,18 @@ async def test_spray_completes_the_task_in_the_world(tmp_path) -> None:
         assert "f001.s.step_2" in rig.robot.completed
 
 
-async def test_preparatory_skills_succeed_and_refusals_fail(tmp_path) -> None:
-    """Inspection has no effect rule but is done; a skill the robot lacks is refused."""
+async def test_a_lone_robot_on_a_joint_step_fails_and_refusals_fail(tmp_path) -> None:
+    """The domain asks two inspectors: alone, the robot waits for a partner through the
+    world's join window, then fails (never `succeeded`); a skill it lacks is refused."""
     async with robot_rig(tmp_path) as rig:
         look = Subtask(subtask_id="f003.s.step_1", task_id="f003", skill="inspection",
                        robot_count=2, duration=5.0, location=Position(x=300, y=300))
         rig.robot.accept(rig.dispatch(look, "d2"))
-        assert (await rig.final("d2")).state == "succeeded"
+        final = await rig.final("d2", within=30.0)
+        assert final.state == "failed" and "no partner joined g1_uav1 within 60 s" in final.detail
+        waiting = [p for p in rig.listener.progress if p.dispatch_id == "d2"
+                   and p.detail.startswith("waiting for partners")]
+        assert waiting and waiting[0].state == "running"
         rescue = Subtask(subtask_id="f003.s.step_3", task_id="f003", skill="rescue",
                          duration=5.0, location=Position(x=300, y=300))
         rig.robot.accept(rig.dispatch(rescue, "d3"))

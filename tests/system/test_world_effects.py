@@ -239,6 +239,37 @@ def test_contributions_expire_after_the_join_window(plant) -> None:
     assert late.pending and "1 so far (tugv2)" in late.cause
 
 
+def test_a_partner_asking_again_gets_its_teams_result_once(plant) -> None:
+    """The first robot's second question (rejoin) after the team acted gets the joint
+    result, marked joined, without the effects counted again; the task stays one."""
+    assert plant.apply("cleanup", "", "trap", ["tugv1"], 10.0).pending
+    assert plant.apply("cleanup", "", "trap", ["tugv1"], 12.0, rejoin=True).pending
+    team = plant.apply("cleanup", "", "trap", ["tugv2"], 20.0)
+    assert team.ok and team.robots == ("tugv1", "tugv2") and not team.joined
+    again = plant.apply("cleanup", "", "trap", ["tugv1"], 22.0, rejoin=True)
+    assert again.ok and again.joined and again.robots == ("tugv1", "tugv2")
+    assert again.effects == () and again.completed == ()
+
+
+def test_a_robot_whose_partners_never_came_fails_once_the_window_passed(plant) -> None:
+    """Asking again past the join window of its first question: failed, not pending, and
+    why; a new attempt afterwards starts a window of its own."""
+    assert plant.apply("cleanup", "", "trap", ["tugv1"], 10.0).pending
+    assert plant.apply("cleanup", "", "trap", ["tugv1"], 69.0, rejoin=True).pending
+    late = plant.apply("cleanup", "", "trap", ["tugv1"], 71.0, rejoin=True)
+    assert not late.ok and not late.pending
+    assert "needs 2 robots; no partner joined tugv1 within 60 s" in late.cause
+    fresh = plant.apply("cleanup", "", "trap", ["tugv1"], 72.0)
+    assert fresh.pending and "1 so far (tugv1)" in fresh.cause
+    assert plant.apply("cleanup", "", "trap", ["tugv2"], 100.0).ok
+
+
+def test_the_world_says_a_task_is_completed_from_its_state(plant) -> None:
+    """is_completed reads the world's state: false until every effect holds."""
+    assert not plant.is_completed("trap")
+    assert not plant.is_completed("no such feature")
+
+
 def test_locate_finds_the_nearest_present_instance(plant) -> None:
     """locate() returns the nearest present feature of a type, honouring range and time."""
     assert plant.locate("water", (0.0, 0.0), 0.0).feature_id == "water"
