@@ -29,7 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "assign": ("assign_cmd", "assign subtasks to robots (CP-SAT scheduling model)"),
     "sitl": ("sitl_cmd", "run a simulated MAVLink vehicle (ArduPilot-SITL-like)"),
     "quadruped-sim": ("quadruped_sim_cmd", "run a simulated quadruped behind the TCP bridge"),
-    "bench": ("bench.cli", "benchmarks: bus, ltl, monitor, allocate, llm, assign, mission"),
+    "bench": ("bench.cli", "benchmarks, each beside a baseline (ltlswarm bench --help)"),
 }
 
 

@@ -8,10 +8,11 @@ deadline, and reads answers from stdin, one per line:
     list                      pending requests
     quit                      leave (Ctrl-D and Ctrl-C too)
 
-`2 reclassify water` answers request 2 with the option `reclassify` and the edit
-`feature_type = water`; `1 accept` picks the accept-like option of the request's kind.
-Answers are published as `OperatorResponse` on operator/<g>/responses. The requester owns
-the deadline: an answer after it is refused there and the safe default stays.
+`2 reclassify TYPE` answers request 2 with the option `reclassify` and the edit
+`feature_type = TYPE` (a feature type of the domain); `1 accept` picks the accept-like
+option of the request's kind. Answers are published as `OperatorResponse` on
+operator/<g>/responses. The requester owns the deadline: an answer after it is refused
+there and the safe default stays.
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ class ConsoleOperator(Actor):
         if len(words) > 2:
             edits = {"feature_type" if choice == "reclassify" else "value": " ".join(words[2:])}
         if decision == "edit" and not edits and choice is None:
-            raise ValueError("an edit needs a value, e.g. '2 reclassify water'")
+            raise ValueError("an edit needs a value, e.g. '2 reclassify TYPE'")
         return Parsed("answer", OperatorResponse(
             request_id=request.request_id, operator_id=self.actor_id,
             decision=decision,  # type: ignore[arg-type]

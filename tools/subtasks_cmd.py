@@ -1,9 +1,12 @@
 """`ltlswarm subtasks`: candidate subtask schemes for a task, or import the authors' data.
 
-    ltlswarm subtasks 'high-voltage electrical flame' --group alpha [--json]
-    ltlswarm subtasks 'gas fire' --group uav:2,dog:1 --seen water@3,4 --candidates 10,10
-    ltlswarm subtasks 'gas fire' --endpoint http://127.0.0.1:11434 --llm-model qwen3:8b
+    ltlswarm subtasks 'DESCRIPTION' --group GROUP [--json]
+    ltlswarm subtasks 'DESCRIPTION' --group TYPE:2,OTHER:1 --seen RESOURCE@3,4 --candidates 10,10
+    ltlswarm subtasks 'DESCRIPTION' --endpoint http://127.0.0.1:11434 --llm-model qwen3:8b
     ltlswarm subtasks --import-dexter DIR [--write-experts FILE] [--write-domain FILE]
+
+GROUP is a group of the domain's groups.toml (default: its first), TYPE a robot type and
+RESOURCE a resource of the domain (`--domain`, default the shipped chemical plant).
 
 Without an endpoint (option or LTLSWARM_LLM_ENDPOINT) the offline reasoner runs and the
 output says that no LLM was used.
@@ -20,9 +23,10 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("task", nargs="?", help="task description in natural language")
-    parser.add_argument("--group", default="alpha",
+    parser.add_argument("--group", default=None,
                         help="group name of the domain, group file (TOML/JSON[#name]) or "
-                             "robot-type counts like uav:2,dog:1 (default: alpha)")
+                             "robot-type counts like TYPE:2,OTHER:1 (default: the domain's "
+                             "first group)")
     parser.add_argument("--task-type", help="task feature type, if known (else retrieved)")
     parser.add_argument("--task-id", default="task1", help="id of the task (default task1)")
     parser.add_argument("--location", help="task location x,y")
@@ -104,7 +108,7 @@ def _build(args: argparse.Namespace, domain):
     from ltlswarm.planners.subtasks.models import PerceptionContext, ResourceSighting, TaskRequest
     from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
-    group = resolve_group(args.group, domain)
+    group = resolve_group(args.group or next(iter(domain.groups), ""), domain)
     sightings = []
     for item in args.seen:
         name, _, where = item.partition("@")

@@ -62,7 +62,7 @@ def add_zenoh_arguments(
         action="append",
         default=[],
         metavar="KEY:VALUE",
-        help="zenoh config override as PATH:JSON5 (e.g. 'transport/shared_memory/enabled:false')",
+        help="zenoh config override as PATH:JSON5 (e.g. 'scouting/multicast/enabled:false')",
     )
     group.add_argument(
         "--multicast-scouting",

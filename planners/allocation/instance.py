@@ -2,20 +2,20 @@
 
 An instance is what the cloud knows when it allocates (times in seconds, sites in metres):
 
-    {"missions": [{"id": "rescue_first", "formula": "!af U tp"}],
-     "tasks":    [{"id": "tp1", "proposition": "tp", "site": [10.0, 4.0],
-                   "duration": 60.0, "skills": ["inspect", "rescue"]}],
-     "groups":   [{"id": "g1", "skills": ["inspect", "rescue", "monitor"],
+    {"missions": [{"id": "a_first", "formula": "!b U a"}],
+     "tasks":    [{"id": "a1", "proposition": "a", "site": [10.0, 4.0],
+                   "duration": 60.0, "skills": ["look", "lift"]}],
+     "groups":   [{"id": "g1", "skills": ["look", "lift", "watch"],
                    "position": [0.0, 0.0], "speed": 2.0, "available_at": 0.0,
-                   "skill_ready": {"rescue": 120.0}}],
+                   "skill_ready": {"lift": 120.0}}],
      "options":  {"eta1": 0.01, "eta2": 5.0, "H": 4, "poset_sync": true}}
 
 A task may give `type` instead of (or beside) `proposition`; without `proposition` the type
 *is* the proposition. `available_at` (optional, default 0) is when the group is free at its
 `position`. `skill_ready` (optional, default none) says when the group's robots with a
 skill are next free: a task that needs the skill starts no earlier (a group whose only
-legged robot is committed until 120 s cannot start a rescue before then, however free its
-other robots are). Every option is optional (see `Options`). Structural errors raise
+robot able to lift is committed until 120 s cannot start a lift before then, however free
+its other robots are). Every option is optional (see `Options`). Structural errors raise
 `InstanceError` whose message starts with the JSON path of the bad field
 (`tasks[3].site: ...`). Magnitudes are bounded so that no travel time or schedule can
 overflow: coordinates within +-MAX_COORDINATE metres, durations and `available_at` at most

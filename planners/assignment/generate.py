@@ -2,17 +2,21 @@
 
 `small_instance` draws tiny, adversarial instances (random skills, counts 1-2, schemes,
 precedence, tight budgets) that the exhaustive oracle can still solve. `realistic_instance`
-draws chemical-plant instances: tasks are feature types of table S3 with its skills and
-robot counts per skill (from `load_domain()`, the shipped domain of tables S2/S3), robots are
-table S2 types with their skills and speeds, sites lie in a square of plant.
+draws instances of a domain (default `load_domain()`, the shipped plant of tables S2/S3):
+tasks are its task types with their required skills and robot counts per skill, padded
+with exploration and carrying steps; robots are its robot types (but those that can only
+explore) with their skills and speeds; sites lie in a square of the site.
 """
 
 from __future__ import annotations
 
 import random
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-SMALL_SKILLS = ("inspect", "monitor", "spray", "rescue")
+if TYPE_CHECKING:
+    from ltlswarm.planners.subtasks.domain_model import Domain
+
+SMALL_SKILLS = ("gauge", "guard", "spray", "lift")
 
 
 def small_instance(rng: random.Random, *, subtasks: int = 5, robots: int = 3,
@@ -47,14 +51,14 @@ def small_instance(rng: random.Random, *, subtasks: int = 5, robots: int = 3,
     return {"time": 0.0, "robots": fleet, "subtasks": jobs, "uncertainty_budget": budget}
 
 
-def _scheme_steps(required: list[tuple[str, int]], length: int,
+def _scheme_steps(required: list[tuple[str, int]], length: int, padding: list[str],
                   rng: random.Random) -> list[tuple[str, int, list[int]]]:
     """A layered DAG of `length` steps over the required skills (first step first, last
-    step after the middle ones, like the expert schemes); padded with exploration and
-    transport steps (fetching a resource) when the table lists fewer skills."""
+    step after the middle ones, like the expert schemes); padded with one-robot steps of
+    the `padding` skills (a search, fetching a resource) when the table lists fewer."""
     steps = [(skill, count) for skill, count in required]
-    while len(steps) < length:
-        steps.insert(1, rng.choice([("local_exploration", 1), ("transportation", 1)]))
+    while len(steps) < length and padding:
+        steps.insert(1, (rng.choice(padding), 1))
     steps = steps[:length]
     dag: list[tuple[str, int, list[int]]] = [(steps[0][0], steps[0][1], [])]
     for index in range(1, len(steps) - 1):
@@ -67,13 +71,17 @@ def _scheme_steps(required: list[tuple[str, int]], length: int,
 
 def realistic_instance(rng: random.Random, *, tasks: int, robots: int, steps: int = 4,
                        schemes: int = 1, now: float = 0.0, area: float = 200.0,
-                       budget: float | None = None) -> dict[str, Any]:
-    """A chemical-plant instance drawn from the shipped domain (tables S2 and S3)."""
-    from ltlswarm.planners.subtasks.domain import load_domain
+                       budget: float | None = None, domain: Domain | None = None
+                       ) -> dict[str, Any]:
+    """An instance drawn from `domain` (default: the shipped one, tables S2 and S3)."""
+    if domain is None:
+        from ltlswarm.planners.subtasks.domain import load_domain
 
-    domain = load_domain()
+        domain = load_domain()
+    explore = set(domain.exploration_skills)
     task_types = [f for f in domain.feature_types.values() if f.kind == "task"]
-    types = [t for t in domain.robot_types.values() if t.abbreviation != "uheli"]
+    types = [t for t in domain.robot_types.values() if not t.skills <= explore]
+    padding = [*domain.exploration_skills[:1], *sorted(domain.skills_with_primitive("carry"))[:1]]
     fleet = []
     for k in range(robots):
         kind = types[k % len(types)]
@@ -85,7 +93,7 @@ def realistic_instance(rng: random.Random, *, tasks: int, robots: int, steps: in
         feature = rng.choice(task_types)
         site = [rng.uniform(0, area), rng.uniform(0, area)]
         for scheme in range(schemes):
-            dag = _scheme_steps(list(feature.required_skills), steps, rng)
+            dag = _scheme_steps(list(feature.required_skills), steps, padding, rng)
             ids = [f"t{t}.{scheme}.{i}" for i in range(len(dag))]
             for i, (skill, count, before) in enumerate(dag):
                 default = domain.skills.get(skill)
@@ -93,7 +101,7 @@ def realistic_instance(rng: random.Random, *, tasks: int, robots: int, steps: in
                 job: dict[str, Any] = {
                     "id": ids[i], "skill": skill, "robots": count,
                     "duration": round(mean * rng.uniform(0.5, 1.5)),
-                    "success": 0.7 if "exploration" in skill else (
+                    "success": domain.exploration_success if skill in explore else (
                         default.success if default else 0.9),
                     "location": [site[0] + rng.uniform(-10, 10), site[1] + rng.uniform(-10, 10)],
                     "after": [ids[b] for b in before],

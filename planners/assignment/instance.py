@@ -3,11 +3,11 @@
 An instance is what one edge knows at decision time `time` (seconds):
 
     {"time": 0.0,
-     "robots": [{"id": "ugv1", "skills": ["inspect"], "position": [x, y], "speed": 2.0,
+     "robots": [{"id": "r1", "skills": ["look"], "position": [x, y], "speed": 2.0,
                  "available": 12.5}],                                  # available: optional
-     "subtasks": [{"id": "s1", "skill": "inspect", "robots": 2, "duration": 10.0,
+     "subtasks": [{"id": "s1", "skill": "look", "robots": 2, "duration": 10.0,
                    "success": 0.95, "location": [x, y], "after": ["s0"],
-                   "task": "fire1", "scheme": "water",                 # optional pair
+                   "task": "task1", "scheme": "s1",                    # optional pair
                    "priority": 1.0, "release": 3.0}],                  # optional
      "uncertainty_budget": 0.3}
 

@@ -40,5 +40,6 @@ def done_prefix(steps: Sequence[tuple[str, Key | None, Sequence[str]]],
 
 
 def is_exploration(spec: Mapping[str, Any]) -> bool:
-    """True for an exploration step (the robot searches instead of acting on the task)."""
-    return spec.get("kind") == "exploration" or str(spec.get("skill", "")).endswith("exploration")
+    """True for an exploration step (the robot searches instead of acting on the task): its
+    kind says so (the edge sets it from the domain's exploration skills)."""
+    return spec.get("kind") == "exploration"

@@ -255,7 +255,8 @@ class RollingDispatcher:
         step with the (skill, resource) of a done step of the dropped scheme, whose
         predecessors are done too (a done prefix of its DAG), is done. Searches always run
         again (a search is about the resource, not the site); a scheme keeps its last step.
-        So a fire whose switch search timed out is not inspected again by its foam scheme."""
+        So a task whose search for a fixed resource timed out is not inspected again by its
+        scheme that uses another resource."""
         sources: dict[tuple[str, str | None], list[str]] = {}
         for s in self.subtasks.values():
             key = self.work.get(s.id)

@@ -4,11 +4,12 @@ A declared mission is an LTL formula over typed event propositions `<event>_<typ
 `event` is one of `found` (the swarm knows the task: the cloud accepted it), `start` (its
 first acting step was dispatched: the edge reported it running), `done` (completed) and
 `ended` (failed or cancelled: it will not be completed); `type` is a task type's
-proposition abbreviation in the domain (`tp`, `af`, ...). Examples (the plant's S1):
+proposition abbreviation in the domain (`a`, `b`, ...). Examples (in the manner of the
+plant's S1, configs/domain/chemical_plant/missions.toml):
 
-    G(found_tp -> F done_tp)                          every trapped person is rescued
-    G(found_tp -> (!start_af U (start_tp | ended_tp))) no alkane flame work starts while
-                                                      a known rescue has not started
+    G(found_a -> F done_a)                        every task of type a found is done
+    G(found_a -> (!start_b W (start_a | ended_a))) no task of type b starts while a
+                                                  known one of type a has not started
 
 Semantics (docs/ltl.md, "Missions over types"). The mission is split into its conjuncts
 (`decompose`); each conjunct, a RULE, binds one instance per type it names. For every
@@ -24,7 +25,7 @@ A binding is judged with the rule's Büchi automaton (eq. S28 on the slice):
 - `pending`: not violated yet, some instance of it still open;
 - at the end (every instance of the binding ended, or `close` at the end of the run): the
   slice followed by nothing forever (slice·∅^ω) is accepted — `satisfied` — or not —
-  `unmet` (an obligation such as `F done_tp` was never met; no rule was broken).
+  `unmet` (an obligation such as `F done_a` was never met; no rule was broken).
 
 A mission's verdict is the worst of its bindings' (violated > unmet > pending >
 satisfied). What planning must do before a task may start (`blockers`): every binding
@@ -65,7 +66,7 @@ class MissionDeclarationError(ValueError):
 
 
 def typed_proposition(name: str) -> tuple[EventKind, str] | None:
-    """`start_af` -> ("start", "af"); None when `name` is not `<event>_<type>`."""
+    """`start_b` -> ("start", "b"); None when `name` is not `<event>_<type>`."""
     for kind in EVENT_KINDS:
         prefix = kind + "_"
         if name.startswith(prefix) and len(name) > len(prefix):

@@ -4,7 +4,7 @@ Operators, loosest binding first: `<->` (also `<=>`), `->` (also `=>`, right
 associative), `|` / `||` / `\\/`, `&` / `&&` / `/\\`, the binary temporal operators
 `U R W M` (and ltl2ba's `V` for release, right associative), then the unary operators
 `! ~ X F G [] <>`. Constants `true false` (also `1 0`). A proposition is an identifier
-such as `tp`, `h2s`, `insp_1`. As in Spot, `F G X` letters glued to the front of a
+such as `a`, `b2`, `start_x`. As in Spot, `F G X` letters glued to the front of a
 lowercase name are unary operators (`GFa` is `G F a`, so `Fire` reads as `F ire`);
 other capitalised names (`Tank`) are propositions.
 

@@ -7,11 +7,12 @@ algorithmically parsed" into the poset but omits the algorithm, and reads S1 wit
 "each task atom is a task". What the paper leaves open, and what we chose:
 
 1. *Which propositions are tasks.* Not derivable from the formula; the caller passes the
-   task vocabulary (for S1 the bold atoms of Table S1, `examples.S1_TASKS`). By default
-   every proposition is a task. Other propositions are response actions (insp, res, ...).
-2. *Which runs count.* S1 taken literally implies none of Fig. S2's pairs: the word
-   {af, insp, cut, ext, res, monitor}^ω satisfies S1 with af done and no rescue at all
-   (tests/ltl/test_rposet.py checks this), so a sound "every accepting run" reading gives
+   task vocabulary (for the plant's S1, configs/domain/chemical_plant/s1_paper.ltl, the
+   bold atoms of Table S1: `examples.paper_example().tasks`). By default every
+   proposition is a task. Other propositions are response actions.
+2. *Which runs count.* S1 taken literally implies none of Fig. S2's pairs: a word that
+   repeats one hazard task with its response atoms, forever, satisfies S1 with no rescue
+   at all (tests/ltl/test_rposet.py checks this), so a sound "every accepting run" reading gives
    an empty relation. The R-poset is a *relaxed* reading, computed per conjunct
    automaton over the runs in which tasks start one at a time: letters with at most one
    task atom and any response atoms ("one task per letter", the monitor's trace model).
@@ -31,11 +32,11 @@ algorithmically parsed" into the poset but omits the algorithm, and reads S1 wit
    The union over automata and states is the relaxed relation (the paper's "family" of
    R-posets collapsed into one, as Fig. S2 shows it).
 
-For S1 this yields Fig. S2 from the automata: in G((tp|poi) U (res & monitor)) every
-hazard task h is blocked (it needs tp or poi active, or the discharge res & monitor), so
-tp, poi ≺ h and tp, poi ≠ h; in G(htlf -> (af U ...)) htlf is blocked and the only
-other task in its cubes is af, and htlf occurs in that automaton, so af ≺ htlf without
-exclusion;
+For S1 this yields Fig. S2 from the automata: in its conjunct G((r1 | r2) U (x & y)) —
+r1, r2 the rescue tasks, x, y response atoms — every hazard task h is blocked (it needs
+r1 or r2 active, or the discharge x & y), so r1, r2 ≺ h and r1, r2 ≠ h; in
+G(h2 -> (h1 U ...)) the hazard h2 is blocked and the only other task in its cubes is the
+hazard h1, and h2 occurs in that automaton, so h1 ≺ h2 without exclusion;
 the other conjuncts block tasks only on response atoms, which yields nothing.
 """
 

@@ -63,7 +63,7 @@ FALSE = Constant(False)
 
 @dataclass(frozen=True, slots=True)
 class Prop(Formula):
-    """An atomic proposition such as `tp` or `insp_1`."""
+    """An atomic proposition such as `a` or `start_x`."""
 
     name: str
 

@@ -8,9 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from ltlswarm.planners.ltl.examples import S1, S1_TASKS
+from ltlswarm.planners.ltl.examples import paper_example
 from ltlswarm.tools.cli import main
 from ltlswarm.tools.ltl_cmd import parse_word
+
+S1, S1_TASKS = paper_example().formula, paper_example().tasks
 
 
 def test_translate_hoa_prints_one_automaton_per_conjunct(capsys: pytest.CaptureFixture[str]

@@ -17,9 +17,11 @@ from ltlswarm.planners.ltl import (
     parse,
     translate,
 )
-from ltlswarm.planners.ltl.examples import S1, S1_TASKS
+from ltlswarm.planners.ltl.examples import paper_example
 from ltlswarm.planners.ltl.random_formulas import random_formula, random_lasso
 from ltlswarm.planners.ltl.syntax import conjunction
+
+S1, S1_TASKS = paper_example().formula, paper_example().tasks
 
 
 def test_decompose_splits_top_level_and_globally_conjunctions() -> None:

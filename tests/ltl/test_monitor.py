@@ -7,7 +7,9 @@ import math
 import pytest
 
 from ltlswarm.planners.ltl import MissionAutomata, Monitor
-from ltlswarm.planners.ltl.examples import S1
+from ltlswarm.planners.ltl.examples import paper_example
+
+S1 = paper_example().formula
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,11 @@ import json
 import networkx as nx
 
 from ltlswarm.planners.ltl import MissionAutomata, holds_on_lasso, parse, rposet
-from ltlswarm.planners.ltl.examples import S1, S1_HAZARD_TASKS, S1_RESCUE_TASKS, S1_TASKS
+from ltlswarm.planners.ltl.examples import paper_example
+
+EXAMPLE = paper_example()
+S1, S1_TASKS = EXAMPLE.formula, EXAMPLE.tasks
+S1_RESCUE_TASKS, S1_HAZARD_TASKS = EXAMPLE.first, EXAMPLE.rest
 
 
 def test_s1_gives_fig_s2() -> None:

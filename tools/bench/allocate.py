@@ -1,13 +1,15 @@
 """`ltlswarm bench allocate`: tree-search allocation vs the greedy baseline, one run.
 
-The paper-sized case (`ltlswarm.planners.allocation.scenarios.paper_instance`): 41 task instances
-(rescue tp/poi, fires af/htlf/hvf, leak h2s, tank, exploration), 5 groups built from the
-paper's 20 robots, 6 missions. For each seed: time to build (compile missions, explain
-checks), time to the first feasible plan and to the final (best) plan, both measured from
-the start of construction (module imports excluded: a process pays them once),
-expansions and nodes, and the makespan beside the greedy
-baseline's (fewest-tasks rule; with earliest-completion interleaving, and with the plain
-witness order) as ratios. `--oracle N` adds the oracle harness: N random small instances
+The paper-sized case of a domain (`ltlswarm.planners.allocation.scenarios.bench_instance`,
+from the domain's `allocation_bench.toml`): for the plant, 41 task instances of its seven
+task types and exploration, 5 groups built from the paper's 20 robots, 6 missions. For each
+seed: time to set up (compile missions, explain checks; "setup s"), time to the first
+feasible plan and to the final (best) plan, both measured from the start of construction
+(module imports excluded: a process pays them once), expansions and nodes, the makespan
+beside the greedy baseline's (fewest-tasks rule; with earliest-completion interleaving, and
+with the plain witness order) as ratios, and whether the plan passes the mission check
+(`plan_problems`); then the bench's online changes on seed 0 (a task, the spec's mission
+added, its group removed). `--oracle N` adds the oracle harness: N random small instances
 against exhaustive enumeration.
 """
 
@@ -29,10 +31,15 @@ from typing import Any
 from ltlswarm.actors.runtime.logs import configure_logging
 from ltlswarm.planners.allocation.exhaustive import exhaustive_optimum
 from ltlswarm.planners.allocation.greedy import greedy_allocation
-from ltlswarm.planners.allocation.instance import Mission
-from ltlswarm.planners.allocation.scenarios import paper_instance, random_small_instance
+from ltlswarm.planners.allocation.scenarios import (
+    BenchSpec,
+    bench_instance,
+    bench_spec,
+    random_small_instance,
+)
 from ltlswarm.planners.allocation.search import Allocator
 from ltlswarm.planners.allocation.verify import plan_problems
+from ltlswarm.planners.subtasks.domain import load_domain
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,6 +49,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--oracle", type=int, default=0,
                         help="also run N random small instances against exhaustive search")
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
+    parser.add_argument("--domain", default=None,
+                        help="domain folder (default: the shipped one; its allocation_bench.toml "
+                             "gives the case)")
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                         help="measure wall time (default) or this process's CPU time (for "
                              "figures that do not depend on other load on the machine)")
@@ -49,8 +59,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="structlog level on stderr (default warning)")
 
 
-def _paper_case(seed: int, budget: float, clock: Callable[[], float]) -> dict[str, Any]:
-    instance = paper_instance(seed)
+def _paper_case(spec: BenchSpec, seed: int, budget: float, clock: Callable[[], float]
+                ) -> dict[str, Any]:
+    instance = bench_instance(spec, seed)
     started = clock()
     allocator = Allocator(instance, clock=clock)
     built = clock() - started
@@ -76,17 +87,17 @@ def _paper_case(seed: int, budget: float, clock: Callable[[], float]) -> dict[st
     }
 
 
-def _incremental(seed: int, budget: float, clock: Callable[[], float]) -> dict[str, Any]:
+def _incremental(spec: BenchSpec, seed: int, budget: float, clock: Callable[[], float]
+                 ) -> dict[str, Any]:
     """Time to a new feasible plan after each online change, on the paper-sized case."""
-    full = paper_instance(seed)
+    full = bench_instance(spec, seed)
     allocator = Allocator(replace(full, tasks=full.tasks[:-1]), clock=clock)
     allocator.solve(budget=budget)
     figures: dict[str, Any] = {"seed": seed}
     changes = [
         ("add_task", lambda: allocator.add_task(full.tasks[-1])),
-        ("add_mission", lambda: allocator.add_mission(Mission("tank_after_fire",
-                                                              "G(hvf -> F tank)"))),
-        ("remove_group", lambda: allocator.remove_group("charlie")),
+        ("add_mission", lambda: allocator.add_mission(spec.added_mission)),
+        ("remove_group", lambda: allocator.remove_group(spec.removed_group)),
     ]
     for name, change in changes:
         started = clock()
@@ -146,13 +157,16 @@ def run(args: argparse.Namespace) -> int:
     started = clock()
     importlib.import_module("ltlswarm.planners.ltl")  # paid once per process, not per allocation
     imported = clock() - started
-    rows = [_paper_case(seed, args.budget, clock) for seed in range(args.seeds)]
-    print(f"paper-sized case: 41 tasks, 5 groups, 6 missions; budget {args.budget} s "
+    domain = load_domain(args.domain)
+    spec = bench_spec(domain)
+    rows = [_paper_case(spec, seed, args.budget, clock) for seed in range(args.seeds)]
+    print(f"paper-sized case of {domain.name}: {rows[0]['tasks']} tasks, {rows[0]['groups']} "
+          f"groups, {rows[0]['missions']} missions; budget {args.budget} s "
           f"({args.clock} clock; load average {os.getloadavg()[0]:.1f}; importing "
           f"ltlswarm.planners.ltl once: {imported:.3f} s, not counted below)")
-    print(f"{'seed':>4} {'status':>9} {'build s':>8} {'first s':>8} {'final s':>8} "
+    print(f"{'seed':>4} {'status':>9} {'setup s':>8} {'first s':>8} {'final s':>8} "
           f"{'exp':>6} {'nodes':>7} {'makespan':>9} {'greedy':>8} {'ratio':>6} "
-          f"{'greedy(w)':>9} {'monitor':>7}")
+          f"{'greedy(w)':>9} {'checked':>7}")
     for row in rows:
         print(f"{row['seed']:>4} {row['status']:>9} {_fmt(row['build_s']):>8} "
               f"{_fmt(row['first_feasible_s']):>8} {_fmt(row['final_s']):>8} "
@@ -160,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
               f"{_fmt(row['greedy_makespan'], 1):>8} {_fmt(row['ratio_vs_greedy']):>6} "
               f"{_fmt(row['greedy_witness_makespan'], 1):>9} "
               f"{'ok' if row['monitor_ok'] else 'FAIL':>7}")
-    changes = _incremental(0, min(args.budget, 1.0), clock)
+    changes = _incremental(spec, 0, min(args.budget, 1.0), clock)
     print("online changes (seed 0; change + first feasible plan, s): " + ", ".join(
         f"{name} {changes[name + '_s']:.3f}{'' if changes[name + '_feasible'] else ' (none)'}"
         for name in ("add_task", "add_mission", "remove_group")))
@@ -177,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
               f"{summary['feasible']} feasible: optimal {summary['optimal']}, within 5% "
               f"{summary['within_5_percent']}, max gap {summary['max_gap']:.4f}; infeasible "
               f"agreed {summary['infeasible_agreed']}, disagreements "
-              f"{summary['verdict_disagreements']}, monitor failures "
+              f"{summary['verdict_disagreements']}, plans failing the check "
               f"{summary['monitor_failures']}; greedy/optimum mean "
               f"{_fmt(summary['greedy_over_optimum_mean'])}")
     if args.json:

@@ -41,9 +41,9 @@ ACTOR_SINK = f"{KEYS.prefix}/bench/sink"
 ECHO_ID = "bench-echo"
 ROOT = Path(__file__).resolve().parent.parent.parent
 STATE = RobotState(
-    robot_id="uav-1",
+    robot_id="robot-1",
     group_id="alpha",
-    robot_type="uav",
+    robot_type="kind-a",
     position=Position(x=1.0, y=2.0, z=3.0),
     time=1.0,
     seq=1,

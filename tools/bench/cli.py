@@ -13,7 +13,7 @@ import importlib
 BENCHMARKS: dict[str, tuple[str, str]] = {
     "bus": ("bus", "actor request/reply latency and publish rate vs plain zenoh"),
     "ltl": ("ltl", "automaton sizes and translation times vs Debian's lbt"),
-    "monitor": ("monitor", "declared missions' live monitor per event vs re-running it"),
+    "monitor": ("monitor", "declared missions' live verdicts per event vs re-running them"),
     "allocate": ("allocate", "tree-search allocation vs the greedy baseline"),
     "llm": ("llm", "scheme validity and stage times of an LLM endpoint (Table 1)"),
     "assign": ("assign", "CP-SAT assignment vs the paper's literal MILP"),

@@ -25,14 +25,24 @@ import statistics
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-FAULTS = ('{"schemes": [{"steps": [{"id": "step_1", "required_skill": "teleport", '
-          '"resource": "", "dependency": []}]}]}',
-          '{"schemes": [ {"steps": ',
-          '{"schemes": [{"steps": [{"id": "a", "required_skill": "inspection", "resource": "",'
-          ' "dependency": ["b"]}, {"id": "b", "required_skill": "monitoring", "resource": "",'
-          ' "dependency": ["a"]}]}]}')
+if TYPE_CHECKING:
+    from ltlswarm.planners.subtasks.domain_model import Domain
+
+
+def faults(domain: Domain) -> tuple[str, ...]:
+    """The fake server's injected bad answers: an unknown skill, malformed JSON, and a
+    dependency cycle over two skills of the domain's first task type."""
+    required = [skill for skill, _ in domain.task(domain.task_types()[0]).required_skills]
+
+    def step(step_id: str, skill: str, after: list[str]) -> dict[str, Any]:
+        return {"id": step_id, "required_skill": skill, "resource": "", "dependency": after}
+
+    cycle = [step("a", required[0], ["b"]), step("b", required[-1], ["a"])]
+    return (json.dumps({"schemes": [{"steps": [step("step_1", "teleport", [])]}]}),
+            '{"schemes": [ {"steps": ',
+            json.dumps({"schemes": [{"steps": cycle}]}))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,8 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="times an invalid answer goes back to the model (default 2)")
     parser.add_argument("--repeats", type=int, default=1, help="runs per task type (default 1)")
     parser.add_argument("--tasks", help="comma-separated task types (default: all)")
-    parser.add_argument("--group", default="alpha",
-                        help="group of the domain, group file or counts like uav:2,dog:1")
+    parser.add_argument("--group", default=None,
+                        help="group of the domain (default: its first), group file or robot "
+                             "type counts like TYPE:2,OTHER:1")
     parser.add_argument("--domain", help="domain folder or file (default: chemical plant)")
     parser.add_argument("--retriever", choices=("embedding", "keyword"), default="embedding",
                         help="plan-library search (default embedding)")
@@ -107,7 +118,7 @@ async def _main(args: argparse.Namespace) -> int:
 
     try:
         domain = load_domain(args.domain)
-        group = resolve_group(args.group, domain)
+        group = resolve_group(args.group or next(iter(domain.groups), ""), domain)
         if args.repeats < 1:
             raise ValueError(f"--repeats must be at least 1, got {args.repeats}")
         if args.max_repairs < 0:
@@ -137,7 +148,7 @@ async def _main(args: argparse.Namespace) -> int:
         from ltlswarm.drivers.llm import OllamaChat
         from ltlswarm.drivers.llm.fake_server import FakeLlmServer, expert_responder
 
-        responder = expert_responder(domain.expert_schemes, FAULTS, fault_every=3)
+        responder = expert_responder(domain.expert_schemes, faults(domain), fault_every=3)
         async with FakeLlmServer(responder) as server:
             chat = OllamaChat(server.url, "fake-expert", timeout_s=10)
             rows.append(await _measure(_label("fake-expert (harness check, no model)", args),

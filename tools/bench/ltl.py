@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from ltlswarm.planners.ltl import MissionAutomata, decompose, parse, translate
-from ltlswarm.planners.ltl.examples import S1
+from ltlswarm.planners.ltl.examples import paper_example
 from ltlswarm.planners.ltl.syntax import Formula
 from ltlswarm.planners.ltl.translate import clear_caches
 from ltlswarm.tools.lbt_oracle import LbtFailure, run_lbt
@@ -39,7 +39,7 @@ def _formula_sets(count: int, seed: int) -> dict[str, list[Formula]]:
     return {
         "random": random_formulas(count, seed=seed),
         "dwyer": [parse(text) for text in DAC_PATTERNS],
-        "S1 conjuncts": decompose(S1),
+        "S1 conjuncts": decompose(paper_example().formula),
     }
 
 
@@ -74,9 +74,10 @@ def _measure(formulas: list[Formula], timeout: float) -> dict:
 
 
 def _s1_end_to_end() -> dict:
+    formula = paper_example().formula  # read before the clock starts
     clear_caches()
     started = time.perf_counter()
-    mission = MissionAutomata.from_formula(S1)
+    mission = MissionAutomata.from_formula(formula)
     seconds = time.perf_counter() - started
     return {"seconds": seconds, "automata": len(mission.automata),
             "states": [len(a.states) for a in mission.automata]}

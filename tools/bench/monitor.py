@@ -1,14 +1,16 @@
 """`ltlswarm bench monitor`: the declared missions' live monitor per task event.
 
-The plant's declared missions (S1, configs/domain/chemical_plant/missions.toml) watch
-`--instances` live task instances of its seven types (found first, types drawn evenly);
+A domain's declared missions (`--domain`; default the plant's S1,
+configs/domain/chemical_plant/missions.toml) watch `--instances` live task instances of
+its task types (found first, types drawn evenly);
 then `--events` task events (start, done or ended of an open instance, seeded) are
 recorded one by one, each timed: the live monitor (planners.ltl.parametric, one memoised
 look-up per binding the event touches) against re-running the monitor from scratch on the
 trace so far (a fresh monitor fed every event again), the baseline, measured in the same
-run on `--baseline-events` of them (it is slow). Two orders of events: `kept`, the orders
-S1 asks for (rescues' events first, then alkane flames', then the rest: what the running
-system produces), and `random` (many events break hundreds of bindings at once, each
+run on `--baseline-events` of them (it is slow). Two orders of events: `kept`, the order
+the missions ask for (`type_order`: first the events of the types that wait for none —
+S1's rescues —, then of those that wait for these only, and so on: what the running system
+produces), and `random` (many events break hundreds of bindings at once, each
 violation storing its slice: the worst case). Also: the bindings kept, the time to find
 one more instance (new bindings), `blockers` of a waiting task, and peak memory.
 """
@@ -25,10 +27,13 @@ import tracemalloc
 from pathlib import Path
 from typing import Any
 
-from ltlswarm.planners.ltl.parametric import EventKind, ParametricMonitor
+from ltlswarm.planners.ltl.parametric import (
+    DeclaredMission,
+    EventKind,
+    ParametricMonitor,
+    type_order,
+)
 from ltlswarm.planners.subtasks.domain import load_domain
-
-RANKS = {"tp": 0, "poi": 0, "af": 1}  # S1: rescues, then alkane flames, then the rest
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,6 +45,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="events also timed by re-running from scratch (default 3)")
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--json", type=Path, default=None, help="also write results here")
+    parser.add_argument("--domain", default=None,
+                        help="domain folder (default: the shipped one)")
+
+
+def ranks(missions: list[DeclaredMission] | tuple[DeclaredMission, ...], types: list[str]
+          ) -> dict[str, int]:
+    """Each type's depth in the missions' type order: 0 waits for no type, k + 1 for types
+    of depth k at most (a type in no order is 0)."""
+    order = type_order(missions, types)
+    depth = dict.fromkeys(types, 0)
+    for _ in types:  # longest paths of a DAG: at most len(types) rounds
+        for first, later in order:
+            depth[later] = max(depth[later], depth[first] + 1)
+    return depth
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -48,9 +67,10 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def _measure(args: argparse.Namespace, order: str) -> dict[str, Any]:
-    domain = load_domain()
+    domain = load_domain(args.domain)
     missions = domain.missions
     types = sorted(domain.task_propositions())
+    rank = ranks(missions, types)
     rng = random.Random(args.seed)
     tracemalloc.start()
     monitor = ParametricMonitor(missions)
@@ -75,8 +95,8 @@ def _measure(args: argparse.Namespace, order: str) -> dict[str, Any]:
             break
         pool = open_tasks
         if order == "kept":
-            first = min(RANKS.get(t.rsplit("_", 1)[0], 2) for t in open_tasks)
-            pool = [t for t in open_tasks if RANKS.get(t.rsplit("_", 1)[0], 2) == first]
+            first = min(rank[t.rsplit("_", 1)[0]] for t in open_tasks)
+            pool = [t for t in open_tasks if rank[t.rsplit("_", 1)[0]] == first]
         task = rng.choice(pool)
         task_type = task.rsplit("_", 1)[0]
         kind: EventKind = "start" if task not in started else rng.choice(("done", "ended"))
@@ -98,16 +118,19 @@ def _measure(args: argparse.Namespace, order: str) -> dict[str, Any]:
             for event in trace:
                 fresh.record(*event)
             baseline.append(time.perf_counter() - began)
-    hazards = [t for t in open_tasks if t not in started and not t.startswith(("tp_", "poi_"))]
-    waiting = (hazards or open_tasks or [trace[0][0]])[0]
+    waits = [t for t in open_tasks if t not in started and rank[t.rsplit("_", 1)[0]] > 0]
+    waiting = (waits or open_tasks or [trace[0][0]])[0]
     began = time.perf_counter()
     blocked = monitor.blockers(waiting)
     blockers_s = time.perf_counter() - began
     began = time.perf_counter()
-    monitor.record(f"tp_{args.instances}", "tp", "found", now + 1.0)
+    first_type = min(types, key=rank.__getitem__)
+    monitor.record(f"{first_type}_{args.instances}", first_type, "found", now + 1.0)
     found_s = time.perf_counter() - began
     return {
-        "order": order, "instances": args.instances, "events": len(live),
+        "order": order, "domain": domain.name, "types": len(types),
+        "rules": sum(len(m.rules) for m in missions),
+        "instances": args.instances, "events": len(live),
         "bindings": monitor.binding_count(), "violations_raised": violations,
         "live_ms": {"p50": statistics.median(live) * 1e3, "p99": _percentile(live, 0.99) * 1e3,
                     "mean": statistics.fmean(live) * 1e3},
@@ -128,8 +151,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     results = [_measure(args, order) for order in ("kept", "random")]
     first = results[0]
-    print(f"{first['instances']} live instances of the plant's 7 types, {first['bindings']} "
-          f"bindings of S1's 18 rules; peak memory {first['peak_mb_after_found']:.0f} MB")
+    print(f"{first['instances']} live instances of the {first['types']} task types of "
+          f"{first['domain']}, {first['bindings']} bindings of its declared missions' "
+          f"{first['rules']} rules; peak memory {first['peak_mb_after_found']:.0f} MB")
     print(f"{'order':<7} {'events':>6} {'broke':>6} {'p50 ms':>7} {'p99 ms':>7} {'mean ms':>8} "
           f"{'scratch ms':>11} {'x faster':>9}")
     for r in results:
@@ -137,8 +161,9 @@ def run(args: argparse.Namespace) -> int:
               f"{r['live_ms']['p50']:>7.3f} {r['live_ms']['p99']:>7.3f} "
               f"{r['live_ms']['mean']:>8.3f} {r['from_scratch_ms']['mean']:>11.1f} "
               f"{r['speedup_vs_scratch']:>9.0f}")
-    print(f"(scratch: a fresh monitor fed the trace so far, on {first['from_scratch_ms']['runs']} "
-          f"events of each order; 'broke': bindings broken in all)")
+    print(f"(scratch: a fresh ParametricMonitor fed the trace so far, on "
+          f"{first['from_scratch_ms']['runs']} events of each order; 'broke': bindings broken "
+          f"in all)")
     print(f"blockers of {first['blockers_of']}: {first['blockers_ms']:.3f} ms "
           f"({first['waits_for']} tasks); one more instance found: "
           f"{first['new_instance_ms']:.2f} ms")
