@@ -161,3 +161,20 @@ async def test_close_ends_gets_in_flight() -> None:
     await first.close()
     assert await asyncio.wait_for(pending, 3.0) == []
     await second.close()
+
+
+async def test_a_taken_listen_port_is_a_clear_error() -> None:
+    """Another process holds the port: BusOpenError naming the endpoint, not a traceback."""
+    import socket
+
+    from ltlswarm.actors.runtime.bus import BusOpenError
+
+    holder = socket.socket()
+    holder.bind(("127.0.0.1", 0))
+    holder.listen(1)
+    port = holder.getsockname()[1]
+    try:
+        with pytest.raises(BusOpenError, match=f"tcp/127.0.0.1:{port}"):
+            await ZenohBus.open(loopback_peer(listen_port=port))
+    finally:
+        holder.close()

@@ -110,13 +110,18 @@ async def main(
     from ltlswarm.actors.deploy.builder import clear_run
     from ltlswarm.actors.deploy.run import MissionRun
     from ltlswarm.actors.recorder.observer import MissionObserver, finish_report
-    from ltlswarm.actors.runtime.bus import ZenohBus
+    from ltlswarm.actors.runtime.bus import BusOpenError, ZenohBus
     from ltlswarm.actors.runtime.bus_types import Bus, loopback_peer
     from ltlswarm.actors.runtime.memory import MemoryBus
     from ltlswarm.actors.runtime.timebase import monotonic, wall_time
 
     stream = stream or sys.stderr
-    bus: Bus = MemoryBus() if lockstep else await ZenohBus.open(loopback_peer(listen_port))
+    try:
+        bus: Bus = MemoryBus() if lockstep else await ZenohBus.open(loopback_peer(listen_port))
+    except BusOpenError as error:
+        print(f"demo: {error} (another run on this port? pass --listen-port N, 0 for any)",
+              file=stream)
+        return 2
     wall_started = time.monotonic()
     clear_run(out)
     observer = MissionObserver(bus, setup)

@@ -62,6 +62,10 @@ def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
     return config
 
 
+class BusOpenError(OSError):
+    """The Zenoh session could not be opened (a port in use, a bad endpoint); says which."""
+
+
 class ZenohBus:
     """A Zenoh session bridged to one asyncio loop. Open with `await ZenohBus.open(settings)`."""
 
@@ -81,7 +85,12 @@ class ZenohBus:
     async def open(cls, settings: ZenohSettings) -> ZenohBus:
         """Open a session (off the loop: connecting may block)."""
         config = zenoh_config(settings)
-        session = await asyncio.to_thread(zenoh.open, config)
+        try:
+            session = await asyncio.to_thread(zenoh.open, config)
+        except zenoh.ZError as error:  # e.g. the listen port is taken by another run
+            raise BusOpenError(f"cannot open the Zenoh session (listen {list(settings.listen)}, "
+                               f"connect {list(settings.connect)}): "
+                               f"{str(error).split(' at /')[0]}") from error
         return cls(session, asyncio.get_running_loop())
 
     async def __aenter__(self) -> ZenohBus:
