@@ -116,6 +116,7 @@ class PlannedTask(Record):
     earliest_start: Seconds  # not before this time
     expected_end: Seconds  # the cloud's estimate of completion
     after: tuple[Id, ...] = ()  # task ids that must have started first (declared missions)
+    after_end: tuple[Id, ...] = ()  # those of `after` that must have ended, not just started
     blocks: int = 0  # open tasks (any group) whose `after` names this one: they wait for it
     tried: tuple[Id, ...] = ()  # groups that gave it up before (escalated or lost)
 

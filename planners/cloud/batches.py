@@ -2,7 +2,7 @@
 
 Pending tasks form a mission every `batch_window_s` of mission time after the first one
 waits, or as soon as `batch_size` wait, one batch per detecting group. Each task's
-`after` list is what the declared missions make it wait for (`declared.waits_of`, over
+`after` list is what the declared missions make it wait for (`declared.add_waits`, over
 every open task, whatever its batch or group); the batch's planning formula is `F p` per
 task. The tree search
 (`planners.allocation`) places the batch on the live groups after their current queues, in
@@ -24,7 +24,7 @@ from ltlswarm.planners.cloud.allocation import (
     nearest_placements,
 )
 from ltlswarm.planners.cloud.base import CloudBase
-from ltlswarm.planners.cloud.declared import waits_of
+from ltlswarm.planners.cloud.declared import add_waits
 from ltlswarm.planners.cloud.missions import TaskFacts, batch_formula
 from ltlswarm.planners.cloud.state import CloudTask, MissionRun
 from ltlswarm.planners.ltl import MissionAutomata
@@ -99,7 +99,7 @@ def allocate_tasks(cloud: CloudBase, batch: list[CloudTask], now: float, trigger
         task.state, task.group, task.mission = "allocated", placement.group_id, mission_id
         # what the declared missions make it wait for now, in any batch or group
         task.start, task.end = placement.start, placement.end
-        task.after = tuple(dict.fromkeys((*task.after, *waits_of(cloud, task))))
+        add_waits(cloud, task)
         task.updated_at = now
         changed.add(placement.group_id)
     run = MissionRun(mission_id, formula, automata, automata.initial(),

@@ -7,12 +7,13 @@ checked at once against every active declared mission (the domain's missions fil
 the type-level `MissionSpec`s operators submit); a broken binding is an `ltl_violation`
 event and a `MissionStatus` with the offending slice, the moment it is recorded.
 
-What planning must do follows from the same monitor: a task may not start while
-starting it would break a binding (`waits_of`); the tasks that binding still waits for
-join its `after` list (the edges release it once they have started or ended: the rules'
-own start order). A newly found task can make queued tasks of any
-group and batch wait (`hold_back`); a rule that can no longer be kept is reported as
-`ltl_unkeepable` with the reason, and does not block.
+What planning must do follows from the same monitor: a task may not start while starting
+it would break a binding (`waits_of`); the tasks that binding still waits for join its
+`after` list (the edges release it once they have started or ended: the rules' own start
+order), and those whose start does not lift the block (a rule that waits for a task to be
+done) its `after_end` too (released once they have ended). A newly found task can make
+queued tasks of any group and batch wait (`hold_back`); a rule that can no longer be kept
+is reported as `ltl_unkeepable` with the reason, and does not block.
 """
 
 from __future__ import annotations
@@ -95,9 +96,21 @@ def publish_verdict(cloud: CloudBase, name: str, detail: str = "") -> None:
         formula=cloud.monitor.missions[name].formula[:8000], declared=True))
 
 
-def waits_of(cloud: CloudBase, task: CloudTask) -> tuple[str, ...]:
-    """The open tasks `task` must wait for under the active missions (nothing when it
-    has started); reports each rule that can no longer be kept, once."""
+def add_waits(cloud: CloudBase, task: CloudTask) -> tuple[str, ...]:
+    """Add what the active missions make `task` wait for to its `after` (and `after_end`,
+    the waits for a task to end); the tasks newly waited for (or waited for longer)."""
+    starts, ends = waits_of(cloud, task)
+    extra = tuple(w for w in starts if w not in task.after)
+    longer = tuple(w for w in ends if w not in task.after_end)
+    task.after = (*task.after, *extra)
+    task.after_end = (*task.after_end, *longer)
+    return tuple(dict.fromkeys((*extra, *longer)))
+
+
+def waits_of(cloud: CloudBase, task: CloudTask) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The open tasks `task` must wait for under the active missions (nothing when it has
+    started), and those of them it must wait to END; reports each rule that can no longer
+    be kept, once."""
     blocked = cloud.monitor.blockers(task.task_id)
     for reason in blocked.unkeepable:
         if (task.task_id, reason) not in cloud.unkeepable:
@@ -105,7 +118,8 @@ def waits_of(cloud: CloudBase, task: CloudTask) -> tuple[str, ...]:
             cloud.raise_event("ltl_unkeepable", task.task_id,
                               f"{task.task_id} may start although {reason}: the order can "
                               "no longer be kept", task.group or task.source_group)
-    return tuple(p for p in blocked.predecessors if p in cloud.tasks)
+    return (tuple(p for p in blocked.predecessors if p in cloud.tasks),
+            tuple(p for p in blocked.until_end if p in cloud.tasks))
 
 
 def hold_back(cloud: CloudBase, found: CloudTask | None = None) -> None:
@@ -116,9 +130,8 @@ def hold_back(cloud: CloudBase, found: CloudTask | None = None) -> None:
     for task in cloud.tasks.values():
         if task is found or task.state not in QUEUED:
             continue
-        extra = tuple(w for w in waits_of(cloud, task) if w not in task.after)
+        extra = add_waits(cloud, task)
         if extra:
-            task.after = (*task.after, *extra)
             touched.append(task)
             if task.group:
                 changed.add(task.group)

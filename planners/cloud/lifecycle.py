@@ -128,6 +128,7 @@ def drop_task(cloud: CloudBase, task: CloudTask, state: str, cause: str,
     for other in cloud.tasks.values():
         if task.task_id in other.after:
             other.after = tuple(a for a in other.after if a != task.task_id)
+            other.after_end = tuple(a for a in other.after_end if a != task.task_id)
             if other.open and other.group:
                 changed.add(other.group)
     runs: list[MissionRun] = []

@@ -55,6 +55,7 @@ class CloudTask:
     group: str | None = None
     mission: str | None = None
     after: tuple[str, ...] = ()
+    after_end: tuple[str, ...] = ()  # of `after`, those that must have ended, not started
     start: float = 0.0
     end: float = 0.0
     tried: tuple[str, ...] = ()  # groups that escalated it
@@ -94,6 +95,7 @@ class CloudTask:
                 "held": self.held,
                 "mission": self.mission,
                 "after": list(self.after),
+                "after_end": list(self.after_end),
                 "start": self.start,
                 "end": self.end,
                 "tried": list(self.tried),
@@ -122,6 +124,7 @@ def task_from_record(record: TaskRecord) -> CloudTask:
         group=record.group,
         mission=data.get("mission"),
         after=tuple(data.get("after", ())),
+        after_end=tuple(data.get("after_end", ())),
         start=float(data.get("start", 0.0)),
         end=float(data.get("end", 0.0)),
         tried=tuple(data.get("tried", ())),
@@ -211,6 +214,7 @@ def plan_tasks(tasks: Iterable[CloudTask], group: str) -> tuple[PlannedTask, ...
             earliest_start=max(0.0, t.start),
             expected_end=max(0.0, t.end, t.start),
             after=tuple(a for a in t.after if a in every and not every[a].final),
+            after_end=tuple(a for a in t.after_end if a in every and not every[a].final),
             blocks=waiting[t.task_id],
             tried=tuple(t.tried),
         )

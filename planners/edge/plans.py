@@ -3,10 +3,11 @@
 A new revision brings tasks (`assigned`; a task's `blocks`, the tasks waiting for it, is
 its subtasks' priority) and withdraws those it no longer lists. A task whose `after` have
 all started (any group's task_status running or completed: the declared missions' start
-order; the cloud drops ended ones from `after`) is released: generated, or, when it was
-staged, its held acting steps planned. A task still waiting is staged: generated at once,
-only its observing prefix (the domain's preparatory skills) may run until its
-predecessors have started.
+order; the cloud drops ended ones from `after`) and whose `after_end` have all ended
+(completed, failed or cancelled: a rule that waits for a task to be done) is released:
+generated, or, when it was staged, its held acting steps planned. A task still waiting is
+staged: generated at once, only its observing prefix (the domain's preparatory skills) may
+run until its predecessors have started.
 A released task not started yet whose new revision adds predecessors is held again; so is
 one whose type the domain's declared missions order after a task just found anywhere
 (`on_instance`: held at once, the cloud's next revision says for how long).
@@ -26,6 +27,14 @@ from ltlswarm.protocols.mission import TaskStatus
 NOT_STARTED = ("assigned", "generating", "scheduled")  # no step dispatched since released
 # ... and so does one that will never start (the cloud also drops those from `after`)
 RELEASING = (*STARTED, "failed", "cancelled")
+ENDED = ("completed", "failed", "cancelled")  # what releases a task's `after_end`
+
+
+def may_start(edge: EdgeBase, task: EdgeTask) -> bool:
+    """Whether every task `task` waits for has started (`after`), or ended (`after_end`)."""
+    states = edge.task_states
+    return (all(states.get(dep) in RELEASING for dep in task.after)
+            and all(states.get(dep) in ENDED for dep in task.after_end))
 
 
 def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
@@ -41,9 +50,11 @@ def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
             edge.status(task, "assigned", f"plan {plan.plan_id} rev {plan.revision}")
         # what the edge saw found meanwhile stays, whatever an older revision says
         after = tuple(dict.fromkeys((*planned.after, *task.pre_held)))
+        news = set(after) - set(task.after) or set(planned.after_end) - set(task.after_end)
+        task.after_end = tuple(planned.after_end)
         if not task.released:
             task.after = after
-        elif task.state in NOT_STARTED and set(after) - set(task.after):
+        elif task.state in NOT_STARTED and news:
             hold_again(edge, task, after)
         task.tried = tuple(planned.tried)
         if task.blocks != planned.blocks:
@@ -60,9 +71,9 @@ def on_plan(edge: EdgeBase, plan: GroupPlan) -> None:
 def hold_again(edge: EdgeBase, task: EdgeTask, after: tuple[str, ...]) -> None:
     """A released task not started yet must wait after all (the cloud found a task it
     must follow, e.g. a rescue): its acting steps are held again until `after` have
-    started (or ended)."""
+    started (or ended; `after_end`: ended)."""
     task.after = after
-    if all(edge.task_states.get(dep) in RELEASING for dep in after):
+    if may_start(edge, task):
         return
     task.released, task.staged = False, True  # its generation has begun: no second one
     mine = [sid for sid in task.steps if sid in edge.dispatcher.subtasks]
@@ -139,7 +150,7 @@ def release_ready(edge: EdgeBase) -> None:
     for task in edge.tasks.values():
         if not task.open or task.released:
             continue
-        if all(edge.task_states.get(dep) in RELEASING for dep in task.after):
+        if may_start(edge, task):
             task.released = True
             if not task.staged:
                 edge.start(generate(edge, task, "group_plan"), f"generate {task.task_id}")

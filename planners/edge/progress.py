@@ -3,10 +3,10 @@
 A subtask is done when all its robots succeeded; a task is completed only when the world
 says so (a robot's `completed`, read off the world's state; the rest of its scheme is
 follow-up) and failed when its scheme ran to its end without that; a failure is retried,
-abandons its scheme (another scheme or a regeneration follows), is recognised as a false detection (the
-world says the target is a resource) or, for a search that found nothing, raises
-`exploration_timeout` and asks the operator (`exploration_failure`: backup scheme, extend
-or abandon).
+abandons its scheme (another scheme or a regeneration follows), is recognised as a false
+detection (the world says the target is a resource) or, for a search that found nothing,
+raises `exploration_timeout` and asks the operator (`exploration_failure`: backup scheme,
+extend or abandon).
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ class EdgeTask:
     proposition: str
     position: tuple[float, float]
     after: tuple[str, ...] = ()
+    after_end: tuple[str, ...] = ()  # of `after`, those that must have ended first
     pre_held: tuple[str, ...] = ()  # tasks found meanwhile it waits for (`plans.on_instance`)
     blocks: int = 0  # open tasks waiting for this one (the cloud's plan): its priority
     tried: tuple[str, ...] = ()  # groups that gave it up before (the cloud's plan)

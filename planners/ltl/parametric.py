@@ -30,8 +30,10 @@ A binding is judged with the rule's Büchi automaton (eq. S28 on the slice):
 A mission's verdict is the worst of its bindings' (violated > unmet > pending >
 satisfied). What planning must do before a task may start (`blockers`): every binding
 in which the letter `start_<type>` now would be violated names the bound instances still
-open as the task's predecessors; a binding that would be violated with no open partner
-left cannot be kept any more (`Blocked.unkeepable`, the reason says which).
+open as the task's predecessors — those whose own start would not lift the block (the
+rule waits for them to be done or ended, not just started) also in `Blocked.until_end`;
+a binding that would be violated with no open partner left cannot be kept any more
+(`Blocked.unkeepable`, the reason says which).
 
 Transitions are memoised per rule over interned state sets, so recording an event costs
 one dictionary look-up per binding it touches.
@@ -228,6 +230,7 @@ class Blocked:
 
     predecessors: tuple[str, ...]
     unkeepable: tuple[str, ...] = ()  # bindings broken whatever happens (with the reason)
+    until_end: tuple[str, ...] = ()  # predecessors that must have ended, not just started
 
 
 @dataclass(slots=True)
@@ -438,6 +441,7 @@ class ParametricMonitor:
             return Blocked(())
         letter = letter_of("start", instance.task_type)
         predecessors: dict[str, None] = {}
+        until_end: dict[str, None] = {}
         unkeepable: list[str] = []
         for binding in self._index.get(task_id, ()):
             machine, ids = binding.machine, binding.ids
@@ -448,11 +452,17 @@ class ParametricMonitor:
                         if i != task_id and not self.instances[i].final]
             if partners:
                 predecessors.update(dict.fromkeys(partners))
+                for partner in partners:  # does its start lift the block, or only its end?
+                    other = self.instances[partner]
+                    after = binding.state if other.has("start") else machine.step(
+                        binding.state, letter_of("start", other.task_type))
+                    if machine.violated(machine.step(after, letter)):
+                        until_end[partner] = None
                 continue
             bound = ", ".join(f"{t}={i}" for t, i in zip(machine.rule.types, ids, strict=True))
             unkeepable.append(f"{machine.rule.mission}: {machine.rule.text} for {bound} "
                               "(its other tasks have ended)")
-        return Blocked(tuple(predecessors), tuple(unkeepable))
+        return Blocked(tuple(predecessors), tuple(unkeepable), tuple(until_end))
 
     # ------------------------------------------------------------------ verdicts
     def close(self) -> None:

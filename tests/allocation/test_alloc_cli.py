@@ -95,3 +95,44 @@ def test_bench_allocate_refuses_bad_options(extra: list[str],
     """A NaN budget, no seeds or a negative oracle count exits 2 naming the option."""
     assert main(["bench", "allocate", *extra]) == 2
     assert extra[0] in capsys.readouterr().err
+
+
+ORCHARD_TOML = """
+[domain]
+name = "orchard"
+exploration_skills = ["scan"]
+[skills.scan]
+primitive = "search"
+[skills.sniff]
+[skills.spray]
+[skills.haul]
+primitive = "carry"
+[robot_types.kite]
+skills = ["scan"]
+[robot_types.crawler]
+skills = ["sniff", "spray", "haul"]
+[tasks.blight]
+proposition = "bl"
+required_skills = { sniff = 1, spray = 1 }
+[tasks.windfall]
+proposition = "wf"
+required_skills = { haul = 1 }
+"""
+ORCHARD_MISSIONS = """
+[[missions]]
+name = "blight_first"
+formula = "G(found_bl -> F done_bl) & G(found_bl -> (!start_wf W (start_bl | ended_bl)))"
+"""
+
+
+def test_bench_allocate_runs_on_another_domain(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """`--domain`: a domain folder without a bench file gets the default case."""
+    (tmp_path / "domain.toml").write_text(ORCHARD_TOML)
+    (tmp_path / "missions.toml").write_text(ORCHARD_MISSIONS)
+    target = tmp_path / "bench.json"
+    assert main(["bench", "allocate", "--domain", str(tmp_path), "--seeds", "1", "--budget",
+                 "0.3", "--json", str(target)]) == 0
+    (row,) = json.loads(target.read_text())["paper_cases"]
+    assert (row["tasks"], row["groups"], row["missions"]) == (15, 2, 2) and row["monitor_ok"]
+    assert "case of orchard" in capsys.readouterr().out

@@ -367,6 +367,22 @@ def test_a_mission_submitted_mid_run_is_obeyed_from_then_on() -> None:
     assert [e.subject for e in violations] == ["hvf_first"]
 
 
+def test_a_rule_waiting_for_a_task_to_be_done_says_so_in_the_plan() -> None:
+    """`!start_tank W (done_hvf | ended_hvf)`: the tank waits for the flame to END — its
+    plan names the flame in `after` and in `after_end`; S1's start-waits do not."""
+    driver = cloud()
+    two_hazards(driver)
+    submit(driver, "hvf_done_first",
+           "G(found_hvf -> (!start_tank W (done_hvf | ended_hvf)))")
+    tank = planned(driver)["T-tank"][1]
+    assert tank.after == ("T-hvf",) and tank.after_end == ("T-hvf",)
+    status(driver, "T-hvf", "running")
+    assert planned(driver)["T-tank"][1].after_end == ("T-hvf",)  # started: still waits
+    status(driver, "T-hvf", "completed")  # the edges see it: the tank may start now
+    effects = status(driver, "T-tank", "running")
+    assert not driver.sent(AdaptationEvent, effects, lambda e: e.kind == "ltl_violation")
+
+
 def test_a_withdrawn_mission_is_no_longer_kept() -> None:
     driver = cloud()
     two_hazards(driver)

@@ -16,7 +16,7 @@ from ltlswarm.planners.edge.base import EdgeSettings
 from ltlswarm.planners.edge.core import EdgeCore
 from ltlswarm.planners.effects import Job, Log
 from ltlswarm.planners.subtasks import SchemeGenerator
-from ltlswarm.protocols.messages import Dispatch
+from ltlswarm.protocols.messages import Dispatch, PlannedTask
 from ltlswarm.protocols.mission import TaskStatus
 from ltlswarm.protocols.roster import EdgeSpec, RobotSpec, Roster
 
@@ -156,6 +156,23 @@ def test_a_staged_task_acts_only_after_its_predecessor_completes(edge) -> None:
     assert running.task_id == "f002" and running.after_done == ("f001",)
     finish_all(edge)
     assert edge.states("f002")[-1] == "completed"
+
+
+def test_a_task_waiting_for_another_to_end_is_not_released_by_its_start(edge) -> None:
+    """`after_end`: f002 waits for f001 to be done — f001 running does not release its
+    acting steps; f001 completed does."""
+    edge.task("f002", "trapped_person", 150, 150, after=("f001",))
+    edge.plan([PlannedTask(task_id="f002", proposition="p_f002", earliest_start=1.0,
+                           expected_end=100.0, after=("f001",), after_end=("f001",))])
+    preparatory = set(domain().preparatory_skills)
+    finish_all(edge)
+    assert edge.core.dispatcher.held, "the acting steps are held"
+    effects = edge.status_of("f001", "running", group="g2")
+    assert not [d for d in edge.dispatches(effects) if d.subtask.skill not in preparatory]
+    assert edge.core.dispatcher.held and "running" not in edge.states("f002")
+    effects = edge.status_of("f001", "completed", group="g2")
+    assert [d for d in edge.dispatches(effects) if d.subtask.skill not in preparatory]
+    assert not edge.core.dispatcher.held
 
 
 @pytest.mark.parametrize("when", ["generating", "scheduled"])

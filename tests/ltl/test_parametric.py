@@ -45,6 +45,30 @@ def test_a_hazard_started_while_a_known_rescue_waits_is_a_violation() -> None:
     assert m.verdict("m0").verdict == "violated"
 
 
+def test_a_wait_for_done_is_told_apart_from_a_wait_for_start() -> None:
+    """`!start_fb W (done_lw | ended_lw)`: the basement waits for the live wire to END —
+    its start does not lift the block (until_end); the rescue-first rule's partner only
+    has to start. Hand-checked on both rules at once."""
+    m = monitor("G(found_lw -> (!start_fb W (done_lw | ended_lw)))", RESCUE_FIRST)
+    m.record("lw_1", "lw", "found", 1.0)
+    m.record("fb_1", "fb", "found", 2.0)
+    m.record("tp_1", "tp", "found", 3.0)
+    m.record("af_1", "af", "found", 4.0)
+    assert m.blockers("fb_1").predecessors == ("lw_1",)
+    assert m.blockers("fb_1").until_end == ("lw_1",)
+    assert m.blockers("af_1").predecessors == ("tp_1",) and m.blockers("af_1").until_end == ()
+    m.record("lw_1", "lw", "start", 5.0)
+    assert m.blockers("fb_1").until_end == ("lw_1",)  # started, still blocks
+    assert m.record("fb_1", "fb", "start", 6.0)  # a violation
+    m2 = monitor("G(found_lw -> (!start_fb W (done_lw | ended_lw)))")
+    m2.record("lw_1", "lw", "found", 1.0)
+    m2.record("fb_1", "fb", "found", 2.0)
+    m2.record("lw_1", "lw", "start", 5.0)
+    m2.record("lw_1", "lw", "done", 7.0)
+    assert m2.blockers("fb_1") == m2.blockers("no such task")
+    assert m2.record("fb_1", "fb", "start", 8.0) == []
+
+
 def test_a_hazard_after_the_rescue_started_is_kept() -> None:
     m = monitor(RESCUE_FIRST)
     m.record("tp_1", "tp", "found", 10.0)
