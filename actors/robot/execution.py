@@ -181,9 +181,10 @@ class Execution:
                     found = observation.attributes.get("feature_id", observation.observation_id)
                     robot.progress(dispatch, "succeeded", 1.0, found)
                     return
+        near = "near" if math.isinf(radius) else f"within {radius:g} m of"
         robot.progress(dispatch, "failed", 0.0,
-                       f"exploration_timeout: no {subtask.resource} found within {radius:g} m "
-                       f"of ({centre[0]:.0f}, {centre[1]:.0f})")
+                       f"exploration_timeout: no {subtask.resource} found {near} "
+                       f"({centre[0]:.0f}, {centre[1]:.0f})")
 
 
 def _ground(target: Position, current: Position) -> Position:

@@ -80,7 +80,8 @@ class WorldActions:
         checked = {robot: check_position(xy) for robot, xy in (positions or {}).items()}
         result = self._apply(skill_name, res_name, feature_id, robots, now, resource_id, checked,
                              rejoin)
-        self._history.append(result)
+        if not rejoin or not (result.pending or result.joined):  # a question, not an action
+            self._history.append(result)
         return result
 
     def _apply(

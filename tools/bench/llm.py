@@ -25,6 +25,7 @@ import statistics
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -218,7 +219,8 @@ def _retrieval_accuracy(domain, retriever) -> dict[str, Any]:
     from ltlswarm.planners.subtasks.domain import load_paraphrases
     from ltlswarm.planners.subtasks.retrieval import KeywordRetriever
 
-    queries = {q: t for q, t in load_paraphrases().items() if t in domain.task_types()}
+    folder = Path(domain.source) if domain.source and Path(domain.source).is_dir() else None
+    queries = {q: t for q, t in load_paraphrases(folder).items() if t in domain.task_types()}
     out = {}
     for candidate in (retriever, KeywordRetriever(domain.plans)):
         hits = sum(candidate.search(q, 1)[0].task_type == t for q, t in queries.items())
