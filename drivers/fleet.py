@@ -59,9 +59,9 @@ async def start_fleet(robots: list[dict[str, Any]], *, origin: GeoPoint = DEFAUL
                 raise ValueError(f"robot ids must be unique and non-empty, got {robot_id!r}")
             robot_type = _robot_type(domain, robot)
             x, y = float(robot.get("x", 0.0)), float(robot.get("y", 0.0))
-            simulator = PLATFORM_SIMULATOR[robot_type.platform]
+            simulator = PLATFORM_SIMULATOR.get(robot_type.platform, "kinematic")
             speed = robot_type.max_speed_mps
-            if kind == "kinematic":
+            if kind == "kinematic" or simulator == "kinematic":  # no simulator for it
                 fleet.configs[robot_id] = {
                     "id": robot_id, "driver": "kinematic", "start": [x, y, 0.0],
                     "max_speed": speed, "time_scale": speedup,

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("demo_cmd", "run the chemical-plant mission in one process and write a report"),
+    "demo": ("demo_cmd", "run a scenario's mission in one process and write a report"),
     "swarm": ("swarm_cmd", "start cloud, edges and robots in one process (peer sessions)"),
     "deploy": ("deploy_cmd", "start every actor of a deployment config as its own process"),
     "router": ("router_cmd", "run an embedded Zenoh router (zenoh-python in router mode)"),

@@ -1,8 +1,8 @@
-"""`ltlswarm demo`: the chemical-plant mission of the 40-robot swarm in one process.
+"""`ltlswarm demo`: a scenario's mission (default: the chemical plant's) in one process.
 
-Builds every actor with the one builder (`actors.deploy`): world, cloud, 5 edges, 40 robots,
-operator, recorder, on one loopback peer session (multicast scouting off; with `--lockstep`
-on an in-memory bus in virtual time instead), runs the scenario's mission (660 s simulated)
+Builds every actor with the one builder (`actors.deploy`): world, cloud, one edge per group,
+every robot, operator, recorder, on one loopback peer session (multicast scouting off; with
+`--lockstep` on an in-memory bus in virtual time instead), runs the scenario's mission
 at `--speedup`, applies the scenario's `[faults]`, shows a progress bar on stderr and writes
 report.json, the PNGs and report.html into `--report`. Exit 0 when the run reached its end
 and the report was written; 1 when actors crashed for good or no report could be written; 2

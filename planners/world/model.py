@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ltlswarm.planners.world.actions import WorldActions
-from ltlswarm.planners.world.config import ScenarioConfig, load_scenario
+from ltlswarm.planners.world.config import ScenarioConfig, load_scenario, scenario_domain_path
 from ltlswarm.planners.world.generate import Feature, generate_features
 from ltlswarm.planners.world.swarm import SwarmConfig, load_swarm
 from ltlswarm.planners.world.types import (
@@ -86,10 +86,11 @@ class World(WorldActions):
         swarm: SwarmConfig | str | Path | None = None,
     ) -> World:
         """Build the plant of a scenario (file or parsed) with the domain (default: shipped)."""
-        if domain is None:
+        if domain is None:  # the scenario's own (`[scenario] domain`), else the plant
             from ltlswarm.planners.subtasks.domain import load_domain
 
-            domain = load_domain()
+            path = None if isinstance(scenario, ScenarioConfig) else scenario_domain_path(scenario)
+            domain = load_domain(path)
         if not isinstance(scenario, ScenarioConfig):
             scenario = load_scenario(scenario, domain)
         if swarm is None and scenario.swarm_path is not None:
