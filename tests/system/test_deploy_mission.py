@@ -338,10 +338,32 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
 
 
 @pytest.mark.slow
+def _missions_over_the_router(port: int) -> None:
+    """`ltlswarm mission` against the deployment's router, as an operator would: a new
+    rule accepted, a formula that does not parse refused with its column, both listed."""
+    def mission(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "ltlswarm.tools.cli", "mission", *args, "--deployment",
+             "plant", "--connect", f"tcp/127.0.0.1:{port}", "--timeout", "20"],
+            cwd=ROOT, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+
+    accepted = mission("submit", "G(found_hvf -> (!start_tank W (start_hvf | ended_hvf)))",
+                       "--name", "hvf_first")
+    assert accepted.returncode == 0, accepted.stdout + accepted.stderr
+    assert accepted.stdout.startswith("hvf_first: accepted"), accepted.stdout
+    broken = mission("submit", "G(found_hvf -> (!start_tank W", "--name", "broken")
+    assert broken.returncode != 0 and "column" in broken.stdout + broken.stderr, broken
+    listed = mission("list")
+    assert listed.returncode == 0, listed.stdout + listed.stderr
+    names = {line.split(":")[0] for line in listed.stdout.splitlines()}
+    assert {"hvf_first", "s1_rescue_first"} <= names, listed.stdout
+
+
 @pytest.mark.zenoh
-@pytest.mark.timeout(180)
+@pytest.mark.timeout(240)
 def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
-    """zenoh-cli decodes the deployment's traffic; SIGINT to deploy stops all 35 processes
+    """zenoh-cli decodes the deployment's traffic, `ltlswarm mission` talks to its cloud;
+    SIGINT to deploy stops all 35 processes
     (router and vehicle simulators included) and empties their process group."""
     port = free_port()
     plan, extra = _simulated(setup)
@@ -369,6 +391,7 @@ def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, set
             watcher.terminate()
             watcher.wait(10)
         assert "robot_state" in seen, seen
+        _missions_over_the_router(port)
         os.kill(deploy.pid, signal.SIGINT)
         out, _ = deploy.communicate(timeout=60)
         assert "stopped before the mission's end; no report written" in out
