@@ -359,6 +359,7 @@ def _missions_over_the_router(port: int) -> None:
     assert {"hvf_first", "s1_rescue_first"} <= names, listed.stdout
 
 
+@pytest.mark.slow  # a whole deployment: one at a time with the other end-to-end runs
 @pytest.mark.zenoh
 @pytest.mark.timeout(240)
 def test_sigint_leaves_no_process_and_zenoh_cli_sees_traffic(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
