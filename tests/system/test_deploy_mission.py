@@ -288,7 +288,7 @@ def _simulated(setup) -> tuple[list[Any], str]:  # type: ignore[no-untyped-def]
 
 @pytest.mark.slow
 @pytest.mark.zenoh
-@pytest.mark.timeout(260)
+@pytest.mark.timeout(330)
 def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, setup) -> None:  # type: ignore[no-untyped-def]
     """A shortened hard mission deployed as the shipped plant.toml runs it: 14 mission
     processes plus one MAVLink copter sim per aircraft and one quadruped sim per legged
@@ -300,7 +300,8 @@ def test_deployment_with_simulated_vehicles_matches_the_demo(tmp_path: Path, set
     assert {types[v.robot_id] for v in plan} == {"uheli", "uav", "dog"}
     assert len(plan) == sum(t in ("uheli", "uav", "dog") for t in types.values())
     run_dir = tmp_path / "deploy"
-    deploy = _start(tmp_path, free_port(), run_dir, DURATION, extra, startup=30.0)
+    # a long start lead: 14 mission processes and 19 simulators start on 2 shared cores
+    deploy = _start(tmp_path, free_port(), run_dir, DURATION, extra, startup=60.0)
     pids = _read_pids(deploy, 1 + len(plan) + len(process_names(setup)))
     assert sorted(n for n in pids if n.startswith("sim-")) == sorted(
         f"sim-{v.robot_id}" for v in plan)
