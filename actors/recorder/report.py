@@ -220,9 +220,12 @@ class RunRecorder:
         self._declared[name] = formula or self._declared.get(name, "")
 
     def trace_event(self, task_id: str, task_type: str, kind: str, t: float, seq: int) -> None:
-        """One event of the cloud's global trace (repeats of a `seq` are dropped)."""
-        self._trace.setdefault(seq, {"task": task_id, "type": task_type, "kind": kind,
-                                     "time": float(t), "seq": seq})
+        """One event of the cloud's global trace: repeats of a `seq` are dropped, unless
+        timed earlier (the cloud moved the event: a later report said it happened before)."""
+        known = self._trace.get(seq)
+        if known is None or float(t) < known["time"]:
+            self._trace[seq] = {"task": task_id, "type": task_type, "kind": kind,
+                                "time": float(t), "seq": seq}
 
     def message_sent(self, kind: str, n: int = 1) -> None:
         """Messages published, by message kind."""

@@ -50,16 +50,20 @@ def declare_all(cloud: CloudBase, missions: Iterable[DeclaredMission]) -> None:
 
 
 def record(cloud: CloudBase, task: CloudTask, kind: EventKind, time: float) -> None:
-    """One event of the global trace: check it, publish it, keep it with the task."""
-    if task.abbreviation == "" or any(k == kind for k, _ in task.events):
-        return
+    """One event of the global trace: check it, publish it, keep it with the task. A
+    repeat is news only when it is timed earlier (a later report says the task started
+    before the first one heard did): the event moves there (same seq, earlier time)."""
     at = max(0.0, time)
-    task.events = (*task.events, (kind, at))
+    known = next((t for k, t in task.events if k == kind), None)
+    if task.abbreviation == "" or (known is not None and known <= at):
+        return
     broken = cloud.monitor.record(task.task_id, task.abbreviation, kind, at)
-    event = cloud.monitor.trace[-1] if cloud.monitor.trace else None
-    if event is not None and event.task_id == task.task_id and event.kind == kind:
+    instance = cloud.monitor.instances.get(task.task_id)
+    event = next((e for e in instance.events if e.kind == kind), None) if instance else None
+    if event is not None:
+        task.events = (*((k, t) for k, t in task.events if k != kind), (kind, event.time))
         cloud.publish(cloud.keys.trace(), TraceEvent(
-            task_id=task.task_id, task_type=task.abbreviation, kind=kind, time=at,
+            task_id=task.task_id, task_type=task.abbreviation, kind=kind, time=event.time,
             seq=event.seq))
     for violation in broken:
         _report_violation(cloud, violation)

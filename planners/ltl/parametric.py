@@ -44,7 +44,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Collection, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from operator import attrgetter
 from typing import Literal
 
@@ -56,6 +56,7 @@ from ltlswarm.planners.ltl.translate import translate
 
 EventKind = Literal["found", "start", "done", "ended"]
 _ORDER = attrgetter("time", "seq")  # how a slice is ordered: when, then arrival
+_STAGE = {"found": 0, "start": 1, "done": 2, "ended": 2}  # an instance's events, in order
 EVENT_KINDS: tuple[EventKind, ...] = ("found", "start", "done", "ended")
 FINAL_KINDS = frozenset({"done", "ended"})
 MAX_TYPES_PER_RULE = 3  # bindings are a product of instance counts
@@ -334,10 +335,12 @@ class ParametricMonitor:
     # ------------------------------------------------------------------ events
     def record(self, task_id: str, task_type: str, kind: EventKind, time: float
                ) -> list[Violation]:
-        """One event of the global trace; returns the bindings it broke. Repeats (a second
-        start, anything after the task ended) are ignored; an event of an instance never
-        found implies its `found`, and `done` without a start its `start`, at the same
-        time."""
+        """One event of the global trace; returns the bindings it broke. A repeat (a second
+        start) timed earlier than the first report moves the event to that time (a later
+        report said it happened before: every binding of the instance reads its slice
+        again, which may cure a violation or raise one); other repeats, and anything else
+        after the task ended, are ignored. An event of an instance never found implies its
+        `found`, and `done` without a start its `start`, at the same time."""
         if kind not in EVENT_KINDS:
             raise ValueError(f"unknown event {kind!r}; expected one of {EVENT_KINDS}")
         if not math.isfinite(time):
@@ -357,7 +360,9 @@ class ParametricMonitor:
                 return broken
         elif instance.task_type != task_type:
             raise ValueError(f"task {task_id} is a {instance.task_type}, not a {task_type}")
-        if kind == "found" or instance.final or instance.has(kind):
+        if instance.has(kind):
+            return broken + self._retime(task_id, instance, kind, time)
+        if kind == "found" or instance.final:
             return broken
         if kind == "done" and not instance.has("start"):  # its start was never heard
             broken += self._append(task_id, instance, "start", time)
@@ -387,6 +392,44 @@ class ParametricMonitor:
                 broken.append(binding.violation)
         self.violations += broken
         return broken
+
+    def _retime(self, task_id: str, instance: _Instance, kind: EventKind, time: float
+                ) -> list[Violation]:
+        """Move `task_id`'s `kind` event earlier, to `time` (not before the events of the
+        instance it follows: a start not before the find); re-read its bindings."""
+        old = next(e for e in instance.events if e.kind == kind)
+        floor = max((e.time for e in instance.events if _STAGE[e.kind] < _STAGE[kind]),
+                    default=-math.inf)
+        time = max(time, floor)
+        if time >= old.time:
+            return []
+        new = replace(old, time=time)
+        instance.events[instance.events.index(old)] = new
+        instance.events.sort(key=_ORDER)
+        self.trace[old.seq] = new
+        broken: list[Violation] = []
+        for binding in self._index.get(task_id, ()):
+            machine = binding.machine
+            binding.state, binding.last = self._replay(machine, binding.ids)
+            violated = machine.violated(binding.state)
+            if binding.violation is not None and not violated:
+                self.violations.remove(binding.violation)  # the earlier time cures it
+                self.retracted.append(binding.violation)
+                binding.violation = None
+            elif binding.violation is None and violated:
+                first = self._first_break(machine, binding.ids)
+                binding.violation = self._violation(machine.rule, binding.ids, first or new)
+                broken.append(binding.violation)
+        self.violations += broken
+        return broken
+
+    def _first_break(self, machine: RuleMachine, ids: Sequence[str]) -> TaskEvent | None:
+        state = machine.initial
+        for event in self._slice(ids):
+            state = machine.step(state, event.letter)
+            if machine.violated(state):
+                return event
+        return None
 
     def _slice(self, ids: Sequence[str]) -> list[TaskEvent]:
         instances = self.instances

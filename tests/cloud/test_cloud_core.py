@@ -24,7 +24,7 @@ from ltlswarm.protocols.messages import (
     Position,
     TaskInstance,
 )
-from ltlswarm.protocols.mission import MissionStatus, TaskStatus
+from ltlswarm.protocols.mission import MissionStatus, TaskStatus, TraceEvent
 from ltlswarm.protocols.records import MissionRecord, TaskRecord
 from ltlswarm.protocols.roster import Roster
 from ltlswarm.protocols.telemetry import Heartbeat
@@ -193,6 +193,28 @@ def test_an_early_start_is_a_violation_unless_a_late_report_shows_it_was_not(lat
     assert (driver.core.monitor.violations == []) is late
     verdict = driver.core.monitor.verdict("s1_rescue_first")
     assert verdict.verdict == ("pending" if late else "violated")
+
+
+def test_a_start_first_heard_through_another_report_moves_to_its_own_earlier_time():
+    """The rescue's start is first attested by the liquid flame's report (after_done, at
+    t+2), the gas flame's own start (t+1) arrives next: a violation on that trace. The
+    rescue's own report (t) arrives last: its start moves to t (same seq, earlier time;
+    the trace event is published again), and the violation is retracted."""
+    driver = cloud()
+    three_tasks(driver)
+    t = driver.now
+    status(driver, "T-lf", "running", time=t + 2.0, after_done=("T-tp", "T-af"))
+    effects = status(driver, "T-af", "running", time=t + 1.0)
+    assert [e.subject for e in events(driver, "ltl_violation", effects)] == ["s1_rescue_first"]
+    driver.advance(3.0)
+    effects = status(driver, "T-tp", "running", time=t)
+    (moved,) = [e for e in driver.sent(TraceEvent, effects) if e.task_id == "T-tp"]
+    assert moved.kind == "start" and moved.time == t
+    starts = {e.task_id: e.time for e in driver.core.monitor.trace if e.kind == "start"}
+    assert starts["T-tp"] == t
+    assert [e.subject for e in events(driver, "ltl_violation_retracted", effects)] == [
+        "s1_rescue_first"]
+    assert driver.core.monitor.violations == []
 
 
 def test_escalation_moves_the_task_to_the_other_group_then_fails_it():

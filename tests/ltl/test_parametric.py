@@ -69,6 +69,39 @@ def test_a_wait_for_done_is_told_apart_from_a_wait_for_start() -> None:
     assert m2.record("fb_1", "fb", "start", 8.0) == []
 
 
+def test_an_earlier_report_of_a_start_moves_it_and_cures_the_violation() -> None:
+    """The rescue's start was first heard as 105.84 (attested by another report), after the
+    hazard's 105.83: a violation. Its own report, heard later, says 105.76: the start moves
+    there, the violation is retracted, and the trace keeps one start, at the earlier time."""
+    m = monitor(RESCUE_FIRST)
+    m.record("h", "af", "found", 68.7)
+    m.record("p", "tp", "found", 82.6)
+    assert m.record("p", "tp", "start", 105.84) == []
+    (broken,) = m.record("h", "af", "start", 105.83)
+    assert m.record("p", "tp", "start", 105.76) == []
+    assert m.take_retracted() == [broken] and m.violations == []
+    starts = [(e.task_id, e.time) for e in m.trace if e.kind == "start"]
+    assert starts == [("p", 105.76), ("h", 105.83)]
+    assert m.record("p", "tp", "start", 110.0) == []  # a later repeat changes nothing
+    assert [e.time for e in m.trace if e.task_id == "p" and e.kind == "start"] == [105.76]
+
+
+def test_an_earlier_report_of_a_hazards_start_can_break_a_rule() -> None:
+    """Moved earlier, before the rescue it must follow started: the binding breaks then,
+    and the violation's prefix ends at the moved start; a start never moves before the
+    find it follows."""
+    m = monitor(RESCUE_FIRST)
+    m.record("r", "tp", "found", 10.0)
+    m.record("h", "af", "found", 12.0)
+    m.record("r", "tp", "start", 25.0)
+    assert m.record("h", "af", "start", 30.0) == []
+    (broken,) = m.record("h", "af", "start", 20.0)
+    assert broken.event.time == 20.0 and broken.prefix[-1].letter == "start_af"
+    assert [e.letter for e in broken.prefix] == ["found_tp", "found_af", "start_af"]
+    m.record("h", "af", "start", 1.0)
+    assert [e.time for e in m.trace if e.task_id == "h" and e.kind == "start"] == [12.0]
+
+
 def test_a_hazard_after_the_rescue_started_is_kept() -> None:
     m = monitor(RESCUE_FIRST)
     m.record("tp_1", "tp", "found", 10.0)
