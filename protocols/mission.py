@@ -142,6 +142,7 @@ class ApplyRequest(Message):
     resource: str | None = None  # resource type used, if any
     resource_id: str | None = None  # the resource instance it came from, if known
     rejoin: bool = False  # asking again about a pending joint action (no new attempt)
+    leave: bool = False  # the robot gives up its pending joint action (taken off the step)
 
 
 @message("apply_reply")

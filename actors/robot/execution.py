@@ -12,7 +12,8 @@
   it (detail `completed` when the world's state shows the task done) or the skill changes
   nothing on this task type (inspection, monitoring); when the world waits for partner
   robots (the domain's robot counts) it asks again every REJOIN_PERIOD_S until the team
-  acted (`succeeded`) or the world's join window passed (`failed`, "no partners: ...");
+  acted (`succeeded`) or the world's join window passed (`failed`); taken off the step
+  meanwhile (a new dispatch, the edge's take-back), it tells the world it left (`leave`);
   else `failed` with the world's cause;
 - a travel the vehicle refused or did not finish fails the subtask (`travel failed: ...`);
   the robot never claims to be where it is not.
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import math
-from collections.abc import Mapping
+from collections.abc import Coroutine, Mapping
 from typing import Any, Protocol
 
 from ltlswarm.actors.runtime.envelope import RequestError
@@ -62,6 +63,7 @@ class Robot(Protocol):
     async def request(self, key: str, msg: Any, *, timeout: float = 2.0,
                       expect: Any = ...) -> Any: ...
     async def sense(self) -> tuple[Observation, ...]: ...
+    def spawn(self, work: Coroutine[Any, Any, Any]) -> asyncio.Task[Any]: ...
 
 
 class Execution:
@@ -116,14 +118,19 @@ class Execution:
 
     async def _apply(self, dispatch: Dispatch) -> tuple[str, str]:
         robot = self.robot
-        reply = await self._ask_world(dispatch, rejoin=False)
         waited = 0.0
-        while isinstance(reply, ApplyReply) and reply.pending and waited < MAX_JOIN_WAIT_S:
-            if waited == 0.0:
-                robot.progress(dispatch, "running", 0.5, f"waiting for partners: {reply.cause}")
-            await asyncio.sleep(robot.clock.wall_delay(REJOIN_PERIOD_S))
-            waited += REJOIN_PERIOD_S
-            reply = await self._ask_world(dispatch, rejoin=True)
+        try:
+            reply = await self._ask_world(dispatch, rejoin=False)
+            while isinstance(reply, ApplyReply) and reply.pending and waited < MAX_JOIN_WAIT_S:
+                if waited == 0.0:
+                    robot.progress(dispatch, "running", 0.5,
+                                   f"waiting for partners: {reply.cause}")
+                await asyncio.sleep(robot.clock.wall_delay(REJOIN_PERIOD_S))
+                waited += REJOIN_PERIOD_S
+                reply = await self._ask_world(dispatch, rejoin=True)
+        except asyncio.CancelledError:  # taken off the step: the team must not count us
+            robot.spawn(self._ask_world(dispatch, rejoin=True, leave=True))
+            raise
         if isinstance(reply, str):
             return "failed", f"world unreachable: {reply}"
         if reply.completed:  # the world's state: the task is done
@@ -139,7 +146,8 @@ class Execution:
                               position=(round(robot.position.x), round(robot.position.y)))
         return "failed", reply.cause or "the world refused the action"
 
-    async def _ask_world(self, dispatch: Dispatch, *, rejoin: bool) -> ApplyReply | str:
+    async def _ask_world(self, dispatch: Dispatch, *, rejoin: bool, leave: bool = False
+                         ) -> ApplyReply | str:
         """The world's answer to the dispatch's action (or why it could not be asked)."""
         robot, subtask = self.robot, dispatch.subtask
         self._request_seq += 1
@@ -150,7 +158,7 @@ class Execution:
                              robot_id=robot.actor_id, skill=subtask.skill,
                              feature_id=subtask.task_id, position=robot.position,
                              time=max(0.0, robot.now()), resource=subtask.resource,
-                             rejoin=rejoin),
+                             rejoin=rejoin, leave=leave),
                 timeout=robot.request_timeout_s, expect=ApplyReply)
         except RequestError as error:
             return str(error)

@@ -93,6 +93,7 @@ class WorldActor(Actor):
             resource_id=request.resource_id,
             positions={request.robot_id: position},
             rejoin=request.rejoin,
+            leave=request.leave,
         )
         return ApplyReply(
             request_id=request.request_id,

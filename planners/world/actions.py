@@ -62,6 +62,7 @@ class WorldActions:
         resource_id: str | None = None,
         positions: Mapping[str, Sequence[float]] | None = None,
         rejoin: bool = False,
+        leave: bool = False,
     ) -> EffectResult:
         """Apply `skill` (with `resource`, a type name or "") to feature `feature_id`.
 
@@ -69,7 +70,8 @@ class WorldActions:
         present one is used). Operating a fixed resource may also target the resource
         feature itself: it then acts on the tasks within `control_radius_m` that it feeds.
         `positions` (robot id -> (x, y)), when given, must lie within `action_range_m`.
-        `rejoin`: the robots ask again about their pending joint action (module docstring).
+        `rejoin`: the robots ask again about their pending joint action (module docstring);
+        `leave`: they give it up (taken off the step): they no longer count for the team.
         A failed action is a result with a `cause`; malformed arguments (a non-finite time,
         a position that is not two finite numbers) raise `WorldError`.
         """
@@ -77,6 +79,12 @@ class WorldActions:
         robots = sorted({robot_ids} if isinstance(robot_ids, str) else set(robot_ids))
         skill_name = self.domain.canonical_skill(skill) or skill
         res_name = "" if not resource else (self.domain.canonical_resource(resource) or resource)
+        if leave:  # a question about the world's record, not an action: no history
+            waiting = self._joint.get((feature_id, skill_name, res_name), {})
+            gone = [robot for robot in robots if waiting.pop(robot, None) is not None]
+            return EffectResult(False, feature_id, skill_name, res_name, now,
+                                cause=f"left the joint {skill_name}" if gone else
+                                "nothing to leave", robots=tuple(robots))
         checked = {robot: check_position(xy) for robot, xy in (positions or {}).items()}
         result = self._apply(skill_name, res_name, feature_id, robots, now, resource_id, checked,
                              rejoin)

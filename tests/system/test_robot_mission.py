@@ -149,6 +149,25 @@ async def test_a_lone_robot_on_a_joint_step_fails_and_refusals_fail(tmp_path) ->
         assert final.state == "failed" and "lacks skill rescue" in final.detail
 
 
+async def test_a_robot_taken_off_a_joint_step_tells_the_world_it_left(tmp_path) -> None:
+    """Waiting for its partner, the robot gets a new dispatch: the old one is cancelled and
+    the world's join record no longer holds it (a partner arriving now would be alone)."""
+    async with robot_rig(tmp_path) as rig:
+        look = Subtask(subtask_id="f003.s.step_1", task_id="f003", skill="inspection",
+                       robot_count=2, duration=5.0, location=Position(x=300, y=300))
+        rig.robot.accept(rig.dispatch(look, "d6"))
+        await until(lambda: any(p.dispatch_id == "d6" and p.detail.startswith("waiting for")
+                                for p in rig.listener.progress), 20.0, "never waited")
+        assert any(robots for robots in rig.world._joint.values())
+        other = Subtask(subtask_id="f001.s.step_1", task_id="f001", skill="inspection",
+                        robot_count=2, duration=5.0, location=Position(x=120, y=100))
+        rig.robot.accept(rig.dispatch(other, "d7"))
+        await until(lambda: "g1_uav1" not in rig.world._joint.get(
+            ("f003", "inspection", ""), {}), 10.0, "still in the join record")
+        cancelled = [p for p in rig.listener.progress if p.dispatch_id == "d6"]
+        assert cancelled[-1].state == "cancelled"
+
+
 async def test_exploration_finds_a_present_resource(tmp_path) -> None:
     """Searching for water around the flame finds f002 and names it."""
     async with robot_rig(tmp_path) as rig:

@@ -264,6 +264,20 @@ def test_a_robot_whose_partners_never_came_fails_once_the_window_passed(plant) -
     assert plant.apply("cleanup", "", "trap", ["tugv2"], 100.0).ok
 
 
+def test_a_robot_that_left_a_joint_action_no_longer_counts(plant) -> None:
+    """tugv1 waits, then is taken off the step (leave): tugv2 arriving next does not make
+    a team with it; leaving leaves no application in the history."""
+    assert plant.apply("cleanup", "", "trap", ["tugv1"], 10.0).pending
+    before = len(plant.applications())
+    left = plant.apply("cleanup", "", "trap", ["tugv1"], 12.0, leave=True)
+    assert not left.ok and not left.pending and left.cause == "left the joint cleanup"
+    assert len(plant.applications()) == before
+    alone = plant.apply("cleanup", "", "trap", ["tugv2"], 14.0)
+    assert alone.pending and "1 so far (tugv2)" in alone.cause
+    nothing = plant.apply("cleanup", "", "trap", ["tugv1"], 15.0, leave=True)
+    assert nothing.cause == "nothing to leave"
+
+
 def test_the_world_says_a_task_is_completed_from_its_state(plant) -> None:
     """is_completed reads the world's state: false until every effect holds."""
     assert not plant.is_completed("trap")
