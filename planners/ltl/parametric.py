@@ -382,11 +382,7 @@ class ParametricMonitor:
                 binding.state = machine.step(binding.state, letter) if target is None else target
                 binding.last = stamp
             else:  # happened before events already read: read the slice again in order
-                binding.state, binding.last = self._replay(machine, binding.ids)
-                if binding.violation is not None and not machine.violated(binding.state):
-                    self.violations.remove(binding.violation)  # the late report cures it
-                    self.retracted.append(binding.violation)
-                    binding.violation = None
+                self._reread(binding)
             if binding.violation is None and machine.violated(binding.state):
                 binding.violation = self._violation(machine.rule, binding.ids, event)
                 broken.append(binding.violation)
@@ -410,18 +406,24 @@ class ParametricMonitor:
         broken: list[Violation] = []
         for binding in self._index.get(task_id, ()):
             machine = binding.machine
-            binding.state, binding.last = self._replay(machine, binding.ids)
-            violated = machine.violated(binding.state)
-            if binding.violation is not None and not violated:
-                self.violations.remove(binding.violation)  # the earlier time cures it
-                self.retracted.append(binding.violation)
-                binding.violation = None
-            elif binding.violation is None and violated:
+            if self._reread(binding):
                 first = self._first_break(machine, binding.ids)
                 binding.violation = self._violation(machine.rule, binding.ids, first or new)
                 broken.append(binding.violation)
         self.violations += broken
         return broken
+
+    def _reread(self, binding: _Binding) -> bool:
+        """Read the binding's slice again in order; a violation it no longer shows is
+        retracted (a late or earlier-timed report cures it). True when the slice is violated
+        and no violation is recorded for it yet."""
+        binding.state, binding.last = self._replay(binding.machine, binding.ids)
+        violated = binding.machine.violated(binding.state)
+        if binding.violation is not None and not violated:
+            self.violations.remove(binding.violation)
+            self.retracted.append(binding.violation)
+            binding.violation = None
+        return violated and binding.violation is None
 
     def _first_break(self, machine: RuleMachine, ids: Sequence[str]) -> TaskEvent | None:
         state = machine.initial
