@@ -48,13 +48,13 @@ def kinematic_body(robot: RobotSpec, speedup: float, state_hz: float,
 
 
 def simulator_of(platform: str) -> str | None:
-    """The simulator process a platform flies or walks in: copter, quadruped, or None (the
-    kinematic body)."""
-    from ltlswarm.planners.subtasks.domain_model import AERIAL_PLATFORMS, LEGGED_PLATFORMS
+    """The simulator process a platform flies or walks in (the drivers' own choice,
+    `drivers.fleet.PLATFORM_SIMULATOR`): copter or quadruped; None — the kinematic body —
+    for ground vehicles, which a deployment keeps in process, and unknown platforms."""
+    from ltlswarm.drivers.fleet import PLATFORM_SIMULATOR
 
-    if platform in AERIAL_PLATFORMS:
-        return "copter"
-    return "quadruped" if platform in LEGGED_PLATFORMS else None
+    simulator = PLATFORM_SIMULATOR.get(platform)
+    return simulator if simulator in ("copter", "quadruped") else None
 
 
 def vehicle_plan(robots: Sequence[RobotSpec], platforms: Mapping[str, str], speedup: float,
