@@ -166,9 +166,8 @@ class WorldActions:
                 self._joint.get(key, {}).pop(robot, None)
             return NoTeam(f"{skill} on {feature.type} needs {needed} robots; no partner "
                           f"joined {', '.join(robots)} within {window:g} s", pending=False)
-        for robot in robots:
-            if not rejoin:
-                waiting[robot] = now  # a new attempt starts the robot's window again
+        if not rejoin:  # a new attempt starts the robots' window again
+            waiting.update(dict.fromkeys(robots, now))
         if len(waiting) >= needed:
             self._joint.pop(key, None)
             return tuple(sorted(waiting))
